@@ -1,0 +1,1 @@
+"""Developer and CI tooling for the piezo-abs project (not part of the installed runtime)."""
