@@ -1,0 +1,382 @@
+"""Allocation-free CAN codec with E2E, compiled once from cantools' own signal definitions.
+
+Why generated code: a generic per-signal loop costs ~0.2 us per signal in CPython; straight-line code
+specialised per message (constants folded in: start bit, mask, sign bit, scale, offset, limits, SNA) is
+3-5x faster and is what makes the codec >= 10x faster than ``cantools`` (``python -m bench.codec``). The
+source is generated at start-up from the loaded :class:`cantools.database.can.Database` -- nothing is
+hand-typed -- and kept in :attr:`MessageCodec.source` for review and for the static no-allocation scan
+(tests/test_codec.py). Only Intel (little-endian) integer signals are supported; anything else is
+refused at build time with ``NotImplementedError``.
+
+Semantics (all physical values in DBC units, in DBC signal order, as ``float`` in an ``array('d')``):
+
+* ``pack(values, buf)``: every signal, E2E signals included, is written from ``values``. A value outside
+  the DBC ``[minimum, maximum]`` is **clamped** to the limit (a too-large voltage command saturates, it never
+  wraps). ``NaN`` encodes the signal's SNA raw value if it has one (a ``VAL_`` entry named ``SNA``), else its
+  ``GenSigStartValue``. The physical value is converted like cantools: ``round((v - offset) / scale)``.
+* ``pack_protected(values, buf) -> int``: as ``pack`` but the E2E signals in ``values`` are ignored; the next
+  alive counter, the Data-ID nibble and the P11C CRC are written instead. Returns the counter used.
+* ``unpack(data, length, values) -> int``: checks DLC (``length`` must equal the DBC length), then for E2E
+  messages CRC + Data-ID nibble, counter 0xF and sequence (state in :attr:`MessageCodec.rx`). Only if the
+  status is OK, OK_SOME_LOST or INITIAL are ``values`` and :attr:`MessageCodec.sna` written -- all of them;
+  otherwise nothing is touched (no partial update). A signal at its SNA raw value decodes to ``NaN`` and sets
+  ``sna[i] = 1``. Returns an :class:`dbc.e2e.E2EStatus` value (non-E2E messages: OK or WRONG_DLC).
+
+Per call these functions build no list/dict/set/tuple, no string, raise nothing and keep no new objects.
+"""
+
+from __future__ import annotations
+
+import linecache
+import math
+import struct
+from array import array
+from collections.abc import Callable
+from pathlib import Path
+from typing import Final
+
+import cantools
+from cantools.database.can import Database, Message
+
+from dbc import e2e
+
+__all__ = ["Codec", "MessageCodec", "SignalSpec", "message_attribute"]
+
+#: ``BA_ "E2E_Profile"`` value of a P11C protected message.
+E2E_PROFILE_P11C: Final = "P11C"
+
+# Struct formats that write exactly n little-endian bytes from one or two integers (the frame as one int
+# ``u`` is split at byte 4 when n is not a power of two), so packing is a single C call, no temporaries.
+_PACK_FORMATS: Final = {1: "<B", 2: "<H", 3: "<HB", 4: "<I", 5: "<IB", 6: "<IH", 7: "<IHB", 8: "<Q"}
+
+PackFn = Callable[[array, bytearray], None]
+PackProtectedFn = Callable[[array, bytearray], int]
+UnpackFn = Callable[[bytes | bytearray | memoryview, int, array], int]
+
+
+class SignalSpec:
+    """Everything the code generator needs about one signal, read from cantools (raw = integer code)."""
+
+    __slots__ = ("index", "initial_raw", "length", "maximum", "minimum", "name", "offset", "scale",
+                 "signed", "sna_raw", "start", "unit")
+
+    def __init__(self, index: int, signal: cantools.database.can.Signal) -> None:
+        """Extract the layout of ``signal`` (position ``index`` in its message)."""
+        if signal.byte_order != "little_endian":
+            raise NotImplementedError(f"{signal.name}: only Intel byte order is supported")
+        if signal.is_float:
+            raise NotImplementedError(f"{signal.name}: float signals are not supported")
+        self.index = index
+        self.name: str = signal.name
+        self.start: int = signal.start
+        self.length: int = signal.length
+        self.signed: bool = signal.is_signed
+        self.scale: float = float(signal.scale)
+        self.offset: float = float(signal.offset)
+        raw_lo = -(1 << (self.length - 1)) if self.signed else 0
+        raw_hi = (1 << (self.length - 1)) - 1 if self.signed else (1 << self.length) - 1
+        lo = raw_lo * self.scale + self.offset
+        hi = raw_hi * self.scale + self.offset
+        if self.scale < 0:
+            lo, hi = hi, lo
+        self.minimum: float = float(signal.minimum) if signal.minimum is not None else lo
+        self.maximum: float = float(signal.maximum) if signal.maximum is not None else hi
+        self.unit: str = signal.unit or ""
+        self.sna_raw: int | None = None
+        for raw, name in (signal.choices or {}).items():
+            if str(name) == "SNA":
+                self.sna_raw = int(raw)
+        initial = signal.raw_initial
+        self.initial_raw: int = int(initial) if initial is not None else 0
+
+    @property
+    def mask(self) -> int:
+        """Raw bit mask (``length`` ones)."""
+        return (1 << self.length) - 1
+
+    def raw_to_phys(self, raw: int) -> float:
+        """Physical value of ``raw`` exactly as the generated code computes it."""
+        return raw * self.scale + self.offset
+
+
+def message_attribute(message: Message, name: str, default: int | str) -> int | str:
+    """Value of the DBC message attribute ``name`` (ENUM values as their string), else ``default``."""
+    attrs = message.dbc.attributes if message.dbc is not None else {}
+    if name not in attrs:
+        return default
+    attr = attrs[name]
+    value = attr.value
+    choices = getattr(attr.definition, "choices", None)
+    if choices and isinstance(value, int):
+        return str(choices[value])
+    return value
+
+
+def _lit(x: float) -> str:
+    """Exact Python literal of a float (repr round-trips)."""
+    return repr(float(x))
+
+
+class MessageCodec:
+    """Preallocated codec of one DBC message. Build through :class:`Codec`.
+
+    Attributes: ``name``, ``frame_id``, ``length`` (DLC), ``cycle_time_s``, ``signal_names`` (DBC order),
+    ``signals`` (:class:`SignalSpec` tuple), ``values`` (``array('d')`` scratch of physical values),
+    ``buf`` (``bytearray(length)`` scratch frame), ``sna`` (``array('b')``, 1 where the last accepted frame
+    carried SNA), ``e2e_data_id`` (``None`` if unprotected), ``tx`` / ``rx`` (:class:`dbc.e2e.P11Sender` /
+    :class:`dbc.e2e.P11Receiver` or ``None``), ``source`` (generated Python), and the hot-path callables
+    ``pack``, ``pack_protected`` (``None`` if unprotected) and ``unpack`` (see module docstring).
+    """
+
+    __slots__ = ("_index", "buf", "cycle_time_s", "e2e_data_id", "frame_id", "length", "name", "pack",
+                 "pack_protected", "rx", "signal_names", "signals", "sna", "source", "tx", "unpack", "values")
+
+    def __init__(self, message: Message, max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER) -> None:
+        """Compile the codec of ``message``; ``max_delta_counter`` configures its E2E receiver."""
+        if message.is_multiplexed() or message.is_container:
+            raise NotImplementedError(f"{message.name}: multiplexed/container messages are not supported")
+        self.name: str = message.name
+        self.frame_id: int = message.frame_id
+        self.length: int = message.length
+        self.cycle_time_s: float = (message.cycle_time or 0) / 1000.0
+        self.signals: tuple[SignalSpec, ...] = tuple(SignalSpec(i, s) for i, s in enumerate(message.signals))
+        self.signal_names: tuple[str, ...] = tuple(s.name for s in self.signals)
+        self._index: dict[str, int] = {n: i for i, n in enumerate(self.signal_names)}
+        self.values = array("d", [s.raw_to_phys(s.initial_raw) for s in self.signals])
+        self.sna = array("b", bytes(len(self.signals)))
+        self.buf = bytearray(self.length)
+        profile = message_attribute(message, "E2E_Profile", "NONE")
+        self.e2e_data_id: int | None = None
+        self.tx: e2e.P11Sender | None = None
+        self.rx: e2e.P11Receiver | None = None
+        if profile == E2E_PROFILE_P11C:
+            self.e2e_data_id = int(message_attribute(message, "E2E_DataID", -1))
+            self._check_e2e_layout()
+            self.tx = e2e.P11Sender(self.e2e_data_id, self.length)
+            self.rx = e2e.P11Receiver(self.e2e_data_id, self.length, max_delta_counter)
+        self.source = self._generate()
+        namespace = self._namespace()
+        filename = f"<dbc.codec generated {self.name}>"
+        # Registered so that tracebacks and tracemalloc show the generated lines.
+        linecache.cache[filename] = (len(self.source), None, self.source.splitlines(True), filename)
+        exec(compile(self.source, filename, "exec"), namespace)
+        self.pack: PackFn = namespace["pack"]
+        self.unpack: UnpackFn = namespace["unpack"]
+        self.pack_protected: PackProtectedFn | None = namespace.get("pack_protected")
+
+    # -- introspection (not hot path) -------------------------------------------------------------------
+
+    def index(self, name: str) -> int:
+        """Position of signal ``name`` in ``values`` (DBC order); ``KeyError`` if unknown."""
+        return self._index[name]
+
+    def is_sna(self, index: int) -> bool:
+        """True if signal ``index`` carried its SNA value in the last accepted frame (no allocation)."""
+        return self.sna[index] != 0
+
+    @property
+    def rx_counter(self) -> int:
+        """Alive counter of the last accepted frame (-1 before the first one or if unprotected)."""
+        return self.rx.counter if self.rx is not None else -1
+
+    def __repr__(self) -> str:
+        return f"MessageCodec({self.name!r}, frame_id=0x{self.frame_id:03X}, length={self.length})"
+
+    # -- code generation --------------------------------------------------------------------------------
+
+    def _check_e2e_layout(self) -> None:
+        """The generated code relies on the P11C layout; refuse a DBC that deviates from it."""
+        want = ((f"{self.name}_CRC", 0, 8), (f"{self.name}_CNT", 8, 4), (f"{self.name}_DataIDNib", 12, 4))
+        got = tuple((s.name, s.start, s.length) for s in self.signals[:3])
+        if got != want:
+            raise ValueError(f"{self.name}: E2E signals must come first as {want}, got {got}")
+        if not 0 <= (self.e2e_data_id or 0) <= 0xFFF:
+            raise ValueError(f"{self.name}: E2E_DataID must be 12 bit")
+
+    def _namespace(self) -> dict[str, object]:
+        fmt = _PACK_FORMATS[self.length]
+        return {
+            "__builtins__": {"round": round},
+            "pack_into": struct.Struct(fmt).pack_into,
+            "from_bytes": int.from_bytes,
+            "NAN": math.nan,
+            "T": e2e.CRC8_1D_TABLE,
+            "T2": e2e.CRC8_1D_PAIR_TABLE,
+            "S": self.sna,
+            "tx": self.tx,
+            "rx_seq": self.rx.check_sequence if self.rx is not None else None,
+            "rx_reject": self.rx.reject if self.rx is not None else None,
+        }
+
+    def _store_line(self) -> str:
+        n = self.length
+        if n in (1, 2, 4, 8):
+            return "    pack_into(buf, 0, u)"
+        if n == 3:
+            return "    pack_into(buf, 0, u & 0xFFFF, u >> 16)"
+        if n == 7:
+            return "    pack_into(buf, 0, u & 0xFFFFFFFF, (u >> 32) & 0xFFFF, u >> 48)"
+        return "    pack_into(buf, 0, u & 0xFFFFFFFF, u >> 32)"
+
+    def _crc_lines(self, src: str) -> list[str]:
+        """CRC over bytes 1..length-1 of the frame held in integer ``src``, two bytes per lookup."""
+        lines = [f"    c = {e2e.p11_crc_start(self.e2e_data_id or 0)}"]
+        byte = 1
+        while byte < self.length:
+            if byte + 1 < self.length:
+                lines.append(f"    c = T2[(({src} >> {8 * byte}) & 0xFFFF) ^ c]")
+                byte += 2
+            else:
+                lines.append(f"    c = T[(({src} >> {8 * byte}) & 0xFF) ^ c]")
+                byte += 1
+        return lines
+
+    def _encode_lines(self, spec: SignalSpec, first: bool) -> list[str]:
+        i = spec.index
+        nan_raw = spec.sna_raw if spec.sna_raw is not None else spec.initial_raw
+        if spec.scale == 1.0 and spec.offset == 0.0:
+            conv = "round(x)"
+        elif spec.offset == 0.0:
+            conv = f"round(x / {_lit(spec.scale)})"
+        else:
+            conv = f"round((x - {_lit(spec.offset)}) / {_lit(spec.scale)})"
+        # Raw codes of the clamp limits, computed once with the same formula as the runtime conversion.
+        raw_min = round((spec.minimum - spec.offset) / spec.scale)
+        raw_max = round((spec.maximum - spec.offset) / spec.scale)
+        op = "=" if first else "|="
+        return [
+            f"    x = values[{i}]  # {spec.name} [{spec.unit}]",
+            "    if x != x:",
+            f"        r = {nan_raw}",
+            f"    elif x < {_lit(spec.minimum)}:",
+            f"        r = {raw_min}",
+            f"    elif x > {_lit(spec.maximum)}:",
+            f"        r = {raw_max}",
+            "    else:",
+            f"        r = {conv}",
+            f"    u {op} (r & {spec.mask:#x}) << {spec.start}",
+        ]
+
+    def _decode_lines(self, spec: SignalSpec) -> list[str]:
+        i = spec.index
+        raw = f"(u >> {spec.start}) & {spec.mask:#x}" if spec.start else f"u & {spec.mask:#x}"
+        if spec.signed:
+            sign = 1 << (spec.length - 1)
+            raw = f"(({raw}) ^ {sign:#x}) - {sign:#x}"
+        # array('d') converts ints on store, so integer signals need no float arithmetic.
+        if spec.scale == 1.0 and spec.offset == 0.0:
+            phys = "{r}"
+        elif spec.offset == 0.0:
+            phys = f"({{r}}) * {_lit(spec.scale)}"
+        else:
+            phys = f"({{r}}) * {_lit(spec.scale)} + {_lit(spec.offset)}"
+        if spec.sna_raw is None:
+            return [f"    values[{i}] = {phys.format(r=raw)}  # {spec.name}"]
+        return [
+            f"    r = {raw}  # {spec.name}",
+            f"    if r == {spec.sna_raw}:",
+            f"        values[{i}] = NAN",
+            f"        S[{i}] = 1",
+            "    else:",
+            f"        values[{i}] = {phys.format(r='r')}",
+            f"        S[{i}] = 0",
+        ]
+
+    def _generate(self) -> str:
+        protected = self.e2e_data_id is not None
+        payload = self.signals[3:] if protected else self.signals
+        out: list[str] = [f"# Generated by dbc.codec from the DBC definition of {self.name} "
+                          f"(0x{self.frame_id:03X}, {self.length} bytes). Do not edit.", ""]
+        out.append("def pack(values, buf):")
+        out.append('    """Pack all signals of values into buf (clamped; NaN -> SNA or initial)."""')
+        for k, spec in enumerate(self.signals):
+            out += self._encode_lines(spec, k == 0)
+        out.append(self._store_line())
+        out.append("")
+        if protected:
+            nib = ((self.e2e_data_id or 0) >> 8) & 0xF
+            out.append("def pack_protected(values, buf):")
+            out.append('    """Pack payload, next counter, DataID nibble, CRC; return counter."""')
+            out.append("    cnt = tx.counter")
+            out.append(f"    tx.counter = cnt + 1 if cnt < {e2e.COUNTER_MAX} else 0")
+            out.append(f"    u = {nib << 12:#x} | (cnt << 8)")
+            for spec in payload:
+                out += self._encode_lines(spec, False)
+            out += self._crc_lines("u")
+            out.append("    u |= c")
+            out.append(self._store_line())
+            out.append("    return cnt")
+            out.append("")
+        out.append("def unpack(data, length, values):")
+        out.append('    """Check DLC (and E2E), then decode all signals into values; return the status."""')
+        out.append(f"    if length != {self.length}:")
+        if protected:
+            out.append(f"        return rx_reject({int(e2e.E2EStatus.WRONG_DLC)})")
+        else:
+            out.append(f"        return {int(e2e.E2EStatus.WRONG_DLC)}")
+        out.append("    u = from_bytes(data, 'little')")
+        if protected:
+            nib = ((self.e2e_data_id or 0) >> 8) & 0xF
+            out += self._crc_lines("u")
+            out.append(f"    if c != (u & 0xFF) or ((u >> 12) & 0xF) != {nib}:")
+            out.append(f"        return rx_reject({int(e2e.E2EStatus.WRONG_CRC)})")
+            out.append("    st = rx_seq((u >> 8) & 0xF)")
+            ok, lost, init = (int(e2e.E2EStatus.OK), int(e2e.E2EStatus.OK_SOME_LOST),
+                              int(e2e.E2EStatus.INITIAL))
+            out.append(f"    if st != {ok} and st != {lost} and st != {init}:")
+            out.append("        return st")
+        for spec in self.signals:
+            out += self._decode_lines(spec)
+        out.append("    return st" if protected else f"    return {int(e2e.E2EStatus.OK)}")
+        out.append("")
+        return "\n".join(out)
+
+
+class Codec:
+    """All message codecs of one DBC, compiled once at start-up.
+
+    >>> codec = Codec.from_path()
+    >>> cmd = codec.message("ABS_PiezoCmd")
+    >>> cmd.values[cmd.index("PzCmdVolt_FL")] = 120.0
+    >>> cmd.pack_protected(cmd.values, cmd.buf)
+    0
+    >>> codec.by_id(0x010) is cmd
+    True
+    """
+
+    __slots__ = ("_by_id", "_by_name", "db", "messages")
+
+    def __init__(self, db: Database, max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER) -> None:
+        """Compile every message of ``db``; ``max_delta_counter`` is used for all E2E receivers."""
+        self.db = db
+        self.messages: tuple[MessageCodec, ...] = tuple(
+            MessageCodec(m, max_delta_counter) for m in db.messages
+        )
+        self._by_name: dict[str, MessageCodec] = {m.name: m for m in self.messages}
+        self._by_id: dict[int, MessageCodec] = {m.frame_id: m for m in self.messages}
+
+    @classmethod
+    def from_path(cls, path: str | Path | None = None,
+                  max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER) -> Codec:
+        """Load ``path`` (default: the packaged ``abs_piezo.dbc``) with ``strict=True`` and compile it."""
+        if path is None:
+            from dbc import load_database
+
+            return cls(load_database(), max_delta_counter)
+        return cls(cantools.database.load_file(str(path), strict=True), max_delta_counter)
+
+    def message(self, name: str) -> MessageCodec:
+        """Codec of message ``name``; ``KeyError`` if unknown."""
+        return self._by_name[name]
+
+    def by_id(self, frame_id: int) -> MessageCodec | None:
+        """Codec of ``frame_id`` or ``None`` for a foreign ID (hot path: one dict lookup, no allocation)."""
+        return self._by_id.get(frame_id)
+
+    def reset_e2e(self) -> None:
+        """Reset every sender counter and receiver state (after an ECU or plant restart)."""
+        for m in self.messages:
+            if m.tx is not None:
+                m.tx.reset()
+            if m.rx is not None:
+                m.rx.reset()
