@@ -253,3 +253,12 @@ def test_prepare_is_warm(mode: str) -> None:
     assert res.returncode == 0, res.stderr
     assert re.search(r"^initrd .*initrd-[0-9a-f]{16}\.cpio\.gz$", res.stdout, re.MULTILINE)
     assert time.monotonic() - t0 < 30
+
+
+def test_forced_host_mode_without_kernel_can(mode: str, tmp_path: Path) -> None:
+    if mode != "vm":
+        pytest.skip("this host has kernel CAN")
+    res = _harness("run", "--force-mode", "host", "--out", str(tmp_path / "x"), "--", "true", timeout=60)
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [res.stderr.strip()]
+    assert "host mode forced but" in res.stderr

@@ -6,7 +6,8 @@ Everything here runs on the host. Nothing is installed into ``/boot``: the kerne
 
     $XDG_CACHE_HOME/piezo-abs/vcan-guest/<kernel-version>/   (default ~/.cache/...)
         linux-image-<kver>.deb      the downloaded package (kept, so a module-list change only re-unpacks)
-        vmlinuz                     the kernel
+        vmlinuz                     the kernel (bzImage)
+        vmlinux                     the same, uncompressed, booted via its PVH entry (faster under TCG)
         modules/<name>.ko           needed modules, decompressed (busybox insmod loads plain ELF only)
         modules.json                the requested list and the resolved load order
         initrd-<key>.cpio.gz        busybox-static + modules + the init scripts; <key> hashes all inputs
@@ -29,6 +30,7 @@ import stat
 import subprocess
 import tempfile
 import time
+import zlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -374,11 +376,75 @@ def fetch_kernel(kver: str, wanted: Sequence[str] = GUEST_MODULES) -> Path:
         for name, rel in order:
             (mdir / f"{name}.ko").write_bytes(_decompress_module(moddir / rel))
         shutil.copyfile(vmlinuz, kdir / "vmlinuz")
+        for stale in (kdir / "vmlinux", kdir / "vmlinux.none"):
+            stale.unlink(missing_ok=True)
         (kdir / "modules.json").write_text(
             json.dumps({"wanted": list(wanted), "order": [n for n, _ in order]}, indent=1) + "\n"
         )
     log.info("guest kernel %s: modules %s", kver, " ".join(n for n, _ in order))
     return kdir
+
+
+# ------------------------------------------------------------------------------- PVH vmlinux boot
+def _has_pvh_note(elf: bytes) -> bool:
+    """True when an ELF64 kernel carries the Xen PVH entry note (XEN_ELFNOTE_PHYS32_ENTRY = 18).
+
+    QEMU boots such an uncompressed ``vmlinux`` directly, which skips the in-guest decompression of
+    the bzImage (about 2 s under TCG).
+    """
+    if elf[:5] != b"\x7fELF\x02":
+        return False
+    phoff = int.from_bytes(elf[0x20:0x28], "little")
+    phentsize = int.from_bytes(elf[0x36:0x38], "little")
+    phnum = int.from_bytes(elf[0x38:0x3A], "little")
+    for i in range(phnum):
+        ph = elf[phoff + i * phentsize : phoff + (i + 1) * phentsize]
+        if int.from_bytes(ph[0:4], "little") != 4:  # PT_NOTE
+            continue
+        off, size = int.from_bytes(ph[8:16], "little"), int.from_bytes(ph[32:40], "little")
+        pos, end = off, off + size
+        while pos + 12 <= end:
+            namesz, descsz, ntype = (int.from_bytes(elf[pos + k : pos + k + 4], "little") for k in (0, 4, 8))
+            name = elf[pos + 12 : pos + 12 + namesz].rstrip(b"\0")
+            if name == b"Xen" and ntype == 18:
+                return True
+            pos += 12 + (namesz + 3) // 4 * 4 + (descsz + 3) // 4 * 4
+    return False
+
+
+def _extract_vmlinux(bzimage: bytes) -> bytes | None:
+    """The uncompressed ELF inside a bzImage (xz or gzip payload), or None."""
+    for magic, decomp in ((b"\xfd7zXZ\x00", lzma.LZMADecompressor), (b"\x1f\x8b\x08", None)):
+        i = bzimage.find(magic)
+        if i < 0:
+            continue
+        try:
+            if decomp is None:
+                out = zlib.decompressobj(16 + zlib.MAX_WBITS).decompress(bzimage[i:])
+            else:
+                out = decomp().decompress(bzimage[i:])
+        except (lzma.LZMAError, zlib.error):
+            continue
+        if out[:4] == b"\x7fELF":
+            return out
+    return None
+
+
+def boot_kernel(kdir: Path) -> Path:
+    """``vmlinux`` (uncompressed, PVH entry) when it can be made from ``vmlinuz``, else ``vmlinuz``."""
+    vmlinux, none_marker = kdir / "vmlinux", kdir / "vmlinux.none"
+    if vmlinux.is_file():
+        return vmlinux
+    if not none_marker.exists():
+        with _timed("extracting vmlinux for PVH boot"):
+            elf = _extract_vmlinux((kdir / "vmlinuz").read_bytes())
+            if elf is not None and _has_pvh_note(elf):
+                tmp = vmlinux.with_suffix(".tmp")
+                tmp.write_bytes(elf)
+                tmp.replace(vmlinux)
+                return vmlinux
+            none_marker.write_text("no PVH-bootable vmlinux in this bzImage\n")
+    return kdir / "vmlinuz"
 
 
 # --------------------------------------------------------------------------------------- initramfs
@@ -456,4 +522,5 @@ def prepare(*, install: bool = True, rebuild: bool = False) -> GuestImage:
     with _cache_lock(cache_root()):
         kdir = fetch_kernel(kver)
         initrd = build_initramfs(kdir, force=rebuild)
-    return GuestImage(kernel_version=kver, vmlinuz=kdir / "vmlinuz", initrd=initrd)
+        kernel = boot_kernel(kdir)
+    return GuestImage(kernel_version=kver, vmlinuz=kernel, initrd=initrd)
