@@ -1,0 +1,147 @@
+"""Codec speed vs cantools: ``python -m bench.codec [--json PATH] [--frames N]``.
+
+For every E2E-protected message: ``pack_protected`` (pack + counter + CRC) against cantools ``encode`` and
+``unpack`` (DLC + CRC + counter check + decode into a preallocated array) against cantools ``decode``, in the
+same process on the same frames. cantools does no E2E, so ``cantools_decode_e2e_us`` also reports cantools
+``decode`` plus :meth:`dbc.e2e.P11Receiver.check` (what a cantools-based receiver would really spend).
+Times are microseconds per frame, best of ``--repeat`` runs (less scheduler noise on a shared machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import sys
+import time
+from array import array
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from dbc import e2e, load_database
+from dbc.codec import Codec, MessageCodec
+
+TARGET_RATIO = 10.0  # issue 3 goal
+
+
+def _best_us(fn: Callable[[], None], loops: int, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter_ns()
+        for _ in range(loops):
+            fn()
+        best = min(best, (time.perf_counter_ns() - t0) / loops / 1000.0)
+    return best
+
+
+def bench_message(mc: MessageCodec, frames: int, repeat: int) -> dict[str, Any]:
+    """Time one protected message; returns per-frame microseconds."""
+    msg = load_database().get_message_by_name(mc.name)
+    assert mc.pack_protected is not None and mc.rx is not None
+    values = array("d", mc.values)
+    buf = bytearray(mc.length)
+    ring = []  # 15 consecutive frames so that every unpack takes the accepted (OK) path
+    for _ in range(15):
+        mc.pack_protected(values, buf)
+        ring.append(bytes(buf))
+    out = array("d", values)
+    signals = msg.decode(ring[0])
+    length = mc.length
+    pack_protected, unpack = mc.pack_protected, mc.unpack
+    rx = e2e.P11Receiver(mc.e2e_data_id or 0, length)
+
+    def ours_pack() -> None:
+        for _ in ring:
+            pack_protected(values, buf)
+
+    def ours_unpack() -> None:
+        for f in ring:
+            unpack(f, length, out)
+
+    def ct_encode() -> None:
+        for _ in ring:
+            msg.encode(signals)
+
+    def ct_decode() -> None:
+        for f in ring:
+            msg.decode(f)
+
+    def ct_decode_e2e() -> None:
+        for f in ring:
+            if e2e.status_accepted(rx.check(f, length)):
+                msg.decode(f)
+
+    loops = max(1, frames // len(ring))
+    n = len(ring)
+    mc.rx.reset()
+    res = {
+        "name": mc.name,
+        "signals": len(mc.signals),
+        "pack_us": _best_us(ours_pack, loops, repeat) / n,
+        "unpack_us": _best_us(ours_unpack, loops, repeat) / n,
+        "cantools_encode_us": _best_us(ct_encode, max(1, loops // 4), repeat) / n,
+        "cantools_decode_us": _best_us(ct_decode, max(1, loops // 4), repeat) / n,
+        "cantools_decode_e2e_us": _best_us(ct_decode_e2e, max(1, loops // 4), repeat) / n,
+    }
+    assert mc.rx.status == e2e.E2EStatus.OK, "the benchmark must time the accepted path"
+    res["pack_ratio"] = res["cantools_encode_us"] / res["pack_us"]
+    res["unpack_ratio"] = res["cantools_decode_us"] / res["unpack_us"]
+    return res
+
+
+def run(frames: int, repeat: int) -> dict[str, Any]:
+    """Benchmark all protected messages; averages are over messages (each message weighted equally)."""
+    codec = Codec(load_database())
+    rows = [bench_message(m, frames, repeat) for m in codec.messages if m.pack_protected is not None]
+
+    def mean(key: str) -> float:
+        return sum(r[key] for r in rows) / len(rows)
+
+    result: dict[str, Any] = {k: mean(k) for k in ("pack_us", "unpack_us", "cantools_encode_us",
+                                                   "cantools_decode_us", "cantools_decode_e2e_us")}
+    result["pack_ratio"] = result["cantools_encode_us"] / result["pack_us"]
+    result["unpack_ratio"] = result["cantools_decode_us"] / result["unpack_us"]
+    result["unpack_ratio_vs_cantools_with_e2e"] = result["cantools_decode_e2e_us"] / result["unpack_us"]
+    result["target_ratio"] = TARGET_RATIO
+    result["frames"] = frames
+    result["python"] = sys.version.split()[0]
+    result["messages"] = rows
+    return result
+
+
+def format_table(result: dict[str, Any]) -> str:
+    """Readable per-message table plus the averages."""
+    head = (f"{'message':22s} {'sig':>3s} {'pack':>6s} {'encode':>7s} {'x':>5s} "
+            f"{'unpack':>7s} {'decode':>7s} {'x':>5s} {'dec+e2e':>7s}")
+    lines = [head, "-" * len(head)]
+    for r in [*result["messages"], {"name": "average", "signals": 0, **result}]:
+        lines.append(f"{r['name']:22s} {r['signals'] or '':>3} {r['pack_us']:6.2f} "
+                     f"{r['cantools_encode_us']:7.2f} {r['pack_ratio']:5.1f} {r['unpack_us']:7.2f} "
+                     f"{r['cantools_decode_us']:7.2f} {r['unpack_ratio']:5.1f} "
+                     f"{r['cantools_decode_e2e_us']:7.2f}")
+    lines.append(f"(us per frame; goal >= {TARGET_RATIO:.0f}x; unpack vs cantools decode + e2e check: "
+                 f"{result['unpack_ratio_vs_cantools_with_e2e']:.1f}x)")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point."""
+    p = argparse.ArgumentParser(prog="python -m bench.codec", description=__doc__.splitlines()[0])
+    p.add_argument("--json", type=Path, help="write the result as JSON")
+    p.add_argument("--frames", type=int, default=15_000, help="frames per timing run and message")
+    p.add_argument("--repeat", type=int, default=3, help="timing runs per measurement (best is kept)")
+    args = p.parse_args(argv)
+    gc.disable()  # as in the real-time processes; keeps collector pauses out of the numbers
+    try:
+        result = run(args.frames, args.repeat)
+    finally:
+        gc.enable()
+    print(format_table(result))
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
