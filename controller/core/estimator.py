@@ -1,0 +1,94 @@
+"""Vehicle-speed reference, wheel-acceleration observer, slip and slip-rate estimates.
+
+Production ABS does not measure vehicle speed: it builds a reference speed from the wheels and
+an accelerometer.  Here (sample time T = ``ControllerParams.period_s``):
+
+* Before braking the wheels roll freely: ``V_ref = R_w*max(omega_i)``.
+* While braking every wheel is held at the target slip, so no wheel shows the vehicle speed; the
+  reference integrates the measured deceleration, ``V_ref += T*a_x``, and is never allowed below
+  the fastest wheel (the car cannot be slower than a braked wheel).
+* Wheel acceleration comes from a disturbance observer on each wheel (eq. 19), whose unknown
+  input is the tyre torque ``R_w*F_t``:
+  ``omega_hat' = (T_nom + tau_hat - K_B*P_B)/I_w + l1*(omega - omega_hat)``,
+  ``tau_hat' = l2*I_w*(omega - omega_hat)``, where ``T_nom = R_w*mu_nom(lambda)*F_N`` is the nominal tyre
+  torque and ``tau_hat`` the estimated residual.  ``omega_dot = (T_nom + tau_hat - K_B*P_B)/I_w``
+  reacts at once to a measured pressure change and is far less noisy than differencing quantised
+  tone-ring speeds.
+* Slip (eq. 18) and slip rate ``((1 - lambda)*a_x - R_w*omega_dot)/V_ref``.
+
+In ideal sensing (the paper's assumption) the harness's true vehicle speed and slip rate are used.
+"""
+
+from __future__ import annotations
+
+from controller.core.params import ControllerParams
+from controller.core.types import Inputs, Outputs, State
+
+
+def reference_speed(p: ControllerParams, s: State, inp: Inputs) -> float:
+    """Update and return the vehicle reference speed V_ref in m/s."""
+    r = p.plant.wheel_radius_m
+    fastest = 0.0
+    for i in range(4):
+        if inp.wheel_speed_valid[i] and inp.wheel_speed_radps[i] > fastest:
+            fastest = inp.wheel_speed_radps[i]
+    fastest = fastest * r
+    if p.ideal_sensing and inp.truth_valid:
+        v = inp.true_speed_mps
+    elif not s.braking or not s.initialised:
+        v = fastest
+    else:
+        v = s.speed_ref_mps
+        if inp.accel_valid:
+            v = v + p.period_s * inp.accel_mps2
+        if v < fastest:
+            v = fastest
+        if v < 0.0:
+            v = 0.0
+    s.speed_ref_mps = v
+    return v
+
+
+def observe_wheel(p: ControllerParams, s: State, inp: Inputs, i: int, model_torque_nm: float) -> float:
+    """One observer step for wheel ``i``; returns the wheel acceleration estimate in rad/s^2.
+
+    ``model_torque_nm`` is the nominal tyre torque R_w*mu_nom(lambda)*F_N; the observer only has
+    to estimate the residual, so it follows the fast torque build-up at brake onset without lag.
+    """
+    n = p.plant
+    inertia = n.wheel_inertia_kgm2
+    wn = p.observer_bandwidth_radps
+    l1 = 2.0 * p.observer_damping * wn
+    l2 = wn * wn
+    brake = n.brake_gain_nm_per_pa * inp.brake_pressure_pa[i]
+    if not s.initialised:
+        s.omega_hat_radps[i] = inp.wheel_speed_radps[i]
+        s.torque_hat_nm[i] = 0.0
+    err = inp.wheel_speed_radps[i] - s.omega_hat_radps[i]
+    accel = (model_torque_nm + s.torque_hat_nm[i] - brake) / inertia
+    s.omega_hat_radps[i] = s.omega_hat_radps[i] + p.period_s * (accel + l1 * err)
+    s.torque_hat_nm[i] = s.torque_hat_nm[i] + p.period_s * l2 * inertia * err
+    return (model_torque_nm + s.torque_hat_nm[i] - brake) / inertia
+
+
+def slip_and_rate(
+    p: ControllerParams, s: State, inp: Inputs, out: Outputs, speed_mps: float, ax_mps2: float
+) -> None:
+    """Fill ``out.slip`` and ``out.slip_rate_per_s`` for all wheels."""
+    r = p.plant.wheel_radius_m
+    v = speed_mps if speed_mps > p.min_model_speed_mps else p.min_model_speed_mps
+    n = p.plant
+    k = n.mass_kg / (2.0 * (n.l_front_m + n.l_rear_m))
+    fn_front = k * (n.g_mps2 * n.l_rear_m - ax_mps2 * n.h_cg_m)
+    fn_rear = k * (n.g_mps2 * n.l_front_m + ax_mps2 * n.h_cg_m)
+    for i in range(4):
+        lam = (speed_mps - r * inp.wheel_speed_radps[i]) / v
+        if speed_mps <= 0.0:
+            lam = 0.0
+        fn = fn_front if i < 2 else fn_rear
+        wdot = observe_wheel(p, s, inp, i, r * p.road.mu(lam) * fn)
+        out.slip[i] = lam
+        if p.ideal_sensing and inp.truth_valid:
+            out.slip_rate_per_s[i] = inp.true_slip_rate_per_s[i]
+        else:
+            out.slip_rate_per_s[i] = ((1.0 - lam) * ax_mps2 - r * wdot) / v

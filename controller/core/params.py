@@ -1,0 +1,123 @@
+"""Controller calibration: SMC gains, limits, activation thresholds and the nominal model.
+
+These are the ECU's own calibration data, as flashed on a real ECU: the nominal ("hat") values
+of the plant that the sliding-mode law uses for its model terms f and g (paper eqs. 25, 30-32).
+They are deliberately *not* imported from ``plant_sim`` (the ECU never sees the simulator); a
+test checks that they equal the simulator's nominal parameters.
+
+Everything is SI with unit suffixes.  ``ControllerParams`` is frozen: the runtime builds it once
+at start-up and the core only reads it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from enum import IntEnum
+
+
+class Road(IntEnum):
+    """Road surfaces the ECU has a calibration for (value table of the harness ``SIM_Control``)."""
+
+    DRY_ASPHALT = 0
+    WET_ASPHALT = 1
+    WET_JENNITE = 2
+    CUSTOM = 3
+
+
+@dataclass(frozen=True, slots=True)
+class RoadCalibration:
+    """Target slip (the paper's lambda_d, eq. 23) and the nominal mu curve (Burckhardt c1..c3).
+
+    The curve is only used for its slope mu'(lambda) in the nominal term f (eq. 25).
+    """
+
+    target_slip: float
+    c1: float
+    c2: float
+    c3: float
+
+    def mu(self, slip: float) -> float:
+        if slip >= 0.0:
+            return self.c1 * (1.0 - math.exp(-self.c2 * slip)) - self.c3 * slip
+        return -(self.c1 * (1.0 - math.exp(self.c2 * slip)) + self.c3 * slip)
+
+    def dmu_dslip(self, slip: float) -> float:
+        a = slip if slip >= 0.0 else -slip
+        return self.c1 * self.c2 * math.exp(-self.c2 * a) - self.c3
+
+
+# Burckhardt curves through (slip_peak, mu_peak, mu_lock) of plant_sim/surfaces/*.toml.
+ROAD_CALIBRATIONS: dict[Road, RoadCalibration] = {
+    Road.DRY_ASPHALT: RoadCalibration(0.20, 1.0558145270059218, 22.672353096082347, 0.2569145268555696),
+    Road.WET_ASPHALT: RoadCalibration(0.10, 0.8294373805896592, 55.37903703910473, 0.18073738058965927),
+    Road.WET_JENNITE: RoadCalibration(0.05, 0.36346502427416394, 117.67957551719195, 0.1190650242741639),
+}
+
+
+@dataclass(frozen=True, slots=True)
+class NominalPlant:
+    """Nominal vehicle, brake and valve values (docs/model.md, Table 1 substitute)."""
+
+    mass_kg: float = 1500.0
+    l_front_m: float = 1.2
+    l_rear_m: float = 1.4
+    h_cg_m: float = 0.55
+    wheel_radius_m: float = 0.30
+    wheel_inertia_kgm2: float = 0.8
+    g_mps2: float = 9.81
+    brake_gain_nm_per_pa: float = 1.1907e-4  # K_B = r_r*A_wc*eta_m*B_F
+    valve_gain_pa_per_v: float = 22500.0  # K_v = (A1/A2)*(C2/C1)*(l2/l1)*a-hat
+    valve_offset_pa: float = 0.0  # (A1/A2)*(C2/C1)*(l2/l1)*b-hat
+    eta_b: float = 0.5  # master-cylinder share of the modulator output
+    valve_tau_s: float = 0.022  # tau of the reduced model, eq. 12
+    gain_uncertainty: float = 0.2  # phi1/a-hat: |Delta g| bound used by the robustness check (eq. 33)
+    offset_uncertainty_pa: float = 4.5e5  # (A1/A2)*(C2/C1)*(l2/l1)*phi2
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerParams:
+    """Everything the core ``step`` reads.  Default sample time 1 ms (1 kHz)."""
+
+    period_s: float = 1.0e-3
+    # --- sliding-mode law (paper Sec. 4)
+    c_lambda_per_s: float = 8.0e3  # C_lambda, slope of the sliding surface s = C*e1 + e2 (eq. 26)
+    k_lambda_per_s2: float = 2.0e4  # K_lambda, reaching gain (eqs. 28, 32)
+    boundary_layer_per_s: float = 100.0  # Phi of sat(s/Phi) (eq. 32); TK/Phi = 0.2 per step
+    boundary_layer_knee_mps: float = 14.0  # below this speed Phi grows as knee/V (0 = constant Phi)
+    discrete_reaching: bool = True  # Euler-consistent reaching law (docs/controller.md)
+    voltage_min_v: float = -350.0
+    voltage_max_v: float = 350.0
+    slew_rate_vps: float = 2.0e5  # command slew limit, = amplifier capability
+    # --- target and nominal model
+    road: RoadCalibration = field(default_factory=lambda: ROAD_CALIBRATIONS[Road.DRY_ASPHALT])
+    plant: NominalPlant = field(default_factory=NominalPlant)
+    # --- activation (docs/controller.md "Activation")
+    brake_on_pressure_pa: float = 5.0e5  # master-cylinder pressure that counts as braking
+    abs_on_speed_mps: float = 3.0  # ABS engages only above this speed
+    abs_off_speed_mps: float = 1.0  # ... and hands back to conventional braking below this
+    min_model_speed_mps: float = 0.5  # floor of V in 1/V terms (slip is undefined at standstill)
+    # --- sensing
+    ideal_sensing: bool = False  # True: use the harness's true speed and slip rate (paper's case)
+    observer_bandwidth_radps: float = 45.0  # wheel-acceleration observer natural frequency
+    observer_damping: float = 0.9
+
+    def for_road(self, road: Road | RoadCalibration) -> ControllerParams:
+        """Copy with another road calibration (``Road`` member or a custom calibration)."""
+        cal = ROAD_CALIBRATIONS[road] if isinstance(road, Road) else road
+        return replace(self, road=cal)
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` on a calibration the core cannot run with."""
+        if not 1.0e-5 <= self.period_s <= 0.02:
+            raise ValueError(f"period_s must be within 10 us .. 20 ms, got {self.period_s}")
+        if self.voltage_min_v >= self.voltage_max_v:
+            raise ValueError("voltage_min_v must be below voltage_max_v")
+        if self.boundary_layer_per_s <= 0.0:
+            raise ValueError("boundary layer must be positive")
+        if not 0.0 < self.road.target_slip < 1.0:
+            raise ValueError("target slip must be within (0, 1)")
+        if self.abs_off_speed_mps >= self.abs_on_speed_mps:
+            raise ValueError("abs_off_speed_mps must be below abs_on_speed_mps (hysteresis)")
+        if self.min_model_speed_mps <= 0.0:
+            raise ValueError("min_model_speed_mps must be positive")

@@ -1,0 +1,280 @@
+"""Tyre-road friction: longitudinal mu-slip curves (paper eq. 15 and Fig. 5).
+
+The paper takes its curves from a lookup table of measured data (its ref. [19]) that is not
+reproduced in the text.  We ship analytic curves fitted to the paper's own stopping distances
+(docs/model.md, section "Road surfaces"), and let users add their own surfaces as TOML files,
+either analytic (Burckhardt or Magic Formula) or as a lookup table, without touching code.
+
+Slip convention (paper eq. 18): ``slip = (V_x - R_w*omega) / V_x`` in [0, 1] while braking;
+0 = free rolling, 1 = locked wheel.  The curves carry no speed dependence because the paper's
+distances show none (notes-physics.md 4.2).
+
+Every curve exposes ``mu(slip)`` and ``dmu_dslip(slip)`` (the latter is needed by the wheel
+integrator's Jacobian and by the controller's nominal model term f, eq. 25).  They are plain
+Python float functions: no numpy on scalars, so the offline loop stays fast.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Protocol
+
+
+class SurfaceError(ValueError):
+    """A surface definition is missing, unreadable or physically inconsistent."""
+
+
+class MuCurve(Protocol):
+    """A longitudinal friction curve mu(slip), slip in [0, 1]."""
+
+    def mu(self, slip: float) -> float: ...
+
+    def dmu_dslip(self, slip: float) -> float: ...
+
+
+@dataclass(frozen=True, slots=True)
+class Burckhardt:
+    """Burckhardt curve ``mu = c1*(1 - exp(-c2*slip)) - c3*slip`` (Burckhardt 1993).
+
+    Odd-extended to negative slip (driving), which only matters for the integrator when a
+    wheel briefly spins faster than the vehicle.
+    """
+
+    c1: float
+    c2: float
+    c3: float
+
+    def mu(self, slip: float) -> float:
+        if slip >= 0.0:
+            return self.c1 * (1.0 - math.exp(-self.c2 * slip)) - self.c3 * slip
+        return -(self.c1 * (1.0 - math.exp(self.c2 * slip)) + self.c3 * slip)
+
+    def dmu_dslip(self, slip: float) -> float:
+        a = slip if slip >= 0.0 else -slip
+        return self.c1 * self.c2 * math.exp(-self.c2 * a) - self.c3
+
+    @property
+    def slip_peak(self) -> float:
+        """Slip of maximum friction, ``ln(c1*c2/c3)/c2``."""
+        return math.log(self.c1 * self.c2 / self.c3) / self.c2
+
+    @classmethod
+    def through(cls, slip_peak: float, mu_peak: float, mu_lock: float) -> Burckhardt:
+        """The unique Burckhardt curve with its peak ``mu_peak`` at ``slip_peak`` and ``mu(1) = mu_lock``.
+
+        Solved by bisection on c2 (notes-physics.md 4.5), so no scipy is needed at run time.
+        """
+        if not 0.0 < slip_peak < 1.0:
+            raise SurfaceError(f"slip_peak must be in (0, 1), got {slip_peak}")
+        if not 0.0 < mu_lock < mu_peak:
+            raise SurfaceError(f"need 0 < mu_lock < mu_peak, got mu_lock={mu_lock}, mu_peak={mu_peak}")
+
+        def coeffs(c2: float) -> tuple[float, float, float]:
+            e = math.exp(-c2 * slip_peak)
+            c1 = mu_peak / (1.0 - e * (1.0 + c2 * slip_peak))
+            return c1, c2, c1 * c2 * e
+
+        def lock_error(c2: float) -> float:
+            c1, _, c3 = coeffs(c2)
+            return c1 * (1.0 - math.exp(-c2)) - c3 - mu_lock
+
+        # mu(1) falls monotonically from ~mu_peak (c2 -> large) ... search a bracket on c2*slip_peak.
+        lo, hi = 1.0001 / slip_peak, 60.0 / slip_peak
+        f_lo, f_hi = lock_error(lo), lock_error(hi)
+        if f_lo * f_hi > 0.0:
+            raise SurfaceError(
+                f"no Burckhardt curve peaks at slip {slip_peak} with mu {mu_peak} and locks at {mu_lock}"
+            )
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            f_mid = lock_error(mid)
+            if f_mid * f_lo > 0.0:
+                lo, f_lo = mid, f_mid
+            else:
+                hi = mid
+        return cls(*coeffs(0.5 * (lo + hi)))
+
+
+@dataclass(frozen=True, slots=True)
+class MagicFormula:
+    """Pacejka Magic Formula ``mu = D*sin(C*atan(B*s - E*(B*s - atan(B*s))))``."""
+
+    B: float
+    C: float
+    D: float
+    E: float = 0.0
+
+    def mu(self, slip: float) -> float:
+        bs = self.B * slip
+        return self.D * math.sin(self.C * math.atan(bs - self.E * (bs - math.atan(bs))))
+
+    def dmu_dslip(self, slip: float) -> float:
+        bs = self.B * slip
+        inner = bs - self.E * (bs - math.atan(bs))
+        d_inner = self.B * (1.0 - self.E + self.E / (1.0 + bs * bs))
+        return self.D * math.cos(self.C * math.atan(inner)) * self.C * d_inner / (1.0 + inner * inner)
+
+
+@dataclass(frozen=True, slots=True)
+class LookupTable:
+    """Piecewise-linear mu(slip) through measured points (the paper's Fig. 7 "lookup table")."""
+
+    slip: tuple[float, ...]
+    mu_values: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.slip) != len(self.mu_values) or len(self.slip) < 2:
+            raise SurfaceError("a lookup table needs >= 2 points and equally long slip and mu lists")
+        if any(b <= a for a, b in zip(self.slip, self.slip[1:], strict=False)):
+            raise SurfaceError("lookup-table slip values must be strictly increasing")
+        if self.slip[0] > 0.0 or self.slip[-1] < 1.0:
+            raise SurfaceError("lookup-table slip values must cover [0, 1]")
+
+    def _segment(self, slip: float) -> int:
+        xs = self.slip
+        lo, hi = 0, len(xs) - 2
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if xs[mid] <= slip:
+                lo = mid
+            else:
+                hi = mid - 1
+        return lo
+
+    def mu(self, slip: float) -> float:
+        sign = 1.0
+        if slip < 0.0:
+            sign, slip = -1.0, -slip
+        slip = min(slip, self.slip[-1])
+        i = self._segment(slip)
+        x0, x1 = self.slip[i], self.slip[i + 1]
+        y0, y1 = self.mu_values[i], self.mu_values[i + 1]
+        return sign * (y0 + (y1 - y0) * (slip - x0) / (x1 - x0))
+
+    def dmu_dslip(self, slip: float) -> float:
+        slip = min(abs(slip), self.slip[-1])
+        i = self._segment(slip)
+        return (self.mu_values[i + 1] - self.mu_values[i]) / (self.slip[i + 1] - self.slip[i])
+
+
+@dataclass(frozen=True, slots=True)
+class Surface:
+    """A named road surface: its mu-slip curve and the slip at which friction peaks.
+
+    ``slip_peak`` is what the paper uses as the desired slip lambda_d (0.2 / 0.1 / 0.05).
+    """
+
+    name: str
+    curve: MuCurve
+    slip_peak: float
+    description: str = ""
+    source: str = ""
+    extra: dict[str, object] = field(default_factory=dict, compare=False)
+
+    @property
+    def mu_peak(self) -> float:
+        return self.curve.mu(self.slip_peak)
+
+    @property
+    def mu_lock(self) -> float:
+        return self.curve.mu(1.0)
+
+
+def _peak_of(curve: MuCurve) -> float:
+    """Numerical argmax of mu on [0, 1] (grid then golden-section refinement)."""
+    n = 2000
+    best_i = max(range(n + 1), key=lambda i: curve.mu(i / n))
+    a, b = max(0.0, (best_i - 1) / n), min(1.0, (best_i + 1) / n)
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(80):
+        c, d = b - g * (b - a), a + g * (b - a)
+        if curve.mu(c) > curve.mu(d):
+            b = d
+        else:
+            a = c
+    return 0.5 * (a + b)
+
+
+def surface_from_dict(data: dict[str, object], origin: str = "<dict>") -> Surface:
+    """Build a :class:`Surface` from a parsed TOML table (see ``plant_sim/surfaces/*.toml``)."""
+    try:
+        name = str(data["name"])
+        model = str(data.get("model", "burckhardt"))
+    except KeyError as exc:
+        raise SurfaceError(f"{origin}: missing key {exc}") from None
+
+    def num(key: str) -> float:
+        if key not in data:
+            raise SurfaceError(f"{origin}: model '{model}' needs key '{key}'")
+        value = data[key]
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise SurfaceError(f"{origin}: '{key}' must be a number, got {value!r}")
+        return float(value)
+
+    curve: MuCurve
+    if model == "burckhardt":
+        if all(k in data for k in ("c1", "c2", "c3")):
+            curve = Burckhardt(num("c1"), num("c2"), num("c3"))
+        else:
+            curve = Burckhardt.through(num("slip_peak"), num("mu_peak"), num("mu_lock"))
+    elif model == "magic_formula":
+        curve = MagicFormula(num("B"), num("C"), num("D"), float(data.get("E", 0.0)))  # type: ignore[arg-type]
+    elif model == "table":
+        slip, mu = data.get("slip"), data.get("mu")
+        if not isinstance(slip, list) or not isinstance(mu, list):
+            raise SurfaceError(f"{origin}: a table surface needs lists 'slip' and 'mu'")
+        curve = LookupTable(tuple(float(s) for s in slip), tuple(float(m) for m in mu))
+    else:
+        raise SurfaceError(f"{origin}: unknown model '{model}' (burckhardt, magic_formula, table)")
+
+    slip_peak = float(data["slip_peak"]) if "slip_peak" in data else _peak_of(curve)  # type: ignore[arg-type]
+    if curve.mu(1.0) <= 0.0 or curve.mu(slip_peak) <= 0.0:
+        raise SurfaceError(f"{origin}: friction must be positive on (0, 1]")
+    return Surface(
+        name=name,
+        curve=curve,
+        slip_peak=slip_peak,
+        description=str(data.get("description", "")),
+        source=str(data.get("source", "")),
+        extra={k: v for k, v in data.items() if k.startswith("x_")},
+    )
+
+
+def load_surface_file(path: str | Path) -> Surface:
+    """Load one surface from a TOML file; raises :class:`SurfaceError` with a readable message."""
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise SurfaceError(f"surface file not found: {p}") from None
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise SurfaceError(f"cannot read surface file {p}: {exc}") from None
+    return surface_from_dict(data, origin=str(p))
+
+
+def builtin_surfaces() -> dict[str, Surface]:
+    """The surfaces shipped with the package (dry_asphalt, wet_asphalt, wet_jennite)."""
+    out: dict[str, Surface] = {}
+    folder = resources.files("plant_sim") / "surfaces"
+    for entry in sorted(folder.iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text(encoding="utf-8"))
+            surface = surface_from_dict(data, origin=f"plant_sim/surfaces/{entry.name}")
+            out[surface.name] = surface
+    return out
+
+
+def get_surface(name_or_path: str) -> Surface:
+    """A built-in surface by name, or a user surface from a ``.toml`` path."""
+    if name_or_path.endswith(".toml"):
+        return load_surface_file(name_or_path)
+    surfaces = builtin_surfaces()
+    if name_or_path not in surfaces:
+        known = ", ".join(sorted(surfaces))
+        raise SurfaceError(f"unknown road '{name_or_path}' (built-in: {known}; or give a .toml file)")
+    return surfaces[name_or_path]

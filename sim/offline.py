@@ -1,0 +1,212 @@
+"""Offline closed loop: the plant and the controller core in one process, no CAN.
+
+Each control period k (T = ``ControllerParams.period_s``):
+
+1. the plant's sensors are sampled at t_k (:meth:`plant_sim.plant.Plant.sample`);
+2. the samples are copied into the core's :class:`~controller.core.types.Inputs` (the same
+   mapping the ECU's I/O shell does after decoding CAN frames; ground truth only in ideal sensing);
+3. :func:`controller.core.step.step` computes the commands;
+4. the plant integrates [t_k, t_k+1) with the commands held.
+
+This module is the composition root for in-process runs: it is the only place besides the CAN
+harness that imports both ``controller`` and ``plant_sim`` (the ECU never imports the plant).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controller.core.params import ControllerParams, RoadCalibration
+from controller.core.step import step as controller_step
+from controller.core.types import Inputs, Outputs, State
+from plant_sim.params import PlantParams
+from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
+from plant_sim.tyre import Burckhardt, Surface
+
+MAX_SIM_TIME_S = 60.0
+SLIP_RMS_START_S = 0.3  # after brake onset: excludes the reaching phase
+SLIP_RMS_MIN_SPEED_MPS = 2.0  # below this the ABS is about to hand back to conventional braking
+
+SERIES = (
+    "time_s",
+    "speed_mps",
+    "distance_m",
+    "ax_mps2",
+    "wheel_speed_radps",
+    "slip",
+    "slip_rate_per_s",
+    "pressure_pa",
+    "voltage_cmd_v",
+    "stack_voltage_v",
+    "slip_est",
+    "speed_est_mps",
+    "modulate",
+    "master_pressure_pa",
+)
+
+
+@dataclass(frozen=True, slots=True)
+class RunConfig:
+    """One closed-loop run."""
+
+    surface: Surface
+    initial_speed_mps: float
+    controller: bool = True
+    sensing: str = "ideal"  # "ideal" | "realistic"
+    seed: int = 0
+    plant: PlantParams = field(default_factory=PlantParams)
+    ecu: ControllerParams | None = None  # default: calibrated for ``surface``
+    maneuver: BrakeManeuver = field(default_factory=BrakeManeuver)
+    record: bool = True
+
+    def controller_params(self) -> ControllerParams:
+        base = self.ecu or ControllerParams()
+        cal = road_calibration(self.surface)
+        base = base.for_road(cal) if self.ecu is None else base
+        from dataclasses import replace
+
+        return replace(base, ideal_sensing=(self.sensing == "ideal"))
+
+
+def road_calibration(surface: Surface) -> RoadCalibration:
+    """The ECU calibration for a surface: target slip at the curve's peak and its Burckhardt slope.
+
+    Non-Burckhardt user curves get a Burckhardt curve through the same peak and locked friction
+    (the controller only needs an approximate slope for its nominal model).
+    """
+    curve = surface.curve
+    if not isinstance(curve, Burckhardt):
+        curve = Burckhardt.through(surface.slip_peak, surface.mu_peak, surface.mu_lock)
+    return RoadCalibration(surface.slip_peak, curve.c1, curve.c2, curve.c3)
+
+
+@dataclass(slots=True)
+class RunResult:
+    """Figures of one run plus its time series (``series[name]`` -> numpy array)."""
+
+    config: RunConfig
+    stop_distance_m: float
+    stop_time_s: float
+    stopped: bool
+    slip_rms: list[float]
+    peak_voltage_v: float
+    peak_pressure_pa: list[float]
+    series: dict[str, np.ndarray]
+
+    def summary(self) -> dict[str, object]:
+        return {
+            "road": self.config.surface.name,
+            "v0_mps": self.config.initial_speed_mps,
+            "controller": self.config.controller,
+            "sensing": self.config.sensing,
+            "seed": self.config.seed,
+            "stop_distance_m": self.stop_distance_m,
+            "stop_time_s": self.stop_time_s,
+            "stopped": self.stopped,
+            "slip_rms": self.slip_rms,
+            "peak_voltage_v": self.peak_voltage_v,
+            "peak_pressure_bar": [p / 1e5 for p in self.peak_pressure_pa],
+        }
+
+
+def fill_inputs(sample: PlantSample, inp: Inputs, truth: bool) -> None:
+    """Map plant sensor samples onto the core's inputs (what the ECU shell does after decoding)."""
+    for i in range(4):
+        inp.wheel_speed_radps[i] = sample.wheel_speed_radps[i]
+        inp.wheel_speed_valid[i] = 1
+        inp.brake_pressure_pa[i] = sample.brake_pressure_pa[i]
+        inp.pressure_valid[i] = 1
+        inp.stack_voltage_v[i] = sample.stack_voltage_v[i]
+        inp.true_slip_rate_per_s[i] = sample.slip_rate_per_s[i]
+    inp.accel_mps2 = sample.accel_mps2
+    inp.accel_valid = 1
+    inp.master_pressure_pa = sample.master_pressure_pa
+    inp.master_valid = 1
+    inp.pedal_pressed = 1 if sample.pedal_pressed else 0
+    inp.true_speed_mps = sample.speed_mps
+    inp.truth_valid = 1 if truth else 0
+
+
+def run(cfg: RunConfig) -> RunResult:
+    """Simulate one stop; see the module docstring for the loop."""
+    ecu = cfg.controller_params()
+    ecu.validate()
+    if cfg.sensing not in ("ideal", "realistic"):
+        raise ValueError(f"sensing must be 'ideal' or 'realistic', got '{cfg.sensing}'")
+    plant = Plant(
+        cfg.plant,
+        cfg.surface,
+        cfg.initial_speed_mps,
+        cfg.maneuver,
+        period_s=ecu.period_s,
+        seed=cfg.seed,
+        ideal_sensors=(cfg.sensing == "ideal"),
+    )
+    inp, out, st = Inputs(), Outputs(), State()
+    cmd = PlantCommand()
+    sample = PlantSample()
+    rec: dict[str, list] = {k: [] for k in SERIES}
+    n_max = int(MAX_SIM_TIME_S / ecu.period_s)
+    truth = cfg.sensing == "ideal"
+    for _ in range(n_max):
+        plant.sample(sample)
+        if cfg.controller:
+            fill_inputs(sample, inp, truth)
+            controller_step(ecu, st, inp, out)
+            for i in range(4):
+                cmd.voltage_v[i] = out.voltage_v[i]
+                cmd.modulate[i] = out.modulate[i] != 0
+        if cfg.record:
+            _record(rec, sample, cmd, out, cfg.controller)
+        if plant.stopped:
+            break
+        plant.step(cmd)
+    return _result(cfg, plant, rec)
+
+
+def _record(rec: dict[str, list], s: PlantSample, cmd: PlantCommand, out: Outputs, ctl: bool) -> None:
+    rec["time_s"].append(s.time_s)
+    rec["speed_mps"].append(s.speed_mps)
+    rec["distance_m"].append(s.distance_m)
+    rec["ax_mps2"].append(s.true_ax_mps2)
+    rec["wheel_speed_radps"].append(list(s.true_wheel_speed_radps))
+    rec["slip"].append(list(s.slip))
+    rec["slip_rate_per_s"].append(list(s.slip_rate_per_s))
+    rec["pressure_pa"].append(list(s.true_pressure_pa))
+    rec["voltage_cmd_v"].append(list(cmd.voltage_v))
+    rec["stack_voltage_v"].append(list(s.stack_voltage_v))
+    rec["slip_est"].append(list(out.slip) if ctl else [math.nan] * 4)
+    rec["speed_est_mps"].append(out.speed_estimate_mps if ctl else math.nan)
+    rec["modulate"].append([1 if m else 0 for m in cmd.modulate])
+    rec["master_pressure_pa"].append(s.master_pressure_pa)
+
+
+def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:
+    series = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
+    target = cfg.surface.slip_peak
+    slip_rms = [math.nan] * 4
+    if cfg.record and len(series["time_s"]):
+        t, v = series["time_s"], series["speed_mps"]
+        window = (t >= cfg.maneuver.onset_s + SLIP_RMS_START_S) & (v >= SLIP_RMS_MIN_SPEED_MPS)
+        if window.any():
+            err = series["slip"][window] - target
+            slip_rms = [float(np.sqrt(np.mean(err[:, i] ** 2))) for i in range(4)]
+    peak_v = float(np.max(np.abs(series["voltage_cmd_v"]))) if cfg.record and len(series["time_s"]) else 0.0
+    peak_p = (
+        [float(x) for x in np.max(series["pressure_pa"], axis=0)]
+        if cfg.record and len(series["time_s"])
+        else [math.nan] * 4
+    )
+    return RunResult(
+        config=cfg,
+        stop_distance_m=plant.stop_distance_m if plant.stopped else plant.distance_m,
+        stop_time_s=(plant.stop_time_s - cfg.maneuver.onset_s) if plant.stopped else plant.time_s,
+        stopped=plant.stopped,
+        slip_rms=slip_rms,
+        peak_voltage_v=peak_v,
+        peak_pressure_pa=peak_p,
+        series=series,
+    )
