@@ -125,3 +125,24 @@ def test_required_resolutions() -> None:
     modes = {k: str(v) for k, v in sig("EcuMode").choices.items()}
     assert modes == {0: "INIT", 1: "ACTIVE", 2: "DEGRADED", 3: "PASSIVE", 4: "FAILSAFE"}
     assert str(sig("VlvMode_FL").choices[0]) == "PASS_THROUGH" and sig("VlvMode_FL").raw_initial == 0
+
+
+def test_bus_load_budget() -> None:
+    from bench.busload import DEFAULT_BITRATE, frame_bits_worst_case, main, schedule
+
+    assert frame_bits_worst_case(8) == 135 and frame_bits_worst_case(0) == 55
+    default = schedule(DB, DEFAULT_BITRATE, include_sim=False)
+    assert DEFAULT_BITRATE == 1_000_000
+    assert default["load_percent"] <= 50.0
+    assert "SIM_TruthSpeed" not in {r["name"] for r in default["messages"]}
+    with_sim = schedule(DB, DEFAULT_BITRATE, include_sim=True)
+    assert with_sim["load_percent"] > default["load_percent"]
+    assert schedule(DB, 500_000, include_sim=False)["load_percent"] > 50.0  # why 1 Mbit/s
+    assert main([]) == 0
+
+
+def test_docs_can_md_is_current() -> None:
+    from dbc.gen_docs import DOC_PATH, render
+
+    text = DOC_PATH.read_text(encoding="utf-8")
+    assert render(text) == text, "docs/can.md is stale: run python -m dbc.gen_docs"
