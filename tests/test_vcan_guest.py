@@ -93,25 +93,20 @@ class Session:
 def session(mode: str, tmp_path_factory: pytest.TempPathFactory) -> Session:
     """Boot once: self-test on vcan0, markers on stdout/stderr, then exit with SESSION_RC."""
     out = tmp_path_factory.mktemp("vcan-session")
+    work = tmp_path_factory.mktemp("vcan-cwd")  # a cwd under /tmp: must be visible inside the guest
+    (work / "marker.txt").write_text("cwd-visible\n")
     script = (
-        'echo OUT-MARK; echo ERR-MARK >&2; "$1" -m tools.vcan_guest.selftest "$2"; '
+        'cat marker.txt; echo OUT-MARK; echo ERR-MARK >&2; "$1" -m tools.vcan_guest.selftest "$2"; '
         f'echo "selftest-rc=$?"; exit {SESSION_RC}'
     )
+    pythonpath = os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")]))
     t0 = time.monotonic()
-    proc = _harness(
-        "run",
-        "--out",
-        str(out),
-        "--timeout",
-        "240",
-        "--",
-        "sh",
-        "-c",
-        script,
-        "vcan-session",
-        sys.executable,
-        str(out),
-    )
+    proc = subprocess.run(
+        [*HARNESS, "run", "--out", str(out), "--timeout", "240", "--",
+         "sh", "-c", script, "vcan-session", sys.executable, str(out)],
+        cwd=work, env=dict(os.environ, PYTHONPATH=pythonpath),
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
     return Session(out=out, proc=proc, wall_s=time.monotonic() - t0)
 
 
@@ -148,6 +143,7 @@ def test_can_logger_agrees_with_candump(session: Session) -> None:
 
 def test_streams_are_separate_and_clean(session: Session) -> None:
     out, err = session.proc.stdout.splitlines(), session.proc.stderr.splitlines()
+    assert out[0] == "cwd-visible", "the caller's working directory (under /tmp) is not the guest's cwd"
     assert "OUT-MARK" in out and "OUT-MARK" not in err
     assert "ERR-MARK" in err and "ERR-MARK" not in out
     kernel = re.compile(r"^\[\s*\d+\.\d+\]")

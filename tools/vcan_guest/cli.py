@@ -36,9 +36,9 @@ unpacked into the cache, never installed. Cache: $XDG_CACHE_HOME/piezo-abs/vcan-
 RUN_EPILOG = """\
 inside the guest:
   the host root is read-only; writable are --out DIR (same absolute path, lands on the host),
-  tmpfs on /run /tmp /var/tmp /dev/shm (empty, not the host's) and any --tmpfs PATH. So the working
-  directory must not be under /tmp unless it is inside DIR. PYTHONUNBUFFERED=1 is set unless given.
-  VCAN_GUEST_MODE is "vm" in the guest and "host" when run directly.
+  /tmp and /var/tmp (overlays: the host's files are visible, writes stay in guest RAM), empty tmpfs
+  on /run and /dev/shm, and any --tmpfs PATH. The command runs in the caller's working directory.
+  PYTHONUNBUFFERED=1 is set unless given. VCAN_GUEST_MODE is "vm" in the guest, "host" without VM.
   The kernel console goes to DIR/vcan-guest-console.log; DIR/vcan-guest.json has the timings.
 
 exit status:

@@ -58,6 +58,7 @@ GUEST_MODULES: tuple[str, ...] = (
     "9pnet_virtio",
     "9p",
     "virtio_console",
+    "overlay",
     "can-dev",
     "can",
     "can-raw",

@@ -43,8 +43,14 @@ SAFE_ENV = (
     "PYTHONUNBUFFERED", "PYTHONIOENCODING", "PYTHONUTF8", "CI",
 )  # fmt: skip
 
-#: Default scratch tmpfs mounts inside the guest (path, mode). /run is required by the init scripts.
-DEFAULT_TMPFS: tuple[tuple[str, str], ...] = (("/run", "0755"), ("/tmp", "1777"), ("/var/tmp", "1777"))
+#: Default scratch mounts inside the guest: (kind, path, mode). /run (required by the init scripts) is an
+#: empty tmpfs; /tmp and /var/tmp are overlays (host files stay visible, e.g. a checkout in /tmp;
+#: writes go to guest RAM).
+DEFAULT_MOUNTS: tuple[tuple[str, str, str], ...] = (
+    ("tmpfs", "/run", "0755"),
+    ("overlay", "/tmp", "1777"),
+    ("overlay", "/var/tmp", "1777"),
+)
 
 _PORTS = ("ctl", "out", "err")
 _GRACE_AFTER_EXIT_S = 15.0
@@ -164,16 +170,16 @@ def write_job(
     cwd: Path,
     out_dir: Path,
     env: Mapping[str, str],
-    tmpfs: Sequence[tuple[str, str]],
+    mounts: Sequence[tuple[str, str, str]],
     ifaces: Sequence[tuple[str, int]],
 ) -> None:
     """Write the per-run files of the read-only ``job`` share (see ``scripts.py``)."""
     if cmd and "=" in cmd[0]:
         raise ValueError(f"the command name must not contain '=': {cmd[0]!r}")
     lines = []
-    for path, mode in tmpfs:
-        _check_path(path, "a tmpfs path")
-        lines.append(f"tmpfs {mode} {path}")
+    for kind, path, mode in mounts:
+        _check_path(path, "a scratch mount path")
+        lines.append(f"{kind} {mode} {path}")
     _check_path(str(out_dir), "--out")
     lines.append(f"9p out {out_dir}")
     (job_dir / "mounts").write_text("\n".join(lines) + "\n")
@@ -237,7 +243,7 @@ def run_vm(
     t0 = time.monotonic()
     report = RunReport(mode="vm", command=list(cmd), returncode=EXIT_GUEST_FAILED)
     report.kernel_version = image.kernel_version
-    mounts = list(DEFAULT_TMPFS) + [(str(Path(p).resolve()), "1777") for p in tmpfs]
+    mounts = [*DEFAULT_MOUNTS, *(("tmpfs", str(Path(p).resolve()), "1777") for p in tmpfs)]
     with tempfile.TemporaryDirectory(prefix="vcan-guest-") as tmp:
         tmpd = Path(tmp)
         job_dir = tmpd / "job"
@@ -248,7 +254,7 @@ def run_vm(
             cwd=Path.cwd(),
             out_dir=out_dir,
             env=guest_env(env_extra),
-            tmpfs=mounts,
+            mounts=mounts,
             ifaces=ifaces,
         )
         listeners: dict[str, socket.socket] = {}

@@ -10,7 +10,8 @@ Protocol with the harness (virtio-serial ports, see ``guest.py``):
 
 Per-run input comes from the read-only 9p share ``job`` (written by the harness):
 
-- ``mounts``: lines ``tmpfs <mode> <path>`` or ``9p <tag> <path>``, mounted in this order below the new root.
+- ``mounts``: lines ``tmpfs <mode> <path>``, ``overlay <mode> <path>`` (host dir as lower, tmpfs upper)
+  or ``9p <tag> <path>``, mounted in this order below the new root.
 - ``ifaces``: lines ``<name> <mtu>``: vcan interfaces to create.
 - ``job.sh``: cd + ``/usr/bin/env -i ... CMD ARGS`` (arguments quoted by the harness with ``shlex.quote``).
 """
@@ -51,10 +52,23 @@ done
 O=trans=virtio,version=9p2000.L,msize=262144
 mount -t 9p -o "$O,ro,cache=loose" host /newroot || die "cannot mount the host root over 9p"
 mount -t 9p -o "$O,ro" job /job || die "cannot mount the job share"
+mkdir -p /ovl
+mount -t tmpfs -o mode=0755 tmpfs /ovl || die "cannot mount the overlay tmpfs"
+n=0
 while read -r kind arg path; do
     case "$kind" in
         tmpfs) mkdir -p "/newroot$path" 2>/dev/null
                mount -t tmpfs -o "mode=$arg" tmpfs "/newroot$path" || die "cannot mount tmpfs on $path" ;;
+        overlay)
+            # the host's files stay visible, writes land in guest RAM; a plain tmpfs if overlay fails
+            n=$((n + 1))
+            mkdir -p "/ovl/$n/upper" "/ovl/$n/work"
+            chmod "$arg" "/ovl/$n/upper"
+            mount -t overlay -o "lowerdir=/newroot$path,upperdir=/ovl/$n/upper,workdir=/ovl/$n/work" \
+                overlay "/newroot$path" 2>/dev/null || {
+                echo "vcan-guest-init: overlay on $path failed, using an empty tmpfs" >/dev/console
+                mount -t tmpfs -o "mode=$arg" tmpfs "/newroot$path" || die "cannot mount tmpfs on $path"
+            } ;;
         9p)    mkdir -p "/newroot$path" 2>/dev/null
                mount -t 9p -o "$O,rw" "$arg" "/newroot$path" || die "cannot mount share $arg on $path" ;;
     esac
