@@ -1,0 +1,136 @@
+"""Reproduce the paper's Table 2: 3 roads x 10/20/30 m/s x with/without the controller.
+
+    python -m bench.paper_table2 [--sensing ideal|realistic] [--json PATH] [--plots DIR]
+
+Prints our distances and times next to the paper's (notes-physics.md section 2) with the
+differences, and writes JSON ``{"sensing", "cases": [{"road", "v0_mps", "distance_uncontrolled_m",
+"distance_controlled_m", "time_uncontrolled_s", "time_controlled_s", "slip_rms_controlled",
+"peak_voltage_v", ...}], "per_road": {...}}``.  ``--plots DIR`` also writes the distance bars
+(paper Figs. 9, 11, 13) and the 20 m/s time series (Figs. 8, 10, 12).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bench.paper import DISTANCES, ROADS, SPEEDS_MPS, TIME_REDUCTION_PERCENT
+from plant_sim.tyre import get_surface
+from sim.offline import RunConfig, RunResult, run
+
+
+def run_table(sensing: str = "ideal", seed: int = 0) -> tuple[list[dict[str, object]], dict[str, RunResult]]:
+    """Run the 18 cases; returns the JSON case rows and the controlled 20 m/s runs (for plots)."""
+    cases: list[dict[str, object]] = []
+    keep: dict[str, RunResult] = {}
+    for road in ROADS:
+        surface = get_surface(road)
+        for v0 in SPEEDS_MPS:
+            unc = run(RunConfig(surface, v0, controller=False, sensing=sensing, seed=seed, record=True))
+            ctl = run(RunConfig(surface, v0, controller=True, sensing=sensing, seed=seed, record=True))
+            p_unc, p_ctl, p_red = DISTANCES[(road, v0)]
+            red = 100.0 * (1.0 - ctl.stop_distance_m / unc.stop_distance_m)
+            cases.append(
+                {
+                    "road": road,
+                    "v0_mps": v0,
+                    "distance_uncontrolled_m": unc.stop_distance_m,
+                    "distance_controlled_m": ctl.stop_distance_m,
+                    "time_uncontrolled_s": unc.stop_time_s,
+                    "time_controlled_s": ctl.stop_time_s,
+                    "slip_rms_controlled": ctl.slip_rms,
+                    "peak_voltage_v": ctl.peak_voltage_v,
+                    "peak_pressure_controlled_bar": [p / 1e5 for p in ctl.peak_pressure_pa],
+                    "reduction_percent": red,
+                    "time_reduction_percent": 100.0 * (1.0 - ctl.stop_time_s / unc.stop_time_s),
+                    "paper_distance_uncontrolled_m": p_unc,
+                    "paper_distance_controlled_m": p_ctl,
+                    "paper_reduction_percent": p_red,
+                }
+            )
+            if v0 == 20.0:
+                keep[road] = ctl
+                keep[road + "_unc"] = unc
+    return cases, keep
+
+
+def per_road(cases: list[dict[str, object]]) -> dict[str, dict[str, float]]:
+    out: dict[str, dict[str, float]] = {}
+    for road in ROADS:
+        rows = [c for c in cases if c["road"] == road]
+        tred = sum(float(c["time_reduction_percent"]) for c in rows) / len(rows)  # type: ignore[arg-type]
+        out[road] = {
+            "time_reduction_percent_mean": tred,
+            "paper_time_reduction_percent": TIME_REDUCTION_PERCENT[road],
+        }
+    return out
+
+
+def print_table(sensing: str, cases: list[dict[str, object]], roads: dict[str, dict[str, float]]) -> None:
+    print(f"Paper Table 2 reproduction, {sensing} sensing, 1 ms ECU step")
+    hdr = (
+        f"{'road':12s} {'v0':>4s} | {'without [m]':>19s} | {'with [m]':>19s} | {'reduction [%]':>17s} |"
+        f" {'t without/with [s]':>18s} | {'slip RMS max':>12s}"
+    )
+    print(hdr)
+    print("-" * len(hdr))
+    for c in cases:
+        du, dc = float(c["distance_uncontrolled_m"]), float(c["distance_controlled_m"])  # type: ignore[arg-type]
+        pu, pc = float(c["paper_distance_uncontrolled_m"]), float(c["paper_distance_controlled_m"])  # type: ignore[arg-type]
+        dred = float(c["reduction_percent"]) - float(c["paper_reduction_percent"])  # type: ignore[arg-type]
+        print(
+            f"{c['road']:12s} {c['v0_mps']:4.0f} | {du:7.2f} ({pu:5.1f} {100 * (du / pu - 1):+5.1f}%) |"
+            f" {dc:7.2f} ({pc:5.1f} {100 * (dc / pc - 1):+5.1f}%) |"
+            f" {c['reduction_percent']:5.1f} ({c['paper_reduction_percent']:4.1f}) {dred:+4.1f} |"
+            f" {c['time_uncontrolled_s']:8.3f}/{c['time_controlled_s']:<8.3f} |"
+            f" {max(c['slip_rms_controlled']):12.5f}"
+        )  # type: ignore[type-var]
+    for road, r in roads.items():
+        print(
+            f"mean braking-time reduction {road}: {r['time_reduction_percent_mean']:.1f} % "
+            f"(paper {r['paper_time_reduction_percent']:.1f} %)"
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sensing", choices=("ideal", "realistic"), default="ideal")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", type=Path, help="write the results as JSON")
+    ap.add_argument("--plots", type=Path, help="write distance bars and 20 m/s time series into this folder")
+    args = ap.parse_args(argv)
+    cases, keep = run_table(args.sensing, args.seed)
+    roads = per_road(cases)
+    print_table(args.sensing, cases, roads)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(
+            json.dumps({"sensing": args.sensing, "cases": cases, "per_road": roads}, indent=2)
+        )
+        print(f"wrote {args.json}")
+    if args.plots:
+        from sim.plots import plot_distance_bars, plot_run
+
+        for road in ROADS:
+            rows = [c for c in cases if c["road"] == road]
+            plot_distance_bars(
+                road,
+                SPEEDS_MPS,
+                [float(c["distance_uncontrolled_m"]) for c in rows],  # type: ignore[arg-type]
+                [float(c["distance_controlled_m"]) for c in rows],  # type: ignore[arg-type]
+                args.plots / f"distance_{road}_{args.sensing}.png",
+                paper=[DISTANCES[(road, v)][:2] for v in SPEEDS_MPS],
+            )
+            plot_run(
+                keep[road],
+                args.plots / f"timeseries_{road}_20mps_{args.sensing}.png",
+                uncontrolled=keep[road + "_unc"],
+            )
+        print(f"wrote plots to {args.plots}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,177 @@
+"""``abs-sim``: one braking scenario in-process (no CAN), with results, time series and plots.
+
+Examples::
+
+    abs-sim --road dry_asphalt --speed 20
+    abs-sim --road wet_jennite --speed 30 --sensing realistic --seed 3 --out out/jennite30
+    abs-sim --road my_surface.toml --speed 15 --no-controller --format npz
+
+By default the scenario runs twice, with and without the controller, so that the reduction and the
+distance bar chart (paper Figs. 9/11/13) can be shown; ``--no-compare`` runs only the requested case.
+Exit status: 0 on success, 2 on bad input (message on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from plant_sim.params import PlantParams, ValveParams
+from plant_sim.tyre import SurfaceError, get_surface
+from sim.offline import RunConfig, RunResult, run
+
+WHEELS = ("FL", "FR", "RL", "RR")
+
+
+def _positive_speed(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: '{text}'") from None
+    if not math.isfinite(v) or v <= 0.0:
+        raise argparse.ArgumentTypeError(f"initial speed must be a positive number of m/s, got {text}")
+    if v > 70.0:
+        raise argparse.ArgumentTypeError(f"initial speed {v} m/s is beyond the model's range (<= 70 m/s)")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="abs-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--road",
+        default="dry_asphalt",
+        help="dry_asphalt | wet_asphalt | wet_jennite, or a surface .toml file (default dry_asphalt)",
+    )
+    ap.add_argument("--speed", type=_positive_speed, default=20.0, help="initial speed in m/s (default 20)")
+    ap.add_argument(
+        "--no-controller", action="store_true", help="brake without ABS (master-cylinder pressure)"
+    )
+    ap.add_argument(
+        "--sensing",
+        choices=("ideal", "realistic"),
+        default="ideal",
+        help="ideal: true speed and slip rate (paper); realistic: estimated speed, tone-ring sensors",
+    )
+    ap.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    ap.add_argument(
+        "--valve-model",
+        choices=("first_order", "second_order", "nonlinear"),
+        default="first_order",
+        help="pressure dynamics of the plant (default first_order, the paper's eq. 12)",
+    )
+    ap.add_argument(
+        "--out", type=Path, default=Path("out/abs-sim"), help="output folder (default out/abs-sim)"
+    )
+    ap.add_argument("--format", choices=("csv", "npz"), default="csv", help="time-series file format")
+    ap.add_argument("--no-plots", action="store_true", help="do not write PNG figures")
+    ap.add_argument("--no-compare", action="store_true", help="run only the requested case")
+    ap.add_argument("--json", type=Path, help="also write the summary as JSON to this path")
+    return ap
+
+
+def write_series(result: RunResult, path: Path, fmt: str) -> Path:
+    """Write the run's time series as CSV (one column per wheel quantity) or NPZ."""
+    s = result.series
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if fmt == "npz":
+        out = path.with_suffix(".npz")
+        np.savez_compressed(out, **s)
+        return out
+    out = path.with_suffix(".csv")
+    columns: list[tuple[str, np.ndarray]] = []
+    for name, arr in s.items():
+        if arr.ndim == 2:
+            columns.extend((f"{name}_{WHEELS[i]}", arr[:, i]) for i in range(arr.shape[1]))
+        else:
+            columns.append((name, arr))
+    with out.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([c[0] for c in columns])
+        for row in zip(*(c[1] for c in columns), strict=True):
+            w.writerow([f"{x:.6g}" for x in row])
+    return out
+
+
+def _print_result(label: str, r: RunResult) -> None:
+    print(f"{label}: stopped in {r.stop_distance_m:.2f} m and {r.stop_time_s:.3f} s")
+    if r.config.controller:
+        rms = "  ".join(f"{w} {x:.4f}" for w, x in zip(WHEELS, r.slip_rms, strict=True))
+        print(f"  slip RMS error (from 0.3 s to 2 m/s): {rms}")
+        print(f"  peak |voltage| {r.peak_voltage_v:.1f} V")
+    peaks = "  ".join(f"{w} {p / 1e5:.1f}" for w, p in zip(WHEELS, r.peak_pressure_pa, strict=True))
+    print(f"  peak brake pressure [bar]: {peaks}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        surface = get_surface(args.road)
+    except SurfaceError as exc:
+        ap.exit(2, f"abs-sim: error: {exc}\n")
+    plant = replace(PlantParams(), valve=ValveParams(model=args.valve_model))
+    base = RunConfig(
+        surface,
+        args.speed,
+        controller=not args.no_controller,
+        sensing=args.sensing,
+        seed=args.seed,
+        plant=plant,
+    )
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        ap.exit(2, f"abs-sim: error: cannot create output folder {args.out}: {exc}\n")
+
+    main_run = run(base)
+    other = None if args.no_compare else run(replace(base, controller=not base.controller))
+    ctl, unc = (main_run, other) if base.controller else (other, main_run)
+
+    stem = f"{surface.name}_{args.speed:g}mps_{'smc' if base.controller else 'noabs'}_{args.sensing}"
+    _print_result("with controller" if base.controller else "without controller", main_run)
+    if other is not None:
+        _print_result("without controller" if base.controller else "with controller", other)
+    if ctl is not None and unc is not None:
+        red = 100.0 * (1.0 - ctl.stop_distance_m / unc.stop_distance_m)
+        tred = 100.0 * (1.0 - ctl.stop_time_s / unc.stop_time_s)
+        print(f"reduction: distance {red:.1f} %, braking time {tred:.1f} %")
+
+    files = [write_series(main_run, args.out / stem, args.format)]
+    if not args.no_plots:
+        from sim.plots import plot_distance_bars, plot_run
+
+        if ctl is not None:
+            files.append(plot_run(ctl, args.out / f"{stem}.png", uncontrolled=unc))
+        if ctl is not None and unc is not None:
+            files.append(
+                plot_distance_bars(
+                    surface.name,
+                    [args.speed],
+                    [unc.stop_distance_m],
+                    [ctl.stop_distance_m],
+                    args.out / f"{stem}_distance.png",
+                )
+            )
+    summary = {
+        "runs": [r.summary() for r in (main_run, other) if r is not None],
+        "files": [str(f) for f in files],
+    }
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(summary, indent=2))
+        files.append(args.json)
+    print("wrote: " + ", ".join(str(f) for f in files))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
