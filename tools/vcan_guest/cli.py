@@ -176,17 +176,18 @@ def _run(args: argparse.Namespace, cmd: Sequence[str]) -> int:
         mode, host_reason = _choose(args.force_mode, install=not args.no_install)
     except GuestUnavailableError as exc:
         return _unavailable(str(exc))
-    out_dir.mkdir(parents=True, exist_ok=True)
     report: RunReport
     if mode == "host":
+        out_dir.mkdir(parents=True, exist_ok=True)
         report = run_host(cmd, out_dir=out_dir, timeout_s=args.timeout, env_extra=args.env)
     else:
-        log.info("%s; using the QEMU guest", host_reason)
         t0 = time.monotonic()
         try:
             image = prepare(install=not args.no_install)
         except GuestUnavailableError as exc:
             return _unavailable(f"{host_reason}, and no QEMU guest: {exc}")
+        log.info("%s; using the QEMU guest", host_reason)
+        out_dir.mkdir(parents=True, exist_ok=True)
         t_prep = time.monotonic() - t0
         report = run_vm(
             image, cmd, out_dir=out_dir, timeout_s=args.timeout, memory_mb=args.memory, smp=args.smp,
@@ -209,6 +210,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the process exit code."""
     args = build_parser().parse_args(argv)
     _setup_logging(args)
+    try:
+        return _main(args)
+    except KeyboardInterrupt:  # e.g. Ctrl-C during apt-get (the guest run handles its signals itself)
+        print("vcan-guest: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(args: argparse.Namespace) -> int:
     if args.action == "run":
         cmd = list(args.cmd)
         if cmd[:1] == ["--"]:

@@ -72,6 +72,8 @@ VM_PACKAGES: dict[str, str] = {
     "candump": "can-utils",
 }
 KERNEL_META_PACKAGE = "linux-image-amd64"
+#: Wait for a dpkg lock held by another apt run instead of failing at once.
+APT_LOCK_WAIT = "DPkg::Lock::Timeout=300"
 BUSYBOX_STATIC = Path("/bin/busybox")
 _MOD_SUFFIXES = (".ko.xz", ".ko.zst", ".ko.gz", ".ko")
 
@@ -140,7 +142,7 @@ def _apt_update() -> None:
     if _apt_updated:
         return
     with _timed("apt-get update"):
-        _run(["apt-get", "update"])
+        _run(["apt-get", "-o", APT_LOCK_WAIT, "update"])
     _apt_updated = True
 
 
@@ -177,7 +179,7 @@ def ensure_packages(*, install: bool = True) -> None:
             f"missing Debian packages {' '.join(missing)}; run as root on Debian "
             f"(apt-get install {' '.join(missing)})"
         )
-    argv = ["apt-get", "install", "-y", "-q", "--no-install-recommends", *missing]
+    argv = ["apt-get", "-o", APT_LOCK_WAIT, "install", "-y", "-q", "--no-install-recommends", *missing]
     with _timed(f"apt-get install {' '.join(missing)}"):
         res = _run(argv)
         if res.returncode != 0:
@@ -383,6 +385,10 @@ def fetch_kernel(kver: str, wanted: Sequence[str] = GUEST_MODULES) -> Path:
             json.dumps({"wanted": list(wanted), "order": [n for n, _ in order]}, indent=1) + "\n"
         )
     log.info("guest kernel %s: modules %s", kver, " ".join(n for n, _ in order))
+    for other in cache_root().iterdir():  # drop kernels of older Debian point releases
+        if other != kdir and (other / "modules.json").is_file():
+            log.info("removing the cached kernel %s", other.name)
+            shutil.rmtree(other, ignore_errors=True)
     return kdir
 
 
