@@ -1,0 +1,256 @@
+"""ECU I/O shell: CAN frames <-> the core's ``Inputs`` / ``Outputs`` (opendbc carstate/carcontroller style).
+
+Receive side (:meth:`EcuShell.on_frame`, once per received frame): the frame is decoded and E2E-checked
+by the shared codec (:mod:`dbc.codec`) into that message's preallocated ``values``; only an accepted frame
+(E2E OK, OK_SOME_LOST, INITIAL) updates the physical inputs and the freshness in
+:class:`controller.io.supervisor.RxSupervisor`.  Signal indices are resolved once, by DBC name, here.
+
+Per period (:meth:`EcuShell.refresh`, before the core step): the ``*_valid`` flags are recomputed from
+freshness (DBC cycle-time timeouts) and SNA.  A wheel whose speed or pressure is not valid is put in
+pass-through by the core.
+
+Transmit side: :meth:`encode_cmd` packs ``ABS_PiezoCmd`` (every period) and :meth:`encode_status` /
+:meth:`encode_dtc` / :meth:`encode_diag` the ECU status frames, all with counter and CRC from
+``pack_protected``.  The payload is left in the message codec's ``buf`` (no container per frame).
+
+Units: the DBC carries bar for pressures; the core works in Pa (conversion here, ``BAR_TO_PA``).
+Wheel order everywhere FL, FR, RL, RR.  Sample time: the ECU period (default 1 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Final
+
+from controller.core.types import Inputs, Mode, Outputs
+from controller.io.supervisor import RxSupervisor, timeout_for_cycle_s
+from dbc.codec import Codec, MessageCodec
+
+BAR_TO_PA: Final = 1.0e5
+WHEELS: Final = ("FL", "FR", "RL", "RR")
+
+# Supervised receive slots (index into RxSupervisor); the order is also the dispatch order.
+SLOT_PRESSURE: Final = 0
+SLOT_WSS_FRONT: Final = 1
+SLOT_WSS_REAR: Final = 2
+SLOT_VEH: Final = 3
+SLOT_AMP_STATUS: Final = 4
+SLOT_AMP_FAULT: Final = 5
+SLOT_SIM_CONTROL: Final = 6
+SLOT_TRUTH_SPEED: Final = 7
+SLOT_TRUTH_SLIP: Final = 8
+RX_MESSAGES: Final = (
+    "PIEZO_BrakePressure",
+    "WSS_WhlSpdFront",
+    "WSS_WhlSpdRear",
+    "VEH_Sensors",
+    "PIEZO_AmpStatus",
+    "PIEZO_AmpFault",
+    "SIM_Control",
+    "SIM_TruthSpeed",
+    "SIM_TruthSlipRate",
+)
+#: Messages this ECU transmits (a replay feeds everything else).
+TX_MESSAGES: Final = ("ABS_PiezoCmd", "ABS_Status", "ABS_StatusDtc", "ABS_Diag")
+#: In lockstep the ECU steps when this frame arrives: the plant sends it last in each period because it
+#: is the only sensor frame with a 1-ms cycle (docs/porting.md, "Lockstep").
+SET_TRIGGER_SLOT: Final = SLOT_PRESSURE
+
+COUNTER_12BIT_MAX: Final = 4095
+
+
+class EcuShell:
+    """Decode/check received frames into ``inputs``; encode outputs into the ECU's frames."""
+
+    def __init__(self, codec: Codec) -> None:
+        """Resolve messages and signal indices once (``KeyError`` if the DBC lacks one)."""
+        self.codec = codec
+        self.inputs = Inputs()
+        rx = [codec.message(n) for n in RX_MESSAGES]
+        self.rx_codecs: tuple[MessageCodec, ...] = tuple(rx)
+        self.supervisor = RxSupervisor([timeout_for_cycle_s(m.cycle_time_s) for m in rx])
+        # frame id -> slot; a dict lookup per frame is the one unavoidable hash (no allocation).
+        self._slot_by_id: dict[int, int] = {m.frame_id: i for i, m in enumerate(rx)}
+        self.tx_ids: frozenset[int] = frozenset(codec.message(n).frame_id for n in TX_MESSAGES)
+
+        p = codec.message("PIEZO_BrakePressure")
+        self._i_prs = tuple(p.index(f"BrkPrs_{w}") for w in WHEELS)
+        f = codec.message("WSS_WhlSpdFront")
+        r = codec.message("WSS_WhlSpdRear")
+        self._i_wss_f = (f.index("WhlSpd_FL"), f.index("WhlSpd_FR"))
+        self._i_wss_r = (r.index("WhlSpd_RL"), r.index("WhlSpd_RR"))
+        v = codec.message("VEH_Sensors")
+        self._i_acc = v.index("VehAccLong")
+        self._i_mc = v.index("MstCylPrs")
+        self._i_pedal = v.index("BrkPedalSw")
+        a = codec.message("PIEZO_AmpStatus")
+        self._i_meas = tuple(a.index(f"PzMeasVolt_{w}") for w in WHEELS)
+        c = codec.message("SIM_Control")
+        self._i_run, self._i_surf, self._i_sens = c.index("SimRunState"), c.index("SimSurface"), c.index(
+            "SimSensingMode"
+        )
+        ts = codec.message("SIM_TruthSpeed")
+        self._i_tspd = ts.index("SimVehSpd")
+        tr = codec.message("SIM_TruthSlipRate")
+        self._i_tslip = tuple(tr.index(f"SimSlipRate_{w}") for w in WHEELS)
+
+        self.cmd = codec.message("ABS_PiezoCmd")
+        self._i_volt = tuple(self.cmd.index(f"PzCmdVolt_{w}") for w in WHEELS)
+        self._i_mode = tuple(self.cmd.index(f"VlvMode_{w}") for w in WHEELS)
+        self.status = codec.message("ABS_Status")
+        s = self.status
+        self._i_ecumode = s.index("EcuMode")
+        self._i_lamp = s.index("WarnLamp")
+        self._i_disch = s.index("PzDischReq")
+        self._i_absact = tuple(s.index(f"AbsActive_{w}") for w in WHEELS)
+        self._i_dlmiss, self._i_overrun, self._i_alive = s.index("DlMissCnt"), s.index("OverrunCnt"), s.index(
+            "EcuAliveCnt"
+        )
+        self.dtc = codec.message("ABS_StatusDtc")
+        self.diag = codec.message("ABS_Diag")
+        self._i_vest = self.diag.index("VehSpdEst")
+        self._i_slip = tuple(self.diag.index(f"Slip_{w}") for w in WHEELS)
+
+        # latest SNA per wheel (the codec's ``sna`` is per message and only valid for the last frame)
+        self._wss_sna = [0, 0, 0, 0]
+        self._prs_sna = [0, 0, 0, 0]
+        self._acc_sna = 0
+        self._mc_sna = 0
+        self._pedal = 0
+        #: SIM_Control content (-1 until received): road (Road value), sensing (0 ideal, 1 realistic),
+        #: run state
+        self.sim_road = -1
+        self.sim_sensing = -1
+        self.sim_run_state = -1
+        self.alive_counter = 0
+        self.frames_rejected = 0
+
+    # ------------------------------------------------------------------ receive
+    def slot_of(self, frame_id: int) -> int:
+        """Receive slot of ``frame_id`` or -1 for a frame this ECU does not read."""
+        return self._slot_by_id.get(frame_id, -1)
+
+    def on_frame(self, frame_id: int, data: bytes | bytearray, dlc: int, now_ns: int) -> int:
+        """Decode one received frame at ``now_ns``; returns its slot (-1: not ours), rejects counted."""
+        slot = self._slot_by_id.get(frame_id, -1)
+        if slot < 0:
+            return -1
+        m = self.rx_codecs[slot]
+        v = m.values
+        status = m.unpack(data, dlc, v)
+        if status != 0x00 and status != 0x20 and status != 0x04:  # not OK / OK_SOME_LOST / INITIAL
+            self.supervisor.bad(slot)
+            self.frames_rejected += 1
+            return slot
+        self.supervisor.ok(slot, now_ns)
+        inp = self.inputs
+        sna = m.sna
+        if slot == SLOT_PRESSURE:
+            for i in range(4):
+                j = self._i_prs[i]
+                self._prs_sna[i] = sna[j]
+                if not sna[j]:
+                    inp.brake_pressure_pa[i] = v[j] * BAR_TO_PA
+        elif slot in (SLOT_WSS_FRONT, SLOT_WSS_REAR):
+            idx = self._i_wss_f if slot == SLOT_WSS_FRONT else self._i_wss_r
+            base = 0 if slot == SLOT_WSS_FRONT else 2
+            for k in range(2):
+                j = idx[k]
+                self._wss_sna[base + k] = sna[j]
+                if not sna[j]:
+                    inp.wheel_speed_radps[base + k] = v[j]
+        elif slot == SLOT_VEH:
+            self._acc_sna = sna[self._i_acc]
+            self._mc_sna = sna[self._i_mc]
+            if not self._acc_sna:
+                inp.accel_mps2 = v[self._i_acc]
+            if not self._mc_sna:
+                inp.master_pressure_pa = v[self._i_mc] * BAR_TO_PA
+            self._pedal = 1 if v[self._i_pedal] == 1.0 else 0  # SNA (NaN) or 2 count as not pressed
+        elif slot == SLOT_AMP_STATUS:
+            for i in range(4):
+                j = self._i_meas[i]
+                if not sna[j]:
+                    inp.stack_voltage_v[i] = v[j]
+        elif slot == SLOT_SIM_CONTROL:
+            self.sim_run_state = int(v[self._i_run])
+            self.sim_road = int(v[self._i_surf])
+            self.sim_sensing = int(v[self._i_sens])
+        elif slot == SLOT_TRUTH_SPEED:
+            inp.true_speed_mps = v[self._i_tspd]
+        elif slot == SLOT_TRUTH_SLIP:
+            for i in range(4):
+                inp.true_slip_rate_per_s[i] = v[self._i_tslip[i]]
+        return slot
+
+    def refresh(self, now_ns: int) -> bool:
+        """Recompute the ``*_valid`` flags at ``now_ns``; True when every input the core needs is valid."""
+        sup = self.supervisor
+        inp = self.inputs
+        ok_p = sup.fresh(SLOT_PRESSURE, now_ns)
+        ok_f = sup.fresh(SLOT_WSS_FRONT, now_ns)
+        ok_r = sup.fresh(SLOT_WSS_REAR, now_ns)
+        ok_v = sup.fresh(SLOT_VEH, now_ns)
+        all_ok = ok_v and not self._mc_sna
+        for i in range(4):
+            ws = (ok_f if i < 2 else ok_r) and not self._wss_sna[i]
+            ps = ok_p and not self._prs_sna[i]
+            inp.wheel_speed_valid[i] = 1 if ws else 0
+            inp.pressure_valid[i] = 1 if ps else 0
+            all_ok = all_ok and ws and ps
+        inp.accel_valid = 1 if ok_v and not self._acc_sna else 0
+        inp.master_valid = 1 if ok_v and not self._mc_sna else 0
+        inp.pedal_pressed = self._pedal if ok_v else 0
+        truth = sup.fresh(SLOT_TRUTH_SPEED, now_ns) and sup.fresh(SLOT_TRUTH_SLIP, now_ns)
+        inp.truth_valid = 1 if truth else 0
+        return all_ok
+
+    # ------------------------------------------------------------------ transmit
+    def encode_cmd(self, out: Outputs, safe: bool) -> MessageCodec:
+        """Pack ``ABS_PiezoCmd`` from ``out`` (or the safe command: 0 V, PASS_THROUGH) into ``cmd.buf``."""
+        m = self.cmd
+        v = m.values
+        for i in range(4):
+            if safe:
+                v[self._i_volt[i]] = 0.0
+                v[self._i_mode[i]] = 0.0
+            else:
+                v[self._i_volt[i]] = out.voltage_v[i]
+                v[self._i_mode[i]] = 1.0 if out.modulate[i] else 0.0
+        m.pack_protected(v, m.buf)
+        return m
+
+    def encode_status(self, mode: int, out: Outputs, discharge: bool, deadline_misses: int,
+                      overruns: int) -> MessageCodec:
+        """Pack ``ABS_Status`` (10 ms): mode, ABS active, lamp, discharge request, timing counters."""
+        m = self.status
+        v = m.values
+        v[self._i_ecumode] = float(mode)
+        for i in range(4):
+            v[self._i_absact[i]] = 1.0 if (mode != Mode.INIT and out.abs_active[i]) else 0.0
+        v[self._i_lamp] = 0.0 if mode == Mode.ACTIVE else 1.0
+        v[self._i_disch] = 1.0 if discharge else 0.0
+        # 12-bit counters saturate (the codec clamps to the DBC maximum as well)
+        v[self._i_dlmiss] = float(min(deadline_misses, COUNTER_12BIT_MAX))
+        v[self._i_overrun] = float(min(overruns, COUNTER_12BIT_MAX))
+        v[self._i_alive] = float(self.alive_counter)
+        self.alive_counter = (self.alive_counter + 1) & 0xFF
+        m.pack_protected(v, m.buf)
+        return m
+
+    def encode_dtc(self) -> MessageCodec:
+        """Pack ``ABS_StatusDtc`` (10 ms).  No DTC memory yet (later issue): all zeros."""
+        m = self.dtc
+        m.pack_protected(m.values, m.buf)
+        return m
+
+    def encode_diag(self, out: Outputs, valid: bool) -> MessageCodec:
+        """Pack ``ABS_Diag`` (20 ms, no E2E): reference speed and slip estimates (SNA before start)."""
+        m = self.diag
+        v = m.values
+        nan = math.nan
+        v[self._i_vest] = out.speed_estimate_mps if valid else nan
+        for i in range(4):
+            v[self._i_slip[i]] = out.slip[i] if valid else nan
+        m.pack(v, m.buf)
+        return m

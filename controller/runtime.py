@@ -1,0 +1,371 @@
+"""ECU runtime: one control cycle (:class:`EcuNode`) and the loops that drive it (:class:`EcuRuntime`).
+
+:class:`EcuNode` is bus-free: frames in (``on_frame``), one cycle (``cycle``: refresh validity, core
+``step``, encode), frames out (``tx[0:n_tx]``, payload in each codec's ``buf``).  The CAN runtime,
+the in-process codec loop (:mod:`sim.codec_loop`) and the log replay all use it, so there is one
+implementation of the ECU behaviour.
+
+:class:`EcuRuntime` drives a node on a python-can bus in one of two modes:
+
+* ``realtime``: fixed step on ``time.monotonic_ns`` with an absolute schedule
+  ``t_k = t_0 + k*T`` (no drift), hybrid sleep/spin wait (sleep until ``spin_s`` before the deadline,
+  then spin), ``gc`` frozen and disabled after start-up.  Each cycle drains all received frames
+  without blocking, runs the node, sends.  A *deadline miss* is a cycle whose work ended after the next
+  release time; an *overrun* is a whole period skipped (the schedule then jumps by whole periods so the
+  phase is kept and no burst of catch-up cycles follows).  Both counters are sent in ``ABS_Status``.
+* ``lockstep``: no timer; the node steps once per complete sensor set (the arrival of the set's last
+  frame, ``PIEZO_BrakePressure``).  ECU time is ``k*T`` (k = steps done), so the run, and a replay of its
+  log, are deterministic.
+
+Clean start: the safe command (0 V, PASS_THROUGH) is sent until every input the core needs has been
+valid once.  Clean stop (:meth:`EcuRuntime.request_stop`, wired to SIGINT/SIGTERM): the safe command and
+an ``ABS_Status`` with the discharge request are sent, logs are flushed.
+"""
+
+from __future__ import annotations
+
+import gc
+import time
+from array import array
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any, Final
+
+import can
+
+from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
+from controller.core.step import step as core_step
+from controller.core.types import Mode, Outputs, State
+from controller.io.shell import SET_TRIGGER_SLOT, EcuShell
+from dbc.codec import Codec, MessageCodec
+
+LATENESS_RING: Final = 1 << 16  # wake-up lateness samples kept for percentiles (~65 s at 1 kHz)
+LOCKSTEP_IDLE_S: Final = 3.0  # lockstep: no sensor set for this long -> command the safe state once
+HEARTBEAT_S: Final = 0.010  # lockstep, before the first set: ABS_Status so the plant sees the ECU
+
+
+@dataclass(frozen=True, slots=True)
+class EcuConfig:
+    """Start-up configuration of the ECU.
+
+    ``road`` / ``sensing`` = None: taken from the harness frame ``SIM_Control`` when it arrives
+    (until then dry asphalt, realistic sensing).
+    """
+
+    road: Road | None = None
+    sensing: str | None = None  # "ideal" | "realistic" | None
+    period_s: float = 1.0e-3
+
+    def params_for(self, road: int, sensing: int) -> ControllerParams:
+        """Calibration for a ``SIM_Control`` road / sensing value (-1 = unknown)."""
+        if self.road is not None:
+            r = self.road
+        else:
+            r = Road(road) if road in ROAD_CALIBRATIONS else Road.DRY_ASPHALT
+        ideal = self.sensing == "ideal" if self.sensing is not None else sensing == 0
+        p = replace(ControllerParams(period_s=self.period_s).for_road(r), ideal_sensing=ideal)
+        p.validate()
+        return p
+
+
+class EcuNode:
+    """Shell + core for one ECU: ``on_frame`` per received frame, ``cycle`` once per period."""
+
+    def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:
+        self.config = config
+        self.shell = EcuShell(codec or Codec.from_path())
+        self.params = config.params_for(-1, -1)
+        self._params_key = (-1, -1)
+        self.state = State()
+        self.out = Outputs()
+        self.started = False  # latched when all inputs were valid once (clean start)
+        self.k = 0  # cycles done
+        period = config.period_s
+        self._div_status = max(1, round(self.shell.status.cycle_time_s / period))
+        self._div_diag = max(1, round(self.shell.diag.cycle_time_s / period))
+        self.tx: list[MessageCodec] = [self.shell.cmd] * 4  # preallocated send list, first n_tx used
+        self.n_tx = 0
+        self.mode = int(Mode.INIT)
+        self.deadline_misses = 0
+        self.overruns = 0
+
+    def on_frame(self, frame_id: int, data: bytes | bytearray, dlc: int, now_ns: int) -> int:
+        """Decode one frame (see :meth:`EcuShell.on_frame`); returns its slot."""
+        return self.shell.on_frame(frame_id, data, dlc, now_ns)
+
+    def _maybe_reconfigure(self) -> None:
+        sh = self.shell
+        key = (sh.sim_road, sh.sim_sensing)
+        if key != self._params_key and not self.started:
+            # Only before the start: a calibration switch mid-stop would be a discontinuity.
+            self._params_key = key
+            self.params = self.config.params_for(sh.sim_road, sh.sim_sensing)
+
+    def cycle(self, now_ns: int, stopping: bool = False) -> int:
+        """One control period at ``now_ns``: validity, core step, encode; returns ``n_tx``."""
+        sh = self.shell
+        if sh.sim_road != self._params_key[0] or sh.sim_sensing != self._params_key[1]:
+            self._maybe_reconfigure()
+        ready = sh.refresh(now_ns)
+        if ready and not self.started and not stopping:
+            self.started = True
+        safe = stopping or not self.started
+        if not safe:
+            core_step(self.params, self.state, sh.inputs, self.out)
+            self.mode = int(Mode.ACTIVE) if ready else int(Mode.DEGRADED)
+        else:
+            self.mode = int(Mode.PASSIVE) if stopping else int(Mode.INIT)
+        n = 0
+        self.tx[n] = sh.encode_cmd(self.out, safe)
+        n += 1
+        k = self.k
+        if stopping or k % self._div_status == 0:
+            self.tx[n] = sh.encode_status(self.mode, self.out, stopping, self.deadline_misses, self.overruns)
+            self.tx[n + 1] = sh.encode_dtc()
+            n += 2
+        if k % self._div_diag == 0:
+            self.tx[n] = sh.encode_diag(self.out, not safe)
+            n += 1
+        self.k = k + 1
+        self.n_tx = n
+        return n
+
+    def heartbeat(self) -> MessageCodec:
+        """``ABS_Status`` outside the cycle (lockstep start-up): tells the plant the ECU is on the bus."""
+        return self.shell.encode_status(self.mode, self.out, False, self.deadline_misses, self.overruns)
+
+
+class Clock:
+    """Injectable time source: ``now_ns()`` monotonic and ``sleep(s)``; tests pass a fake."""
+
+    def now_ns(self) -> int:
+        return time.monotonic_ns()
+
+    def sleep(self, seconds: float) -> None:
+        time.sleep(seconds)
+
+
+@dataclass(slots=True)
+class LoopStats:
+    """Timing statistics of a real-time run (ns): wake-up lateness and cycle work time."""
+
+    cycles: int = 0
+    deadline_misses: int = 0
+    overruns: int = 0
+    lateness_p50_us: float = 0.0
+    lateness_p99_us: float = 0.0
+    lateness_max_us: float = 0.0
+    work_p50_us: float = 0.0
+    work_p99_us: float = 0.0
+    work_max_us: float = 0.0
+    frames_rx: int = 0
+    frames_tx: int = 0
+    frames_rejected: int = 0
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: getattr(self, k) for k in self.__slots__}  # type: ignore[attr-defined]
+
+
+def _percentiles(samples: array, n: int) -> tuple[float, float, float]:
+    if n <= 0:
+        return 0.0, 0.0, 0.0
+    s = sorted(samples[: min(n, len(samples))])
+    m = len(s)
+    return s[m // 2] / 1e3, s[min(m - 1, (m * 99) // 100)] / 1e3, s[-1] / 1e3
+
+
+class EcuRuntime:
+    """Drives an :class:`EcuNode` on a python-can bus (see the module docstring for the modes)."""
+
+    def __init__(self, node: EcuNode, bus: can.BusABC, log: Any | None = None, clock: Clock | None = None,
+                 spin_s: float = 2.0e-4, channel: str | None = None) -> None:
+        """``log``: a python-can listener (``can.Logger``) that gets every received and sent frame."""
+        self.node = node
+        self.bus = bus
+        self.log = log
+        self.clock = clock or Clock()
+        self.spin_ns = int(spin_s * 1e9)
+        self.period_ns = round(node.config.period_s * 1e9)
+        self.stop_requested = False
+        self.channel = channel
+        self.stats = LoopStats()
+        self._late = array("q", [0] * LATENESS_RING)
+        self._work = array("q", [0] * LATENESS_RING)
+        self.frames_rx = 0
+        self.frames_tx = 0
+
+    def request_stop(self, *_: object) -> None:
+        """Signal-handler compatible: finish the current cycle, command the safe state, return."""
+        self.stop_requested = True
+
+    # ------------------------------------------------------------------ frame I/O
+    def _send_tx(self) -> None:
+        node = self.node
+        for i in range(node.n_tx):
+            m = node.tx[i]
+            msg = can.Message(arbitration_id=m.frame_id, data=m.buf, is_extended_id=False, dlc=m.length,
+                              is_rx=False, timestamp=time.time(), channel=self.channel)
+            try:
+                self.bus.send(msg)
+            except can.CanError:
+                continue  # a full TX queue loses this frame; E2E lets the receiver see it
+            self.frames_tx += 1
+            if self.log is not None:
+                self.log.on_message_received(msg)
+
+    def _handle(self, msg: can.Message, now_ns: int) -> int:
+        self.frames_rx += 1
+        if self.log is not None:
+            self.log.on_message_received(msg)
+        if msg.is_error_frame or msg.is_remote_frame:
+            return -1
+        return self.node.on_frame(msg.arbitration_id, msg.data, msg.dlc, now_ns)
+
+    def _drain(self, now_ns: int) -> None:
+        recv = self.bus.recv
+        while True:
+            msg = recv(0.0)
+            if msg is None:
+                return
+            self._handle(msg, now_ns)
+
+    def send_safe(self, now_ns: int) -> None:
+        """Command the safe state: 0 V, PASS_THROUGH, discharge request (two cycles, for a lossy bus)."""
+        for _ in range(2):
+            self.node.cycle(now_ns, stopping=True)
+            self._send_tx()
+
+    def _wait_until(self, deadline_ns: int) -> None:
+        clock = self.clock
+        remaining = deadline_ns - clock.now_ns()
+        if remaining > self.spin_ns:
+            clock.sleep((remaining - self.spin_ns) / 1e9)
+        while clock.now_ns() < deadline_ns:
+            if self.stop_requested:
+                return
+
+    # ------------------------------------------------------------------ loops
+    def run_realtime(self, duration_s: float | None = None) -> LoopStats:
+        """Fixed-step loop until :meth:`request_stop` (or ``duration_s``); returns timing statistics."""
+        clock, node, period = self.clock, self.node, self.period_ns
+        gc.collect()
+        gc.freeze()  # start-up objects are never scanned again
+        gc.disable()  # no collector pauses inside the loop; the hot path creates no cycles
+        try:
+            t0 = clock.now_ns()
+            release = t0
+            end_ns = t0 + int(duration_s * 1e9) if duration_s is not None else None
+            n = 0
+            while not self.stop_requested:
+                start = clock.now_ns()
+                idx = n & (LATENESS_RING - 1)
+                self._late[idx] = start - release
+                self._drain(start)
+                node.cycle(start)
+                self._send_tx()
+                done = clock.now_ns()
+                self._work[idx] = done - start
+                n += 1
+                release += period
+                if done > release:
+                    node.deadline_misses += 1
+                    if done >= release + period:
+                        skipped = (done - release) // period
+                        node.overruns += skipped
+                        release += skipped * period
+                if end_ns is not None and release >= end_ns:
+                    break
+                self._wait_until(release)
+            self.send_safe(clock.now_ns())
+        finally:
+            gc.enable()
+            gc.unfreeze()
+        self._finish_stats(n)
+        return self.stats
+
+    def run_lockstep(self, duration_s: float | None = None, idle_s: float = LOCKSTEP_IDLE_S) -> LoopStats:
+        """Step once per complete sensor set; ECU time = steps * T.  Returns statistics."""
+        node, clock, period = self.node, self.clock, self.period_ns
+        wall0 = clock.now_ns()
+        last_rx = wall0
+        last_hb = wall0 - int(HEARTBEAT_S * 1e9)
+        idle_safe_sent = False
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        try:
+            while not self.stop_requested:
+                if duration_s is not None and clock.now_ns() - wall0 > duration_s * 1e9:
+                    break
+                msg = self.bus.recv(0.005)
+                wall = clock.now_ns()
+                if msg is None:
+                    if node.k == 0 and wall - last_hb >= HEARTBEAT_S * 1e9:
+                        self._send_one(node.heartbeat())
+                        last_hb = wall
+                    elif node.k > 0 and not idle_safe_sent and wall - last_rx > idle_s * 1e9:
+                        # The plant went silent: defined state without waiting for a signal.
+                        self.send_safe(node.k * period)
+                        idle_safe_sent = True
+                    continue
+                last_rx = wall
+                now = node.k * period
+                if self._handle(msg, now) == SET_TRIGGER_SLOT:
+                    idle_safe_sent = False
+                    node.cycle(now)
+                    self._send_tx()
+            self.send_safe(node.k * period)
+        finally:
+            gc.enable()
+            gc.unfreeze()
+        self._finish_stats(0)
+        return self.stats
+
+    def _send_one(self, m: MessageCodec) -> None:
+        node = self.node
+        node.tx[0] = m
+        node.n_tx = 1
+        self._send_tx()
+
+    def _finish_stats(self, n: int) -> None:
+        st = self.stats
+        st.cycles = n if n else self.node.k
+        st.deadline_misses = self.node.deadline_misses
+        st.overruns = self.node.overruns
+        st.lateness_p50_us, st.lateness_p99_us, st.lateness_max_us = _percentiles(self._late, n)
+        st.work_p50_us, st.work_p99_us, st.work_max_us = _percentiles(self._work, n)
+        st.frames_rx = self.frames_rx
+        st.frames_tx = self.frames_tx
+        st.frames_rejected = self.node.shell.frames_rejected
+        if self.log is not None:
+            self.log.stop()
+            self.log = None
+
+
+def replay(log_path: str, config: EcuConfig) -> tuple[list[bytes], list[bytes]]:
+    """Feed the non-ECU frames of a lockstep log into a fresh :class:`EcuNode`.
+
+    Returns ``(produced, logged)``: the ``ABS_PiezoCmd`` payloads the fresh ECU computes, one per
+    complete sensor set, and those found in the log.  For a lockstep log they are equal byte for byte.
+    """
+    node = EcuNode(config)
+    tx_ids = node.shell.tx_ids
+    cmd_id = node.shell.cmd.frame_id
+    period = round(config.period_s * 1e9)
+    produced: list[bytes] = []
+    logged: list[bytes] = []
+    for msg in can.LogReader(log_path):
+        if msg.is_error_frame:
+            continue
+        if msg.arbitration_id in tx_ids:
+            if msg.arbitration_id == cmd_id:
+                logged.append(bytes(msg.data))
+            continue
+        now = node.k * period
+        if node.on_frame(msg.arbitration_id, msg.data, msg.dlc, now) == SET_TRIGGER_SLOT:
+            node.cycle(now)
+            produced.append(bytes(node.shell.cmd.buf))
+    return produced, logged
+
+
+OnFrame = Callable[[int, bytes, int, int], int]

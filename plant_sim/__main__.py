@@ -1,0 +1,117 @@
+"""``abs-plant`` / ``python -m plant_sim``: the vehicle + brake plant simulator on any python-can bus.
+
+Examples::
+
+    abs-plant -i socketcan -c vcan0 --road wet_asphalt --speed 25
+    abs-plant -i remote -c ws://127.0.0.1:54701/ --scenario plant_sim/scenarios/dry_10.toml \\
+        --mode lockstep --log plant.log --results result.json
+
+Flags override the scenario file.  The run ends by itself when the vehicle stops; the result is printed
+on stdout (one line) and written to ``--results``.  SIGINT/SIGTERM: the run is aborted, the partial
+result reported (``aborted``), the log flushed, exit status 0.  Bad input: one line, exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+import can
+import can.cli
+
+from plant_sim.runtime import PlantRun, PlantRuntime, Scenario, ScenarioError, load_scenario, write_results
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        _fail(f"{self.prog}: error: {message}")
+
+
+def _fail(message: str) -> NoReturn:
+    print(message, file=sys.stderr)
+    raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="abs-plant", description="ABS plant simulator on CAN (python-can bus).")
+    can.cli.add_bus_arguments(ap)
+    ap.add_argument("--scenario", type=Path, help="scenario TOML (see plant_sim/scenarios/)")
+    ap.add_argument("--road", help="dry_asphalt | wet_asphalt | wet_jennite | path/to/surface.toml")
+    ap.add_argument("--speed", type=float, help="initial speed in m/s")
+    ap.add_argument("--controller", dest="controller", action="store_true", default=None,
+                    help="apply the ECU's commands (default)")
+    ap.add_argument("--no-controller", dest="controller", action="store_false",
+                    help="ignore the ECU: conventional braking baseline")
+    ap.add_argument("--sensing", choices=("ideal", "realistic"), help="ideal also sends SIM_Truth* frames")
+    ap.add_argument("--seed", type=int, help="sensor-noise seed")
+    ap.add_argument("--period", type=float, help="control period in s (default 0.001)")
+    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    ap.add_argument("--log", type=Path,
+                    help="log every frame (python-can writer by extension: .log .asc .blf)")
+    ap.add_argument("--results", type=Path, help="write the result as JSON here")
+    ap.add_argument("--ecu-timeout", type=float, default=0.05,
+                    help="real time: ECU silence (s) before falling back to pass-through (default 0.05)")
+    ap.add_argument("--lockstep-timeout", type=float, default=3.0,
+                    help="lockstep: wall time (s) to wait for each command (default 3)")
+    ap.add_argument("--wait-ecu", type=float, default=30.0,
+                    help="wall time (s) to wait for the ECU to appear on the bus (default 30)")
+    return ap
+
+
+def scenario_from_args(ns: argparse.Namespace) -> Scenario:
+    over = {"road": ns.road, "initial_speed_mps": ns.speed, "controller": ns.controller,
+            "sensing": ns.sensing, "seed": ns.seed, "period_s": ns.period}
+    if ns.scenario is not None:
+        return load_scenario(ns.scenario, **over)
+    base = Scenario()
+    kw = {k: v for k, v in over.items() if v is not None}
+    from dataclasses import replace
+
+    sc = replace(base, **kw)
+    sc.validate()
+    return sc
+
+
+def main(argv: list[str] | None = None) -> int:
+    ns = build_parser().parse_args(argv)
+    try:
+        sc = scenario_from_args(ns)
+        run = PlantRun(sc)
+    except ScenarioError as exc:
+        _fail(f"abs-plant: error: {exc}")
+    for name in ("ecu_timeout", "lockstep_timeout", "wait_ecu"):
+        if not getattr(ns, name) > 0.0:
+            _fail(f"abs-plant: error: --{name.replace('_', '-')} must be positive")
+    if ns.log is not None and ns.log.suffix.lower() not in (".log", ".asc", ".blf", ".csv", ".txt", ".trc"):
+        _fail(f"abs-plant: error: unsupported log format '{ns.log.suffix}' (use .log, .asc or .blf)")
+    try:
+        bus = can.cli.create_bus_from_namespace(ns)
+    except Exception as exc:  # python-can raises many types for a bad interface/channel
+        _fail(f"abs-plant: error: cannot open the CAN bus: {exc}")
+    try:
+        log = None
+        if ns.log is not None:
+            ns.log.parent.mkdir(parents=True, exist_ok=True)
+            log = can.Logger(str(ns.log))
+        rt = PlantRuntime(run, bus, log=log, ecu_timeout_s=ns.ecu_timeout,
+                          lockstep_timeout_s=ns.lockstep_timeout, wait_ecu_s=ns.wait_ecu)
+        signal.signal(signal.SIGINT, rt.request_stop)
+        signal.signal(signal.SIGTERM, rt.request_stop)
+        print(f"abs-plant: {ns.mode} on {bus.channel_info}: {sc.road} {sc.initial_speed_mps:g} m/s "
+              f"{sc.sensing}, controller {'on' if sc.controller else 'off'}", flush=True)
+        rt.on_start = lambda: print("abs-plant: running", flush=True)
+        result = rt.execute(ns.mode)
+    finally:
+        bus.shutdown()
+    print(result.line(), flush=True)
+    if ns.results is not None:
+        ns.results.parent.mkdir(parents=True, exist_ok=True)
+        write_results(result, ns.results)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""In-process closed loop through the CAN codec: the reference for lockstep runs over a bus.
+
+Like :mod:`sim.offline`, but every value crosses the wire format: the plant side
+(:class:`plant_sim.runtime.PlantRun`) encodes its frames with the shared codec, the bytes are handed to
+the ECU node (:class:`controller.runtime.EcuNode`, the same shell + core the ``abs-ecu`` process runs),
+whose ``ABS_PiezoCmd`` bytes go back to the plant's decoder.  Per period k (T = 1 ms):
+
+    plant.sample -> encode frames(k) -> ECU on_frame (set complete) -> ECU cycle -> encode
+    ABS_PiezoCmd -> plant decode (E2E) -> plant.step
+
+This is exactly what a lockstep run over CAN does, minus the bus, so both give bit-identical stopping
+distance, stopping time and slip RMS (tests/test_processes.py compares them with ``==``).
+"""
+
+from __future__ import annotations
+
+from controller.runtime import EcuConfig, EcuNode
+from dbc.codec import Codec
+from plant_sim.runtime import PlantResult, PlantRun, Scenario
+
+
+def run(scenario: Scenario, ecu: EcuConfig | None = None, trace: list[bytes] | None = None) -> PlantResult:
+    """Run ``scenario`` through the codec in one process; optional ``trace`` gets every ABS_PiezoCmd."""
+    # Separate codec instances: each side has its own E2E sender/receiver state, as on a real bus.
+    plant_run = PlantRun(scenario, Codec.from_path())
+    node = EcuNode(ecu or EcuConfig(period_s=scenario.period_s), Codec.from_path())
+    period_ns = round(scenario.period_s * 1e9)
+    io = plant_run.io
+    controlled = scenario.controller
+    while True:
+        n = plant_run.begin_period()
+        if n == 0 and plant_run.done:
+            break
+        now = node.k * period_ns
+        triggered = False
+        for i in range(n):
+            m = io.tx[i]
+            # bytes(): the receiver gets a copy, like a frame on the wire
+            if node.on_frame(m.frame_id, bytes(m.buf), m.length, now) == 0:
+                triggered = True
+        if triggered:
+            node.cycle(now)
+            sh = node.shell
+            if trace is not None:
+                trace.append(bytes(sh.cmd.buf))
+            for j in range(node.n_tx):
+                m = node.tx[j]
+                io.on_frame(m.frame_id, bytes(m.buf), m.length)
+        if controlled and not triggered:
+            plant_run.fall_back()
+        plant_run.end_period()
+    return plant_run.result("codec_loop")
