@@ -154,6 +154,7 @@ class Plant:
         self._k_b = params.brake.torque_gain_nm_per_pa
         self._slip = [0.0] * 4
         self._fn = [0.0] * 4
+        self._p_start = [0.0] * 4
 
     # ------------------------------------------------------------------ integration
     def step(self, cmd: PlantCommand) -> None:
@@ -169,6 +170,7 @@ class Plant:
         model = valve.model
         tau = valve.tau_s
         tau_pt = valve.pass_through_tau_s
+        p_start = self._p_start
         for _ in range(p.substeps):
             t = self.time_s
             self.amplifier.step(cmd.voltage_v, cmd.amp_enable, h)
@@ -176,6 +178,7 @@ class Plant:
             p_mc = self.maneuver.master_pressure(t + h)
             # --- pressures (eq. 12, or eqs. 9-11 / 1-2 and 10)
             for i in range(4):
+                p_start[i] = pres[i]
                 gain, offset = self.stack_gain_m_per_v[i], self.stack_offset_m[i]
                 if model == "first_order":
                     if cmd.modulate[i]:
@@ -217,7 +220,8 @@ class Plant:
             for i in range(4):
                 w = omega[i]
                 tyre_torque = r * mus[i] * fn[i]
-                brake = k_b * pres[i]
+                # mean pressure over the sub-step (trapezoid): second-order accurate brake torque
+                brake = k_b * 0.5 * (p_start[i] + pres[i])
                 if w <= 0.0 and brake >= tyre_torque:
                     self.wheel_accel_radps2[i] = 0.0
                     self.wss.advance(i, 0.0, 0.0, t, h)

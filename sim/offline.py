@@ -195,11 +195,13 @@ def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:
             err = series["slip"][window] - target
             slip_rms = [float(np.sqrt(np.mean(err[:, i] ** 2))) for i in range(4)]
     peak_v = float(np.max(np.abs(series["voltage_cmd_v"]))) if cfg.record and len(series["time_s"]) else 0.0
-    peak_p = (
-        [float(x) for x in np.max(series["pressure_pa"], axis=0)]
-        if cfg.record and len(series["time_s"])
-        else [math.nan] * 4
-    )
+    peak_p = [math.nan] * 4
+    if cfg.record and len(series["time_s"]):
+        pres = series["pressure_pa"]
+        if cfg.controller:
+            # While the ABS modulates: the hand-back to conventional braking at walking speed is not ABS.
+            pres = np.where(series["modulate"] > 0, pres, 0.0)
+        peak_p = [float(x) for x in np.max(pres, axis=0)]
     return RunResult(
         config=cfg,
         stop_distance_m=plant.stop_distance_m if plant.stopped else plant.distance_m,

@@ -25,26 +25,29 @@ from controller.core.params import ControllerParams
 from controller.core.types import Inputs, Outputs, State
 
 
-def reference_speed(p: ControllerParams, s: State, inp: Inputs) -> float:
-    """Update and return the vehicle reference speed V_ref in m/s."""
+def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) -> float:
+    """Update and return the vehicle reference speed V_ref in m/s (``ax_mps2``: checked a_x)."""
     r = p.plant.wheel_radius_m
     fastest = 0.0
+    w_max = p.max_speed_mps / r
     for i in range(4):
-        if inp.wheel_speed_valid[i] and inp.wheel_speed_radps[i] > fastest:
-            fastest = inp.wheel_speed_radps[i]
+        w = inp.wheel_speed_radps[i]
+        # "w <= w_max" is False for NaN: a non-finite reading never becomes the reference
+        if inp.wheel_speed_valid[i] and w <= w_max and w > fastest:
+            fastest = w
     fastest = fastest * r
-    if p.ideal_sensing and inp.truth_valid:
+    if p.ideal_sensing and inp.truth_valid and 0.0 <= inp.true_speed_mps <= p.max_speed_mps:
         v = inp.true_speed_mps
     elif not s.braking or not s.initialised:
         v = fastest
     else:
-        v = s.speed_ref_mps
-        if inp.accel_valid:
-            v = v + p.period_s * inp.accel_mps2
+        v = s.speed_ref_mps + p.period_s * ax_mps2
         if v < fastest:
             v = fastest
-        if v < 0.0:
-            v = 0.0
+    if not v >= 0.0:  # negative or NaN (e.g. a NaN acceleration integrated)
+        v = fastest
+    if v > p.max_speed_mps:
+        v = p.max_speed_mps
     s.speed_ref_mps = v
     return v
 
@@ -81,8 +84,17 @@ def slip_and_rate(
     k = n.mass_kg / (2.0 * (n.l_front_m + n.l_rear_m))
     fn_front = k * (n.g_mps2 * n.l_rear_m - ax_mps2 * n.h_cg_m)
     fn_rear = k * (n.g_mps2 * n.l_front_m + ax_mps2 * n.h_cg_m)
+    age_angle = 0.0
+    if p.wss_teeth > 0 and not p.ideal_sensing:
+        age_angle = p.wss_age_intervals * 6.283185307179586 / p.wss_teeth
     for i in range(4):
-        lam = (speed_mps - r * inp.wheel_speed_radps[i]) / v
+        omega = inp.wheel_speed_radps[i]
+        if age_angle > 0.0 and omega > 1.0:
+            # A tone-ring speed is the mean over the last tooth interval, held until the next edge:
+            # it is about age_angle/omega old, i.e. higher than now by the wheel's deceleration,
+            # which under ABS control is (1 - lambda)*a_x/R.  Open-loop (no observer feedback).
+            omega = omega + (1.0 - p.road.target_slip) * ax_mps2 / r * age_angle / omega
+        lam = (speed_mps - r * omega) / v
         if speed_mps <= 0.0:
             lam = 0.0
         fn = fn_front if i < 2 else fn_rear

@@ -96,9 +96,17 @@ class ControllerParams:
     brake_on_pressure_pa: float = 5.0e5  # master-cylinder pressure that counts as braking
     abs_on_speed_mps: float = 3.0  # ABS engages only above this speed
     abs_off_speed_mps: float = 1.0  # ... and hands back to conventional braking below this
+    underbrake_slip_ratio: float = 0.25  # slip below this share of the target counts as under-braked
+    underbrake_timeout_s: float = 0.25  # ... for this long: hand the wheel back to conventional braking
+    boundary_layer_max_factor: float = 4.0  # cap of the low-speed widening of Phi
+    max_pressure_pa: float = 400.0e5  # sensor full scale; beyond it a reading is implausible
+    max_accel_mps2: float = 30.0  # |a_x| beyond 3 g is implausible for a car: reading ignored
+    max_speed_mps: float = 90.0  # readings above this (324 km/h) are implausible and ignored
     min_model_speed_mps: float = 0.5  # floor of V in 1/V terms (slip is undefined at standstill)
     # --- sensing
     ideal_sensing: bool = False  # True: use the harness's true speed and slip rate (paper's case)
+    wss_teeth: int = 48  # tone-ring teeth, for the measurement-age compensation (0: none)
+    wss_age_intervals: float = 1.0  # age of a tone-ring speed in tooth intervals (mean + hold)
     observer_bandwidth_radps: float = 45.0  # wheel-acceleration observer natural frequency
     observer_damping: float = 0.9
 

@@ -73,7 +73,7 @@ def surface(p: ControllerParams, slip: float, slip_rate: float) -> float:
 
 
 def boundary_layer(p: ControllerParams, speed_mps: float) -> float:
-    """Phi in 1/s: constant, or widened as knee/V below ``boundary_layer_knee_mps``.
+    """Phi in 1/s: constant, or widened as knee/V (at most ``boundary_layer_max_factor``) below the knee.
 
     Slip is (V - R*omega)/V, so a fixed wheel-speed measurement error becomes a slip error that
     grows as 1/V; widening Phi by the same factor keeps the noise-driven voltage activity constant
@@ -81,7 +81,10 @@ def boundary_layer(p: ControllerParams, speed_mps: float) -> float:
     """
     phi = p.boundary_layer_per_s
     if speed_mps < p.boundary_layer_knee_mps:
-        phi = phi * p.boundary_layer_knee_mps / speed_mps
+        factor = p.boundary_layer_knee_mps / speed_mps
+        if factor > p.boundary_layer_max_factor:
+            factor = p.boundary_layer_max_factor
+        phi = phi * factor
     return phi
 
 
@@ -90,4 +93,6 @@ def smc_voltage(p: ControllerParams, s: float, slip_rate: float, f: float, g: fl
     feedback = p.c_lambda_per_s * slip_rate + p.k_lambda_per_s2 * sat(s / phi)
     if p.discrete_reaching:
         feedback = feedback / (1.0 + 0.5 * p.c_lambda_per_s * p.period_s)
+    if not g > 1.0e-9:  # g = R*K_B*K_v/(I*V*tau) > 0 for any plausible V; NaN-safe
+        return 0.0
     return (-f - feedback) / g

@@ -5,9 +5,11 @@ Pure and allocation-free: no I/O, no clock, no containers, no exceptions, no num
 line to C (docs/porting.md).  Order of work in one period:
 
 1. reference speed and slip / slip-rate estimates (:mod:`controller.core.estimator`);
-2. activation: braking (pedal switch or master-cylinder pressure) above ``abs_on_speed_mps``
-   engages ABS, which hands back to conventional braking below ``abs_off_speed_mps`` or when the
-   driver releases the brake (hysteresis avoids toggling);
+2. activation: braking (pedal switch or master-cylinder pressure) that starts above
+   ``abs_on_speed_mps`` arms ABS, which hands back to conventional braking below
+   ``abs_off_speed_mps`` or when the driver releases the brake (hysteresis avoids toggling); an
+   under-braking watchdog hands a single wheel back to conventional braking when its slip stays far
+   below target while its pressure is below the driver's share (docs/controller.md);
 3. per wheel with ABS active and valid inputs: sliding-mode voltage (:mod:`controller.core.smc`),
    valve mode MODULATE; otherwise PASS_THROUGH (conventional braking) and 0 V;
 4. output invariant, whatever the inputs: the command is finite, within
@@ -35,23 +37,25 @@ def _slew(previous: float, target: float, max_step: float) -> float:
 def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     """Run one control period.  See the module docstring for the contract."""
     n = p.plant
-    speed = estimator.reference_speed(p, s, inp)
     ax = inp.accel_mps2 if inp.accel_valid else 0.0
-    if ax != ax:  # NaN
+    if not -p.max_accel_mps2 <= ax <= p.max_accel_mps2:  # also catches NaN
         ax = 0.0
+    speed = estimator.reference_speed(p, s, inp, ax)
     estimator.slip_and_rate(p, s, inp, out, speed, ax)
     s.initialised = 1
     s.steps = s.steps + 1
     out.speed_estimate_mps = speed
 
-    # --- activation with hysteresis
+    # --- activation: ABS is armed on the braking edge above abs_on_speed_mps and stays armed
+    # until the driver releases the brake or the speed falls below abs_off_speed_mps.
     pedal = inp.pedal_pressed != 0 or (
         inp.master_valid != 0 and inp.master_pressure_pa > p.brake_on_pressure_pa
     )
-    was_braking = s.braking
+    if pedal and s.braking == 0 and speed > p.abs_on_speed_mps:
+        s.armed = 1
+    if not pedal or speed < p.abs_off_speed_mps:
+        s.armed = 0
     s.braking = 1 if pedal else 0
-    engage = pedal and speed > p.abs_on_speed_mps
-    hold = pedal and speed > p.abs_off_speed_mps
 
     # --- nominal normal loads from the measured deceleration (eqs. 16-17)
     k = n.mass_kg / (2.0 * (n.l_front_m + n.l_rear_m))
@@ -61,20 +65,48 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     g = smc.control_gain(p, v_model)
     phi = smc.boundary_layer(p, v_model)
     p_mc = inp.master_pressure_pa if inp.master_valid else 0.0
+    if not 0.0 <= p_mc <= p.max_pressure_pa:
+        p_mc = 0.0
     max_step = p.slew_rate_vps * p.period_s
+    w_max = p.max_speed_mps / n.wheel_radius_m
 
     for i in range(4):
-        usable = inp.wheel_speed_valid[i] != 0 and inp.pressure_valid[i] != 0
-        active = usable and (engage or (hold and s.abs_active[i] != 0 and was_braking != 0))
+        w = inp.wheel_speed_radps[i]
+        pb = inp.brake_pressure_pa[i]
+        # non-finite or out-of-range readings make the channel unusable (NaN fails both tests)
+        usable = (
+            inp.wheel_speed_valid[i] != 0
+            and inp.pressure_valid[i] != 0
+            and 0.0 <= w <= w_max
+            and 0.0 <= pb <= p.max_pressure_pa
+        )
+        lam = out.slip[i]
+        if s.armed == 0:
+            s.handed_back[i] = 0
+            s.underbrake_s[i] = 0.0
+        elif s.handed_back[i] != 0 and lam > p.road.target_slip:
+            s.handed_back[i] = 0  # conventional pressure locks the wheel again: resume ABS
+        active = usable and s.armed != 0 and s.handed_back[i] == 0
+        if active:
+            # Under-braking watchdog: holding the pressure below what the driver alone would get,
+            # with the wheel far below target slip, is a model or actuator error (e.g. a stack
+            # offset): hand the wheel back to conventional braking rather than release the brake.
+            if lam < p.underbrake_slip_ratio * p.road.target_slip and (pb < n.eta_b * p_mc):
+                s.underbrake_s[i] = s.underbrake_s[i] + p.period_s
+            else:
+                s.underbrake_s[i] = 0.0
+            if s.underbrake_s[i] > p.underbrake_timeout_s:
+                s.handed_back[i] = 1
+                s.underbrake_s[i] = 0.0
+                active = False
         s.abs_active[i] = 1 if active else 0
         out.abs_active[i] = s.abs_active[i]
-        lam = out.slip[i]
         lam_dot = out.slip_rate_per_s[i]
         sv = smc.surface(p, lam, lam_dot)
         out.sliding_surface[i] = sv
         if active:
             fn = fn_front if i < 2 else fn_rear
-            f = smc.drift_term(p, v_model, ax, lam, lam_dot, fn, inp.brake_pressure_pa[i], p_mc)
+            f = smc.drift_term(p, v_model, ax, lam, lam_dot, fn, pb, p_mc)
             target = smc.smc_voltage(p, sv, lam_dot, f, g, phi)
             out.modulate[i] = 1
         else:

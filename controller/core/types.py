@@ -75,12 +75,15 @@ class State:
 
     __slots__ = (
         "abs_active",
+        "armed",
         "braking",
+        "handed_back",
         "initialised",
         "omega_hat_radps",
         "speed_ref_mps",
         "steps",
         "torque_hat_nm",
+        "underbrake_s",
         "voltage_v",
     )
 
@@ -88,6 +91,9 @@ class State:
         self.initialised = 0
         self.steps = 0
         self.braking = 0
+        self.armed = 0  # ABS armed for this stop
+        self.handed_back = _flags()  # wheel returned to conventional braking by the watchdog
+        self.underbrake_s = _zeros()  # time spent under-braked while active
         self.abs_active = _flags()
         self.speed_ref_mps = 0.0
         self.omega_hat_radps = _zeros()  # wheel-speed observer

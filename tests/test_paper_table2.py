@@ -1,0 +1,100 @@
+"""Acceptance: the offline closed loop reproduces the paper's Table 2 (issue 2, "Must show")."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from bench import paper_table2
+from bench.paper import DISTANCES, ROADS, TIME_REDUCTION_PERCENT
+from plant_sim.params import PlantParams, StackUncertainty
+from plant_sim.tyre import get_surface
+from sim.offline import RunConfig, run
+
+
+@pytest.fixture(scope="module")
+def ideal() -> list[dict[str, object]]:
+    return paper_table2.run_table("ideal")[0]
+
+
+@pytest.fixture(scope="module")
+def realistic() -> list[dict[str, object]]:
+    return paper_table2.run_table("realistic")[0]
+
+
+def _case(rows: list[dict[str, object]], road: str, v0: float) -> dict[str, object]:
+    return next(r for r in rows if r["road"] == road and r["v0_mps"] == v0)
+
+
+@pytest.mark.slow
+def test_every_distance_within_4_percent_of_the_paper(ideal: list[dict[str, object]]) -> None:
+    for (road, v0), (p_unc, p_ctl, _) in DISTANCES.items():
+        c = _case(ideal, road, v0)
+        assert float(c["distance_uncontrolled_m"]) == pytest.approx(p_unc, rel=0.04), (road, v0)  # type: ignore[arg-type]
+        assert float(c["distance_controlled_m"]) == pytest.approx(p_ctl, rel=0.04), (road, v0)  # type: ignore[arg-type]
+
+
+@pytest.mark.slow
+def test_every_reduction_within_2_points(ideal: list[dict[str, object]]) -> None:
+    for (road, v0), (_, _, p_red) in DISTANCES.items():
+        red = float(_case(ideal, road, v0)["reduction_percent"])  # type: ignore[arg-type]
+        assert abs(red - p_red) <= 2.0, (road, v0, red, p_red)
+
+
+@pytest.mark.slow
+def test_mean_braking_time_reduction_per_road_within_3_points(ideal: list[dict[str, object]]) -> None:
+    roads = paper_table2.per_road(ideal)
+    for road in ROADS:
+        assert abs(roads[road]["time_reduction_percent_mean"] - TIME_REDUCTION_PERCENT[road]) <= 3.0, road
+
+
+@pytest.mark.slow
+def test_slip_tracking_voltage_limit_and_front_above_rear(ideal: list[dict[str, object]]) -> None:
+    for c in ideal:
+        rms = c["slip_rms_controlled"]
+        assert max(rms) <= 0.01, (c["road"], c["v0_mps"], rms)  # type: ignore[call-overload]
+        assert float(c["peak_voltage_v"]) <= 350.0  # type: ignore[arg-type]
+        front, _, rear, _ = c["peak_pressure_controlled_bar"]  # type: ignore[misc]
+        assert front > rear, (c["road"], c["v0_mps"])
+
+
+@pytest.mark.slow
+def test_realistic_sensing_reductions_within_3_points_of_ideal(
+    ideal: list[dict[str, object]], realistic: list[dict[str, object]]
+) -> None:
+    for a, b in zip(ideal, realistic, strict=True):
+        ra, rb = float(a["reduction_percent"]), float(b["reduction_percent"])  # type: ignore[arg-type]
+        assert abs(ra - rb) <= 3.0, (a["road"], a["v0_mps"], ra, rb)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gammas", [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0)])
+def test_tracking_holds_under_the_stack_uncertainty_bounds(gammas: tuple[float, float]) -> None:
+    """gamma1, gamma2 at their bounds (eq. 6): a = a_hat +- phi1, b = b_hat +- phi2."""
+    g1, g2 = gammas
+    plant = PlantParams(uncertainty=StackUncertainty((g1,) * 4, (g2,) * 4))
+    for road, v0 in (("dry_asphalt", 20.0), ("wet_jennite", 10.0)):
+        res = run(RunConfig(get_surface(road), v0, plant=plant))
+        assert max(res.slip_rms) <= 0.01, (gammas, road, res.slip_rms)
+        assert res.stop_distance_m == pytest.approx(DISTANCES[(road, v0)][1], rel=0.04)
+
+
+def test_cli_writes_the_json_contract(tmp_path: Path) -> None:
+    out = tmp_path / "t2.json"
+    assert paper_table2.main(["--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["sensing"] == "ideal" and len(data["cases"]) == 9  # 3 roads x 3 speeds, both brakes
+    keys = {
+        "road",
+        "v0_mps",
+        "distance_uncontrolled_m",
+        "distance_controlled_m",
+        "time_uncontrolled_s",
+        "time_controlled_s",
+        "slip_rms_controlled",
+        "peak_voltage_v",
+    }
+    assert all(keys <= set(c) for c in data["cases"])
+    assert all(len(c["slip_rms_controlled"]) == 4 for c in data["cases"])

@@ -1,0 +1,165 @@
+"""Sliding-mode law: discrete-time stability, limit to eq. 32, reaching and robustness conditions."""
+
+from __future__ import annotations
+
+import math
+from array import array
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from controller.core import smc
+from controller.core.params import ControllerParams, Road
+from controller.core.step import step
+from controller.core.types import Inputs, Outputs, State
+
+P = ControllerParams().for_road(Road.DRY_ASPHALT)
+
+
+def _closed_loop_matrix(p: ControllerParams) -> np.ndarray:
+    """One-period map of (e1, e2) under the law, on the nominal model d(e2)/dt = f + g*V (ZOH).
+
+    Built column by column from the real ``smc_voltage`` inside the boundary layer (linear there).
+    """
+    t, g, f = p.period_s, 2.5, 0.0
+    p0 = replace(p, road=replace(p.road, target_slip=0.0))
+    cols = []
+    for e1, e2, scale in ((1e-4, 0.0, 1e-4), (0.0, 1e-3, 1e-3)):
+        s = smc.surface(p0, e1, e2)
+        u = f + g * smc.smc_voltage(p0, s, e2, f, g, p.boundary_layer_per_s)
+        cols.append([(e1 + t * e2 + 0.5 * t * t * u) / scale, (e2 + t * u) / scale])
+    return np.array(cols).T
+
+
+def test_paper_law_applied_at_1khz_is_unstable_and_the_discrete_realisation_is_not() -> None:
+    naive = _closed_loop_matrix(replace(P, discrete_reaching=False))
+    ours = _closed_loop_matrix(P)
+    assert max(abs(np.linalg.eigvals(naive))) > 2.0  # eigenvalue near -7.8: chatter on the limits
+    assert max(abs(np.linalg.eigvals(ours))) < 0.9
+
+
+def test_discrete_realisation_tends_to_eq_32_as_the_period_shrinks() -> None:
+    s, lam_dot, f, g, phi = 37.0, 0.4, -120.0, 2.5, 100.0
+    cont = (-f - P.c_lambda_per_s * lam_dot - P.k_lambda_per_s2 * smc.sat(s / phi)) / g
+    for period, tol in ((1e-5, 0.05), (1e-7, 5e-4)):
+        disc = smc.smc_voltage(replace(P, period_s=period), s, lam_dot, f, g, phi)
+        assert disc == pytest.approx(cont, rel=tol)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-0.3, 0.8), st.floats(-20.0, 20.0), st.floats(3.0, 40.0))
+def test_reaching_condition_on_the_nominal_model(e1: float, e2: float, speed: float) -> None:
+    """s*ds/dt < 0 outside the boundary layer: |s| falls by T*K/(1+CT/2) per period (eq. 27)."""
+    p = P
+    lam = p.road.target_slip + e1
+    fn, pres, pmc, ax = 4500.0, 60e5, 160e5, -8.0
+    f = smc.drift_term(p, speed, ax, lam, e2, fn, pres, pmc)
+    g = smc.control_gain(p, speed)
+    s0 = smc.surface(p, lam, e2)
+    v = smc.smc_voltage(p, s0, e2, f, g, p.boundary_layer_per_s)
+    u = f + g * v  # exact nominal d(e2)/dt
+    t = p.period_s
+    e1n = e1 + t * e2 + 0.5 * t * t * u
+    e2n = e2 + t * u
+    s1 = p.c_lambda_per_s * e1n + e2n
+    if abs(s0) > p.boundary_layer_per_s:
+        assert s0 * (s1 - s0) < 0.0
+        assert abs(s1) < abs(s0)
+    else:  # inside the layer s contracts by (1 - T*K/Phi) per period
+        assert s1 == pytest.approx(s0 * (1.0 - t * p.k_lambda_per_s2 / p.boundary_layer_per_s), abs=1e-9)
+
+
+def robustness_bound(p: ControllerParams, speed: float, f_prime: float) -> float:
+    """Right-hand side of eq. 33: (|Delta f| + |Delta g|*|f'| + eta)/(1 - |Delta g|), eta = 1 % of K."""
+    n = p.plant
+    dg = n.gain_uncertainty
+    df = (
+        n.wheel_radius_m
+        * n.brake_gain_nm_per_pa
+        * n.offset_uncertainty_pa
+        / (n.wheel_inertia_kgm2 * speed * n.valve_tau_s)
+    )
+    eta = 0.01 * p.k_lambda_per_s2
+    return (df + dg * abs(f_prime) + eta) / (1.0 - dg)
+
+
+def test_robustness_condition_holds_over_the_controlled_stops() -> None:
+    """Eq. 33 with the stack bounds (|Delta g| = phi1/a = 0.2, Delta f from phi2) along real stops."""
+    from plant_sim.tyre import get_surface
+    from sim.offline import RunConfig, run
+
+    for road in ("dry_asphalt", "wet_jennite"):
+        res = run(RunConfig(get_surface(road), 20.0))
+        s = res.series
+        mask = (s["time_s"] > 0.3) & (s["speed_mps"] > 2.0)
+        p = P.for_road(Road.DRY_ASPHALT if road == "dry_asphalt" else Road.WET_JENNITE)
+        # f' = f + C*e2 stays small on the surface; check the bound against the effective gain
+        k_eff = p.k_lambda_per_s2 / (1.0 + 0.5 * p.c_lambda_per_s * p.period_s)
+        for v, rate in zip(s["speed_mps"][mask][::50], s["slip_rate_per_s"][mask][::50, 0], strict=True):
+            f_prime = p.c_lambda_per_s * rate  # f ~ 0 in steady sliding (pressure held)
+            assert robustness_bound(p, v, f_prime) < k_eff, (road, v)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e3, 1e3)),
+        min_size=13,
+        max_size=13,
+    ),
+    st.integers(0, 1),
+)
+def test_output_invariant_whatever_the_inputs(values: list[float], flag: int) -> None:
+    """Commands stay finite, within +-350 V and slew-limited for any input, NaN and inf included."""
+    p = P
+    st_, inp, out = State(), Inputs(), Outputs()
+    prev = array("d", [0.0] * 4)
+    for k in range(5):
+        for i in range(4):
+            inp.wheel_speed_radps[i] = values[i]
+            inp.brake_pressure_pa[i] = values[4 + i] * 1e5
+            inp.wheel_speed_valid[i] = flag
+            inp.pressure_valid[i] = 1
+            inp.true_slip_rate_per_s[i] = values[8 + (i % 2)]
+        inp.accel_mps2 = values[10]
+        inp.accel_valid = 1
+        inp.master_pressure_pa = values[11] * 1e5
+        inp.master_valid = 1
+        inp.pedal_pressed = 1
+        inp.true_speed_mps = values[12]
+        inp.truth_valid = k % 2
+        step(p, st_, inp, out)
+        for i in range(4):
+            v = out.voltage_v[i]
+            assert math.isfinite(v)
+            assert p.voltage_min_v <= v <= p.voltage_max_v
+            assert abs(v - prev[i]) <= p.slew_rate_vps * p.period_s + 1e-9
+            prev[i] = v
+
+
+def test_safe_outputs_without_braking() -> None:
+    st_, inp, out = State(), Inputs(), Outputs()
+    for i in range(4):
+        inp.wheel_speed_radps[i] = 60.0
+        inp.wheel_speed_valid[i] = 1
+        inp.pressure_valid[i] = 1
+    for _ in range(10):
+        step(P, st_, inp, out)
+    assert list(out.modulate) == [0, 0, 0, 0]
+    assert list(out.voltage_v) == [0.0] * 4
+
+
+def test_braking_that_starts_below_the_on_speed_stays_conventional() -> None:
+    st_, inp, out = State(), Inputs(), Outputs()
+    for i in range(4):
+        inp.wheel_speed_radps[i] = 2.0 / 0.3
+        inp.wheel_speed_valid[i] = 1
+        inp.pressure_valid[i] = 1
+    inp.pedal_pressed = 1
+    inp.master_pressure_pa, inp.master_valid = 100e5, 1
+    for _ in range(10):
+        step(P, st_, inp, out)
+    assert list(out.abs_active) == [0, 0, 0, 0]
