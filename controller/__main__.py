@@ -64,6 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--duration", type=float, help="stop after this many seconds (default: until a signal)")
     ap.add_argument("--spin", type=float, default=2.0e-4,
                     help="spin before each deadline in s (default 2e-4)")
+    ap.add_argument("--no-sync", dest="sync", action="store_false",
+                    help="real time: do not lock the cycle phase onto the sensor frames")
     ap.add_argument("--stats", type=Path, help="write loop timing statistics as JSON here at exit")
     ap.add_argument("--replay", type=Path, metavar="LOG",
                     help="no bus: feed a lockstep log's non-ECU frames into a fresh ECU, "
@@ -107,13 +109,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         bus = can.cli.create_bus_from_namespace(ns)
     except Exception as exc:  # python-can raises many types for a bad interface/channel
-        _fail(f"abs-ecu: error: cannot open the CAN bus: {exc}")
+        cause = exc.__cause__ or exc  # python-can wraps the backend error in an ArgumentError
+        _fail(f"abs-ecu: error: cannot open the CAN bus "
+              f"(interface {ns.interface}, channel {ns.channel}): {cause}")
     log = None
     try:
         if ns.log is not None:
             ns.log.parent.mkdir(parents=True, exist_ok=True)
             log = can.Logger(str(ns.log))
-        rt = EcuRuntime(node, bus, log=log, spin_s=ns.spin)
+        rt = EcuRuntime(node, bus, log=log, spin_s=ns.spin, sync=ns.sync)
         # the handlers only set a flag: the loop ends its cycle, commands the safe state and flushes
         signal.signal(signal.SIGINT, rt.request_stop)
         signal.signal(signal.SIGTERM, rt.request_stop)

@@ -42,6 +42,12 @@ from dbc.codec import Codec, MessageCodec
 LATENESS_RING: Final = 1 << 16  # wake-up lateness samples kept for percentiles (~65 s at 1 kHz)
 LOCKSTEP_IDLE_S: Final = 3.0  # lockstep: no sensor set for this long -> command the safe state once
 HEARTBEAT_S: Final = 0.010  # lockstep, before the first set: ABS_Status so the plant sees the ECU
+# Real-time phase lock: a real ABS ECU samples its sensors synchronously with its task; over an
+# asynchronous bus the same is obtained by steering the cycle to run just after the sensor set arrives,
+# which removes up to one period of transport delay.  The steering is bounded (2 % of T per period), so
+# the loop stays a fixed-step loop on its own clock and free-runs when no sensor frames arrive.
+SYNC_LEAD_S: Final = 1.0e-4
+SYNC_MAX_FRACTION: Final = 0.02
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,7 +118,16 @@ class EcuNode:
         safe = stopping or not self.started
         if not safe:
             core_step(self.params, self.state, sh.inputs, self.out)
-            self.mode = int(Mode.ACTIVE) if ready else int(Mode.DEGRADED)
+            if ready:
+                self.mode = int(Mode.ACTIVE)
+            else:
+                # the core has put every wheel without valid inputs in pass-through at 0 V
+                inp = sh.inputs
+                usable = 0
+                for i in range(4):
+                    if inp.wheel_speed_valid[i] and inp.pressure_valid[i]:
+                        usable += 1
+                self.mode = int(Mode.DEGRADED) if usable else int(Mode.PASSIVE)
         else:
             self.mode = int(Mode.PASSIVE) if stopping else int(Mode.INIT)
         n = 0
@@ -178,8 +193,13 @@ class EcuRuntime:
     """Drives an :class:`EcuNode` on a python-can bus (see the module docstring for the modes)."""
 
     def __init__(self, node: EcuNode, bus: can.BusABC, log: Any | None = None, clock: Clock | None = None,
-                 spin_s: float = 2.0e-4, channel: str | None = None) -> None:
-        """``log``: a python-can listener (``can.Logger``) that gets every received and sent frame."""
+                 spin_s: float = 2.0e-4, channel: str | None = None, sync: bool = True,
+                 sync_lead_s: float = SYNC_LEAD_S) -> None:
+        """``log``: a python-can listener (``can.Logger``) that gets every received and sent frame.
+
+        ``sync``: real time only, lock the cycle phase onto the arrival of the sensor set (the cycle runs
+        ``sync_lead_s`` after it), moving each release by at most ``SYNC_MAX_FRACTION`` of a period.
+        """
         self.node = node
         self.bus = bus
         self.log = log
@@ -193,6 +213,10 @@ class EcuRuntime:
         self._work = array("q", [0] * LATENESS_RING)
         self.frames_rx = 0
         self.frames_tx = 0
+        self.sync = sync
+        self.sync_lead_ns = int(sync_lead_s * 1e9)
+        self.sync_max_ns = int(self.period_ns * SYNC_MAX_FRACTION)
+        self._trigger_ns = -1  # monotonic arrival of the last sensor-set trigger (-1: none this period)
 
     def request_stop(self, *_: object) -> None:
         """Signal-handler compatible: finish the current cycle, command the safe state, return."""
@@ -227,22 +251,31 @@ class EcuRuntime:
             msg = recv(0.0)
             if msg is None:
                 return
-            self._handle(msg, now_ns)
+            if self._handle(msg, now_ns) == SET_TRIGGER_SLOT:
+                self._trigger_ns = now_ns
+
+    def _wait_rx_until(self, deadline_ns: int) -> None:
+        """Hybrid wait: block in ``recv`` (decoding frames as they arrive) until ``spin_s`` before the
+        deadline, then spin.  Arrival times of the sensor-set trigger feed the phase lock."""
+        clock, recv = self.clock, self.bus.recv
+        while not self.stop_requested:
+            remaining = deadline_ns - clock.now_ns()
+            if remaining <= self.spin_ns:
+                break
+            msg = recv((remaining - self.spin_ns) / 1e9)
+            if msg is not None:
+                t = clock.now_ns()
+                if self._handle(msg, t) == SET_TRIGGER_SLOT:
+                    self._trigger_ns = t
+        while clock.now_ns() < deadline_ns:
+            if self.stop_requested:
+                return
 
     def send_safe(self, now_ns: int) -> None:
         """Command the safe state: 0 V, PASS_THROUGH, discharge request (two cycles, for a lossy bus)."""
         for _ in range(2):
             self.node.cycle(now_ns, stopping=True)
             self._send_tx()
-
-    def _wait_until(self, deadline_ns: int) -> None:
-        clock = self.clock
-        remaining = deadline_ns - clock.now_ns()
-        if remaining > self.spin_ns:
-            clock.sleep((remaining - self.spin_ns) / 1e9)
-        while clock.now_ns() < deadline_ns:
-            if self.stop_requested:
-                return
 
     # ------------------------------------------------------------------ loops
     def run_realtime(self, duration_s: float | None = None) -> LoopStats:
@@ -266,7 +299,18 @@ class EcuRuntime:
                 done = clock.now_ns()
                 self._work[idx] = done - start
                 n += 1
+                this_release = release
                 release += period
+                if self.sync and self._trigger_ns >= 0:
+                    # Phase lock onto the sensor set: lead = how long the set waited for this cycle.
+                    err = (this_release - self._trigger_ns) - self.sync_lead_ns
+                    adj = err // 4
+                    if adj > self.sync_max_ns:
+                        adj = self.sync_max_ns
+                    elif adj < -self.sync_max_ns:
+                        adj = -self.sync_max_ns
+                    release -= adj
+                    self._trigger_ns = -1
                 if done > release:
                     node.deadline_misses += 1
                     if done >= release + period:
@@ -275,7 +319,7 @@ class EcuRuntime:
                         release += skipped * period
                 if end_ns is not None and release >= end_ns:
                     break
-                self._wait_until(release)
+                self._wait_rx_until(release)
             self.send_safe(clock.now_ns())
         finally:
             gc.enable()

@@ -90,7 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         bus = can.cli.create_bus_from_namespace(ns)
     except Exception as exc:  # python-can raises many types for a bad interface/channel
-        _fail(f"abs-plant: error: cannot open the CAN bus: {exc}")
+        cause = exc.__cause__ or exc  # python-can wraps the backend error in an ArgumentError
+        _fail(f"abs-plant: error: cannot open the CAN bus "
+              f"(interface {ns.interface}, channel {ns.channel}): {cause}")
     try:
         log = None
         if ns.log is not None:

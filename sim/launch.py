@@ -1,0 +1,137 @@
+"""Run the ECU and the plant as two OS processes on CAN; print the result, the logs and the plots.
+
+    python -m sim.launch --road wet_asphalt --speed 25            # real time
+    python -m sim.launch --scenario plant_sim/scenarios/dry_10.toml --mode lockstep --out out/run1
+
+Transport (``--bus auto``, the default): ``socketcan`` on ``vcan0`` when the kernel has CAN and the
+interface exists (what a user sees with ``candump vcan0``), otherwise a local python-can-remote hub on
+127.0.0.1 that this command starts and stops itself (:mod:`sim.hub`).  ``--bus hub`` / ``--bus vcan0``
+force one.  Both processes log (``ecu.log``, ``plant.log``, candump format) into ``--out``; the plant
+writes ``result.json``; ``plant.png`` is drawn from the plant log.  Exit status: the plant's, 2 on
+bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from sim.hub import Hub, HubError
+
+
+def socketcan_available(channel: str = "vcan0") -> bool:
+    """True when the kernel has CAN raw sockets and ``channel`` exists."""
+    af_can = getattr(socket, "AF_CAN", None)
+    if af_can is None:
+        return False
+    try:
+        with socket.socket(af_can, socket.SOCK_RAW, socket.CAN_RAW):
+            pass
+    except OSError:
+        return False
+    return Path(f"/sys/class/net/{channel}").exists()
+
+
+def _stop(proc: subprocess.Popen[bytes], timeout_s: float = 10.0) -> int:
+    """SIGTERM, then SIGKILL after ``timeout_s``; returns the exit status."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout_s)
+    return int(proc.returncode)
+
+
+def run_two_processes(bus_args: list[str], plant_args: list[str], out: Path, mode: str,
+                      ecu_args: list[str] | None = None, timeout_s: float = 300.0) -> tuple[int, int]:
+    """Start ``abs-ecu`` then ``abs-plant`` on ``bus_args``; returns (plant status, ECU status)."""
+    py = sys.executable
+    with open(out / "ecu.out", "wb") as ecu_out:  # the child keeps its own copy of the descriptor
+        ecu = subprocess.Popen(
+            [py, "-m", "controller", *bus_args, "--mode", mode, "--log", str(out / "ecu.log"),
+             "--stats", str(out / "ecu_stats.json"), *(ecu_args or [])],
+            stdout=ecu_out, stderr=subprocess.STDOUT,
+        )
+    try:
+        plant = subprocess.run(
+            [py, "-m", "plant_sim", *bus_args, "--mode", mode, "--log", str(out / "plant.log"),
+             "--results", str(out / "result.json"), *plant_args],
+            timeout=timeout_s, check=False, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        )
+        sys.stdout.write(plant.stdout.decode(errors="replace"))
+        return plant.returncode, _stop(ecu)
+    finally:
+        _stop(ecu)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m sim.launch",
+                                 description="ECU + plant as two processes on CAN")
+    ap.add_argument("--bus", choices=("auto", "vcan0", "hub"), default="auto")
+    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    ap.add_argument("--out", type=Path, help="output directory (default out/launch-<time>)")
+    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--scenario", type=Path)
+    ap.add_argument("--road")
+    ap.add_argument("--speed", type=float)
+    ap.add_argument("--sensing", choices=("ideal", "realistic"))
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--no-controller", action="store_true")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ns = build_parser().parse_args(argv)
+    out = ns.out or Path("out") / time.strftime("launch-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    plant_args: list[str] = []
+    for flag, value in (("--scenario", ns.scenario), ("--road", ns.road), ("--speed", ns.speed),
+                        ("--sensing", ns.sensing), ("--seed", ns.seed)):
+        if value is not None:
+            plant_args += [flag, str(value)]
+    if ns.no_controller:
+        plant_args.append("--no-controller")
+    use_vcan = ns.bus == "vcan0" or (ns.bus == "auto" and socketcan_available())
+    if ns.bus == "vcan0" and not socketcan_available():
+        print("launch: error: vcan0 is not available (no kernel CAN or no vcan0 interface)", file=sys.stderr)
+        return 2
+    hub: Hub | None = None
+    try:
+        if use_vcan:
+            bus_args = ["-i", "socketcan", "-c", "vcan0"]
+            where = "socketcan vcan0"
+        else:
+            hub = Hub(log_path=out / "hub.log").start()
+            bus_args = hub.bus_args()
+            where = f"python-can-remote hub {hub.channel}"
+        print(f"launch: ECU + plant ({ns.mode}) on {where}", flush=True)
+        plant_rc, ecu_rc = run_two_processes(bus_args, plant_args, out, ns.mode)
+    except HubError as exc:
+        print(f"launch: error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        if hub is not None:
+            hub.stop()
+    if plant_rc != 0:
+        return plant_rc
+    print(f"launch: ECU exit status {ecu_rc}; ECU loop: "
+          + ", ".join(f"{k}={v:g}" for k, v in json.loads((out / "ecu_stats.json").read_text()).items()))
+    print(f"launch: result {out / 'result.json'}")
+    print(f"launch: logs   {out / 'ecu.log'}  {out / 'plant.log'}  (candump -L format)")
+    if not ns.no_plots:
+        from sim.logplot import plot
+
+        print(f"launch: plot   {plot(out / 'plant.log', out / 'plant.png')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
