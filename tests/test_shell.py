@@ -166,3 +166,28 @@ def test_status_cadence_follows_dbc_cycle(period_s: float) -> None:
         sent.append(sum(1 for i in range(node.n_tx) if node.tx[i].name == "ABS_Status"))
     per = round(0.010 / period_s)
     assert sum(sent) == 40 // per and all(sent[k] == (1 if k % per == 0 else 0) for k in range(40))
+
+
+def test_shell_hot_path_does_not_grow_memory() -> None:
+    """on_frame + cycle (decode, validity, core step, encode) keep no new objects (tracemalloc)."""
+    import gc
+    import tracemalloc
+
+    node, tx = EcuNode(EcuConfig(), Codec(DB)), Sender()
+    sets = [full_set(tx, 30.0 - 0.001 * k, 50.0) for k in range(3000)]  # frames built before measuring
+    for k in range(500):
+        for f in sets[k]:
+            node.on_frame(*f, k * MS)
+        node.cycle(k * MS)
+    gc.collect()
+    tracemalloc.start()
+    before = tracemalloc.take_snapshot()
+    for k in range(500, 3000):
+        for f in sets[k]:
+            node.on_frame(*f, k * MS)
+        node.cycle(k * MS)
+    after = tracemalloc.take_snapshot()
+    tracemalloc.stop()
+    grown = sum(s.size_diff for s in after.compare_to(before, "filename")
+                if "controller" in s.traceback[0].filename or "dbc" in s.traceback[0].filename)
+    assert grown < 1024, grown

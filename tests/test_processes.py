@@ -1,0 +1,237 @@
+"""ECU and plant as two OS processes over python-can-remote (127.0.0.1), and over the virtual bus.
+
+* lockstep over CAN == the in-process codec loop, bit for bit (``==`` on floats), and a replay of the
+  plant's log into a fresh ECU reproduces every ABS_PiezoCmd byte for byte;
+* real time within 1 % of lockstep in stopping distance;
+* SIGTERM of either process leaves the other in a defined state, logs readable to the last frame;
+* clean start: only safe commands before the inputs are valid.
+
+No timed asserts: waits have generous timeouts, children are always killed.  Real-time runs use
+dry asphalt at 10 m/s (about 1 s of simulated braking) or 30 m/s for the SIGTERM cases.
+"""
+
+from __future__ import annotations
+
+import json
+import select
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import can
+import pytest
+
+from controller.runtime import EcuConfig, replay
+from dbc import load_database
+from plant_sim.runtime import Scenario
+from sim import codec_loop
+from sim.bus_run import run_virtual
+from sim.hub import Hub
+
+DB = load_database()
+PY = sys.executable
+WHEELS = ("FL", "FR", "RL", "RR")
+CMD_ID, STATUS_ID = 0x010, 0x100
+START_TIMEOUT_S = 60.0
+RUN_TIMEOUT_S = 120.0
+
+
+@pytest.fixture(scope="module")
+def hub() -> Iterator[Hub]:
+    h = Hub().start()
+    try:
+        yield h
+    finally:
+        h.stop()
+
+
+class Procs:
+    """Children of one test; all killed at teardown whatever happened."""
+
+    def __init__(self) -> None:
+        self.procs: list[subprocess.Popen[bytes]] = []
+
+    def start(self, args: list[str], out: Path) -> subprocess.Popen[bytes]:
+        p = subprocess.Popen([PY, *args], stdout=subprocess.PIPE, stderr=open(out, "wb"))  # noqa: SIM115
+        self.procs.append(p)
+        return p
+
+    def kill_all(self) -> None:
+        for p in self.procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait(30)
+
+
+@pytest.fixture
+def procs() -> Iterator[Procs]:
+    ps = Procs()
+    try:
+        yield ps
+    finally:
+        ps.kill_all()
+
+
+def wait_line(p: subprocess.Popen[bytes], text: str, timeout_s: float = START_TIMEOUT_S) -> list[str]:
+    """Read stdout lines until one contains ``text``; fail after ``timeout_s``."""
+    assert p.stdout is not None
+    lines: list[str] = []
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        r, _, _ = select.select([p.stdout], [], [], 0.5)
+        if r:
+            line = p.stdout.readline().decode()
+            if not line and p.poll() is not None:
+                break
+            lines.append(line)
+            if text in line:
+                return lines
+        elif p.poll() is not None:
+            break
+    raise AssertionError(f"'{text}' not seen; got {lines}")
+
+
+def run_pair(procs: Procs, hub: Hub, tmp: Path, mode: str, plant: list[str],
+             ecu: list[str] | None = None) -> tuple[dict, subprocess.Popen[bytes]]:
+    e = procs.start(["-m", "controller", *hub.bus_args(), "--mode", mode, "--log", str(tmp / "ecu.log"),
+                     "--stats", str(tmp / "ecu.json"), *(ecu or [])], tmp / "ecu.err")
+    wait_line(e, "abs-ecu:")
+    p = procs.start(["-m", "plant_sim", *hub.bus_args(), "--mode", mode, "--log", str(tmp / "plant.log"),
+                     "--results", str(tmp / "result.json"), *plant], tmp / "plant.err")
+    assert p.wait(RUN_TIMEOUT_S) == 0, (tmp / "plant.err").read_text()
+    e.send_signal(signal.SIGTERM)
+    assert e.wait(RUN_TIMEOUT_S) == 0, (tmp / "ecu.err").read_text()
+    return json.loads((tmp / "result.json").read_text()), e
+
+
+def frames(path: Path) -> list[can.Message]:
+    """All frames of a log (the reader fails on a truncated or garbled line)."""
+    msgs = list(can.LogReader(str(path)))
+    n_lines = sum(1 for line in path.read_text().splitlines() if line.strip())
+    assert len(msgs) == n_lines  # every line, including the last one, is a complete frame
+    return msgs
+
+
+def is_safe_cmd(msg: can.Message) -> bool:
+    d = DB.decode_message(CMD_ID, bytes(msg.data), decode_choices=False)
+    return all(d[f"PzCmdVolt_{w}"] == 0 and d[f"VlvMode_{w}"] == 0 for w in WHEELS)
+
+
+def status(msg: can.Message) -> dict:
+    return DB.decode_message(STATUS_ID, bytes(msg.data), decode_choices=False)
+
+
+SC_IDEAL = Scenario(road="dry_asphalt", initial_speed_mps=10.0, sensing="ideal")
+SC_REAL = Scenario(road="dry_asphalt", initial_speed_mps=10.0, sensing="realistic", seed=3)
+
+
+@pytest.mark.parametrize("sc", [SC_IDEAL, SC_REAL], ids=["ideal", "realistic"])
+def test_lockstep_two_processes_bit_identical(procs: Procs, hub: Hub, tmp_path: Path, sc: Scenario) -> None:
+    ref = codec_loop.run(sc)
+    res, _ = run_pair(procs, hub, tmp_path, "lockstep",
+                      ["--road", sc.road, "--speed", str(sc.initial_speed_mps), "--sensing", sc.sensing,
+                       "--seed", str(sc.seed)])
+    assert res["stopped"] and not res["ecu_timeout"]
+    assert res["stop_distance_m"] == ref.stop_distance_m
+    assert res["stop_time_s"] == ref.stop_time_s
+    assert res["slip_rms"] == ref.slip_rms
+    assert res["periods"] == ref.periods and res["cmds_rejected"] == 0
+
+    # replay of the plant's log (its own frames + the ECU's) into a fresh ECU: same commands, byte for byte
+    produced, logged = replay(str(tmp_path / "plant.log"), EcuConfig())
+    assert len(logged) == res["periods"] and produced == logged
+
+    # clean start: every command sent before the first rear wheel-speed frame (the last input to become
+    # valid) is the safe one
+    ecu_log = frames(tmp_path / "ecu.log")
+    first_rear = next(i for i, m in enumerate(ecu_log) if m.arbitration_id == 0x031)
+    early = [m for m in ecu_log[:first_rear] if m.arbitration_id == CMD_ID]
+    assert early and all(is_safe_cmd(m) for m in early)
+    assert not all(is_safe_cmd(m) for m in ecu_log if m.arbitration_id == CMD_ID)
+
+
+def test_realtime_two_processes_within_1_percent(procs: Procs, hub: Hub, tmp_path: Path) -> None:
+    ref = codec_loop.run(SC_IDEAL)  # == the lockstep result (test above)
+    res, _ = run_pair(procs, hub, tmp_path, "realtime", ["--road", "dry_asphalt", "--speed", "10"])
+    assert res["stopped"] and not res["ecu_timeout"] and res["mode"] == "realtime"
+    assert abs(res["stop_distance_m"] / ref.stop_distance_m - 1.0) < 0.01, res
+    stats = json.loads((tmp_path / "ecu.json").read_text())
+    assert stats["cycles"] > 500 and stats["frames_rejected"] == 0
+    last = frames(tmp_path / "ecu.log")
+    assert is_safe_cmd([m for m in last if m.arbitration_id == CMD_ID][-1])
+
+
+def test_virtual_bus_one_process() -> None:
+    ref = codec_loop.run(SC_IDEAL)
+    lock = run_virtual(SC_IDEAL, "lockstep")
+    assert (lock.stop_distance_m, lock.stop_time_s, lock.slip_rms) == (ref.stop_distance_m, ref.stop_time_s,
+                                                                       ref.slip_rms)
+    rt = run_virtual(SC_IDEAL, "realtime")
+    assert rt.stopped and not rt.ecu_timeout
+    assert abs(rt.stop_distance_m / ref.stop_distance_m - 1.0) < 0.01
+
+
+def test_sigterm_ecu_plant_falls_back_to_pass_through(procs: Procs, hub: Hub, tmp_path: Path) -> None:
+    e = procs.start(["-m", "controller", *hub.bus_args(), "--log", str(tmp_path / "ecu.log")],
+                    tmp_path / "e.err")
+    wait_line(e, "abs-ecu:")
+    p = procs.start(["-m", "plant_sim", *hub.bus_args(), "--road", "dry_asphalt", "--speed", "30",
+                     "--results", str(tmp_path / "result.json"), "--log", str(tmp_path / "plant.log")],
+                    tmp_path / "p.err")
+    wait_line(p, "abs-plant: running")
+    time.sleep(0.5)  # somewhere inside the ~3 s stop; the outcome does not depend on the exact moment
+    e.send_signal(signal.SIGTERM)
+    assert e.wait(RUN_TIMEOUT_S) == 0
+    assert p.wait(RUN_TIMEOUT_S) == 0
+    res = json.loads((tmp_path / "result.json").read_text())
+    assert res["ecu_timeout"] and res["stopped"] and not res["aborted"]
+    ecu_log = frames(tmp_path / "ecu.log")
+    cmds = [m for m in ecu_log if m.arbitration_id == CMD_ID]
+    assert not all(is_safe_cmd(m) for m in cmds) and is_safe_cmd(cmds[-1])  # was active, ended safe
+    last_status = status([m for m in ecu_log if m.arbitration_id == STATUS_ID][-1])
+    assert last_status["PzDischReq"] == 1
+    plant_log = frames(tmp_path / "plant.log")
+    assert is_safe_cmd([m for m in plant_log if m.arbitration_id == CMD_ID][-1])
+
+
+def test_sigterm_plant_ecu_commands_safe_state(procs: Procs, hub: Hub, tmp_path: Path) -> None:
+    e = procs.start(["-m", "controller", *hub.bus_args(), "--log", str(tmp_path / "ecu.log")],
+                    tmp_path / "e.err")
+    wait_line(e, "abs-ecu:")
+    p = procs.start(["-m", "plant_sim", *hub.bus_args(), "--road", "dry_asphalt", "--speed", "30",
+                     "--results", str(tmp_path / "result.json"), "--log", str(tmp_path / "plant.log")],
+                    tmp_path / "p.err")
+    wait_line(p, "abs-plant: running")
+    time.sleep(0.5)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(RUN_TIMEOUT_S) == 0
+    res = json.loads((tmp_path / "result.json").read_text())
+    assert res["aborted"] and not res["stopped"]
+    plant_log = frames(tmp_path / "plant.log")
+    last_plant_ts = max(m.timestamp for m in plant_log if m.arbitration_id != CMD_ID and not m.is_rx)
+    time.sleep(0.5)  # the ECU keeps running without inputs
+    assert e.poll() is None
+    e.send_signal(signal.SIGTERM)
+    assert e.wait(RUN_TIMEOUT_S) == 0
+    ecu_log = frames(tmp_path / "ecu.log")
+    cmds = [m for m in ecu_log if m.arbitration_id == CMD_ID]
+    # once the inputs timed out (<= 20 ms plus slew), every command is the safe one
+    after = [m for m in cmds if m.timestamp > last_plant_ts + 0.1]
+    assert len(after) > 100 and all(is_safe_cmd(m) for m in after)
+    st = [status(m) for m in ecu_log if m.arbitration_id == STATUS_ID and m.timestamp > last_plant_ts + 0.1]
+    assert st and all(s["EcuMode"] in (3, 4) for s in st)  # PASSIVE (or FAILSAFE)
+    assert st[-1]["PzDischReq"] == 1
+
+
+def test_bad_cli_input_exits_2_with_one_line(tmp_path: Path) -> None:
+    for args in (["-m", "controller", "--road", "mars"],
+                 ["-m", "controller", "-i", "socketcan", "-c", "nope0"],
+                 ["-m", "plant_sim", "-i", "virtual", "--speed", "-1"],
+                 ["-m", "plant_sim", "-i", "virtual", "--scenario", str(tmp_path / "missing.toml")],
+                 ["-m", "controller", "--replay", str(tmp_path / "missing.log")]):
+        r = subprocess.run([PY, *args], capture_output=True, timeout=60, check=False)
+        err = r.stderr.decode().strip()
+        assert r.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, (args, err)
