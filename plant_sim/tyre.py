@@ -252,7 +252,7 @@ def load_surface_file(path: str | Path) -> Surface:
             data = tomllib.load(fh)
     except FileNotFoundError:
         raise SurfaceError(f"surface file not found: {p}") from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise SurfaceError(f"cannot read surface file {p}: {exc}") from None
     return surface_from_dict(data, origin=str(p))
 

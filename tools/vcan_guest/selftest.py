@@ -172,7 +172,9 @@ def run(out: Path) -> int:
     result["candump_frames"] = len(dump)
     result["canlogger_frames"] = len(logged)
     if dump != expected:
-        errors.append(f"candump capture differs from the expected frames ({len(dump)} vs {len(expected)})")
+        first = next((i for i, (a, b) in enumerate(zip(dump, expected, strict=False)) if a != b), None)
+        detail = f"; first difference at frame {first}: {dump[first]} != {expected[first]}" if first is not None else ""
+        errors.append(f"candump capture differs from the expected frames ({len(dump)} vs {len(expected)}){detail}")
     if logged != dump:
         errors.append(f"can.logger capture differs from candump's ({len(logged)} vs {len(dump)} frames)")
     result["errors"] = errors
