@@ -173,8 +173,8 @@ def run(out: Path) -> int:
     result["canlogger_frames"] = len(logged)
     if dump != expected:
         first = next((i for i, (a, b) in enumerate(zip(dump, expected, strict=False)) if a != b), None)
-        detail = f"; first difference at frame {first}: {dump[first]} != {expected[first]}" if first is not None else ""
-        errors.append(f"candump capture differs from the expected frames ({len(dump)} vs {len(expected)}){detail}")
+        detail = "" if first is None else f"; first difference at {first}: {dump[first]} != {expected[first]}"
+        errors.append(f"candump capture != expected ({len(dump)} vs {len(expected)} frames){detail}")
     if logged != dump:
         errors.append(f"can.logger capture differs from candump's ({len(logged)} vs {len(dump)} frames)")
     result["errors"] = errors
