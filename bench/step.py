@@ -1,0 +1,304 @@
+"""Cost of the ECU core step and of one full decode + step + encode cycle: ``python -m bench.step``.
+
+    python -m bench.step [--json PATH] [--repeat N]
+
+Inputs are realistic: one closed-loop stop (dry asphalt, 20 m/s, realistic sensing) is run through the
+codec exactly like :mod:`sim.codec_loop`, and every period's received frames and the core's ``Inputs``
+are recorded.  The benchmark then replays them (fresh state each repetition, so it retraces the stop):
+
+* ``step``: :func:`controller.core.step.step` for the 4 wheels alone, each call timed with
+  ``perf_counter_ns`` (the input copy is outside the timed region);
+* ``cycle``: our ECU cycle, :class:`controller.runtime.EcuNode` ``on_frame`` for each frame of the period
+  (fast codec: DLC + E2E + decode into preallocated arrays) and ``cycle`` (validity, step, encode
+  ``ABS_PiezoCmd`` and, at their rates, ``ABS_Status``/``ABS_StatusDtc``/``ABS_Diag``);
+* ``naive_cycle``: the same work written the obvious way: cantools ``decode`` into dicts, the E2E check
+  with :class:`dbc.e2e.P11Receiver`, dicts copied into ``Inputs``, the same core step, output dicts,
+  cantools ``encode`` and :func:`dbc.e2e.p11_protect`.  It is the in-run baseline of the ratio.
+
+Goals (issue 7): core step <= 5 us median, full cycle >= 10x faster than the naive one.  Times in us;
+``gc`` disabled while timing, as in the real-time processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import cantools
+
+from bench.common import format_goals, goal_row, machine, percentile, write_json
+from controller.core.step import step as core_step
+from controller.core.types import Inputs, Outputs, State
+from controller.runtime import EcuConfig, EcuNode
+from dbc import e2e, load_database
+from dbc.codec import E2E_PROFILE_P11C, Codec, message_attribute
+from plant_sim.runtime import PlantRun, Scenario
+
+STEP_GOAL_US = 5.0
+CYCLE_RATIO_GOAL = 10.0
+WHEELS = ("FL", "FR", "RL", "RR")
+_ARRAYS = ("wheel_speed_radps", "wheel_speed_valid", "brake_pressure_pa", "pressure_valid", "stack_voltage_v",
+           "true_slip_rate_per_s")
+_SCALARS = ("accel_mps2", "accel_valid", "master_pressure_pa", "master_valid", "pedal_pressed",
+            "true_speed_mps", "truth_valid")
+
+Frames = list[tuple[int, bytes, int]]
+
+
+def record(road: str = "dry_asphalt", speed_mps: float = 20.0, max_periods: int | None = None
+           ) -> tuple[list[Frames], list[tuple[Any, ...]], Any]:
+    """Run one stop through the codec; returns per period the frames and the core's input snapshot."""
+    scenario = Scenario(road=road, initial_speed_mps=speed_mps, sensing="realistic")
+    plant_run = PlantRun(scenario, Codec.from_path())
+    node = EcuNode(EcuConfig(period_s=scenario.period_s), Codec.from_path())
+    period_ns = round(scenario.period_s * 1e9)
+    io = plant_run.io
+    frames: list[Frames] = []
+    inputs: list[tuple[Any, ...]] = []
+    while max_periods is None or len(frames) < max_periods:
+        n = plant_run.begin_period()
+        if n == 0 and plant_run.done:
+            break
+        now = node.k * period_ns
+        period_frames: Frames = []
+        for i in range(n):
+            m = io.tx[i]
+            data = bytes(m.buf)
+            period_frames.append((m.frame_id, data, m.length))
+            node.on_frame(m.frame_id, data, m.length, now)
+        node.cycle(now)
+        inp = node.shell.inputs
+        snap = tuple(tuple(getattr(inp, a)) for a in _ARRAYS) + tuple(getattr(inp, a) for a in _SCALARS)
+        inputs.append(snap)
+        frames.append(period_frames)
+        for j in range(node.n_tx):
+            m = node.tx[j]
+            io.on_frame(m.frame_id, bytes(m.buf), m.length)
+        plant_run.end_period()
+    return frames, inputs, node.params
+
+
+
+
+def _load(inp: Inputs, snap: tuple[Any, ...]) -> None:
+    for k, a in enumerate(_ARRAYS):
+        arr = getattr(inp, a)
+        vals = snap[k]
+        for i in range(4):
+            arr[i] = vals[i]
+    for k, a in enumerate(_SCALARS):
+        setattr(inp, a, snap[len(_ARRAYS) + k])
+
+
+def time_step(params: Any, snaps: list[tuple[Any, ...]], repeat: int) -> list[int]:
+    """Per-call ns of the core step over ``repeat`` replays of the recorded stop."""
+    clock = time.perf_counter_ns
+    samples: list[int] = []
+    for _ in range(repeat):
+        st, inp, out = State(), Inputs(), Outputs()
+        for snap in snaps:
+            _load(inp, snap)
+            t0 = clock()
+            core_step(params, st, inp, out)
+            samples.append(clock() - t0)
+    return samples
+
+
+def time_cycle(frames: list[Frames], repeat: int) -> list[int]:
+    """Per-period ns of our ECU cycle (all frames of the period decoded, then ``EcuNode.cycle``)."""
+    clock = time.perf_counter_ns
+    samples: list[int] = []
+    for _ in range(repeat):
+        node = EcuNode(EcuConfig(), Codec.from_path())
+        on_frame, cycle = node.on_frame, node.cycle
+        for k, period in enumerate(frames):
+            now = k * 1_000_000
+            t0 = clock()
+            for fid, data, dlc in period:
+                on_frame(fid, data, dlc, now)
+            cycle(now)
+            samples.append(clock() - t0)
+    return samples
+
+
+class NaiveEcu:
+    """The ECU cycle written the obvious way: cantools, dicts, and the same core step."""
+
+    def __init__(self, params: Any) -> None:
+        self.db = load_database()
+        self.params = params
+        self.rx = {m.frame_id: m for m in self.db.messages}
+        self.receivers: dict[int, e2e.P11Receiver] = {}
+        self.senders: dict[str, int] = {}
+        for m in self.db.messages:
+            data_id = _data_id(m)
+            if data_id is not None:
+                self.receivers[m.frame_id] = e2e.P11Receiver(data_id, m.length)
+                self.senders[m.name] = 0
+        self.signals: dict[str, float] = {}
+        self.state, self.inputs, self.out = State(), Inputs(), Outputs()
+        self.k = 0
+        self.alive = 0
+        self.tx: list[bytes] = []
+
+    def on_frame(self, frame_id: int, data: bytes) -> None:
+        msg = self.rx.get(frame_id)
+        if msg is None:
+            return
+        rx = self.receivers.get(frame_id)
+        if rx is not None and not e2e.status_accepted(rx.check(data, len(data))):
+            return
+        self.signals.update(msg.decode(data, decode_choices=False))
+
+    def cycle(self) -> None:
+        sig, inp = self.signals, self.inputs
+        for i, w in enumerate(WHEELS):
+            if f"WhlSpd_{w}" in sig:
+                inp.wheel_speed_radps[i] = sig[f"WhlSpd_{w}"]
+                inp.wheel_speed_valid[i] = 1
+            if f"BrkPrs_{w}" in sig:
+                inp.brake_pressure_pa[i] = sig[f"BrkPrs_{w}"] * 1e5
+                inp.pressure_valid[i] = 1
+            if f"PzMeasVolt_{w}" in sig:
+                inp.stack_voltage_v[i] = sig[f"PzMeasVolt_{w}"]
+        if "VehAccLong" in sig:
+            inp.accel_mps2 = sig["VehAccLong"]
+            inp.accel_valid = 1
+            inp.master_pressure_pa = sig["MstCylPrs"] * 1e5
+            inp.master_valid = 1
+            inp.pedal_pressed = 1 if sig["BrkPedalSw"] == 1 else 0
+        core_step(self.params, self.state, inp, self.out)
+        out = self.out
+        cmd = {f"PzCmdVolt_{w}": out.voltage_v[i] for i, w in enumerate(WHEELS)}
+        cmd.update({f"VlvMode_{w}": int(out.modulate[i]) for i, w in enumerate(WHEELS)})
+        self.tx = [self._encode("ABS_PiezoCmd", cmd)]
+        if self.k % 10 == 0:
+            status = {"EcuMode": 1, "WarnLamp": 0, "PzDischReq": 0, "DlMissCnt": 0, "OverrunCnt": 0,
+                      "EcuAliveCnt": self.alive}
+            status.update({f"AbsActive_{w}": int(out.abs_active[i]) for i, w in enumerate(WHEELS)})
+            self.alive = (self.alive + 1) & 0xFF
+            self.tx.append(self._encode("ABS_Status", status))
+            self.tx.append(self._encode("ABS_StatusDtc", {}))
+        if self.k % 20 == 0:
+            diag = {"VehSpdEst": out.speed_estimate_mps}
+            diag.update({f"Slip_{w}": out.slip[i] for i, w in enumerate(WHEELS)})
+            self.tx.append(self._encode("ABS_Diag", diag))
+        self.k += 1
+
+    def _encode(self, name: str, values: dict[str, float]) -> bytes:
+        msg = self.db.get_message_by_name(name)
+        full = {s.name: 0 for s in msg.signals}
+        full.update(values)
+        for s in msg.signals:  # clamp into the DBC range, as the fast codec does
+            if s.minimum is not None and full[s.name] < s.minimum:
+                full[s.name] = s.minimum
+            if s.maximum is not None and full[s.name] > s.maximum:
+                full[s.name] = s.maximum
+        data = bytearray(msg.encode(full, strict=False))
+        if name in self.senders:
+            counter = self.senders[name]
+            e2e.p11_protect(data, msg.length, _data_id(msg) or 0, counter)
+            self.senders[name] = e2e.next_counter(counter)
+        return bytes(data)
+
+
+def _data_id(msg: Any) -> int | None:
+    """E2E Data ID of a cantools message (None if unprotected), read from its DBC attributes."""
+    if message_attribute(msg, "E2E_Profile", "NONE") != E2E_PROFILE_P11C:
+        return None
+    return int(message_attribute(msg, "E2E_DataID", -1))
+
+
+def time_naive(frames: list[Frames], params: Any, repeat: int) -> list[int]:
+    """Per-period ns of the naive cycle."""
+    clock = time.perf_counter_ns
+    samples: list[int] = []
+    for _ in range(repeat):
+        ecu = NaiveEcu(params)
+        for period in frames:
+            t0 = clock()
+            for fid, data, _dlc in period:
+                ecu.on_frame(fid, data)
+            ecu.cycle()
+            samples.append(clock() - t0)
+    return samples
+
+
+def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None) -> dict[str, Any]:
+    """Record the stop, time the three variants; returns the JSON result."""
+    frames, snaps, params = record(max_periods=max_periods)
+    gc.collect()
+    gc.disable()
+    try:
+        step_ns = time_step(params, snaps, repeat)
+        cycle_ns = time_cycle(frames, repeat)
+        naive_ns = time_naive(frames, params, naive_repeat)
+    finally:
+        gc.enable()
+    us = 1e-3
+    res: dict[str, Any] = {
+        "periods": len(frames),
+        "frames_per_period": sum(len(f) for f in frames) / max(1, len(frames)),
+        "step_median_us": percentile(step_ns, 50) * us,
+        "step_p99_us": percentile(step_ns, 99) * us,
+        "step_max_us": max(step_ns) * us,
+        "cycle_median_us": percentile(cycle_ns, 50) * us,
+        "cycle_p99_us": percentile(cycle_ns, 99) * us,
+        "naive_cycle_median_us": percentile(naive_ns, 50) * us,
+        "naive_cycle_p99_us": percentile(naive_ns, 99) * us,
+        "steps_timed": len(step_ns),
+        "cycles_timed": len(cycle_ns),
+        "naive_cycles_timed": len(naive_ns),
+        "cantools": cantools.__version__,
+        "machine": machine(),
+    }
+    res["cycle_ratio"] = res["naive_cycle_median_us"] / res["cycle_median_us"]
+    # Both cycles run the same core step, so the ratio is bounded by naive/step (Amdahl); the I/O-only
+    # ratio shows what the codec itself buys.
+    step_med = res["step_median_us"]
+    res["io_ratio"] = (res["naive_cycle_median_us"] - step_med) / max(1e-9, res["cycle_median_us"] - step_med)
+    res["ratio_bound"] = res["naive_cycle_median_us"] / step_med
+    res["goals"] = [
+        goal_row("core step median", res["step_median_us"], STEP_GOAL_US, "us", False),
+        goal_row("naive / fast cycle (median)", res["cycle_ratio"], CYCLE_RATIO_GOAL, "x", True),
+    ]
+    return res
+
+
+def format_table(r: dict[str, Any]) -> str:
+    """Readable table of one result."""
+    lines = [
+        f"ECU core step and cycle, replay of a recorded stop ({r['periods']} periods, "
+        f"{r['frames_per_period']:.1f} frames/period)",
+        f"{'':34s} {'median':>9s} {'p99':>9s}  [us]",
+        f"{'core step (4 wheels)':34s} {r['step_median_us']:9.2f} {r['step_p99_us']:9.2f}",
+        f"{'cycle: fast codec + E2E + step':34s} {r['cycle_median_us']:9.2f} {r['cycle_p99_us']:9.2f}",
+        f"{'cycle: cantools + dicts (naive)':34s} {r['naive_cycle_median_us']:9.2f} "
+        f"{r['naive_cycle_p99_us']:9.2f}",
+        f"naive / fast: {r['cycle_ratio']:.1f}x; without the shared core step (I/O part only): "
+        f"{r['io_ratio']:.1f}x; upper bound with free I/O (naive / step): {r['ratio_bound']:.1f}x",
+        format_goals(r["goals"]),
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point."""
+    ap = argparse.ArgumentParser(prog="python -m bench.step", description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, help="write the result as JSON")
+    ap.add_argument("--repeat", type=int, default=10, help="replays of the stop (core and fast cycle)")
+    ap.add_argument("--naive-repeat", type=int, default=2, help="replays for the naive cycle")
+    ap.add_argument("--max-periods", type=int, default=None, help="record at most this many periods")
+    args = ap.parse_args(argv)
+    res = run(args.repeat, args.naive_repeat, args.max_periods)
+    print(format_table(res))
+    write_json(args.json, res)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
