@@ -183,8 +183,8 @@ class WheelSpeedSensorParams:
     timer_resolution_s: float = 1.0e-6
     update_period_s: float = 1.0e-3
     latency_s: float = 0.0
-    pitch_error_rad: float = 0.0  # std-dev of each tooth's angular position error
-    edge_jitter_s: float = 0.0  # std-dev of edge timing noise
+    pitch_error_rad: float = 0.0005  # std-dev of each tooth's position error (0.4 % of the 7.5 deg pitch)
+    edge_jitter_s: float = 2.0e-6  # std-dev of edge timing noise (sensor switching + interface)
     min_speed_radps: float = 0.5  # below this, edges are too far apart: reported as 0
 
 
@@ -192,7 +192,7 @@ class WheelSpeedSensorParams:
 class PressureSensorParams:
     """Brake- and master-cylinder pressure sensors (piezoresistive, 0..250 bar class)."""
 
-    noise_pa: float = 0.0  # std-dev of white noise
+    noise_pa: float = 0.05e5  # std-dev of white noise (0.05 bar)
     resolution_pa: float = 1.0e4  # 0.1 bar ADC/CAN quantum
     range_max_pa: float = 250.0e5
     latency_s: float = 0.0
@@ -202,8 +202,8 @@ class PressureSensorParams:
 class AccelerometerParams:
     """Longitudinal accelerometer in the ECU/airbag cluster."""
 
-    noise_mps2: float = 0.0
-    bias_mps2: float = 0.0
+    noise_mps2: float = 0.05  # std-dev of white noise
+    bias_mps2: float = 0.0  # zero-point error after the ECU's standstill calibration
     resolution_mps2: float = 0.01
     latency_s: float = 0.0
 

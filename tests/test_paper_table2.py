@@ -98,3 +98,16 @@ def test_cli_writes_the_json_contract(tmp_path: Path) -> None:
     }
     assert all(keys <= set(c) for c in data["cases"])
     assert all(len(c["slip_rms_controlled"]) == 4 for c in data["cases"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize(("road", "v0"), [("dry_asphalt", 10.0), ("wet_jennite", 30.0)])
+def test_realistic_sensing_is_robust_across_noise_seeds(road: str, v0: float, seed: int) -> None:
+    """Tone-ring pitch error, edge jitter and sensor noise (seeded): no seed loses the reduction."""
+    surface = get_surface(road)
+    unc = run(RunConfig(surface, v0, controller=False, record=False)).stop_distance_m
+    ideal = run(RunConfig(surface, v0, record=False)).stop_distance_m
+    real = run(RunConfig(surface, v0, sensing="realistic", seed=seed))
+    assert abs((1 - real.stop_distance_m / unc) - (1 - ideal / unc)) * 100 <= 3.0
+    assert max(real.slip_rms) <= 0.02, real.slip_rms

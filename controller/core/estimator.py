@@ -3,7 +3,8 @@
 Production ABS does not measure vehicle speed: it builds a reference speed from the wheels and
 an accelerometer.  Here (sample time T = ``ControllerParams.period_s``):
 
-* Before braking the wheels roll freely: ``V_ref = R_w*max(omega_i)``.
+* Before braking the wheels roll freely: ``V_ref`` follows the mean wheel speed ``R_w*mean(omega_i)``
+  through a first-order filter (``reference_filter_s``).
 * While braking every wheel is held at the target slip, so no wheel shows the vehicle speed; the
   reference integrates the measured deceleration, ``V_ref += T*a_x``, and is never allowed below
   the fastest wheel (the car cannot be slower than a braked wheel).
@@ -29,23 +30,42 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
     """Update and return the vehicle reference speed V_ref in m/s (``ax_mps2``: checked a_x)."""
     r = p.plant.wheel_radius_m
     fastest = 0.0
+    total = 0.0
+    count = 0
     w_max = p.max_speed_mps / r
     for i in range(4):
         w = inp.wheel_speed_radps[i]
-        # "w <= w_max" is False for NaN: a non-finite reading never becomes the reference
-        if inp.wheel_speed_valid[i] and w <= w_max and w > fastest:
-            fastest = w
+        # "w <= w_max" is False for NaN: a non-finite reading never enters the reference
+        if inp.wheel_speed_valid[i] and 0.0 <= w <= w_max:
+            total = total + w
+            count = count + 1
+            if w > fastest:
+                fastest = w
     fastest = fastest * r
+    mean = total * r / count if count > 0 else 0.0
+    # The fastest wheel bounds the reference from below while braking; filter it first, since the
+    # maximum of four noisy tone-ring readings is biased upwards by their noise.
+    if not s.initialised:
+        s.fastest_filt_mps = fastest
+    else:
+        s.fastest_filt_mps = (
+            s.fastest_filt_mps + (fastest - s.fastest_filt_mps) * p.period_s / p.reference_filter_s
+        )
     if p.ideal_sensing and inp.truth_valid and 0.0 <= inp.true_speed_mps <= p.max_speed_mps:
         v = inp.true_speed_mps
-    elif not s.braking or not s.initialised:
-        v = fastest
+    elif not s.initialised:
+        v = mean
+    elif not s.braking:
+        # Free rolling: every wheel shows the vehicle speed.  The mean, low-pass filtered, is
+        # unbiased under tone-ring pitch errors, where the fastest of four noisy wheels is not:
+        # a bias carried into the stop becomes a slip error growing as 1/V.
+        v = s.speed_ref_mps + (mean - s.speed_ref_mps) * p.period_s / p.reference_filter_s
     else:
         v = s.speed_ref_mps + p.period_s * ax_mps2
-        if v < fastest:
-            v = fastest
-    if not v >= 0.0:  # negative or NaN (e.g. a NaN acceleration integrated)
-        v = fastest
+        if v < s.fastest_filt_mps:  # the car is never slower than a braked wheel (accelerometer drift)
+            v = s.fastest_filt_mps
+    if not v >= 0.0:  # negative or NaN
+        v = mean
     if v > p.max_speed_mps:
         v = p.max_speed_mps
     s.speed_ref_mps = v

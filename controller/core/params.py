@@ -105,6 +105,7 @@ class ControllerParams:
     min_model_speed_mps: float = 0.5  # floor of V in 1/V terms (slip is undefined at standstill)
     # --- sensing
     ideal_sensing: bool = False  # True: use the harness's true speed and slip rate (paper's case)
+    reference_filter_s: float = 0.02  # time constant of the free-rolling reference-speed filter
     wss_teeth: int = 48  # tone-ring teeth, for the measurement-age compensation (0: none)
     wss_age_intervals: float = 1.0  # age of a tone-ring speed in tooth intervals (mean + hold)
     observer_bandwidth_radps: float = 45.0  # wheel-acceleration observer natural frequency

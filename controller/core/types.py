@@ -77,6 +77,7 @@ class State:
         "abs_active",
         "armed",
         "braking",
+        "fastest_filt_mps",
         "handed_back",
         "initialised",
         "omega_hat_radps",
@@ -96,6 +97,7 @@ class State:
         self.underbrake_s = _zeros()  # time spent under-braked while active
         self.abs_active = _flags()
         self.speed_ref_mps = 0.0
+        self.fastest_filt_mps = 0.0  # low-passed fastest wheel, lower bound of the reference
         self.omega_hat_radps = _zeros()  # wheel-speed observer
         self.torque_hat_nm = _zeros()  # tyre torque R*F_t estimate (observer disturbance state)
         self.voltage_v = _zeros()  # last command, for the slew limit
