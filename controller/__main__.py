@@ -24,7 +24,7 @@ import can
 import can.cli
 
 from controller.core.params import Road
-from controller.runtime import EcuConfig, EcuNode, EcuRuntime, replay
+from controller.runtime import EcuConfig, EcuNode, EcuRuntime, replay, set_realtime_priority
 
 ROADS = {r.name.lower(): r for r in Road if r is not Road.CUSTOM}
 
@@ -66,6 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="spin before each deadline in s (default 2e-4)")
     ap.add_argument("--no-sync", dest="sync", action="store_false",
                     help="real time: do not lock the cycle phase onto the sensor frames")
+    ap.add_argument("--rt-priority", type=int, metavar="N",
+                    help="run the loop with SCHED_FIFO priority N (1..99; needs CAP_SYS_NICE)")
     ap.add_argument("--stats", type=Path, help="write loop timing statistics as JSON here at exit")
     ap.add_argument("--replay", type=Path, metavar="LOG",
                     help="no bus: feed a lockstep log's non-ECU frames into a fresh ECU, "
@@ -102,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         _fail("abs-ecu: error: --duration must be positive")
     if ns.log is not None and ns.log.suffix.lower() not in (".log", ".asc", ".blf", ".csv", ".txt", ".trc"):
         _fail(f"abs-ecu: error: unsupported log format '{ns.log.suffix}' (use .log, .asc or .blf)")
+    if ns.rt_priority is not None and not 1 <= ns.rt_priority <= 99:
+        _fail("abs-ecu: error: --rt-priority must be within 1..99")
     try:
         node = EcuNode(_config(ns))
     except ValueError as exc:
@@ -121,6 +125,10 @@ def main(argv: list[str] | None = None) -> int:
         # the handlers only set a flag: the loop ends its cycle, commands the safe state and flushes
         signal.signal(signal.SIGINT, rt.request_stop)
         signal.signal(signal.SIGTERM, rt.request_stop)
+        if ns.rt_priority is not None:
+            err = set_realtime_priority(ns.rt_priority)
+            if err is not None:
+                print(f"abs-ecu: warning: SCHED_FIFO not available ({err}); normal priority", file=sys.stderr)
         print(f"abs-ecu: {ns.mode} on {bus.channel_info}, period {ns.period * 1e3:g} ms", flush=True)
         stats = rt.run_lockstep(ns.duration) if ns.mode == "lockstep" else rt.run_realtime(ns.duration)
     finally:

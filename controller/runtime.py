@@ -25,6 +25,7 @@ an ``ABS_Status`` with the discharge request are sent, logs are flushed.
 from __future__ import annotations
 
 import gc
+import os
 import time
 from array import array
 from collections.abc import Callable
@@ -148,6 +149,19 @@ class EcuNode:
     def heartbeat(self) -> MessageCodec:
         """``ABS_Status`` outside the cycle (lockstep start-up): tells the plant the ECU is on the bus."""
         return self.shell.encode_status(self.mode, self.out, False, self.deadline_misses, self.overruns)
+
+
+def set_realtime_priority(priority: int) -> str | None:
+    """Try SCHED_FIFO at ``priority`` (1..99) for this process; returns an error text or None.
+
+    Like openpilot's ``config_realtime_process``: on a loaded machine a normal-priority 1-kHz loop is
+    preempted for whole milliseconds.  Needs CAP_SYS_NICE (root or an rtprio limit).
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError, ValueError) as exc:
+        return str(exc)
+    return None
 
 
 class Clock:

@@ -14,6 +14,7 @@ result reported (``aborted``), the log flushed, exit status 0.  Bad input: one l
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -58,7 +59,22 @@ def build_parser() -> argparse.ArgumentParser:
                     help="lockstep: wall time (s) to wait for each command (default 3)")
     ap.add_argument("--wait-ecu", type=float, default=30.0,
                     help="wall time (s) to wait for the ECU to appear on the bus (default 30)")
+    ap.add_argument("--spin", type=float, default=2.0e-4,
+                    help="spin before each deadline in s (default 2e-4)")
+    ap.add_argument("--grace", type=float, default=5.0e-4,
+                    help="real time: wait up to this long past a step for a late command (default 5e-4 s)")
+    ap.add_argument("--rt-priority", type=int, metavar="N",
+                    help="run the loop with SCHED_FIFO priority N (1..99; needs CAP_SYS_NICE)")
     return ap
+
+
+def _set_realtime_priority(priority: int) -> str | None:
+    # same as controller.runtime.set_realtime_priority (the plant does not import the ECU)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError, ValueError) as exc:
+        return str(exc)
+    return None
 
 
 def scenario_from_args(ns: argparse.Namespace) -> Scenario:
@@ -82,6 +98,12 @@ def main(argv: list[str] | None = None) -> int:
         run = PlantRun(sc)
     except ScenarioError as exc:
         _fail(f"abs-plant: error: {exc}")
+    if ns.rt_priority is not None and not 1 <= ns.rt_priority <= 99:
+        _fail("abs-plant: error: --rt-priority must be within 1..99")
+    if not 0.0 <= ns.grace <= 0.01:
+        _fail("abs-plant: error: --grace must be within 0 .. 0.01 s")
+    if not 0.0 <= ns.spin <= 1.0e-3:
+        _fail("abs-plant: error: --spin must be within 0 .. 0.001 s")
     for name in ("ecu_timeout", "lockstep_timeout", "wait_ecu"):
         if not getattr(ns, name) > 0.0:
             _fail(f"abs-plant: error: --{name.replace('_', '-')} must be positive")
@@ -98,7 +120,12 @@ def main(argv: list[str] | None = None) -> int:
         if ns.log is not None:
             ns.log.parent.mkdir(parents=True, exist_ok=True)
             log = can.Logger(str(ns.log))
-        rt = PlantRuntime(run, bus, log=log, ecu_timeout_s=ns.ecu_timeout,
+        if ns.rt_priority is not None:
+            err = _set_realtime_priority(ns.rt_priority)
+            if err is not None:
+                print(f"abs-plant: warning: SCHED_FIFO not available ({err}); normal priority",
+                      file=sys.stderr)
+        rt = PlantRuntime(run, bus, log=log, spin_s=ns.spin, grace_s=ns.grace, ecu_timeout_s=ns.ecu_timeout,
                           lockstep_timeout_s=ns.lockstep_timeout, wait_ecu_s=ns.wait_ecu)
         signal.signal(signal.SIGINT, rt.request_stop)
         signal.signal(signal.SIGTERM, rt.request_stop)

@@ -10,7 +10,8 @@ Per control period k (T = ``Scenario.period_s``, default 1 ms), :class:`PlantRun
 :class:`PlantRuntime` moves the frames over a python-can bus:
 
 * ``realtime``: step k is released at ``t_0 + k*T`` (absolute schedule, hybrid sleep/spin); the command
-  used is the latest one received before the release.  An ECU silent for longer than
+  used is the latest one received before the release, or, if none arrived since the period's sensor
+  frames were sent, the first one within ``GRACE_S`` after it.  An ECU silent for longer than
   ``ecu_timeout_s`` (E2E-accepted ``ABS_PiezoCmd`` missing) makes the plant fall back to
   pass-through (master-cylinder braking, amplifier disabled = stacks discharged) and report it.
 * ``lockstep``: after sending period k's frames the plant waits for the ECU's next ``ABS_PiezoCmd``
@@ -42,6 +43,10 @@ from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
 from plant_sim.tyre import Surface, get_surface
 
 WHEELS: Final = ("FL", "FR", "RL", "RR")
+# Real time: when no command has arrived since the period's sensor frames went out, the plant waits up
+# to this long past the release for it (transport jitter of a desktop OS / websocket hub).  The schedule
+# stays absolute; a late period only shortens the next wait.  0 = strictly the latest command at release.
+GRACE_S: Final = 5.0e-4
 PA_TO_BAR: Final = 1.0e-5
 MAX_SIM_TIME_S: Final = 60.0
 SLIP_RMS_START_S: Final = 0.3  # as sim.offline: after brake onset, excludes the reaching phase
@@ -365,8 +370,9 @@ class PlantRuntime:
 
     def __init__(self, run: PlantRun, bus: can.BusABC, log: Any | None = None, spin_s: float = 2.0e-4,
                  ecu_timeout_s: float = 0.05, lockstep_timeout_s: float = 3.0, wait_ecu_s: float = 30.0,
-                 channel: str | None = None) -> None:
+                 channel: str | None = None, grace_s: float = GRACE_S) -> None:
         self.run = run
+        self.grace_ns = int(grace_s * 1e9)
         self.bus = bus
         self.log = log
         self.spin_ns = int(spin_s * 1e9)
@@ -482,11 +488,21 @@ class PlantRuntime:
         while not self.stop_requested:
             if run.begin_period() == 0 and run.done:
                 return
+            accepted_before = run.io.cmds_accepted
             self._send_period()
             release += period
             self._wait_until(release)
-            accepted_before = run.io.cmds_accepted
             self._drain()
+            if run.io.cmds_accepted == accepted_before and run.scenario.controller and not run.ecu_timeout:
+                # no command since this period's sensor frames: allow the transport a short grace
+                grace_end = release + self.grace_ns
+                while run.io.cmds_accepted == accepted_before:
+                    remaining = grace_end - time.monotonic_ns()
+                    if remaining <= 0:
+                        break
+                    msg = self.bus.recv(remaining / 1e9)
+                    if msg is not None:
+                        self._handle(msg)
             now = time.monotonic_ns()
             if run.io.cmds_accepted != accepted_before:
                 last_cmd = now

@@ -11,6 +11,8 @@ Bound to 127.0.0.1 only: nothing leaves the machine (unlike ``udp_multicast``, w
 
 from __future__ import annotations
 
+import contextlib
+import os
 import socket
 import subprocess
 import sys
@@ -37,8 +39,11 @@ class Hub:
     """Start/stop a ``can_remote`` hub subprocess on a free 127.0.0.1 port."""
 
     def __init__(self, port: int | None = None, log_path: str | Path | None = None,
-                 start_timeout_s: float = 20.0) -> None:
+                 start_timeout_s: float = 20.0, rt_priority: int | None = None) -> None:
+        """``rt_priority``: try SCHED_FIFO for the hub (it forwards every frame; on a loaded machine its
+        scheduling latency is the transport latency).  Silently stays normal where not permitted."""
         self.port = port
+        self.rt_priority = rt_priority
         self.start_timeout_s = start_timeout_s
         default_log = Path(tempfile.gettempdir()) / f"can_remote_hub_{id(self)}.log"
         self.log_path = Path(log_path) if log_path else default_log
@@ -64,6 +69,9 @@ class Hub:
                     stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                 )
             if self._wait_ready():
+                if self.rt_priority is not None and self.proc is not None:
+                    with contextlib.suppress(AttributeError, OSError):  # not permitted: normal priority
+                        os.sched_setscheduler(self.proc.pid, os.SCHED_FIFO, os.sched_param(self.rt_priority))
                 return self
             self.stop()
         raise HubError(f"python-can-remote hub did not start (see {self.log_path})")
