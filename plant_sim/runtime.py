@@ -164,6 +164,20 @@ class PlantIO:
         self.scenario = scenario
         self.mu_peak = surface.mu_peak
         self.run_state = RUN_RUNNING
+        signals = {
+            "PIEZO_BrakePressure": [f"BrkPrs_{w}" for w in WHEELS],
+            "WSS_WhlSpdFront": ["WhlSpd_FL", "WhlSpd_FR"],
+            "WSS_WhlSpdRear": ["WhlSpd_RL", "WhlSpd_RR"],
+            "VEH_Sensors": ["VehAccLong", "MstCylPrs", "BrkPedalSw"],
+            "PIEZO_AmpStatus": [*(f"PzMeasVolt_{w}" for w in WHEELS), "PzAmpState"],
+            "PIEZO_AmpFault": [*(f"PzFault_{w}" for w in WHEELS), "PzHvRailVolt", "PzAmpTemp"],
+            "SIM_Control": ["SimRunState", "SimSurface", "SimSensingMode", "SimInitSpeed", "SimCustomMu"],
+            "SIM_TruthSpeed": ["SimVehSpd", "SimVehAccLong", "SimTime"],
+            "SIM_TruthSlipRate": [f"SimSlipRate_{w}" for w in WHEELS],
+        }
+        self._ix: dict[str, tuple[int, ...]] = {
+            n: tuple(codec.message(n).index(x) for x in sig) for n, sig in signals.items()
+        }
         self.cmd_codec = codec.message("ABS_PiezoCmd")
         c = self.cmd_codec
         self._i_volt = tuple(c.index(f"PzCmdVolt_{w}") for w in WHEELS)
@@ -195,44 +209,45 @@ class PlantIO:
         return n
 
     def _fill(self, m: MessageCodec, s: PlantSample) -> None:
+        # indices resolved once by name in _resolve (no string building per frame)
         v = m.values
         name = m.name
-        idx = m.index
+        ix = self._ix[name]
         if name == "PIEZO_BrakePressure":
             for i in range(4):
-                v[idx(f"BrkPrs_{WHEELS[i]}")] = s.brake_pressure_pa[i] * PA_TO_BAR
+                v[ix[i]] = s.brake_pressure_pa[i] * PA_TO_BAR
         elif name == "WSS_WhlSpdFront":
-            v[idx("WhlSpd_FL")] = s.wheel_speed_radps[0]
-            v[idx("WhlSpd_FR")] = s.wheel_speed_radps[1]
+            v[ix[0]] = s.wheel_speed_radps[0]
+            v[ix[1]] = s.wheel_speed_radps[1]
         elif name == "WSS_WhlSpdRear":
-            v[idx("WhlSpd_RL")] = s.wheel_speed_radps[2]
-            v[idx("WhlSpd_RR")] = s.wheel_speed_radps[3]
+            v[ix[0]] = s.wheel_speed_radps[2]
+            v[ix[1]] = s.wheel_speed_radps[3]
         elif name == "VEH_Sensors":
-            v[idx("VehAccLong")] = s.accel_mps2
-            v[idx("MstCylPrs")] = s.master_pressure_pa * PA_TO_BAR
-            v[idx("BrkPedalSw")] = 1.0 if s.pedal_pressed else 0.0
+            v[ix[0]] = s.accel_mps2
+            v[ix[1]] = s.master_pressure_pa * PA_TO_BAR
+            v[ix[2]] = 1.0 if s.pedal_pressed else 0.0
         elif name == "PIEZO_AmpStatus":
             for i in range(4):
-                v[idx(f"PzMeasVolt_{WHEELS[i]}")] = s.stack_voltage_v[i]
-            v[idx("PzAmpState")] = float(AMP_READY if self.amp_enable else AMP_OFF)
+                v[ix[i]] = s.stack_voltage_v[i]
+            v[ix[4]] = float(AMP_READY if self.amp_enable else AMP_OFF)
         elif name == "PIEZO_AmpFault":
-            for w in WHEELS:
-                v[idx(f"PzFault_{w}")] = 0.0
-            v[idx("PzHvRailVolt")] = 400.0
-            v[idx("PzAmpTemp")] = 40.0
+            for i in range(4):
+                v[ix[i]] = 0.0  # no amplifier faults are simulated yet
+            v[ix[4]] = 400.0  # HV rail, V
+            v[ix[5]] = 40.0  # amplifier temperature, degC
         elif name == "SIM_Control":
-            v[idx("SimRunState")] = float(self.run_state)
-            v[idx("SimSurface")] = float(self.road_code)
-            v[idx("SimSensingMode")] = 0.0 if self.ideal else 1.0
-            v[idx("SimInitSpeed")] = self.scenario.initial_speed_mps
-            v[idx("SimCustomMu")] = self.mu_peak
+            v[ix[0]] = float(self.run_state)
+            v[ix[1]] = float(self.road_code)
+            v[ix[2]] = 0.0 if self.ideal else 1.0
+            v[ix[3]] = self.scenario.initial_speed_mps
+            v[ix[4]] = self.mu_peak
         elif name == "SIM_TruthSpeed":
-            v[idx("SimVehSpd")] = s.speed_mps
-            v[idx("SimVehAccLong")] = s.true_ax_mps2
-            v[idx("SimTime")] = float(round(s.time_s * 1000.0))
+            v[ix[0]] = s.speed_mps
+            v[ix[1]] = s.true_ax_mps2
+            v[ix[2]] = float(round(s.time_s * 1000.0))
         elif name == "SIM_TruthSlipRate":
             for i in range(4):
-                v[idx(f"SimSlipRate_{WHEELS[i]}")] = s.slip_rate_per_s[i]
+                v[ix[i]] = s.slip_rate_per_s[i]
 
     def on_frame(self, frame_id: int, data: bytes | bytearray, dlc: int) -> bool:
         """Decode an ECU frame; True when it was an accepted ``ABS_PiezoCmd`` (``cmd`` updated)."""

@@ -19,12 +19,13 @@ from typing import Any
 import can
 
 from controller.runtime import EcuConfig, EcuNode, EcuRuntime, LoopStats
+from plant_sim.params import PlantParams
 from plant_sim.runtime import PlantResult, PlantRun, PlantRuntime, Scenario
 
 
 def run_virtual(scenario: Scenario, mode: str = "lockstep", ecu: EcuConfig | None = None,
                 ecu_log: str | Path | None = None, plant_log: str | Path | None = None,
-                timeout_s: float = 120.0) -> PlantResult:
+                timeout_s: float = 120.0, plant_params: PlantParams | None = None) -> PlantResult:
     """Run one stop with ECU and plant on a private virtual channel; returns the plant's result.
 
     The ECU's loop statistics are attached as ``result.extra["ecu"]``.
@@ -45,7 +46,7 @@ def run_virtual(scenario: Scenario, mode: str = "lockstep", ecu: EcuConfig | Non
 
         th = threading.Thread(target=ecu_main, name="abs-ecu", daemon=True)
         th.start()
-        run = PlantRun(scenario)
+        run = PlantRun(scenario, params=plant_params)
         rt_plant = PlantRuntime(run, bus_plant, log=can.Logger(str(plant_log)) if plant_log else None,
                                 spin_s=0.0, ecu_timeout_s=0.2)
         result = rt_plant.execute(mode)

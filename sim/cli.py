@@ -75,7 +75,31 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-plots", action="store_true", help="do not write PNG figures")
     ap.add_argument("--no-compare", action="store_true", help="run only the requested case")
     ap.add_argument("--json", type=Path, help="also write the summary as JSON to this path")
+    ap.add_argument("--bus", choices=("none", "virtual"), default="none",
+                    help="virtual: ECU and plant in this process over python-can's virtual bus (CAN frames, "
+                         "logs in --out); default none: the in-process loop without CAN")
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                    help="timing with --bus virtual (default lockstep)")
     return ap
+
+
+def _run_on_virtual_bus(args: argparse.Namespace, plant: PlantParams) -> int:
+    """``--bus virtual``: one stop through the CAN codec and python-can (sim.bus_run)."""
+    from plant_sim.runtime import Scenario, write_results
+    from sim.bus_run import run_virtual
+    from sim.logplot import plot
+
+    sc = Scenario(road=args.road, initial_speed_mps=args.speed, controller=not args.no_controller,
+                  sensing=args.sensing, seed=args.seed)
+    ecu_log, plant_log = args.out / "ecu.log", args.out / "plant.log"
+    result = run_virtual(sc, args.mode, ecu_log=ecu_log, plant_log=plant_log, plant_params=plant)
+    print(result.line())
+    write_results(result, args.out / "result.json")
+    files = [args.out / "result.json", ecu_log, plant_log]
+    if not args.no_plots:
+        files.append(plot(plant_log, args.out / "plant.png"))
+    print("wrote: " + ", ".join(str(f) for f in files))
+    return 0
 
 
 def write_series(result: RunResult, path: Path, fmt: str) -> Path:
@@ -132,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         ap.exit(2, f"abs-sim: error: cannot create output folder {args.out}: {exc}\n")
 
+    if args.bus == "virtual":
+        return _run_on_virtual_bus(args, plant)
     main_run = run(base)
     other = None if args.no_compare else run(replace(base, controller=not base.controller))
     ctl, unc = (main_run, other) if base.controller else (other, main_run)

@@ -254,3 +254,23 @@ def test_bad_cli_input_exits_2_with_one_line(tmp_path: Path) -> None:
         r = subprocess.run([PY, *args], capture_output=True, timeout=60, check=False)
         err = r.stderr.decode().strip()
         assert r.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, (args, err)
+
+
+@pytest.mark.parametrize("ext", [".asc", ".blf", ".log"])
+def test_log_formats_and_replay(tmp_path: Path, ext: str) -> None:
+    """python-can writers by extension; each log replays into a fresh ECU with identical commands."""
+    res = run_virtual(SC_IDEAL, "lockstep", ecu_log=tmp_path / f"ecu{ext}",
+                      plant_log=tmp_path / f"plant{ext}")
+    assert res.stopped
+    msgs = list(can.LogReader(str(tmp_path / f"plant{ext}")))
+    assert msgs[-1].arbitration_id == 0x700  # the final SIM_Control (run state STOPPED) made it to disk
+    produced, logged = replay(str(tmp_path / f"plant{ext}"), EcuConfig())
+    assert len(logged) == res.periods and produced == logged
+
+
+def test_sim_cli_virtual_bus(tmp_path: Path) -> None:
+    r = subprocess.run([PY, "-m", "sim.cli", "--bus", "virtual", "--speed", "10", "--no-plots",
+                        "--out", str(tmp_path)], capture_output=True, timeout=120, check=False)
+    assert r.returncode == 0, r.stderr.decode()
+    res = json.loads((tmp_path / "result.json").read_text())
+    assert res["stop_distance_m"] == codec_loop.run(SC_IDEAL).stop_distance_m
