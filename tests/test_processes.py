@@ -13,6 +13,7 @@ dry asphalt at 10 m/s (about 1 s of simulated braking) or 30 m/s for the SIGTERM
 from __future__ import annotations
 
 import json
+import os
 import select
 import signal
 import subprocess
@@ -78,20 +79,35 @@ def procs() -> Iterator[Procs]:
         ps.kill_all()
 
 
+_pending: dict[int, bytes] = {}
+
+
 def wait_line(p: subprocess.Popen[bytes], text: str, timeout_s: float = START_TIMEOUT_S) -> list[str]:
-    """Read stdout lines until one contains ``text``; fail after ``timeout_s``."""
+    """Read stdout lines until one contains ``text``; fail after ``timeout_s``.
+
+    Reads the pipe with ``os.read`` (a buffered ``readline`` after ``select`` could hold the awaited
+    line in Python's buffer while ``select`` waits for more).
+    """
     assert p.stdout is not None
+    fd = p.stdout.fileno()
     lines: list[str] = []
     end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        r, _, _ = select.select([p.stdout], [], [], 0.5)
-        if r:
-            line = p.stdout.readline().decode()
-            if not line and p.poll() is not None:
-                break
-            lines.append(line)
-            if text in line:
+    buf = _pending.pop(p.pid, b"")
+    while True:
+        while b"\n" in buf:
+            line, buf = buf.split(b"\n", 1)
+            lines.append(line.decode(errors="replace"))
+            if text in lines[-1]:
+                _pending[p.pid] = buf
                 return lines
+        if time.monotonic() > end:
+            break
+        r, _, _ = select.select([fd], [], [], 0.5)
+        if r:
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                break
+            buf += chunk
         elif p.poll() is not None:
             break
     raise AssertionError(f"'{text}' not seen; got {lines}")
