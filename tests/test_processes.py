@@ -290,3 +290,29 @@ def test_sim_cli_virtual_bus(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr.decode()
     res = json.loads((tmp_path / "result.json").read_text())
     assert res["stop_distance_m"] == codec_loop.run(SC_IDEAL).stop_distance_m
+
+
+def test_can_player_replay_into_lockstep_ecu(procs: Procs, hub: Hub, tmp_path: Path) -> None:
+    """``python -m can.player`` of a lockstep plant log's sensor frames into a fresh lockstep ECU process
+    reproduces its commands byte for byte."""
+    run_virtual(SC_IDEAL, "lockstep", plant_log=tmp_path / "plant.log")
+    ecu_ids = {CMD_ID, STATUS_ID, 0x101, 0x300}
+    logged = [bytes(m.data) for m in frames(tmp_path / "plant.log") if m.arbitration_id == CMD_ID]
+    with can.Logger(str(tmp_path / "sensors.log")) as w:  # the plant's frames only
+        for m in frames(tmp_path / "plant.log"):
+            if m.arbitration_id not in ecu_ids:
+                w.on_message_received(m)
+    e = procs.start(["-m", "controller", *hub.bus_args(), "--mode", "lockstep"], tmp_path / "e.err")
+    wait_line(e, "abs-ecu:")
+    with can.Bus(interface="remote", channel=hub.channel) as monitor:
+        subprocess.run([PY, "-m", "can.player", *hub.bus_args(), str(tmp_path / "sensors.log")],
+                       check=True, timeout=RUN_TIMEOUT_S, capture_output=True)
+        produced: list[bytes] = []
+        end = time.monotonic() + RUN_TIMEOUT_S
+        while len(produced) < len(logged) and time.monotonic() < end:
+            m = monitor.recv(1.0)
+            if m is not None and m.arbitration_id == CMD_ID:
+                produced.append(bytes(m.data))
+    e.send_signal(signal.SIGTERM)
+    assert e.wait(RUN_TIMEOUT_S) == 0
+    assert produced == logged
