@@ -33,8 +33,9 @@ def verdict(value: float, goal: float, higher_is_better: bool) -> str:
         return "met"
     if goal == 0.0:
         return "MISSED"
-    miss = (goal / value - 1.0) if higher_is_better and value > 0 else (value / goal - 1.0)
-    return f"MISSED by {100.0 * abs(miss):.0f} %"
+    if higher_is_better:
+        return f"MISSED ({100.0 * value / goal:.0f} % of the goal)"
+    return f"MISSED by {100.0 * (value / goal - 1.0):.0f} %"
 
 
 def goal_row(name: str, value: float, goal: float, unit: str, higher_is_better: bool) -> dict[str, Any]:
