@@ -316,3 +316,15 @@ def test_can_player_replay_into_lockstep_ecu(procs: Procs, hub: Hub, tmp_path: P
     e.send_signal(signal.SIGTERM)
     assert e.wait(RUN_TIMEOUT_S) == 0
     assert produced == logged
+
+
+def test_launcher_two_processes_on_self_started_hub(tmp_path: Path) -> None:
+    """The README's main command: own hub (no kernel CAN here), result, logs and a headless plot."""
+    r = subprocess.run([PY, "-m", "sim.launch", "--bus", "hub", "--mode", "lockstep", "--speed", "10",
+                        "--out", str(tmp_path)], capture_output=True, timeout=RUN_TIMEOUT_S, check=False)
+    out = r.stdout.decode()
+    assert r.returncode == 0, out + r.stderr.decode()
+    assert "python-can-remote hub ws://127.0.0.1:" in out and "plant.png" in out
+    res = json.loads((tmp_path / "result.json").read_text())
+    assert res["stop_distance_m"] == codec_loop.run(SC_IDEAL).stop_distance_m
+    assert (tmp_path / "plant.png").stat().st_size > 10_000 and frames(tmp_path / "ecu.log")
