@@ -241,7 +241,9 @@ class EcuRuntime:
         node = self.node
         for i in range(node.n_tx):
             m = node.tx[i]
-            msg = can.Message(arbitration_id=m.frame_id, data=m.buf, is_extended_id=False, dlc=m.length,
+            # bytes(): python-can keeps a bytearray by reference, and m.buf is rewritten next period
+            msg = can.Message(arbitration_id=m.frame_id, data=bytes(m.buf), is_extended_id=False,
+                              dlc=m.length,
                               is_rx=False, timestamp=time.time(), channel=self.channel)
             try:
                 self.bus.send(msg)

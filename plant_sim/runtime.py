@@ -405,7 +405,9 @@ class PlantRuntime:
         io = self.run.io
         for i in range(io.n_tx):
             m = io.tx[i]
-            msg = can.Message(arbitration_id=m.frame_id, data=m.buf, is_extended_id=False, dlc=m.length,
+            # bytes(): python-can keeps a bytearray by reference, and m.buf is rewritten next period
+            msg = can.Message(arbitration_id=m.frame_id, data=bytes(m.buf), is_extended_id=False,
+                              dlc=m.length,
                               is_rx=False, timestamp=time.time(), channel=self.channel)
             try:
                 self.bus.send(msg)
