@@ -328,3 +328,17 @@ def test_launcher_two_processes_on_self_started_hub(tmp_path: Path) -> None:
     res = json.loads((tmp_path / "result.json").read_text())
     assert res["stop_distance_m"] == codec_loop.run(SC_IDEAL).stop_distance_m
     assert (tmp_path / "plant.png").stat().st_size > 10_000 and frames(tmp_path / "ecu.log")
+
+
+def test_scenario_files_load(tmp_path: Path) -> None:
+    from plant_sim.runtime import ScenarioError, load_scenario
+
+    files = sorted((Path(__file__).resolve().parents[1] / "plant_sim" / "scenarios").glob("*.toml"))
+    assert files
+    for f in files:
+        load_scenario(f).surface()
+    assert load_scenario(files[0], initial_speed_mps=12.5).initial_speed_mps == 12.5  # flags override
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[scenario]\nroad = "dry_asphalt"\nspeed = 3\n')
+    with pytest.raises(ScenarioError, match="unknown scenario keys"):
+        load_scenario(bad)
