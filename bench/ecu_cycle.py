@@ -1,0 +1,118 @@
+"""Cost of one full ECU cycle over python-can's virtual bus: ``python -m bench.ecu_cycle``.
+
+    python -m bench.ecu_cycle [--json PATH] [--repeat N]
+
+The cycle is exactly what :meth:`controller.runtime.EcuRuntime.run_realtime` does once per period:
+drain the received frames (python-can ``recv``), decode + E2E-check them (fast codec, via the shell),
+refresh validity, core step, encode ``ABS_PiezoCmd`` (+ status/DTC/diag at their rates) and send them
+(python-can ``Message`` + ``send``).  A "plant" bus on the same private virtual channel puts the frames
+of one recorded closed-loop stop (dry asphalt, 20 m/s, realistic sensing; :func:`bench.step.record`)
+on the bus before each cycle (not timed) and drains the ECU's frames after it (not timed).
+
+Goal (issue 7): <= 60 us median.  Times in us, ``gc`` disabled as in the real-time loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import sys
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+import can
+
+from bench.common import format_goals, goal_row, machine, percentile, write_json
+from bench.step import record
+from controller.runtime import EcuConfig, EcuNode, EcuRuntime
+from dbc.codec import Codec
+
+CYCLE_GOAL_US = 60.0
+
+
+def run(repeat: int = 3, max_periods: int | None = None) -> dict[str, Any]:
+    """Record the stop, replay it ``repeat`` times through the runtime's cycle; returns the JSON result."""
+    frames, _, _ = record(max_periods=max_periods)
+    channel = f"bench-{uuid.uuid4().hex[:12]}"
+    bus_ecu = can.Bus(interface="virtual", channel=channel)
+    bus_plant = can.Bus(interface="virtual", channel=channel)
+    clock = time.perf_counter_ns
+    samples: list[int] = []
+    drain_only: list[int] = []
+    tx_frames = 0
+    try:
+        msgs = [[can.Message(arbitration_id=fid, data=data, is_extended_id=False, dlc=dlc)
+                 for fid, data, dlc in period] for period in frames]
+        gc.collect()
+        gc.disable()
+        for _ in range(repeat):
+            node = EcuNode(EcuConfig(), Codec.from_path())
+            rt = EcuRuntime(node, bus_ecu, spin_s=0.0)
+            for k, period in enumerate(msgs):
+                for m in period:
+                    bus_plant.send(m)
+                now = k * 1_000_000
+                # One cycle of EcuRuntime.run_realtime (its per-period body: drain, cycle, send).  The
+                # runtime has no public single-cycle call; _drain/_send_tx are that loop's own steps.
+                t0 = clock()
+                rt._drain(now)
+                t1 = clock()
+                node.cycle(now)
+                rt._send_tx()
+                t2 = clock()
+                samples.append(t2 - t0)
+                drain_only.append(t1 - t0)
+                while bus_plant.recv(0.0) is not None:
+                    tx_frames += 1
+    finally:
+        gc.enable()
+        bus_ecu.shutdown()
+        bus_plant.shutdown()
+    us = 1e-3
+    res: dict[str, Any] = {
+        "periods": len(frames),
+        "cycles_timed": len(samples),
+        "rx_frames_per_cycle": sum(len(p) for p in frames) / max(1, len(frames)),
+        "tx_frames_per_cycle": tx_frames / max(1, len(samples)),
+        "cycle_median_us": percentile(samples, 50) * us,
+        "cycle_p99_us": percentile(samples, 99) * us,
+        "cycle_max_us": max(samples) * us,
+        "drain_decode_median_us": percentile(drain_only, 50) * us,
+        "interface": "virtual",
+        "python_can": can.__version__,
+        "machine": machine(),
+    }
+    res["goals"] = [goal_row("ECU cycle median (virtual bus)", res["cycle_median_us"], CYCLE_GOAL_US, "us",
+                             False)]
+    return res
+
+
+def format_table(r: dict[str, Any]) -> str:
+    """Readable summary."""
+    return "\n".join([
+        f"ECU cycle over python-can virtual bus: {r['cycles_timed']} cycles, "
+        f"{r['rx_frames_per_cycle']:.1f} frames in, {r['tx_frames_per_cycle']:.1f} out per cycle",
+        f"  median {r['cycle_median_us']:.1f} us, p99 {r['cycle_p99_us']:.1f} us, "
+        f"max {r['cycle_max_us']:.0f} us (drain + decode + E2E alone: median "
+        f"{r['drain_decode_median_us']:.1f} us)",
+        format_goals(r["goals"]),
+    ])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point."""
+    ap = argparse.ArgumentParser(prog="python -m bench.ecu_cycle", description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, help="write the result as JSON")
+    ap.add_argument("--repeat", type=int, default=3, help="replays of the recorded stop")
+    ap.add_argument("--max-periods", type=int, default=None, help="record at most this many periods")
+    args = ap.parse_args(argv)
+    res = run(args.repeat, args.max_periods)
+    print(format_table(res))
+    write_json(args.json, res)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
