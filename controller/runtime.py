@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import gc
 import os
+import struct
 import time
 from array import array
 from collections.abc import Callable
@@ -190,6 +191,7 @@ class LoopStats:
     frames_rx: int = 0
     frames_tx: int = 0
     frames_rejected: int = 0
+    log_errors: int = 0
 
     def as_dict(self) -> dict[str, float]:
         return {k: getattr(self, k) for k in self.__slots__}  # type: ignore[attr-defined]
@@ -221,6 +223,7 @@ class EcuRuntime:
         self.spin_ns = int(spin_s * 1e9)
         self.period_ns = round(node.config.period_s * 1e9)
         self.stop_requested = False
+        self.log_errors = 0
         self.channel = channel
         self.stats = LoopStats()
         self._late = array("q", [0] * LATENESS_RING)
@@ -251,12 +254,19 @@ class EcuRuntime:
                 continue  # a full TX queue loses this frame; E2E lets the receiver see it
             self.frames_tx += 1
             if self.log is not None:
-                self.log.on_message_received(msg)
+                self._log(msg)
+
+    def _log(self, msg: can.Message) -> None:
+        # A failing log writer (disk full, a frame the format cannot hold) must not stop the loop.
+        try:
+            self.log.on_message_received(msg)
+        except (OSError, ValueError, struct.error):
+            self.log_errors += 1
 
     def _handle(self, msg: can.Message, now_ns: int) -> int:
         self.frames_rx += 1
         if self.log is not None:
-            self.log.on_message_received(msg)
+            self._log(msg)
         if msg.is_error_frame or msg.is_remote_frame:
             return -1
         return self.node.on_frame(msg.arbitration_id, msg.data, msg.dlc, now_ns)
@@ -397,6 +407,7 @@ class EcuRuntime:
         st.frames_rx = self.frames_rx
         st.frames_tx = self.frames_tx
         st.frames_rejected = self.node.shell.frames_rejected
+        st.log_errors = self.log_errors
         if self.log is not None:
             self.log.stop()
             self.log = None

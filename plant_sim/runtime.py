@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 import time
 import tomllib
 from array import array
@@ -396,6 +397,7 @@ class PlantRuntime:
         self.wait_ecu_s = wait_ecu_s
         self.channel = channel
         self.stop_requested = False
+        self.log_errors = 0
         self.on_start: Any = None  # callback once the run starts (the CLI prints "running")
 
     def request_stop(self, *_: object) -> None:
@@ -414,11 +416,18 @@ class PlantRuntime:
             except can.CanError:
                 continue
             if self.log is not None:
-                self.log.on_message_received(msg)
+                self._log(msg)
+
+    def _log(self, msg: can.Message) -> None:
+        # A failing log writer (disk full, a frame the format cannot hold) must not stop the loop.
+        try:
+            self.log.on_message_received(msg)
+        except (OSError, ValueError, struct.error):
+            self.log_errors += 1
 
     def _handle(self, msg: can.Message) -> bool:
         if self.log is not None:
-            self.log.on_message_received(msg)
+            self._log(msg)
         if msg.is_error_frame or msg.is_remote_frame:
             return False
         return self.run.io.on_frame(msg.arbitration_id, msg.data, msg.dlc)
@@ -456,7 +465,9 @@ class PlantRuntime:
             if self.log is not None:
                 self.log.stop()
                 self.log = None
-        return self.run.result(mode, aborted=aborted, wall_time_s=time.monotonic() - t_wall)
+        result = self.run.result(mode, aborted=aborted, wall_time_s=time.monotonic() - t_wall)
+        result.extra["log_errors"] = self.log_errors
+        return result
 
     def _announce_stop(self) -> None:
         io = self.run.io

@@ -32,7 +32,9 @@ def run_virtual(scenario: Scenario, mode: str = "lockstep", ecu: EcuConfig | Non
     """
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be 'lockstep' or 'realtime', got '{mode}'")
-    channel = f"abs-{uuid.uuid4().hex[:12]}"  # private channel: parallel runs do not see each other
+    # private channel: parallel runs do not see each other.  No trailing digits: the BLF writer turns
+    # them into a 16-bit channel number.
+    channel = f"abs-{uuid.uuid4().hex[:12]}-virtual"
     bus_ecu = can.Bus(interface="virtual", channel=channel)
     bus_plant = can.Bus(interface="virtual", channel=channel)
     try:
