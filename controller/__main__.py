@@ -104,12 +104,17 @@ def main(argv: list[str] | None = None) -> int:
         _fail("abs-ecu: error: --duration must be positive")
     if ns.log is not None and ns.log.suffix.lower() not in (".log", ".asc", ".blf", ".csv", ".txt", ".trc"):
         _fail(f"abs-ecu: error: unsupported log format '{ns.log.suffix}' (use .log, .asc or .blf)")
+    if not 0.0 <= ns.spin <= 1.0e-3:
+        _fail("abs-ecu: error: --spin must be within 0 .. 0.001 s")
     if ns.rt_priority is not None and not 1 <= ns.rt_priority <= 99:
         _fail("abs-ecu: error: --rt-priority must be within 1..99")
     try:
         node = EcuNode(_config(ns))
     except ValueError as exc:
         _fail(f"abs-ecu: error: {exc}")
+    if ns.interface == "udp_multicast":
+        # it joins a multicast group on the default route: frames would leave the machine
+        _fail("abs-ecu: error: udp_multicast is not supported (use socketcan, virtual or a remote hub)")
     try:
         bus = can.cli.create_bus_from_namespace(ns)
     except Exception as exc:  # python-can raises many types for a bad interface/channel

@@ -109,6 +109,9 @@ def main(argv: list[str] | None = None) -> int:
             _fail(f"abs-plant: error: --{name.replace('_', '-')} must be positive")
     if ns.log is not None and ns.log.suffix.lower() not in (".log", ".asc", ".blf", ".csv", ".txt", ".trc"):
         _fail(f"abs-plant: error: unsupported log format '{ns.log.suffix}' (use .log, .asc or .blf)")
+    if ns.interface == "udp_multicast":
+        # it joins a multicast group on the default route: frames would leave the machine
+        _fail("abs-plant: error: udp_multicast is not supported (use socketcan, virtual or a remote hub)")
     try:
         bus = can.cli.create_bus_from_namespace(ns)
     except Exception as exc:  # python-can raises many types for a bad interface/channel

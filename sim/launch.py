@@ -75,16 +75,18 @@ def run_two_processes(bus_args: list[str], plant_args: list[str], out: Path, mod
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m sim.launch",
                                  description="ECU + plant as two processes on CAN")
-    ap.add_argument("--bus", choices=("auto", "vcan0", "hub"), default="auto")
-    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    ap.add_argument("--bus", choices=("auto", "vcan0", "hub"), default="auto",
+                    help="auto: vcan0 if the kernel has it, else a local python-can-remote hub")
+    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
+                    help="realtime: both on the wall clock; lockstep: deterministic, as fast as the bus")
     ap.add_argument("--out", type=Path, help="output directory (default out/launch-<time>)")
-    ap.add_argument("--no-plots", action="store_true")
-    ap.add_argument("--scenario", type=Path)
-    ap.add_argument("--road")
-    ap.add_argument("--speed", type=float)
+    ap.add_argument("--no-plots", action="store_true", help="do not draw plant.png")
+    ap.add_argument("--scenario", type=Path, help="plant scenario TOML (plant_sim/scenarios/*.toml)")
+    ap.add_argument("--road", help="dry_asphalt | wet_asphalt | wet_jennite | surface .toml")
+    ap.add_argument("--speed", type=float, help="initial speed in m/s")
     ap.add_argument("--sensing", choices=("ideal", "realistic"))
-    ap.add_argument("--seed", type=int)
-    ap.add_argument("--no-controller", action="store_true")
+    ap.add_argument("--seed", type=int, help="sensor-noise seed")
+    ap.add_argument("--no-controller", action="store_true", help="plant ignores the ECU (no-ABS baseline)")
     return ap
 
 

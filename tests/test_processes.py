@@ -266,7 +266,8 @@ def test_bad_cli_input_exits_2_with_one_line(tmp_path: Path) -> None:
                  ["-m", "controller", "-i", "socketcan", "-c", "nope0"],
                  ["-m", "plant_sim", "-i", "virtual", "--speed", "-1"],
                  ["-m", "plant_sim", "-i", "virtual", "--scenario", str(tmp_path / "missing.toml")],
-                 ["-m", "controller", "--replay", str(tmp_path / "missing.log")]):
+                 ["-m", "controller", "--replay", str(tmp_path / "missing.log")],
+                 ["-m", "plant_sim", "-i", "udp_multicast"]):
         r = subprocess.run([PY, *args], capture_output=True, timeout=60, check=False)
         err = r.stderr.decode().strip()
         assert r.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, (args, err)
