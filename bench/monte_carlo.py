@@ -61,14 +61,21 @@ def sample(n: int, rng: np.random.Generator, v_min: float, v_max: float, noise_m
 
 
 def _pct(x: np.ndarray) -> dict[str, float]:
-    return {f"p{q}": float(np.percentile(x, q)) for q in PERCENTILES}
+    x = x[np.isfinite(x)]
+    return {f"p{q}": float(np.percentile(x, q)) if x.size else math.nan for q in PERCENTILES}
+
+
+def worst_wheel(slip_rms: np.ndarray) -> np.ndarray:
+    """Largest slip RMS of the four wheels per stop (NaN when the stop never entered the RMS window)."""
+    w = np.where(np.isnan(slip_rms), -np.inf, slip_rms).max(axis=0)
+    return np.where(np.isinf(w), math.nan, w)
 
 
 def summarise(road: str, par: dict[str, np.ndarray], out: dict[str, np.ndarray]) -> dict[str, Any]:
     """Per-road distribution, worst case and robustness figures."""
     d = out["distance_m"]
     decel = par["v0"] ** 2 / (2.0 * d)
-    slip_worst = np.nanmax(out["slip_rms"], axis=0)
+    slip_worst = worst_wheel(out["slip_rms"])
     margin = out["margin"]
     checked = np.isfinite(margin)
     held = checked & (margin > 0.0)
@@ -79,7 +86,7 @@ def summarise(road: str, par: dict[str, np.ndarray], out: dict[str, np.ndarray])
         "distance_m": _pct(d),
         "decel_mps2": _pct(decel),
         "slip_rms_worst_wheel": _pct(slip_worst),
-        "slip_rms_max": float(np.nanmax(slip_worst)),
+        "slip_rms_max": float(np.max(slip_worst[np.isfinite(slip_worst)], initial=math.nan)),
         "worst": {
             "decel_mps2": float(decel[worst]),
             "distance_m": float(d[worst]),
@@ -190,7 +197,8 @@ def plot(raw: dict[str, Any], path: Path) -> None:
         axes[0, j].hist(decel, bins=50, color="tab:blue")
         axes[0, j].set_title(road)
         axes[0, j].set_xlabel("mean deceleration v0^2/(2d) [m/s^2]")
-        axes[1, j].hist(np.nanmax(out["slip_rms"], axis=0), bins=50, color="tab:orange")
+        worst = worst_wheel(out["slip_rms"])
+        axes[1, j].hist(worst[np.isfinite(worst)], bins=50, color="tab:orange")
         axes[1, j].set_xlabel("slip RMS error, worst wheel [-]")
     axes[0, 0].set_ylabel("stops")
     axes[1, 0].set_ylabel("stops")

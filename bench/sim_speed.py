@@ -51,11 +51,14 @@ DEFAULT_METHODS = (("LSODA", 1e-5), ("Radau", 1e-4))
 CASES = [(road, v0, ctl) for road in ROADS for v0 in SPEEDS_MPS for ctl in (False, True)]
 
 
-def fixed_step_runs() -> tuple[float, float, list[dict[str, Any]]]:
-    """The 18 runs; returns (wall s, simulated s, per-case rows)."""
+Case = tuple[str, float, bool]
+
+
+def fixed_step_runs(cases: list[Case] = CASES) -> tuple[float, float, list[dict[str, Any]]]:
+    """The 18 runs (or ``cases``); returns (wall s, simulated s, per-case rows)."""
     rows = []
     t0 = time.perf_counter()
-    for road, v0, ctl in CASES:
+    for road, v0, ctl in cases:
         t1 = time.perf_counter()
         res = run(RunConfig(get_surface(road), v0, controller=ctl, record=False))
         rows.append({"road": road, "v0_mps": v0, "controller": ctl, "distance_m": res.stop_distance_m,
@@ -143,12 +146,14 @@ def _ivp_subset(method: str, rtol: float, subset: list[tuple[str, float, bool]],
             "max_distance_diff_percent": max(diffs) if diffs else math.nan, "runs": ivp_rows}
 
 
-def run_bench(ivp_cases: int = 6, methods: tuple[tuple[str, float], ...] = DEFAULT_METHODS) -> dict[str, Any]:
-    """Both measurements in one run; returns the JSON result."""
-    wall, sim_s, rows = fixed_step_runs()
-    # solve_ivp on a subset: by default the 10 m/s cases of every road (the fastest to integrate)
-    subset = [c for c in CASES if c[1] == SPEEDS_MPS[0]] + [c for c in CASES if c[1] != SPEEDS_MPS[0]]
-    subset = subset[:ivp_cases]
+def run_bench(ivp_cases: int = 6, methods: tuple[tuple[str, float], ...] = DEFAULT_METHODS,
+              runs: int = 18) -> dict[str, Any]:
+    """Both measurements in one run (``runs`` < 18 only for smoke tests); returns the JSON result."""
+    # 10 m/s cases first: solve_ivp runs on the first ``ivp_cases`` (the fastest to integrate)
+    order = [c for c in CASES if c[1] == SPEEDS_MPS[0]] + [c for c in CASES if c[1] != SPEEDS_MPS[0]]
+    cases = CASES if runs >= len(CASES) else order[:runs]
+    wall, sim_s, rows = fixed_step_runs(cases)
+    subset = [c for c in order if c in cases][:ivp_cases]
     fixed_rtf = sim_s / wall
     ivp = {m: _ivp_subset(m, rt, subset, rows) for m, rt in methods}
     for v in ivp.values():
@@ -204,6 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.sim_speed", description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, help="write the result as JSON")
     ap.add_argument("--ivp-cases", type=int, default=6, help="cases integrated with solve_ivp (0..18)")
+    ap.add_argument("--runs", type=int, default=18, help="fixed-step runs (18 = all; fewer for smoke tests)")
     ap.add_argument("--methods", default="LSODA:1e-5,Radau:1e-4",
                     help="comma-separated METHOD:RTOL, methods LSODA, Radau, BDF")
     args = ap.parse_args(argv)
@@ -214,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     bad = [m for m, _ in methods if m not in ("LSODA", "Radau", "BDF")]
     if bad:
         ap.error(f"unknown method(s): {', '.join(bad)}")
-    res = run_bench(max(0, min(18, args.ivp_cases)), tuple(methods))
+    res = run_bench(max(0, min(18, args.ivp_cases)), tuple(methods), max(1, args.runs))
     print(format_table(res))
     write_json(args.json, res)
     return 0
