@@ -76,6 +76,7 @@ def summarise(road: str, par: dict[str, np.ndarray], out: dict[str, np.ndarray])
     d = out["distance_m"]
     decel = par["v0"] ** 2 / (2.0 * d)
     slip_worst = worst_wheel(out["slip_rms"])
+    finite = np.isfinite(slip_worst)
     margin = out["margin"]
     checked = np.isfinite(margin)
     held = checked & (margin > 0.0)
@@ -86,7 +87,7 @@ def summarise(road: str, par: dict[str, np.ndarray], out: dict[str, np.ndarray])
         "distance_m": _pct(d),
         "decel_mps2": _pct(decel),
         "slip_rms_worst_wheel": _pct(slip_worst),
-        "slip_rms_max": float(np.max(slip_worst[np.isfinite(slip_worst)], initial=math.nan)),
+        "slip_rms_max": float(np.max(slip_worst[finite])) if finite.any() else math.nan,
         "worst": {
             "decel_mps2": float(decel[worst]),
             "distance_m": float(d[worst]),
