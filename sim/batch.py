@@ -73,16 +73,18 @@ def sat(x: FloatArray) -> FloatArray:
 def boundary_layer(p: ControllerParams, speed_mps: FloatArray) -> FloatArray:
     """:func:`controller.core.smc.boundary_layer` for arrays: Phi widened as knee/V below the knee."""
     factor = np.minimum(p.boundary_layer_knee_mps / speed_mps, p.boundary_layer_max_factor)
-    return np.where(speed_mps < p.boundary_layer_knee_mps, p.boundary_layer_per_s * factor,
-                    p.boundary_layer_per_s)
+    return np.where(
+        speed_mps < p.boundary_layer_knee_mps, p.boundary_layer_per_s * factor, p.boundary_layer_per_s
+    )
 
 
-def smc_voltage(p: ControllerParams, s: FloatArray, slip_rate: FloatArray, f: FloatArray, g: FloatArray,
-                phi: FloatArray) -> FloatArray:
+def smc_voltage(
+    p: ControllerParams, s: FloatArray, slip_rate: FloatArray, f: FloatArray, g: FloatArray, phi: FloatArray
+) -> FloatArray:
     """:func:`controller.core.smc.smc_voltage` for arrays (eq. 32 or its discrete-time realisation), V."""
     feedback = p.c_lambda_per_s * slip_rate + p.k_lambda_per_s2 * sat(s / phi)
     if p.discrete_reaching:
-        feedback = feedback / (1.0 + 0.5 * p.c_lambda_per_s * p.period_s)
+        feedback = feedback / (1.0 + p.reaching_delay_factor * p.c_lambda_per_s * p.period_s)
     return np.where(g > 1.0e-9, (-f - feedback) / np.where(g > 1.0e-9, g, 1.0), 0.0)
 
 
@@ -106,18 +108,39 @@ class BatchController:
         self.underbrake_s = np.zeros((4, n))
         self.voltage_v = np.zeros((4, n))
         self.modulate = np.zeros((4, n), dtype=bool)
+        self.valve_error_pa = np.zeros((4, n))
+        self.pressure_prev_pa = np.zeros((4, n))
+        self.modulated_prev = np.zeros((4, n), dtype=bool)
+        self.master_prev_pa = np.zeros(n)
+        self._decay = math.exp(-params.period_s / params.plant.valve_tau_s)
         self._fn = np.empty((4, n))
 
     def keep(self, index: np.ndarray) -> None:
         """Drop every vehicle not in ``index``."""
         self.armed, self.braking = self.armed[index], self.braking[index]
-        for name in ("handed_back", "underbrake_s", "voltage_v", "modulate"):
+        self.master_prev_pa = self.master_prev_pa[index]
+        for name in (
+            "handed_back",
+            "underbrake_s",
+            "voltage_v",
+            "modulate",
+            "valve_error_pa",
+            "pressure_prev_pa",
+            "modulated_prev",
+        ):
             setattr(self, name, getattr(self, name)[:, index])
         self._fn = np.empty((4, index.shape[0]))
 
-    def step(self, wheel_speed_radps: FloatArray, brake_pressure_pa: FloatArray, accel_mps2: FloatArray,
-             master_pressure_pa: FloatArray, pedal: np.ndarray, true_speed_mps: FloatArray,
-             true_slip_rate_per_s: FloatArray) -> tuple[FloatArray, np.ndarray, FloatArray]:
+    def step(
+        self,
+        wheel_speed_radps: FloatArray,
+        brake_pressure_pa: FloatArray,
+        accel_mps2: FloatArray,
+        master_pressure_pa: FloatArray,
+        pedal: np.ndarray,
+        true_speed_mps: FloatArray,
+        true_slip_rate_per_s: FloatArray,
+    ) -> tuple[FloatArray, np.ndarray, FloatArray]:
         """One period; returns ``(voltage_v, modulate, slip)`` (4, N), slip being the ECU's estimate."""
         p, n = self.p, self.p.plant
         r = n.wheel_radius_m
@@ -134,11 +157,13 @@ class BatchController:
         lam_dot = true_slip_rate_per_s
 
         # activation (step.py): armed on the braking edge above abs_on, disarmed on release / below abs_off
-        p_mc = np.where((master_pressure_pa >= 0.0) & (master_pressure_pa <= p.max_pressure_pa),
-                        master_pressure_pa, 0.0)
+        p_mc = np.where(
+            (master_pressure_pa >= 0.0) & (master_pressure_pa <= p.max_pressure_pa), master_pressure_pa, 0.0
+        )
         brake_on = pedal | (master_pressure_pa > p.brake_on_pressure_pa)
         self.armed = (self.armed | (brake_on & ~self.braking & (speed > p.abs_on_speed_mps))) & ~(
-            ~brake_on | (speed < p.abs_off_speed_mps))
+            ~brake_on | (speed < p.abs_off_speed_mps)
+        )
         self.braking = brake_on
 
         # nominal normal loads from the measured deceleration (eqs. 16-17, ECU calibration)
@@ -150,8 +175,12 @@ class BatchController:
         fn[3] = fn[2]
         g = smc.control_gain(p, v_model)
         phi = boundary_layer(p, v_model)
-        usable = (wheel_speed_radps >= 0.0) & (wheel_speed_radps <= w_max) & (brake_pressure_pa >= 0.0) & (
-            brake_pressure_pa <= p.max_pressure_pa)
+        usable = (
+            (wheel_speed_radps >= 0.0)
+            & (wheel_speed_radps <= w_max)
+            & (brake_pressure_pa >= 0.0)
+            & (brake_pressure_pa <= p.max_pressure_pa)
+        )
 
         # under-braking watchdog (step.py): hand a wheel back to conventional braking
         target_slip = p.road.target_slip
@@ -165,8 +194,38 @@ class BatchController:
         self.underbrake_s = np.where(trip, 0.0, ub)
         active &= ~trip
 
+        # valve-model error estimate (estimator.valve_model_error): stack uncertainty seen in P_B
+        if p.valve_error_filter_s > 0.0:
+            decay = self._decay
+            update = active & self.modulated_prev
+            tgt = np.maximum(
+                n.valve_gain_pa_per_v * self.voltage_v + n.eta_b * self.master_prev_pa + n.valve_offset_pa,
+                0.0,
+            )
+            pred = tgt + (self.pressure_prev_pa - tgt) * decay
+            sample = np.clip(
+                (brake_pressure_pa - pred) / (1.0 - decay), -p.valve_error_max_pa, p.valve_error_max_pa
+            )
+            k_f = p.period_s / p.valve_error_filter_s
+            self.valve_error_pa = np.where(
+                update, self.valve_error_pa + (sample - self.valve_error_pa) * k_f, self.valve_error_pa
+            )
+            self.pressure_prev_pa = np.array(brake_pressure_pa, dtype=float)
+        self.modulated_prev = active
+        self.master_prev_pa = p_mc
+
         sv = smc.surface(p, lam, lam_dot)
-        f = smc.drift_term(self._pa, v_model, ax, lam, lam_dot, fn, brake_pressure_pa, p_mc)  # type: ignore[arg-type]
+        f = smc.drift_term(
+            self._pa,
+            v_model,
+            ax,
+            lam,
+            lam_dot,
+            fn,
+            brake_pressure_pa,
+            p_mc,  # type: ignore[arg-type]
+            self.valve_error_pa,
+        )
         target = np.where(active, smc_voltage(p, sv, lam_dot, f, g, phi), 0.0)
         target = np.where(np.isnan(target), 0.0, target)
         target = np.clip(target, p.voltage_min_v, p.voltage_max_v)
@@ -254,11 +313,16 @@ def run_batch(
     # eq. 33 terms that depend only on the vehicle's stack errors
     nom = p.plant
     dg = nom.gain_uncertainty * np.abs(g1)  # |Delta g| = |gamma1| phi1/a_hat
-    df_v = nom.wheel_radius_m * nom.brake_gain_nm_per_pa * nom.offset_uncertainty_pa * np.abs(g2) / (
-        nom.wheel_inertia_kgm2 * nom.valve_tau_s)  # |Delta f| * V
+    df_v = (
+        nom.wheel_radius_m
+        * nom.brake_gain_nm_per_pa
+        * nom.offset_uncertainty_pa
+        * np.abs(g2)
+        / (nom.wheel_inertia_kgm2 * nom.valve_tau_s)
+    )  # |Delta f| * V
     inv_1_dg = 1.0 / (1.0 - dg)
     eta = 0.01 * p.k_lambda_per_s2
-    k_eff = p.k_lambda_per_s2 / (1.0 + 0.5 * p.c_lambda_per_s * p.period_s)
+    k_eff = p.k_lambda_per_s2 / (1.0 + p.reaching_delay_factor * p.c_lambda_per_s * p.period_s)
     c_lam = p.c_lambda_per_s
     r = pp.vehicle.wheel_radius_m
     n_max = int(MAX_SIM_TIME_S / p.period_s)

@@ -61,6 +61,7 @@ class RunConfig:
     ecu: ControllerParams | None = None  # default: calibrated for ``surface``
     maneuver: BrakeManeuver = field(default_factory=BrakeManeuver)
     record: bool = True
+    command_delay_periods: int = 0  # transport delay ECU -> valve in whole periods (CAN, driver board)
 
     def controller_params(self) -> ControllerParams:
         base = self.ecu or ControllerParams()
@@ -151,14 +152,24 @@ def run(cfg: RunConfig) -> RunResult:
     rec: dict[str, list] = {k: [] for k in SERIES}
     n_max = int(MAX_SIM_TIME_S / ecu.period_s)
     truth = cfg.sensing == "ideal"
+    delay = cfg.command_delay_periods
+    if delay < 0:
+        raise ValueError("command_delay_periods must be >= 0")
+    # commands in flight: the plant applies the one computed ``delay`` periods ago (safe state before)
+    pending: list[tuple[list[float], list[bool]]] = [([0.0] * 4, [False] * 4) for _ in range(delay)]
     for _ in range(n_max):
         plant.sample(sample)
         if cfg.controller:
             fill_inputs(sample, inp, truth)
             controller_step(ecu, st, inp, out)
+            if delay:
+                pending.append((list(out.voltage_v), [m != 0 for m in out.modulate]))
+                volts, mods = pending.pop(0)
+            else:
+                volts, mods = out.voltage_v, [m != 0 for m in out.modulate]
             for i in range(4):
-                cmd.voltage_v[i] = out.voltage_v[i]
-                cmd.modulate[i] = out.modulate[i] != 0
+                cmd.voltage_v[i] = volts[i]
+                cmd.modulate[i] = mods[i]
         if cfg.record:
             _record(rec, sample, cmd, out, cfg.controller)
         if plant.stopped:

@@ -111,3 +111,14 @@ def test_realistic_sensing_is_robust_across_noise_seeds(road: str, v0: float, se
     real = run(RunConfig(surface, v0, sensing="realistic", seed=seed))
     assert abs((1 - real.stop_distance_m / unc) - (1 - ideal / unc)) * 100 <= 3.0
     assert max(real.slip_rms) <= 0.02, real.slip_rms
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("delay", [1, 2])
+@pytest.mark.parametrize("sensing", ["ideal", "realistic"])
+def test_tracking_survives_transport_delay(delay: int, sensing: str) -> None:
+    """Real-time CAN and a driver board delay the command by 1-2 ms; the stops must not suffer."""
+    for road, v0 in (("dry_asphalt", 10.0), ("wet_jennite", 10.0), ("wet_asphalt", 20.0)):
+        res = run(RunConfig(get_surface(road), v0, sensing=sensing, command_delay_periods=delay))
+        assert max(res.slip_rms) <= 0.01, (road, v0, res.slip_rms)
+        assert res.stop_distance_m == pytest.approx(DISTANCES[(road, v0)][1], rel=0.04)

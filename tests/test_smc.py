@@ -36,40 +36,89 @@ def _closed_loop_matrix(p: ControllerParams) -> np.ndarray:
 
 def test_paper_law_applied_at_1khz_is_unstable_and_the_discrete_realisation_is_not() -> None:
     naive = _closed_loop_matrix(replace(P, discrete_reaching=False))
-    ours = _closed_loop_matrix(P)
     assert max(abs(np.linalg.eigvals(naive))) > 2.0  # eigenvalue near -7.8: chatter on the limits
-    assert max(abs(np.linalg.eigvals(ours))) < 0.9
+    for alpha in (0.5, 1.0, 2.0):
+        ours = _closed_loop_matrix(replace(P, reaching_delay_factor=alpha))
+        assert max(abs(np.linalg.eigvals(ours))) < 0.95, alpha
+
+
+def _delayed_loop_radius(p: ControllerParams, delay: int) -> float:
+    """Spectral radius of the nominal loop when the command reaches the valve ``delay`` periods late."""
+    a = _closed_loop_matrix(p)
+    t = p.period_s
+    b = np.array([t * t / 2, t])
+    # the law is linear inside the boundary layer: u = -k . (e1, e2); recover k from the one-period map
+    k = -(a[1] - np.array([0.0, 1.0])) / t
+    n = 2 + delay
+    m = np.zeros((n, n))
+    m[:2, :2] = [[1.0, t], [0.0, 1.0]]
+    m[:2, 2] = b  # the oldest command in flight acts now
+    m[2 : n - 1, 3:n] = np.eye(delay - 1)
+    m[n - 1, :2] = -k  # the command computed now enters the queue
+    return float(max(abs(np.linalg.eigvals(m))))
+
+
+@pytest.mark.parametrize("delay", [1, 2])
+def test_default_realisation_tolerates_transport_delay(delay: int) -> None:
+    """CAN and the driver board delay the command by 1-2 ms in real time: the Euler-consistent
+    variant (alpha = 0.5) goes unstable with one period of delay, the default (alpha = 2) does not
+    (3 periods: spectral radius 1.05, a slow limit cycle; see docs/model.md)."""
+    assert _delayed_loop_radius(P, delay) < 1.0
+    if delay == 1:
+        assert _delayed_loop_radius(replace(P, reaching_delay_factor=0.5), delay) > 1.0
 
 
 def test_discrete_realisation_tends_to_eq_32_as_the_period_shrinks() -> None:
     s, lam_dot, f, g, phi = 37.0, 0.4, -120.0, 2.5, 100.0
     cont = (-f - P.c_lambda_per_s * lam_dot - P.k_lambda_per_s2 * smc.sat(s / phi)) / g
-    for period, tol in ((1e-5, 0.05), (1e-7, 5e-4)):
+    for period in (1e-5, 1e-7, 1e-9):
         disc = smc.smc_voltage(replace(P, period_s=period), s, lam_dot, f, g, phi)
-        assert disc == pytest.approx(cont, rel=tol)
+        # the feedback is divided by 1 + alpha*C*T, so the deviation vanishes linearly with T
+        assert disc == pytest.approx(cont, rel=2.0 * P.reaching_delay_factor * P.c_lambda_per_s * period)
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.floats(-0.3, 0.8), st.floats(-20.0, 20.0), st.floats(3.0, 40.0))
-def test_reaching_condition_on_the_nominal_model(e1: float, e2: float, speed: float) -> None:
-    """s*ds/dt < 0 outside the boundary layer: |s| falls by T*K/(1+CT/2) per period (eq. 27)."""
-    p = P
+def _nominal_step(p: ControllerParams, e1: float, e2: float, speed: float) -> tuple[float, float, float]:
+    """One period of the nominal model d(e2)/dt = f + g*V under the law (exact for a held V)."""
     lam = p.road.target_slip + e1
     fn, pres, pmc, ax = 4500.0, 60e5, 160e5, -8.0
     f = smc.drift_term(p, speed, ax, lam, e2, fn, pres, pmc)
     g = smc.control_gain(p, speed)
     s0 = smc.surface(p, lam, e2)
-    v = smc.smc_voltage(p, s0, e2, f, g, p.boundary_layer_per_s)
-    u = f + g * v  # exact nominal d(e2)/dt
+    u = f + g * smc.smc_voltage(p, s0, e2, f, g, p.boundary_layer_per_s)
     t = p.period_s
-    e1n = e1 + t * e2 + 0.5 * t * t * u
-    e2n = e2 + t * u
+    return e1 + t * e2 + 0.5 * t * t * u, e2 + t * u, s0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-0.3, 0.8), st.floats(-20.0, 20.0), st.floats(3.0, 40.0))
+def test_euler_consistent_variant_meets_the_reaching_law_every_period(
+    e1: float, e2: float, speed: float
+) -> None:
+    """alpha = 0.5: s[k+1] - s[k] = -T*K*sat(s/Phi) exactly, i.e. s*ds/dt < 0 (eq. 27) per period."""
+    p = replace(P, reaching_delay_factor=0.5)
+    e1n, e2n, s0 = _nominal_step(p, e1, e2, speed)
     s1 = p.c_lambda_per_s * e1n + e2n
+    expected = s0 - p.period_s * p.k_lambda_per_s2 * smc.sat(s0 / p.boundary_layer_per_s)
+    assert s1 == pytest.approx(expected, rel=1e-9, abs=1e-9)
     if abs(s0) > p.boundary_layer_per_s:
         assert s0 * (s1 - s0) < 0.0
-        assert abs(s1) < abs(s0)
-    else:  # inside the layer s contracts by (1 - T*K/Phi) per period
-        assert s1 == pytest.approx(s0 * (1.0 - t * p.k_lambda_per_s2 / p.boundary_layer_per_s), abs=1e-9)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(-0.3, 0.8), st.floats(-20.0, 20.0), st.floats(3.0, 40.0))
+def test_default_law_reaches_the_boundary_layer_and_converges(e1: float, e2: float, speed: float) -> None:
+    """alpha = 2 (default, delay-tolerant): from any start the nominal loop ends inside |s| <= Phi for
+    good and drives the slip error to zero (ultimate boundedness; unlike alpha = 0.5 the layer is not
+    invariant for every start: a large slip rate can carry s out once before it settles)."""
+    p = P
+    last_outside = -1
+    for k in range(600):
+        e1, e2, s0 = _nominal_step(p, e1, e2, speed)
+        if abs(s0) > p.boundary_layer_per_s:
+            last_outside = k
+    # |s0| <= C*0.8 = 6400: the paper's continuous reaching time |s0|/K is at most 0.32 s
+    assert last_outside < 320
+    assert abs(e1) < 1e-4 and abs(e2) < 1e-2
 
 
 def robustness_bound(p: ControllerParams, speed: float, f_prime: float) -> float:
@@ -97,7 +146,7 @@ def test_robustness_condition_holds_over_the_controlled_stops() -> None:
         mask = (s["time_s"] > 0.3) & (s["speed_mps"] > 2.0)
         p = P.for_road(Road.DRY_ASPHALT if road == "dry_asphalt" else Road.WET_JENNITE)
         # f' = f + C*e2 stays small on the surface; check the bound against the effective gain
-        k_eff = p.k_lambda_per_s2 / (1.0 + 0.5 * p.c_lambda_per_s * p.period_s)
+        k_eff = p.k_lambda_per_s2 / (1.0 + p.reaching_delay_factor * p.c_lambda_per_s * p.period_s)
         for v, rate in zip(s["speed_mps"][mask][::50], s["slip_rate_per_s"][mask][::50, 0], strict=True):
             f_prime = p.c_lambda_per_s * rate  # f ~ 0 in steady sliding (pressure held)
             assert robustness_bound(p, v, f_prime) < k_eff, (road, v)

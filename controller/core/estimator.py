@@ -44,13 +44,15 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
     fastest = fastest * r
     mean = total * r / count if count > 0 else 0.0
     # The fastest wheel bounds the reference from below while braking; filter it first, since the
-    # maximum of four noisy tone-ring readings is biased upwards by their noise.
+    # maximum of four noisy tone-ring readings is biased upwards by their noise.  Complementary
+    # filter: the measured deceleration carries it between samples, so it does not lag (and so
+    # overestimate) a decelerating wheel.
     if not s.initialised:
         s.fastest_filt_mps = fastest
     else:
-        s.fastest_filt_mps = (
-            s.fastest_filt_mps + (fastest - s.fastest_filt_mps) * p.period_s / p.reference_filter_s
-        )
+        k = p.period_s / p.reference_filter_s
+        predicted = s.fastest_filt_mps + p.period_s * ax_mps2 if s.braking else s.fastest_filt_mps
+        s.fastest_filt_mps = predicted + (fastest - predicted) * k
     if p.ideal_sensing and inp.truth_valid and 0.0 <= inp.true_speed_mps <= p.max_speed_mps:
         v = inp.true_speed_mps
     elif not s.initialised:
@@ -124,3 +126,34 @@ def slip_and_rate(
             out.slip_rate_per_s[i] = inp.true_slip_rate_per_s[i]
         else:
             out.slip_rate_per_s[i] = ((1.0 - lam) * ax_mps2 - r * wdot) / v
+
+
+def valve_model_error(
+    p: ControllerParams, s: State, i: int, pressure_pa: float, master_pa: float, decay: float
+) -> float:
+    """Estimate of the valve's steady-state pressure error vs the nominal model (eq. 12), in Pa.
+
+    The stack's gain and offset are uncertain (eq. 6): the true steady state is
+    ``K_v*V + P_off + delta`` with an unknown ``delta``.  The measured brake pressure shows it: over
+    one period with the command held, eq. 12 predicts ``P_pred = tgt + (P_prev - tgt)*decay``
+    (``decay = exp(-T/tau)``), so ``(P - P_pred)/(1 - decay)`` is a sample of ``delta``; a first-order
+    filter (``valve_error_filter_s``) removes the sensor noise it amplifies.  Only updated while the
+    wheel modulated in the previous and the current period; the drift term f then uses
+    ``P_off + delta`` (docs/model.md, section 7).
+    """
+    n = p.plant
+    if s.abs_active[i] != 0 and s.modulated_prev[i] != 0:
+        tgt = n.valve_gain_pa_per_v * s.voltage_v[i] + n.eta_b * s.master_prev_pa + n.valve_offset_pa
+        if tgt < 0.0:
+            tgt = 0.0
+        pred = tgt + (s.pressure_prev_pa[i] - tgt) * decay
+        sample = (pressure_pa - pred) / (1.0 - decay)
+        bound = p.valve_error_max_pa
+        if sample > bound:
+            sample = bound
+        elif sample < -bound:
+            sample = -bound
+        k = p.period_s / p.valve_error_filter_s
+        s.valve_error_pa[i] = s.valve_error_pa[i] + (sample - s.valve_error_pa[i]) * k
+    s.pressure_prev_pa[i] = pressure_pa
+    return s.valve_error_pa[i]

@@ -49,9 +49,9 @@ class RoadCalibration:
 
 # Burckhardt curves through (slip_peak, mu_peak, mu_lock) of plant_sim/surfaces/*.toml.
 ROAD_CALIBRATIONS: dict[Road, RoadCalibration] = {
-    Road.DRY_ASPHALT: RoadCalibration(0.20, 1.0558145270059218, 22.672353096082347, 0.2569145268555696),
-    Road.WET_ASPHALT: RoadCalibration(0.10, 0.8294373805896592, 55.37903703910473, 0.18073738058965927),
-    Road.WET_JENNITE: RoadCalibration(0.05, 0.36346502427416394, 117.67957551719195, 0.1190650242741639),
+    Road.DRY_ASPHALT: RoadCalibration(0.20, 1.058796477301608, 22.613930962207903, 0.2599964771417604),
+    Road.WET_ASPHALT: RoadCalibration(0.10, 0.8301062231967153, 55.350523461925846, 0.1813062231967153),
+    Road.WET_JENNITE: RoadCalibration(0.05, 0.3635713697040558, 117.66511284318341, 0.11917136970405583),
 }
 
 
@@ -83,9 +83,11 @@ class ControllerParams:
     # --- sliding-mode law (paper Sec. 4)
     c_lambda_per_s: float = 8.0e3  # C_lambda, slope of the sliding surface s = C*e1 + e2 (eq. 26)
     k_lambda_per_s2: float = 2.0e4  # K_lambda, reaching gain (eqs. 28, 32)
-    boundary_layer_per_s: float = 100.0  # Phi of sat(s/Phi) (eq. 32); TK/Phi = 0.2 per step
+    boundary_layer_per_s: float = 200.0  # Phi of sat(s/Phi) (eq. 32); T*K/Phi = 0.1 per step
     boundary_layer_knee_mps: float = 14.0  # below this speed Phi grows as knee/V (0 = constant Phi)
-    discrete_reaching: bool = True  # Euler-consistent reaching law (docs/controller.md)
+    discrete_reaching: bool = True  # realise eq. 32 at the sample rate (docs/model.md, section 7)
+    # alpha of 1/(1 + alpha*C*T): 0.5 = Euler-consistent without delay; 2 tolerates 3 ms of delay
+    reaching_delay_factor: float = 2.0
     voltage_min_v: float = -350.0
     voltage_max_v: float = 350.0
     slew_rate_vps: float = 2.0e5  # command slew limit, = amplifier capability
@@ -106,6 +108,8 @@ class ControllerParams:
     # --- sensing
     ideal_sensing: bool = False  # True: use the harness's true speed and slip rate (paper's case)
     reference_filter_s: float = 0.02  # time constant of the free-rolling reference-speed filter
+    valve_error_filter_s: float = 0.03  # filter of the valve-model error estimate (0: off)
+    valve_error_max_pa: float = 30.0e5  # bound of one error sample (sensor glitches)
     wss_teeth: int = 48  # tone-ring teeth, for the measurement-age compensation (0: none)
     wss_age_intervals: float = 1.0  # age of a tone-ring speed in tooth intervals (mean + hold)
     observer_bandwidth_radps: float = 45.0  # wheel-acceleration observer natural frequency

@@ -54,12 +54,17 @@ def drift_term(
     normal_load_n: float,
     pressure_pa: float,
     master_pressure_pa: float,
+    valve_error_pa: float = 0.0,
 ) -> float:
-    """Nominal f of eq. 25 in 1/s^2 (a_x assumed constant over the step, eq. 24)."""
+    """Nominal f of eq. 25 in 1/s^2 (a_x assumed constant over the step, eq. 24).
+
+    ``valve_error_pa`` is the estimated steady-state error of the valve model (see
+    :func:`controller.core.estimator.valve_model_error`), added to P_off.
+    """
     n = p.plant
     r = n.wheel_radius_m
     inertia = n.wheel_inertia_kgm2
-    p_off = n.eta_b * master_pressure_pa + n.valve_offset_pa
+    p_off = n.eta_b * master_pressure_pa + n.valve_offset_pa + valve_error_pa
     return (
         -(2.0 * ax_mps2 / speed_mps) * slip_rate
         - (r * r * normal_load_n * p.road.dmu_dslip(slip) / (inertia * speed_mps)) * slip_rate
@@ -92,7 +97,7 @@ def smc_voltage(p: ControllerParams, s: float, slip_rate: float, f: float, g: fl
     """Unlimited voltage command of eq. 32 (or its discrete-time realisation), in V."""
     feedback = p.c_lambda_per_s * slip_rate + p.k_lambda_per_s2 * sat(s / phi)
     if p.discrete_reaching:
-        feedback = feedback / (1.0 + 0.5 * p.c_lambda_per_s * p.period_s)
+        feedback = feedback / (1.0 + p.reaching_delay_factor * p.c_lambda_per_s * p.period_s)
     if not g > 1.0e-9:  # g = R*K_B*K_v/(I*V*tau) > 0 for any plausible V; NaN-safe
         return 0.0
     return (-f - feedback) / g

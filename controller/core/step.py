@@ -21,6 +21,8 @@ The supervisor (mode manager, DTCs) sits in the I/O shell and expresses its deci
 
 from __future__ import annotations
 
+import math
+
 from controller.core import estimator, smc
 from controller.core.params import ControllerParams
 from controller.core.types import Inputs, Outputs, State
@@ -69,6 +71,7 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
         p_mc = 0.0
     max_step = p.slew_rate_vps * p.period_s
     w_max = p.max_speed_mps / n.wheel_radius_m
+    decay = math.exp(-p.period_s / n.valve_tau_s)
 
     for i in range(4):
         w = inp.wheel_speed_radps[i]
@@ -104,9 +107,13 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
         lam_dot = out.slip_rate_per_s[i]
         sv = smc.surface(p, lam, lam_dot)
         out.sliding_surface[i] = sv
+        delta = 0.0
+        if p.valve_error_filter_s > 0.0:
+            delta = estimator.valve_model_error(p, s, i, pb, p_mc, decay)
+        s.modulated_prev[i] = 1 if active else 0
         if active:
             fn = fn_front if i < 2 else fn_rear
-            f = smc.drift_term(p, v_model, ax, lam, lam_dot, fn, pb, p_mc)
+            f = smc.drift_term(p, v_model, ax, lam, lam_dot, fn, pb, p_mc, delta)
             target = smc.smc_voltage(p, sv, lam_dot, f, g, phi)
             out.modulate[i] = 1
         else:
@@ -121,3 +128,4 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
         v_cmd = _slew(s.voltage_v[i], target, max_step)
         s.voltage_v[i] = v_cmd
         out.voltage_v[i] = v_cmd
+    s.master_prev_pa = p_mc

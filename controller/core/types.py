@@ -80,11 +80,15 @@ class State:
         "fastest_filt_mps",
         "handed_back",
         "initialised",
+        "master_prev_pa",
+        "modulated_prev",
         "omega_hat_radps",
+        "pressure_prev_pa",
         "speed_ref_mps",
         "steps",
         "torque_hat_nm",
         "underbrake_s",
+        "valve_error_pa",
         "voltage_v",
     )
 
@@ -101,6 +105,10 @@ class State:
         self.omega_hat_radps = _zeros()  # wheel-speed observer
         self.torque_hat_nm = _zeros()  # tyre torque R*F_t estimate (observer disturbance state)
         self.voltage_v = _zeros()  # last command, for the slew limit
+        self.valve_error_pa = _zeros()  # estimated valve steady-state error (stack uncertainty)
+        self.pressure_prev_pa = _zeros()
+        self.modulated_prev = _flags()
+        self.master_prev_pa = 0.0
 
 
 class Outputs:
