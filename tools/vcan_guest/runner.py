@@ -205,7 +205,10 @@ def qemu_argv(
     """The qemu-system-x86_64 command line (TCG, no network, no display, 9p shares, virtio-serial)."""
     qemu = shutil.which("qemu-system-x86_64") or "qemu-system-x86_64"
     argv = [
-        qemu, "-accel", "tcg", "-nodefaults", "-no-user-config", "-display", "none", "-no-reboot",
+        # -cpu max: the default qemu64 model lacks SSSE3/SSE4.x/POPCNT, and numpy 2.x (the plant) dies
+        # with SIGILL at import on it
+        qemu, "-accel", "tcg", "-cpu", "max",
+        "-nodefaults", "-no-user-config", "-display", "none", "-no-reboot",
         "-m", str(memory_mb), "-smp", str(smp), "-nic", "none",
         "-kernel", str(image.vmlinuz), "-initrd", str(image.initrd),
         "-append", "console=ttyS0 panic=-1 loglevel=4 quiet edd=off mitigations=off tsc=reliable",

@@ -1,0 +1,216 @@
+"""ECU and plant end to end on a real vcan0, meant to run *inside* the harness (guest or vcan host).
+
+``python -m tools.vcan_guest.e2e_run OUT_DIR [--run ROAD:SPEED:SENSING[:SEED]] ...`` does, per run and
+in this order, on ``vcan0`` (``-i socketcan -c vcan0``):
+
+1. starts the recorders ``candump -L vcan0 > RUN/candump.log`` and ``python -m can.logger -i socketcan
+   -c vcan0 -f RUN/canlogger.log`` and waits until the logger is connected (candump, a C program, is
+   up long before);
+2. starts ``abs-ecu --mode lockstep --log RUN/ecu.log --stats RUN/ecu_stats.json`` and ``abs-plant
+   --mode lockstep --road ROAD --speed SPEED --sensing SENSING --seed SEED --log RUN/plant.log
+   --results RUN/result.json`` as two separate processes (the plant waits for the ECU's heartbeat);
+3. waits for the plant to finish the stop, SIGTERMs the ECU (it commands the safe state and flushes its
+   log), then stops the recorders;
+
+and writes ``OUT/e2e.json`` (runs, exit codes, wall times).  Every child's stdout/stderr goes to
+``RUN/<name>.out``.  Exit status 0 when every process of every run exited 0 and every plant stopped.
+The host-side assertions are in tests/test_vcan_e2e.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import select
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+IFACE = "vcan0"
+BUS_ARGS = ("-i", "socketcan", "-c", IFACE)
+#: Default runs: one short stop per road; both sensing modes (ideal adds the SIM_Truth* frames).
+DEFAULT_RUNS = ("dry_asphalt:10:ideal:0", "wet_asphalt:10:realistic:3", "wet_jennite:5:ideal:0")
+START_TIMEOUT_S = 120.0
+RUN_TIMEOUT_S = 300.0
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One stop: road, initial speed, sensing, seed; ``name`` is its folder under OUT."""
+
+    road: str
+    speed: float
+    sensing: str = "ideal"
+    seed: int = 0
+
+    @property
+    def name(self) -> str:
+        return f"{self.road}-{self.speed:g}-{self.sensing}"
+
+    @classmethod
+    def parse(cls, text: str) -> RunSpec:
+        parts = text.split(":")
+        if not 2 <= len(parts) <= 4:
+            raise argparse.ArgumentTypeError(f"expected ROAD:SPEED[:SENSING[:SEED]], got '{text}'")
+        try:
+            speed = float(parts[1])
+            seed = int(parts[3]) if len(parts) > 3 else 0
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"bad speed or seed in '{text}'") from None
+        sensing = parts[2] if len(parts) > 2 else "ideal"
+        if sensing not in ("ideal", "realistic"):
+            raise argparse.ArgumentTypeError(f"sensing must be ideal or realistic, got '{sensing}'")
+        return cls(parts[0], speed, sensing, seed)
+
+
+@dataclass
+class RunRecord:
+    """What ``e2e.json`` records about one run."""
+
+    spec: dict[str, object]
+    dir: str
+    ok: bool = False
+    rc: dict[str, int | None] = field(default_factory=dict)
+    wall_s: dict[str, float] = field(default_factory=dict)
+    errors: list[str] = field(default_factory=list)
+
+
+def _tool(name: str, module: str) -> list[str]:
+    """The console script next to our interpreter (``abs-ecu``), else ``python -m module``."""
+    script = Path(sys.executable).parent / name
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)]
+    found = shutil.which(name)
+    return [found] if found else [sys.executable, "-m", module]
+
+
+def _wait_output(proc: subprocess.Popen[bytes], path: Path, text: str, timeout_s: float) -> bool:
+    """Poll the child's output file until it contains ``text`` (False on exit or timeout)."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        with contextlib.suppress(OSError):
+            if text in path.read_text(errors="replace"):
+                return True
+        if proc.poll() is not None:
+            return False
+        select.select([], [], [], 0.05)
+    return False
+
+
+def _stop(proc: subprocess.Popen[bytes], sig: int, timeout_s: float = 30.0) -> int:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return int(proc.returncode)
+
+
+def run_one(spec: RunSpec, out: Path) -> RunRecord:
+    """One stop with both recorders; files under ``out/spec.name``."""
+    d = out / spec.name
+    d.mkdir(parents=True, exist_ok=True)
+    rec = RunRecord(spec=asdict(spec), dir=spec.name)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    procs: list[subprocess.Popen[bytes]] = []
+    t0 = time.monotonic()
+
+    def start(args: list[str], name: str, stdout: Path | None = None) -> subprocess.Popen[bytes]:
+        with (stdout or d / f"{name}.out").open("wb") as fh, (d / f"{name}.err").open("wb") as err:
+            p = subprocess.Popen(args, stdout=fh, stderr=err, stdin=subprocess.DEVNULL, env=env)
+        procs.append(p)
+        return p
+
+    try:
+        candump = start(["candump", "-L", IFACE], "candump", stdout=d / "candump.log")
+        logger = start([sys.executable, "-m", "can.logger", *BUS_ARGS, "-f", str(d / "canlogger.log")],
+                       "canlogger")
+        if not _wait_output(logger, d / "canlogger.out", "Connected to", START_TIMEOUT_S):
+            rec.errors.append("can.logger did not connect")
+            return rec
+        if candump.poll() is not None:
+            rec.errors.append(f"candump exited early ({candump.returncode})")
+            return rec
+        rec.wall_s["recorders_ready"] = round(time.monotonic() - t0, 3)
+        ecu = start([*_tool("abs-ecu", "controller"), *BUS_ARGS, "--mode", "lockstep",
+                     "--log", str(d / "ecu.log"), "--stats", str(d / "ecu_stats.json")], "ecu")
+        if not _wait_output(ecu, d / "ecu.out", "abs-ecu:", START_TIMEOUT_S):
+            rec.errors.append("abs-ecu did not start")
+            return rec
+        t_run = time.monotonic()
+        plant = start([*_tool("abs-plant", "plant_sim"), *BUS_ARGS, "--mode", "lockstep",
+                       "--road", spec.road, "--speed", repr(spec.speed), "--sensing", spec.sensing,
+                       "--seed", str(spec.seed), "--log", str(d / "plant.log"),
+                       "--results", str(d / "result.json")], "plant")
+        try:
+            rec.rc["plant"] = plant.wait(timeout=RUN_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            rec.errors.append(f"abs-plant did not finish within {RUN_TIMEOUT_S:g} s")
+            return rec
+        rec.wall_s["plant"] = round(time.monotonic() - t_run, 3)
+        rec.rc["ecu"] = _stop(ecu, signal.SIGTERM)
+        time.sleep(0.3)  # the recorders have seen the ECU's last frames
+    finally:
+        for p in procs[2:]:
+            if p.poll() is None:
+                _stop(p, signal.SIGKILL)
+        if len(procs) > 1:
+            rec.rc["canlogger"] = _stop(procs[1], signal.SIGINT)  # closes its file on KeyboardInterrupt
+        if procs:
+            rec.rc["candump"] = _stop(procs[0], signal.SIGTERM)  # flushes and exits 0 on SIGTERM
+        rec.wall_s["total"] = round(time.monotonic() - t0, 3)
+    if rec.rc.get("plant") != 0 or rec.rc.get("ecu") != 0:
+        rec.errors.append(f"exit codes {rec.rc}")
+    result_path = d / "result.json"
+    if result_path.exists():
+        if not json.loads(result_path.read_text()).get("stopped"):
+            rec.errors.append("the plant did not stop")
+    else:
+        rec.errors.append("no result.json")
+    rec.ok = not rec.errors
+    return rec
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m tools.vcan_guest.e2e_run OUT_DIR [--run ROAD:SPEED[:SENSING[:SEED]]]...``."""
+    ap = argparse.ArgumentParser(prog="python -m tools.vcan_guest.e2e_run", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    ap.add_argument("out", type=Path, help="results folder (one sub-folder per run, e2e.json)")
+    ap.add_argument("--run", dest="runs", action="append", type=RunSpec.parse,
+                    metavar="ROAD:SPEED[:SENS[:SEED]]",
+                    help=f"a stop to run (repeatable; default {' '.join(DEFAULT_RUNS)})")
+    args = ap.parse_args(argv)
+    runs = args.runs or [RunSpec.parse(r) for r in DEFAULT_RUNS]
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    records = []
+    for spec in runs:
+        rec = run_one(spec, out)
+        records.append(rec)
+        state = "ok" if rec.ok else "FAIL: " + "; ".join(rec.errors)
+        print(f"e2e {spec.name}: {state}; wall {rec.wall_s}", flush=True)
+    summary = {
+        "iface": IFACE,
+        "mode": os.environ.get("VCAN_GUEST_MODE", "?"),
+        "python": sys.executable,
+        "runs": [asdict(r) for r in records],
+        "ok": all(r.ok for r in records),
+        "wall_s": round(time.monotonic() - t0, 3),
+    }
+    (out / "e2e.json").write_text(json.dumps(summary, indent=1) + "\n")
+    print(f"e2e on {IFACE} ({summary['mode']}): {'PASS' if summary['ok'] else 'FAIL'}; "
+          f"{len(records)} runs in {summary['wall_s']:.1f} s", flush=True)
+    return 0 if summary["ok"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
