@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from controller.core import smc
-from controller.core.params import ControllerParams, NominalPlant, RoadCalibration
+from controller.core.params import ControllerParams, Derived, NominalPlant, RoadCalibration
 from plant_sim.batch import BatchPlant, FloatArray
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver
@@ -63,6 +63,7 @@ class _ArrayParams:
 
     plant: NominalPlant
     road: _ArrayRoad
+    derived: Derived
 
 
 def sat(x: FloatArray) -> FloatArray:
@@ -82,9 +83,7 @@ def smc_voltage(
     p: ControllerParams, s: FloatArray, slip_rate: FloatArray, f: FloatArray, g: FloatArray, phi: FloatArray
 ) -> FloatArray:
     """:func:`controller.core.smc.smc_voltage` for arrays (eq. 32 or its discrete-time realisation), V."""
-    feedback = p.c_lambda_per_s * slip_rate + p.k_lambda_per_s2 * sat(s / phi)
-    if p.discrete_reaching:
-        feedback = feedback / (1.0 + p.reaching_delay_factor * p.c_lambda_per_s * p.period_s)
+    feedback = (p.c_lambda_per_s * slip_rate + p.k_lambda_per_s2 * sat(s / phi)) * p.derived.reach_scale
     return np.where(g > 1.0e-9, (-f - feedback) / np.where(g > 1.0e-9, g, 1.0), 0.0)
 
 
@@ -101,7 +100,7 @@ class BatchController:
         params.validate()
         self.p = params
         r = params.road
-        self._pa = _ArrayParams(params.plant, _ArrayRoad(r.target_slip, r.c1, r.c2, r.c3))
+        self._pa = _ArrayParams(params.plant, _ArrayRoad(r.target_slip, r.c1, r.c2, r.c3), params.derived)
         self.armed = np.zeros(n, dtype=bool)
         self.braking = np.zeros(n, dtype=bool)
         self.handed_back = np.zeros((4, n), dtype=bool)

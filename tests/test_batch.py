@@ -52,8 +52,9 @@ def test_plant_step_equals_scalar_plant_with_pass_through_and_lock() -> None:
     for _ in range(400):
         scalar.step(cmd)
         bp.step(volts, mod)
-        np.testing.assert_allclose(bp.wheel_speed_radps[:, 0], scalar.wheel_speed_radps, rtol=1e-12,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            bp.wheel_speed_radps[:, 0], scalar.wheel_speed_radps, rtol=1e-12, atol=1e-12
+        )
         np.testing.assert_allclose(bp.brake_pressure_pa[:, 0], scalar.brake_pressure_pa, rtol=1e-12)
         assert bp.speed_mps[0] == pytest.approx(scalar.speed_mps, rel=1e-12)
     assert scalar.wheel_speed_radps[3] == 0.0 and bp.wheel_speed_radps[3, 0] == 0.0  # locked rear wheel
@@ -63,7 +64,9 @@ def test_array_formulas_equal_the_core_scalar_ones() -> None:
     """sat, boundary_layer, smc_voltage, drift_term and the tyre curve: arrays == the scalar functions."""
     rng = np.random.default_rng(3)
     p = ControllerParams(ideal_sensing=True).for_road(Road.WET_JENNITE)
-    pa = batch._ArrayParams(p.plant, batch._ArrayRoad(p.road.target_slip, p.road.c1, p.road.c2, p.road.c3))
+    pa = batch._ArrayParams(
+        p.plant, batch._ArrayRoad(p.road.target_slip, p.road.c1, p.road.c2, p.road.c3), p.derived
+    )
     n = 500
     speed = rng.uniform(0.5, 40.0, n)
     slip = rng.uniform(-0.2, 1.0, n)

@@ -121,16 +121,12 @@ def test_static_scan_of_everything_reachable_from_step() -> None:
         "step",
         "reference_speed",
         "slip_and_rate",
-        "observe_wheel",
         "smc_voltage",
         "drift_term",
         "control_gain",
-        "surface",
-        "sat",
         "mu",
         "dmu_dslip",
         "boundary_layer",
-        "_slew",
     } <= names
     problems: list[str] = []
     for module, fn in reachable:

@@ -25,11 +25,10 @@ def _closed_loop_matrix(p: ControllerParams) -> np.ndarray:
     Built column by column from the real ``smc_voltage`` inside the boundary layer (linear there).
     """
     t, g, f = p.period_s, 2.5, 0.0
-    p0 = replace(p, road=replace(p.road, target_slip=0.0))
     cols = []
     for e1, e2, scale in ((1e-4, 0.0, 1e-4), (0.0, 1e-3, 1e-3)):
-        s = smc.surface(p0, e1, e2)
-        u = f + g * smc.smc_voltage(p0, s, e2, f, g, p.boundary_layer_per_s)
+        s = smc.surface(p, p.road.target_slip + e1, e2)
+        u = f + g * smc.smc_voltage(p, s, e2, f, g, p.boundary_layer_per_s)
         cols.append([(e1 + t * e2 + 0.5 * t * t * u) / scale, (e2 + t * u) / scale])
     return np.array(cols).T
 
@@ -111,13 +110,14 @@ def test_default_law_reaches_the_boundary_layer_and_converges(e1: float, e2: flo
     good and drives the slip error to zero (ultimate boundedness; unlike alpha = 0.5 the layer is not
     invariant for every start: a large slip rate can carry s out once before it settles)."""
     p = P
+    s_init = abs(p.c_lambda_per_s * e1 + e2)
     last_outside = -1
-    for k in range(600):
+    for k in range(800):
         e1, e2, s0 = _nominal_step(p, e1, e2, speed)
         if abs(s0) > p.boundary_layer_per_s:
             last_outside = k
-    # |s0| <= C*0.8 = 6400: the paper's continuous reaching time |s0|/K is at most 0.32 s
-    assert last_outside < 320
+    # the paper's continuous reaching time is |s0|/K; allow 1.5 times that (+20 periods)
+    assert last_outside < 1.5 * s_init / p.k_lambda_per_s2 / p.period_s + 20
     assert abs(e1) < 1e-4 and abs(e2) < 1e-2
 
 

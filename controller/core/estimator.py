@@ -32,7 +32,7 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
     fastest = 0.0
     total = 0.0
     count = 0
-    w_max = p.max_speed_mps / r
+    w_max = p.derived.w_max_radps
     for i in range(4):
         w = inp.wheel_speed_radps[i]
         # "w <= w_max" is False for NaN: a non-finite reading never enters the reference
@@ -50,7 +50,7 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
     if not s.initialised:
         s.fastest_filt_mps = fastest
     else:
-        k = p.period_s / p.reference_filter_s
+        k = p.derived.ref_k
         predicted = s.fastest_filt_mps + p.period_s * ax_mps2 if s.braking else s.fastest_filt_mps
         s.fastest_filt_mps = predicted + (fastest - predicted) * k
     if p.ideal_sensing and inp.truth_valid and 0.0 <= inp.true_speed_mps <= p.max_speed_mps:
@@ -61,7 +61,7 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
         # Free rolling: every wheel shows the vehicle speed.  The mean, low-pass filtered, is
         # unbiased under tone-ring pitch errors, where the fastest of four noisy wheels is not:
         # a bias carried into the stop becomes a slip error growing as 1/V.
-        v = s.speed_ref_mps + (mean - s.speed_ref_mps) * p.period_s / p.reference_filter_s
+        v = s.speed_ref_mps + (mean - s.speed_ref_mps) * p.derived.ref_k
     else:
         v = s.speed_ref_mps + p.period_s * ax_mps2
         if v < s.fastest_filt_mps:  # the car is never slower than a braked wheel (accelerometer drift)
@@ -74,63 +74,53 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
     return v
 
 
-def observe_wheel(p: ControllerParams, s: State, inp: Inputs, i: int, model_torque_nm: float) -> float:
-    """One observer step for wheel ``i``; returns the wheel acceleration estimate in rad/s^2.
-
-    ``model_torque_nm`` is the nominal tyre torque R_w*mu_nom(lambda)*F_N; the observer only has
-    to estimate the residual, so it follows the fast torque build-up at brake onset without lag.
-    """
-    n = p.plant
-    inertia = n.wheel_inertia_kgm2
-    wn = p.observer_bandwidth_radps
-    l1 = 2.0 * p.observer_damping * wn
-    l2 = wn * wn
-    brake = n.brake_gain_nm_per_pa * inp.brake_pressure_pa[i]
-    if not s.initialised:
-        s.omega_hat_radps[i] = inp.wheel_speed_radps[i]
-        s.torque_hat_nm[i] = 0.0
-    err = inp.wheel_speed_radps[i] - s.omega_hat_radps[i]
-    accel = (model_torque_nm + s.torque_hat_nm[i] - brake) / inertia
-    s.omega_hat_radps[i] = s.omega_hat_radps[i] + p.period_s * (accel + l1 * err)
-    s.torque_hat_nm[i] = s.torque_hat_nm[i] + p.period_s * l2 * inertia * err
-    return (model_torque_nm + s.torque_hat_nm[i] - brake) / inertia
-
-
 def slip_and_rate(
     p: ControllerParams, s: State, inp: Inputs, out: Outputs, speed_mps: float, ax_mps2: float
 ) -> None:
-    """Fill ``out.slip`` and ``out.slip_rate_per_s`` for all wheels."""
-    r = p.plant.wheel_radius_m
-    v = speed_mps if speed_mps > p.min_model_speed_mps else p.min_model_speed_mps
+    """Fill ``out.slip`` and ``out.slip_rate_per_s`` for all wheels (one observer step each).
+
+    Observer per wheel: ``model_torque = R_w*mu_nom(lambda)*F_N`` is the nominal tyre torque, so the
+    observer only estimates the residual and follows the fast torque build-up at brake onset.
+    """
     n = p.plant
-    k = n.mass_kg / (2.0 * (n.l_front_m + n.l_rear_m))
-    fn_front = k * (n.g_mps2 * n.l_rear_m - ax_mps2 * n.h_cg_m)
-    fn_rear = k * (n.g_mps2 * n.l_front_m + ax_mps2 * n.h_cg_m)
-    age_angle = 0.0
-    if p.wss_teeth > 0 and not p.ideal_sensing:
-        age_angle = p.wss_age_intervals * 6.283185307179586 / p.wss_teeth
+    d = p.derived
+    r = n.wheel_radius_m
+    t = p.period_s
+    v = speed_mps if speed_mps > p.min_model_speed_mps else p.min_model_speed_mps
+    inv_v = 1.0 / v
+    fn_front = d.load_k * (n.g_mps2 * n.l_rear_m - ax_mps2 * n.h_cg_m)
+    fn_rear = d.load_k * (n.g_mps2 * n.l_front_m + ax_mps2 * n.h_cg_m)
+    # A tone-ring speed is the mean over the last tooth interval, held until the next edge: it is
+    # about age_angle/omega old, i.e. higher than now by the wheel's deceleration, which under ABS
+    # control is (1 - lambda_d)*a_x/R.  Open-loop correction (no observer feedback).
+    age_shift = (1.0 - p.road.target_slip) * ax_mps2 / r * d.age_angle_rad
+    use_truth = p.ideal_sensing and inp.truth_valid != 0
+    first = s.initialised == 0
     for i in range(4):
         omega = inp.wheel_speed_radps[i]
-        if age_angle > 0.0 and omega > 1.0:
-            # A tone-ring speed is the mean over the last tooth interval, held until the next edge:
-            # it is about age_angle/omega old, i.e. higher than now by the wheel's deceleration,
-            # which under ABS control is (1 - lambda)*a_x/R.  Open-loop (no observer feedback).
-            omega = omega + (1.0 - p.road.target_slip) * ax_mps2 / r * age_angle / omega
-        lam = (speed_mps - r * omega) / v
+        if age_shift != 0.0 and omega > 1.0:
+            omega = omega + age_shift / omega
+        lam = (speed_mps - r * omega) * inv_v
         if speed_mps <= 0.0:
             lam = 0.0
-        fn = fn_front if i < 2 else fn_rear
-        wdot = observe_wheel(p, s, inp, i, r * p.road.mu(lam) * fn)
+        model_torque = r * p.road.mu(lam) * (fn_front if i < 2 else fn_rear)
+        brake = n.brake_gain_nm_per_pa * inp.brake_pressure_pa[i]
+        if first:
+            s.omega_hat_radps[i] = inp.wheel_speed_radps[i]
+            s.torque_hat_nm[i] = 0.0
+        err = inp.wheel_speed_radps[i] - s.omega_hat_radps[i]
+        accel = (model_torque + s.torque_hat_nm[i] - brake) * d.inv_inertia
+        s.omega_hat_radps[i] = s.omega_hat_radps[i] + t * (accel + d.obs_l1 * err)
+        s.torque_hat_nm[i] = s.torque_hat_nm[i] + t * d.obs_l2_i * err
+        wdot = (model_torque + s.torque_hat_nm[i] - brake) * d.inv_inertia
         out.slip[i] = lam
-        if p.ideal_sensing and inp.truth_valid:
+        if use_truth:
             out.slip_rate_per_s[i] = inp.true_slip_rate_per_s[i]
         else:
-            out.slip_rate_per_s[i] = ((1.0 - lam) * ax_mps2 - r * wdot) / v
+            out.slip_rate_per_s[i] = ((1.0 - lam) * ax_mps2 - r * wdot) * inv_v
 
 
-def valve_model_error(
-    p: ControllerParams, s: State, i: int, pressure_pa: float, master_pa: float, decay: float
-) -> float:
+def valve_model_error(p: ControllerParams, s: State, i: int, pressure_pa: float) -> float:
     """Estimate of the valve's steady-state pressure error vs the nominal model (eq. 12), in Pa.
 
     The stack's gain and offset are uncertain (eq. 6): the true steady state is
@@ -142,18 +132,18 @@ def valve_model_error(
     ``P_off + delta`` (docs/model.md, section 7).
     """
     n = p.plant
+    d = p.derived
     if s.abs_active[i] != 0 and s.modulated_prev[i] != 0:
         tgt = n.valve_gain_pa_per_v * s.voltage_v[i] + n.eta_b * s.master_prev_pa + n.valve_offset_pa
         if tgt < 0.0:
             tgt = 0.0
-        pred = tgt + (s.pressure_prev_pa[i] - tgt) * decay
-        sample = (pressure_pa - pred) / (1.0 - decay)
+        pred = tgt + (s.pressure_prev_pa[i] - tgt) * d.decay
+        sample = (pressure_pa - pred) * d.inv_one_minus_decay
         bound = p.valve_error_max_pa
         if sample > bound:
             sample = bound
         elif sample < -bound:
             sample = -bound
-        k = p.period_s / p.valve_error_filter_s
-        s.valve_error_pa[i] = s.valve_error_pa[i] + (sample - s.valve_error_pa[i]) * k
+        s.valve_error_pa[i] = s.valve_error_pa[i] + (sample - s.valve_error_pa[i]) * d.valve_k
     s.pressure_prev_pa[i] = pressure_pa
     return s.valve_error_pa[i]

@@ -76,6 +76,65 @@ class NominalPlant:
 
 
 @dataclass(frozen=True, slots=True)
+class Derived:
+    """Constants folded once from a :class:`ControllerParams` (a C port keeps them in the const calibration).
+
+    The core reads these instead of recomputing products and quotients of calibration values every
+    period; they carry no information of their own.
+    """
+
+    load_k: float  # m/(2L): normal load per unit of (g*l - a_x*h), eqs. 16-17
+    gain_num: float  # R*K_B*K_v/(I*tau): g = gain_num/V (eq. 25)
+    f_pressure: float  # R*K_B/(I*tau): pressure term of f (eq. 25)
+    f_load: float  # R^2/I: tyre-slope term of f (eq. 25)
+    reach_scale: float  # 1/(1 + alpha*C*T) (discrete realisation), 1 for the continuous law
+    max_step_v: float  # slew limit per period
+    w_max_radps: float  # plausible wheel-speed maximum
+    decay: float  # exp(-T/tau) of the reduced valve model over one period
+    inv_one_minus_decay: float
+    valve_k: float  # T/valve_error_filter_s (0 when the estimate is off)
+    ref_k: float  # T/reference_filter_s
+    obs_l1: float  # observer gain on the speed error, 1/s
+    obs_l2_i: float  # observer gain on the torque, N*m/(rad/s)/s: l2*I
+    inv_inertia: float
+    age_angle_rad: float  # tone-ring age compensation angle (0: off or ideal sensing)
+
+    @classmethod
+    def of(cls, p: ControllerParams) -> Derived:
+        n = p.plant
+        wn = p.observer_bandwidth_radps
+        age = 0.0
+        if p.wss_teeth > 0 and not p.ideal_sensing:
+            age = p.wss_age_intervals * 2.0 * math.pi / p.wss_teeth
+        decay = math.exp(-p.period_s / n.valve_tau_s)
+        reach = (
+            1.0 / (1.0 + p.reaching_delay_factor * p.c_lambda_per_s * p.period_s)
+            if p.discrete_reaching
+            else 1.0
+        )
+        return cls(
+            load_k=n.mass_kg / (2.0 * (n.l_front_m + n.l_rear_m)),
+            gain_num=n.wheel_radius_m
+            * n.brake_gain_nm_per_pa
+            * n.valve_gain_pa_per_v
+            / (n.wheel_inertia_kgm2 * n.valve_tau_s),
+            f_pressure=n.wheel_radius_m * n.brake_gain_nm_per_pa / (n.wheel_inertia_kgm2 * n.valve_tau_s),
+            f_load=n.wheel_radius_m * n.wheel_radius_m / n.wheel_inertia_kgm2,
+            reach_scale=reach,
+            max_step_v=p.slew_rate_vps * p.period_s,
+            w_max_radps=p.max_speed_mps / n.wheel_radius_m,
+            decay=decay,
+            inv_one_minus_decay=1.0 / (1.0 - decay),
+            valve_k=p.period_s / p.valve_error_filter_s if p.valve_error_filter_s > 0.0 else 0.0,
+            ref_k=p.period_s / p.reference_filter_s,
+            obs_l1=2.0 * p.observer_damping * wn,
+            obs_l2_i=wn * wn * n.wheel_inertia_kgm2,
+            inv_inertia=1.0 / n.wheel_inertia_kgm2,
+            age_angle_rad=age,
+        )
+
+
+@dataclass(frozen=True, slots=True)
 class ControllerParams:
     """Everything the core ``step`` reads.  Default sample time 1 ms (1 kHz)."""
 
@@ -114,6 +173,11 @@ class ControllerParams:
     wss_age_intervals: float = 1.0  # age of a tone-ring speed in tooth intervals (mean + hold)
     observer_bandwidth_radps: float = 45.0  # wheel-acceleration observer natural frequency
     observer_damping: float = 0.9
+    derived: Derived = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self.validate()  # a calibration the core cannot run with is refused when it is built
+        object.__setattr__(self, "derived", Derived.of(self))
 
     def for_road(self, road: Road | RoadCalibration) -> ControllerParams:
         """Copy with another road calibration (``Road`` member or a custom calibration)."""
@@ -122,8 +186,8 @@ class ControllerParams:
 
     def validate(self) -> None:
         """Raise ``ValueError`` on a calibration the core cannot run with."""
-        if not 1.0e-5 <= self.period_s <= 0.02:
-            raise ValueError(f"period_s must be within 10 us .. 20 ms, got {self.period_s}")
+        if not 0.0 < self.period_s <= 0.02:
+            raise ValueError(f"period_s must be within (0, 20 ms], got {self.period_s}")
         if self.voltage_min_v >= self.voltage_max_v:
             raise ValueError("voltage_min_v must be below voltage_max_v")
         if self.boundary_layer_per_s <= 0.0:
@@ -134,3 +198,8 @@ class ControllerParams:
             raise ValueError("abs_off_speed_mps must be below abs_on_speed_mps (hysteresis)")
         if self.min_model_speed_mps <= 0.0:
             raise ValueError("min_model_speed_mps must be positive")
+        for name in ("reference_filter_s", "observer_bandwidth_radps", "slew_rate_vps"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be positive")
+        if self.plant.valve_tau_s <= 0.0 or self.plant.wheel_inertia_kgm2 <= 0.0:
+            raise ValueError("nominal valve tau and wheel inertia must be positive")

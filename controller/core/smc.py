@@ -10,14 +10,15 @@ Continuous-time design (paper, reconstructed in docs/model.md):
 
 Discrete-time realisation at the ECU period T.  With C = 8000 1/s and T = 1 ms, C*T = 8: the
 surface dynamics are faster than the sample rate, and applying eq. 32 at 1 kHz puts a closed-loop
-eigenvalue near -7.8 (unstable; it limit-cycles on the voltage limits, i.e. chatters).
-``discrete_reaching=True`` instead imposes the reaching law over one sample,
-``s[k+1] - s[k] = -T*K*sat(s[k]/Phi)``, with e1 predicted to second order; this gives
+eigenvalue near -7.8 (unstable; it limit-cycles on the voltage limits, i.e. chatters).  With
+``discrete_reaching=True`` the feedback terms are divided by ``1 + alpha*C*T``:
 
-    ``f + g*V = -(C*e2 + K*sat(s/Phi)) / (1 + C*T/2)``,
+    ``f + g*V = -(C*e2 + K*sat(s/Phi)) / (1 + alpha*C*T)``,
 
-which is eq. 32 scaled by ``1/(1 + C*T/2)`` on its feedback terms and tends to eq. 32 as T -> 0
-(tests/test_smc.py checks both the limit and the eigenvalues).  No allocation, no I/O.
+which tends to eq. 32 as T -> 0.  alpha = 0.5 imposes the reaching law over one sample exactly
+(``s[k+1] - s[k] = -T*K*sat(s/Phi)``); the default alpha = 2 keeps the loop stable with 1-2 periods
+of transport delay (docs/model.md section 7, tests/test_smc.py).  No allocation, no I/O.  The
+products of calibration constants are folded once in ``ControllerParams.derived``.
 """
 
 from __future__ import annotations
@@ -35,14 +36,8 @@ def sat(x: float) -> float:
 
 
 def control_gain(p: ControllerParams, speed_mps: float) -> float:
-    """Nominal g of eq. 25 in 1/(V*s^2)."""
-    n = p.plant
-    return (
-        n.wheel_radius_m
-        * n.brake_gain_nm_per_pa
-        * n.valve_gain_pa_per_v
-        / (n.wheel_inertia_kgm2 * speed_mps * n.valve_tau_s)
-    )
+    """Nominal g of eq. 25 in 1/(V*s^2): R_w*K_B*K_v/(I_w*V_x*tau)."""
+    return p.derived.gain_num / speed_mps
 
 
 def drift_term(
@@ -62,14 +57,12 @@ def drift_term(
     :func:`controller.core.estimator.valve_model_error`), added to P_off.
     """
     n = p.plant
-    r = n.wheel_radius_m
-    inertia = n.wheel_inertia_kgm2
+    d = p.derived
     p_off = n.eta_b * master_pressure_pa + n.valve_offset_pa + valve_error_pa
     return (
-        -(2.0 * ax_mps2 / speed_mps) * slip_rate
-        - (r * r * normal_load_n * p.road.dmu_dslip(slip) / (inertia * speed_mps)) * slip_rate
-        + r * n.brake_gain_nm_per_pa * (p_off - pressure_pa) / (inertia * speed_mps * n.valve_tau_s)
-    )
+        -(2.0 * ax_mps2 + d.f_load * normal_load_n * p.road.dmu_dslip(slip)) * slip_rate
+        + d.f_pressure * (p_off - pressure_pa)
+    ) / speed_mps
 
 
 def surface(p: ControllerParams, slip: float, slip_rate: float) -> float:
@@ -95,9 +88,12 @@ def boundary_layer(p: ControllerParams, speed_mps: float) -> float:
 
 def smc_voltage(p: ControllerParams, s: float, slip_rate: float, f: float, g: float, phi: float) -> float:
     """Unlimited voltage command of eq. 32 (or its discrete-time realisation), in V."""
-    feedback = p.c_lambda_per_s * slip_rate + p.k_lambda_per_s2 * sat(s / phi)
-    if p.discrete_reaching:
-        feedback = feedback / (1.0 + p.reaching_delay_factor * p.c_lambda_per_s * p.period_s)
+    x = s / phi
+    if x > 1.0:  # sat(s/Phi), inline: this runs four times per period
+        x = 1.0
+    elif x < -1.0:
+        x = -1.0
+    feedback = (p.c_lambda_per_s * slip_rate + p.k_lambda_per_s2 * x) * p.derived.reach_scale
     if not g > 1.0e-9:  # g = R*K_B*K_v/(I*V*tau) > 0 for any plausible V; NaN-safe
         return 0.0
     return (-f - feedback) / g

@@ -21,19 +21,9 @@ The supervisor (mode manager, DTCs) sits in the I/O shell and expresses its deci
 
 from __future__ import annotations
 
-import math
-
 from controller.core import estimator, smc
 from controller.core.params import ControllerParams
 from controller.core.types import Inputs, Outputs, State
-
-
-def _slew(previous: float, target: float, max_step: float) -> float:
-    if target > previous + max_step:
-        return previous + max_step
-    if target < previous - max_step:
-        return previous - max_step
-    return target
 
 
 def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
@@ -60,72 +50,88 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     s.braking = 1 if pedal else 0
 
     # --- nominal normal loads from the measured deceleration (eqs. 16-17)
-    k = n.mass_kg / (2.0 * (n.l_front_m + n.l_rear_m))
-    fn_front = k * (n.g_mps2 * n.l_rear_m - ax * n.h_cg_m)
-    fn_rear = k * (n.g_mps2 * n.l_front_m + ax * n.h_cg_m)
+    d = p.derived
+    fn_front = d.load_k * (n.g_mps2 * n.l_rear_m - ax * n.h_cg_m)
+    fn_rear = d.load_k * (n.g_mps2 * n.l_front_m + ax * n.h_cg_m)
     v_model = speed if speed > p.min_model_speed_mps else p.min_model_speed_mps
     g = smc.control_gain(p, v_model)
     phi = smc.boundary_layer(p, v_model)
     p_mc = inp.master_pressure_pa if inp.master_valid else 0.0
     if not 0.0 <= p_mc <= p.max_pressure_pa:
         p_mc = 0.0
-    max_step = p.slew_rate_vps * p.period_s
-    w_max = p.max_speed_mps / n.wheel_radius_m
-    decay = math.exp(-p.period_s / n.valve_tau_s)
+    max_step = d.max_step_v
+    w_max = d.w_max_radps
+    target_slip = p.road.target_slip
+    estimate_valve = d.valve_k > 0.0
+    p_max = p.max_pressure_pa
+    c_lambda = p.c_lambda_per_s
+    v_hi = p.voltage_max_v
+    v_lo = p.voltage_min_v
+    underbrake_slip = p.underbrake_slip_ratio * target_slip
+    driver_share = n.eta_b * p_mc
+    armed = s.armed != 0
+    # local names for the per-wheel arrays (an attribute lookup costs as much as the arithmetic)
+    wheel_speed = inp.wheel_speed_radps
+    wheel_valid = inp.wheel_speed_valid
+    pressure = inp.brake_pressure_pa
+    pressure_valid = inp.pressure_valid
+    handed_back = s.handed_back
+    underbrake_s = s.underbrake_s
+    voltage = s.voltage_v
+    slip = out.slip
+    slip_rate = out.slip_rate_per_s
 
     for i in range(4):
-        w = inp.wheel_speed_radps[i]
-        pb = inp.brake_pressure_pa[i]
+        w = wheel_speed[i]
+        pb = pressure[i]
         # non-finite or out-of-range readings make the channel unusable (NaN fails both tests)
-        usable = (
-            inp.wheel_speed_valid[i] != 0
-            and inp.pressure_valid[i] != 0
-            and 0.0 <= w <= w_max
-            and 0.0 <= pb <= p.max_pressure_pa
-        )
-        lam = out.slip[i]
-        if s.armed == 0:
-            s.handed_back[i] = 0
-            s.underbrake_s[i] = 0.0
-        elif s.handed_back[i] != 0 and lam > p.road.target_slip:
-            s.handed_back[i] = 0  # conventional pressure locks the wheel again: resume ABS
-        active = usable and s.armed != 0 and s.handed_back[i] == 0
+        usable = wheel_valid[i] != 0 and pressure_valid[i] != 0 and 0.0 <= w <= w_max and 0.0 <= pb <= p_max
+        lam = slip[i]
+        if not armed:
+            handed_back[i] = 0
+            underbrake_s[i] = 0.0
+        elif handed_back[i] != 0 and lam > target_slip:
+            handed_back[i] = 0  # conventional pressure locks the wheel again: resume ABS
+        active = usable and armed and handed_back[i] == 0
         if active:
             # Under-braking watchdog: holding the pressure below what the driver alone would get,
             # with the wheel far below target slip, is a model or actuator error (e.g. a stack
             # offset): hand the wheel back to conventional braking rather than release the brake.
-            if lam < p.underbrake_slip_ratio * p.road.target_slip and (pb < n.eta_b * p_mc):
-                s.underbrake_s[i] = s.underbrake_s[i] + p.period_s
+            if lam < underbrake_slip and pb < driver_share:
+                underbrake_s[i] = underbrake_s[i] + p.period_s
+                if underbrake_s[i] > p.underbrake_timeout_s:
+                    handed_back[i] = 1
+                    underbrake_s[i] = 0.0
+                    active = False
             else:
-                s.underbrake_s[i] = 0.0
-            if s.underbrake_s[i] > p.underbrake_timeout_s:
-                s.handed_back[i] = 1
-                s.underbrake_s[i] = 0.0
-                active = False
-        s.abs_active[i] = 1 if active else 0
-        out.abs_active[i] = s.abs_active[i]
-        lam_dot = out.slip_rate_per_s[i]
-        sv = smc.surface(p, lam, lam_dot)
+                underbrake_s[i] = 0.0
+        flag = 1 if active else 0
+        s.abs_active[i] = flag
+        out.abs_active[i] = flag
+        lam_dot = slip_rate[i]
+        sv = c_lambda * (lam - target_slip) + lam_dot  # s = C*e1 + e2 (eq. 26)
         out.sliding_surface[i] = sv
-        delta = 0.0
-        if p.valve_error_filter_s > 0.0:
-            delta = estimator.valve_model_error(p, s, i, pb, p_mc, decay)
-        s.modulated_prev[i] = 1 if active else 0
+        delta = estimator.valve_model_error(p, s, i, pb) if estimate_valve else 0.0
+        s.modulated_prev[i] = flag
+        out.modulate[i] = flag
         if active:
-            fn = fn_front if i < 2 else fn_rear
-            f = smc.drift_term(p, v_model, ax, lam, lam_dot, fn, pb, p_mc, delta)
+            f = smc.drift_term(p, v_model, ax, lam, lam_dot, fn_front if i < 2 else fn_rear, pb, p_mc, delta)
             target = smc.smc_voltage(p, sv, lam_dot, f, g, phi)
-            out.modulate[i] = 1
+            if target != target:  # NaN from a NaN input: fall back to 0 V
+                target = 0.0
+            elif target > v_hi:
+                target = v_hi
+            elif target < v_lo:
+                target = v_lo
         else:
             target = 0.0
-            out.modulate[i] = 0
-        if target != target:  # NaN from a NaN input: fall back to 0 V
-            target = 0.0
-        if target > p.voltage_max_v:
-            target = p.voltage_max_v
-        elif target < p.voltage_min_v:
-            target = p.voltage_min_v
-        v_cmd = _slew(s.voltage_v[i], target, max_step)
-        s.voltage_v[i] = v_cmd
+        v_cmd = voltage[i]  # slew limit
+        if target > v_cmd + max_step:
+            v_cmd = v_cmd + max_step
+        elif target < v_cmd - max_step:
+            v_cmd = v_cmd - max_step
+        else:
+            v_cmd = target
+        voltage[i] = v_cmd
         out.voltage_v[i] = v_cmd
     s.master_prev_pa = p_mc
