@@ -239,4 +239,4 @@ class PlantParams:
     amplifier: AmplifierParams = field(default_factory=AmplifierParams)
     sensors: SensorParams = field(default_factory=SensorParams)
     uncertainty: StackUncertainty = field(default_factory=StackUncertainty)
-    substeps: int = 4  # integrator sub-steps per control period
+    substeps: int = 2  # integrator sub-steps per control period (h = 0.5 ms; tests/test_dynamics.py)

@@ -162,7 +162,8 @@ def test_step_size_study_halving_changes_distance_by_less_than_0p1_percent(
 ) -> None:
     surface = get_surface(road)
     d = []
-    for substeps in (4, 8):
+    default = PlantParams().substeps
+    for substeps in (default, 2 * default):
         cfg = RunConfig(
             surface, v0, controller=controller, record=False, plant=replace(PlantParams(), substeps=substeps)
         )
