@@ -81,12 +81,14 @@ class EcuNode:
 
     def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:
         self.config = config
-        self.shell = EcuShell(codec or Codec.from_path())
+        self.shell = EcuShell(codec or Codec.from_path(), config.period_s)
         self.params = config.params_for(-1, -1)
+        self._max_step_v = self.params.slew_rate_vps * self.params.period_s
+        self._limit_v = max(-self.params.voltage_min_v, self.params.voltage_max_v)
         self._params_key = (-1, -1)
         self.state = State()
         self.out = Outputs()
-        self.started = False  # latched when all inputs were valid once (clean start)
+        self.started = False  # latched when the supervisor left INIT (clean start)
         self.k = 0  # cycles done
         period = config.period_s
         self._div_status = max(1, round(self.shell.status.cycle_time_s / period))
@@ -110,34 +112,38 @@ class EcuNode:
             self.params = self.config.params_for(sh.sim_road, sh.sim_sensing)
 
     def cycle(self, now_ns: int, stopping: bool = False) -> int:
-        """One control period at ``now_ns``: validity, core step, encode; returns ``n_tx``."""
+        """One control period at ``now_ns``: validity, supervision, core step, encode; returns ``n_tx``.
+
+        The supervisor (:class:`controller.io.supervisor.Supervisor`) decides the mode from the
+        monitors; the core runs in every mode after INIT with the decision expressed in the validity
+        flags, and in INIT, PASSIVE, FAILSAFE (and when stopping) the shell sends the safe command:
+        PASS_THROUGH, voltage slewed to 0 V, discharge request.
+        """
         sh = self.shell
         if sh.sim_road != self._params_key[0] or sh.sim_sensing != self._params_key[1]:
             self._maybe_reconfigure()
         ready = sh.refresh(now_ns)
-        if ready and not self.started and not stopping:
+        mon = sh.monitor
+        mode = mon.update(now_ns, sh, ready, self.deadline_misses)
+        if mode != Mode.INIT and not self.started:
             self.started = True
-        safe = stopping or not self.started
-        if not safe:
-            core_step(self.params, self.state, sh.inputs, self.out)
-            if ready:
-                self.mode = int(Mode.ACTIVE)
-            else:
-                # the core has put every wheel without valid inputs in pass-through at 0 V
-                inp = sh.inputs
-                usable = 0
-                for i in range(4):
-                    if inp.wheel_speed_valid[i] and inp.pressure_valid[i]:
-                        usable += 1
-                self.mode = int(Mode.DEGRADED) if usable else int(Mode.PASSIVE)
-        else:
-            self.mode = int(Mode.PASSIVE) if stopping else int(Mode.INIT)
+        mon.apply(sh.inputs)
+        safe = stopping or mode == Mode.INIT or mode == Mode.PASSIVE or mode == Mode.FAILSAFE
+        if self.started:
+            try:
+                core_step(self.params, self.state, sh.inputs, self.out)
+            except Exception:  # any failure of the core is a latched FAILSAFE
+                mon.internal_error = 1
+                safe = True
+        self.mode = int(Mode.PASSIVE) if stopping and mode != Mode.FAILSAFE else mode
+        discharge = stopping or mon.discharge != 0
         n = 0
-        self.tx[n] = sh.encode_cmd(self.out, safe)
+        self.tx[n] = sh.encode_cmd(self.out, safe, self._max_step_v, self._limit_v)
         n += 1
         k = self.k
         if stopping or k % self._div_status == 0:
-            self.tx[n] = sh.encode_status(self.mode, self.out, stopping, self.deadline_misses, self.overruns)
+            self.tx[n] = sh.encode_status(self.mode, self.out, discharge, self.deadline_misses, self.overruns,
+                                          1 if stopping else mon.lamp)
             self.tx[n + 1] = sh.encode_dtc()
             n += 2
         if k % self._div_diag == 0:
@@ -149,7 +155,15 @@ class EcuNode:
 
     def heartbeat(self) -> MessageCodec:
         """``ABS_Status`` outside the cycle (lockstep start-up): tells the plant the ECU is on the bus."""
-        return self.shell.encode_status(self.mode, self.out, False, self.deadline_misses, self.overruns)
+        return self.shell.encode_status(self.mode, self.out, True, self.deadline_misses, self.overruns)
+
+    def on_error_frame(self) -> None:
+        """An error or remote frame arrived: ignored, counted."""
+        self.shell.on_error_frame()
+
+    def on_unknown(self) -> None:
+        """A frame the ECU does not read (extended ID): ignored, counted."""
+        self.shell.on_unknown()
 
 
 def set_realtime_priority(priority: int) -> str | None:
@@ -268,6 +282,10 @@ class EcuRuntime:
         if self.log is not None:
             self._log(msg)
         if msg.is_error_frame or msg.is_remote_frame:
+            self.node.on_error_frame()
+            return -1
+        if msg.is_extended_id:
+            self.node.on_unknown()  # 29-bit 0x020 is not our 11-bit 0x020
             return -1
         return self.node.on_frame(msg.arbitration_id, msg.data, msg.dlc, now_ns)
 
@@ -298,10 +316,14 @@ class EcuRuntime:
                 return
 
     def send_safe(self, now_ns: int) -> None:
-        """Command the safe state: 0 V, PASS_THROUGH, discharge request (two cycles, for a lossy bus)."""
-        for _ in range(2):
-            self.node.cycle(now_ns, stopping=True)
+        """Command the safe state: PASS_THROUGH, discharge request, voltage slewed to 0 V (then once more,
+        for a lossy bus)."""
+        sent = self.node.shell.sent_v
+        for k in range(8):
+            self.node.cycle(now_ns + k * self.period_ns, stopping=True)
             self._send_tx()
+            if k >= 1 and sent[0] == 0.0 and sent[1] == 0.0 and sent[2] == 0.0 and sent[3] == 0.0:
+                break
 
     # ------------------------------------------------------------------ loops
     def run_realtime(self, duration_s: float | None = None) -> LoopStats:

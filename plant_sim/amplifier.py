@@ -8,7 +8,9 @@ Per channel, every integrator sub-step ``h``:
 
 With the output disabled (or a requested discharge) the stack bleeds to 0 V through the discharge
 resistor, ``V(t) = V0*exp(-t/discharge_tau_s)``, still slew-limited: a stack is never shorted.
-Fault injection (open load, short, saturation) is applied on top by the plant runtime.
+Fault injection (:mod:`plant_sim.faults`) per channel through ``fault`` / ``limit_v``: open load (the
+stack is disconnected and keeps its charge, leakage only), short (stack voltage 0) and saturation
+(output limited to +-``limit_v``).
 """
 
 from __future__ import annotations
@@ -17,17 +19,22 @@ import math
 
 from plant_sim.params import AmplifierParams
 
+OPEN_STACK_LEAK_TAU_S = 60.0  # self-discharge of a disconnected stack ("several minutes", PI)
+
 
 class Amplifier:
     """Four-channel piezo amplifier (FL, FR, RL, RR); output voltages in ``voltage_v``."""
 
-    __slots__ = ("_alpha", "_discharge", "params", "voltage_v")
+    __slots__ = ("_alpha", "_discharge", "_hold", "fault", "limit_v", "params", "voltage_v")
 
     def __init__(self, params: AmplifierParams, h_s: float) -> None:
         self.params = params
         self.voltage_v = [0.0, 0.0, 0.0, 0.0]
         self._alpha = 1.0 - math.exp(-h_s / params.lag_tau_s)
         self._discharge = math.exp(-h_s / params.discharge_tau_s)
+        self._hold = math.exp(-h_s / OPEN_STACK_LEAK_TAU_S)
+        self.fault = [0, 0, 0, 0]  # 0 ok, 1 open load, 2 short, 5 saturation (PIEZO_AmpFault codes)
+        self.limit_v = [math.inf] * 4
 
     def step(self, command_v: list[float], enabled: bool, h_s: float) -> None:
         p = self.params
@@ -35,11 +42,18 @@ class Amplifier:
         out = self.voltage_v
         for i in range(4):
             v = out[i]
+            f = self.fault[i]
+            if f == 2:  # shorted output: no voltage across the stack
+                out[i] = 0.0
+                continue
+            if f == 1:  # open load: the disconnected stack keeps its charge
+                out[i] = v * self._hold
+                continue
             if enabled:
                 cmd = command_v[i]
                 if cmd != cmd:  # NaN from a broken command: hold the output
                     cmd = v
-                cmd = min(max(cmd, p.voltage_min_v), p.voltage_max_v)
+                cmd = min(max(cmd, p.voltage_min_v, -self.limit_v[i]), p.voltage_max_v, self.limit_v[i])
                 target = v + (cmd - v) * self._alpha
             else:
                 target = v * self._discharge

@@ -39,6 +39,7 @@ import can
 import numpy as np
 
 from dbc.codec import Codec, MessageCodec
+from plant_sim.faults import FaultInjector, FaultSpec
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
 from plant_sim.tyre import Surface, get_surface
@@ -91,6 +92,7 @@ class Scenario:
     master_pressure_bar: float = 160.0
     onset_s: float = 0.0
     rise_time_s: float = 0.0
+    faults: tuple[FaultSpec, ...] = ()  # injected faults (plant_sim.faults), seeded with ``seed``
 
     def validate(self) -> None:
         """Raise :class:`ScenarioError` on an unusable scenario."""
@@ -102,6 +104,11 @@ class Scenario:
             raise ScenarioError(f"period must be within 0.1 .. 20 ms, got {self.period_s} s")
         if not 0.0 <= self.master_pressure_bar <= 400.0:
             raise ScenarioError("master_pressure_bar must be within 0..400 bar")
+        for f in self.faults:
+            try:
+                f.validate()
+            except ValueError as exc:
+                raise ScenarioError(str(exc)) from None
 
     def surface(self) -> Surface:
         try:
@@ -130,6 +137,8 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
         data["road"] = str(Path(path).parent / road)  # surface files relative to the scenario
     data.update({k: v for k, v in overrides.items() if v is not None})
     try:
+        if "faults" in data:
+            data["faults"] = tuple(FaultSpec(**f) for f in data["faults"])
         sc = Scenario(**data)
     except TypeError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
@@ -192,6 +201,7 @@ class PlantIO:
         self.ecu_seen = False  # any accepted ABS_Status or ABS_PiezoCmd
         self.discharge_requested = False
         self.amp_enable = True
+        self.amp_codes = [0, 0, 0, 0]  # PIEZO_AmpFault code per channel (fault injection)
 
     def encode_period(self, k: int, s: PlantSample) -> int:
         """Encode the frames due in period ``k`` from sample ``s`` into their codecs; returns ``n_tx``."""
@@ -233,7 +243,7 @@ class PlantIO:
             v[ix[4]] = float(AMP_READY if self.amp_enable else AMP_OFF)
         elif name == "PIEZO_AmpFault":
             for i in range(4):
-                v[ix[i]] = 0.0  # no amplifier faults are simulated yet
+                v[ix[i]] = float(self.amp_codes[i])
             v[ix[4]] = 400.0  # HV rail, V
             v[ix[5]] = 40.0  # amplifier temperature, degC
         elif name == "SIM_Control":
@@ -329,6 +339,11 @@ class PlantRun:
         self.ecu_timeout = False
         self.ecu_timeout_at_s: float | None = None
         self.safe_cmd = PlantCommand(amp_enable=False)
+        self.faults: FaultInjector | None = None
+        if scenario.faults:
+            self.faults = FaultInjector(scenario.faults, scenario.seed, scenario.period_s, self.io.codec)
+            self.plant.amplifier.fault = self.faults.amp_fault
+            self.plant.amplifier.limit_v = self.faults.amp_limit_v
 
     @property
     def done(self) -> bool:
@@ -343,7 +358,28 @@ class PlantRun:
             self._slip[i].append(s.slip[i])
         if self.done:
             return 0
+        fi = self.faults
+        if fi is not None:
+            fi.apply_sample(s.time_s, s.wheel_speed_radps, s.brake_pressure_pa)
+            fi.update_amplifier(s.time_s)
+            for i in range(4):
+                code = fi.amp_fault[i]
+                if code == 5 and abs(self.io.cmd.voltage_v[i]) <= fi.amp_limit_v[i]:
+                    code = 0  # saturation is reported only while the output clips
+                self.io.amp_codes[i] = code
         return self.io.encode_period(self.k, s)
+
+    def outgoing(self) -> list[tuple[int, bytes, int]]:
+        """This period's frames as they reach the bus (after frame faults): ``(id, data, dlc)``."""
+        io = self.io
+        frames = [(io.tx[i].frame_id, bytes(io.tx[i].buf), io.tx[i].length) for i in range(io.n_tx)]
+        if self.faults is not None:
+            return self.faults.frames(self.plant.time_s, frames)
+        return frames
+
+    def ecu_silent(self) -> bool:
+        """Fault injection: nothing from the ECU reaches the plant now."""
+        return self.faults is not None and self.faults.ecu_silent(self.plant.time_s)
 
     def fall_back(self) -> None:
         """ECU timeout: pass-through (master-cylinder braking), amplifier off, reported in the result."""
@@ -404,12 +440,9 @@ class PlantRuntime:
         self.stop_requested = True
 
     def _send_period(self) -> None:
-        io = self.run.io
-        for i in range(io.n_tx):
-            m = io.tx[i]
-            # bytes(): python-can keeps a bytearray by reference, and m.buf is rewritten next period
-            msg = can.Message(arbitration_id=m.frame_id, data=bytes(m.buf), is_extended_id=False,
-                              dlc=m.length,
+        for fid, data, dlc in self.run.outgoing():
+            # bytes (in outgoing): python-can keeps a bytearray by reference, and the buf is rewritten
+            msg = can.Message(arbitration_id=fid, data=data, is_extended_id=False, dlc=dlc,
                               is_rx=False, timestamp=time.time(), channel=self.channel)
             try:
                 self.bus.send(msg)
@@ -428,7 +461,7 @@ class PlantRuntime:
     def _handle(self, msg: can.Message) -> bool:
         if self.log is not None:
             self._log(msg)
-        if msg.is_error_frame or msg.is_remote_frame:
+        if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id or self.run.ecu_silent():
             return False
         return self.run.io.on_frame(msg.arbitration_id, msg.data, msg.dlc)
 

@@ -14,39 +14,55 @@ distance, stopping time and slip RMS (tests/test_processes.py compares them with
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from controller.runtime import EcuConfig, EcuNode
 from dbc.codec import Codec
 from plant_sim.runtime import PlantResult, PlantRun, Scenario
 
+ECU_TIMEOUT_PERIODS = 50  # as PlantRuntime's default ecu_timeout_s = 50 ms at 1 ms
 
-def run(scenario: Scenario, ecu: EcuConfig | None = None, trace: list[bytes] | None = None) -> PlantResult:
-    """Run ``scenario`` through the codec in one process; optional ``trace`` gets every ABS_PiezoCmd."""
+
+def run(scenario: Scenario, ecu: EcuConfig | None = None, trace: list[bytes] | None = None,
+        observer: Callable[[int, EcuNode, PlantRun], None] | None = None) -> PlantResult:
+    """Run ``scenario`` through the codec in one process; optional ``trace`` gets every ABS_PiezoCmd.
+
+    ``observer(k, node, plant_run)`` is called after each period (fault benchmark, tests).
+    """
     # Separate codec instances: each side has its own E2E sender/receiver state, as on a real bus.
     plant_run = PlantRun(scenario, Codec.from_path())
     node = EcuNode(ecu or EcuConfig(period_s=scenario.period_s), Codec.from_path())
     period_ns = round(scenario.period_s * 1e9)
     io = plant_run.io
     controlled = scenario.controller
+    faulty = plant_run.faults is not None
+    last_cmd_k = 0
     while True:
         n = plant_run.begin_period()
         if n == 0 and plant_run.done:
             break
         now = node.k * period_ns
         triggered = False
-        for i in range(n):
-            m = io.tx[i]
-            # bytes(): the receiver gets a copy, like a frame on the wire
-            if node.on_frame(m.frame_id, bytes(m.buf), m.length, now) == 0:
+        for fid, data, dlc in plant_run.outgoing():
+            if node.on_frame(fid, data, dlc, now) == 0:
                 triggered = True
+        if faulty:
+            # A real ECU runs on its own clock: with injected faults it steps every period whatever
+            # arrived (the trigger frame may be the one that was lost).
+            triggered = True
         if triggered:
             node.cycle(now)
             sh = node.shell
             if trace is not None:
                 trace.append(bytes(sh.cmd.buf))
-            for j in range(node.n_tx):
-                m = node.tx[j]
-                io.on_frame(m.frame_id, bytes(m.buf), m.length)
-        if controlled and not triggered:
+            if not plant_run.ecu_silent():
+                for j in range(node.n_tx):
+                    m = node.tx[j]
+                    if io.on_frame(m.frame_id, bytes(m.buf), m.length):
+                        last_cmd_k = plant_run.k
+        if controlled and (not triggered or plant_run.k - last_cmd_k > ECU_TIMEOUT_PERIODS):
             plant_run.fall_back()
         plant_run.end_period()
+        if observer is not None:
+            observer(plant_run.k, node, plant_run)
     return plant_run.result("codec_loop")

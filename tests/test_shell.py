@@ -124,7 +124,11 @@ def test_stop_commands_safe_state_and_discharge() -> None:
             node.on_frame(*f, k * MS)
         node.cycle(k * MS)
     node.cycle(30 * MS, stopping=True)
-    assert is_safe(decoded_cmd(node))
+    first = decoded_cmd(node)
+    assert all(first[f"VlvMode_{w}"] == 0 for w in ("FL", "FR", "RL", "RR"))  # pass-through at once ...
+    assert all(abs(first[f"PzCmdVolt_{w}"]) <= 350.0 - 200.0 for w in ("FL", "FR", "RL", "RR"))  # ... slewed
+    node.cycle(31 * MS, stopping=True)
+    assert is_safe(decoded_cmd(node))  # 0 V after at most 350 / 200 periods
     st = DB.decode_message("ABS_Status", bytes(node.shell.status.buf), decode_choices=False)
     assert st["PzDischReq"] == 1 and st["EcuMode"] == Mode.PASSIVE and st["WarnLamp"] == 1
 

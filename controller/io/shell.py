@@ -20,25 +20,35 @@ Wheel order everywhere FL, FR, RL, RR.  Sample time: the ECU period (default 1 m
 from __future__ import annotations
 
 import math
+from array import array
 from typing import Final
 
+from controller.core.params import ControllerParams
 from controller.core.types import Inputs, Mode, Outputs
-from controller.io.supervisor import RxSupervisor, timeout_for_cycle_s
+from controller.io.supervisor import (
+    COM_SLOTS,
+    SLOT_AMP_FAULT,
+    SLOT_AMP_STATUS,
+    SLOT_PRESSURE,
+    SLOT_SIM_CONTROL,
+    SLOT_TRUTH_SLIP,
+    SLOT_TRUTH_SPEED,
+    SLOT_VEH,
+    SLOT_WSS_FRONT,
+    SLOT_WSS_REAR,
+    RxSupervisor,
+    Supervisor,
+    timeout_for_cycle_s,
+)
 from dbc.codec import Codec, MessageCodec
 
 BAR_TO_PA: Final = 1.0e5
 WHEELS: Final = ("FL", "FR", "RL", "RR")
 
-# Supervised receive slots (index into RxSupervisor); the order is also the dispatch order.
-SLOT_PRESSURE: Final = 0
-SLOT_WSS_FRONT: Final = 1
-SLOT_WSS_REAR: Final = 2
-SLOT_VEH: Final = 3
-SLOT_AMP_STATUS: Final = 4
-SLOT_AMP_FAULT: Final = 5
-SLOT_SIM_CONTROL: Final = 6
-SLOT_TRUTH_SPEED: Final = 7
-SLOT_TRUTH_SLIP: Final = 8
+# Receive slots (SLOT_* in controller.io.supervisor, re-exported here) in this message order.
+__all__ = ["COM_SLOTS", "RX_MESSAGES", "SET_TRIGGER_SLOT", "SLOT_AMP_FAULT", "SLOT_AMP_STATUS",
+           "SLOT_PRESSURE", "SLOT_SIM_CONTROL", "SLOT_TRUTH_SLIP", "SLOT_TRUTH_SPEED", "SLOT_VEH",
+           "SLOT_WSS_FRONT", "SLOT_WSS_REAR", "TX_MESSAGES", "EcuShell"]
 RX_MESSAGES: Final = (
     "PIEZO_BrakePressure",
     "WSS_WhlSpdFront",
@@ -62,13 +72,15 @@ COUNTER_12BIT_MAX: Final = 4095
 class EcuShell:
     """Decode/check received frames into ``inputs``; encode outputs into the ECU's frames."""
 
-    def __init__(self, codec: Codec) -> None:
+    def __init__(self, codec: Codec, period_s: float = 1.0e-3) -> None:
         """Resolve messages and signal indices once (``KeyError`` if the DBC lacks one)."""
         self.codec = codec
+        self.period_s = period_s
         self.inputs = Inputs()
         rx = [codec.message(n) for n in RX_MESSAGES]
         self.rx_codecs: tuple[MessageCodec, ...] = tuple(rx)
         self.supervisor = RxSupervisor([timeout_for_cycle_s(m.cycle_time_s) for m in rx])
+        self.monitor = Supervisor(ControllerParams(period_s=period_s), COM_SLOTS, len(rx))
         # frame id -> slot; a dict lookup per frame is the one unavoidable hash (no allocation).
         self._slot_by_id: dict[int, int] = {m.frame_id: i for i, m in enumerate(rx)}
         self.tx_ids: frozenset[int] = frozenset(codec.message(n).frame_id for n in TX_MESSAGES)
@@ -85,6 +97,8 @@ class EcuShell:
         self._i_pedal = v.index("BrkPedalSw")
         a = codec.message("PIEZO_AmpStatus")
         self._i_meas = tuple(a.index(f"PzMeasVolt_{w}") for w in WHEELS)
+        af = codec.message("PIEZO_AmpFault")
+        self._i_fault = tuple(af.index(f"PzFault_{w}") for w in WHEELS)
         c = codec.message("SIM_Control")
         self._i_run, self._i_surf, self._i_sens = c.index("SimRunState"), c.index("SimSurface"), c.index(
             "SimSensingMode"
@@ -107,16 +121,24 @@ class EcuShell:
             "EcuAliveCnt"
         )
         self.dtc = codec.message("ABS_StatusDtc")
+        d = self.dtc
+        self._i_ndtc, self._i_lastdtc, self._i_lastst = d.index("NumDtcActive"), d.index("LastDtc"), d.index(
+            "LastDtcStatus")
         self.diag = codec.message("ABS_Diag")
         self._i_vest = self.diag.index("VehSpdEst")
         self._i_slip = tuple(self.diag.index(f"Slip_{w}") for w in WHEELS)
 
         # latest SNA per wheel (the codec's ``sna`` is per message and only valid for the last frame)
-        self._wss_sna = [0, 0, 0, 0]
-        self._prs_sna = [0, 0, 0, 0]
-        self._acc_sna = 0
-        self._mc_sna = 0
+        self.wss_sna = array("b", [0] * 4)
+        self.prs_sna = array("b", [0] * 4)
+        self.acc_sna = 0
+        self.mc_sna = 0
         self._pedal = 0
+        #: PIEZO_AmpFault code per channel (0 OK .. 6 TRACKING_ERROR, 15 SNA)
+        self.amp_fault_code = array("b", [0] * 4)
+        #: last command sent (physical V, before quantisation) and valve mode, for the safe-state slew
+        self.sent_v = array("d", [0.0] * 4)
+        self.sent_mod = array("b", [0] * 4)
         #: SIM_Control content (-1 until received): road (Road value), sensing (0 ideal, 1 realistic),
         #: run state
         self.sim_road = -1
@@ -124,6 +146,8 @@ class EcuShell:
         self.sim_run_state = -1
         self.alive_counter = 0
         self.frames_rejected = 0
+        self.frames_unknown = 0  # IDs this ECU does not read (and extended IDs): ignored, counted
+        self.error_frames = 0  # CAN error frames and remote frames: ignored, counted
 
     # ------------------------------------------------------------------ receive
     def slot_of(self, frame_id: int) -> int:
@@ -134,21 +158,21 @@ class EcuShell:
         """Decode one received frame at ``now_ns``; returns its slot (-1: not ours), rejects counted."""
         slot = self._slot_by_id.get(frame_id, -1)
         if slot < 0:
+            self.frames_unknown += 1
             return -1
         m = self.rx_codecs[slot]
         v = m.values
         status = m.unpack(data, dlc, v)
-        if status != 0x00 and status != 0x20 and status != 0x04:  # not OK / OK_SOME_LOST / INITIAL
-            self.supervisor.bad(slot)
+        if not self.supervisor.on_status(slot, status, now_ns):  # not OK / OK_SOME_LOST / INITIAL
             self.frames_rejected += 1
             return slot
-        self.supervisor.ok(slot, now_ns)
         inp = self.inputs
         sna = m.sna
+        mon = self.monitor
         if slot == SLOT_PRESSURE:
             for i in range(4):
                 j = self._i_prs[i]
-                self._prs_sna[i] = sna[j]
+                self.prs_sna[i] = sna[j]
                 if not sna[j]:
                     inp.brake_pressure_pa[i] = v[j] * BAR_TO_PA
         elif slot in (SLOT_WSS_FRONT, SLOT_WSS_REAR):
@@ -156,15 +180,16 @@ class EcuShell:
             base = 0 if slot == SLOT_WSS_FRONT else 2
             for k in range(2):
                 j = idx[k]
-                self._wss_sna[base + k] = sna[j]
+                self.wss_sna[base + k] = sna[j]
                 if not sna[j]:
                     inp.wheel_speed_radps[base + k] = v[j]
+                    mon.wheel_sample(base + k, v[j], now_ns)
         elif slot == SLOT_VEH:
-            self._acc_sna = sna[self._i_acc]
-            self._mc_sna = sna[self._i_mc]
-            if not self._acc_sna:
+            self.acc_sna = sna[self._i_acc]
+            self.mc_sna = sna[self._i_mc]
+            if not self.acc_sna:
                 inp.accel_mps2 = v[self._i_acc]
-            if not self._mc_sna:
+            if not self.mc_sna:
                 inp.master_pressure_pa = v[self._i_mc] * BAR_TO_PA
             self._pedal = 1 if v[self._i_pedal] == 1.0 else 0  # SNA (NaN) or 2 count as not pressed
         elif slot == SLOT_AMP_STATUS:
@@ -172,6 +197,11 @@ class EcuShell:
                 j = self._i_meas[i]
                 if not sna[j]:
                     inp.stack_voltage_v[i] = v[j]
+                mon.amp_sample(i, v[j])
+        elif slot == SLOT_AMP_FAULT:
+            for i in range(4):
+                x = v[self._i_fault[i]]
+                self.amp_fault_code[i] = 15 if x != x else int(x)
         elif slot == SLOT_SIM_CONTROL:
             self.sim_run_state = int(v[self._i_run])
             self.sim_road = int(v[self._i_surf])
@@ -183,52 +213,92 @@ class EcuShell:
                 inp.true_slip_rate_per_s[i] = v[self._i_tslip[i]]
         return slot
 
+    def on_error_frame(self) -> None:
+        """A CAN error frame (or remote frame) was received: ignored, counted."""
+        self.error_frames += 1
+
+    def on_unknown(self) -> None:
+        """A frame this ECU does not read (e.g. an extended ID) was received: ignored, counted."""
+        self.frames_unknown += 1
+
     def refresh(self, now_ns: int) -> bool:
-        """Recompute the ``*_valid`` flags at ``now_ns``; True when every input the core needs is valid."""
+        """Recompute the ``*_valid`` flags at ``now_ns``; True when every input the core needs is valid.
+
+        A message counts when it is fresh (timeout), E2E_SM VALID and its counters are within tolerance.
+        The supervisor's decisions (faulty wheels, safe modes) are applied on top by
+        :meth:`controller.io.supervisor.Supervisor.apply`.
+        """
         sup = self.supervisor
         inp = self.inputs
-        ok_p = sup.fresh(SLOT_PRESSURE, now_ns)
-        ok_f = sup.fresh(SLOT_WSS_FRONT, now_ns)
-        ok_r = sup.fresh(SLOT_WSS_REAR, now_ns)
-        ok_v = sup.fresh(SLOT_VEH, now_ns)
-        all_ok = ok_v and not self._mc_sna
+        ok_p = sup.usable(SLOT_PRESSURE, now_ns)
+        ok_f = sup.usable(SLOT_WSS_FRONT, now_ns)
+        ok_r = sup.usable(SLOT_WSS_REAR, now_ns)
+        ok_v = sup.usable(SLOT_VEH, now_ns)
+        all_ok = ok_v and not self.mc_sna
         for i in range(4):
-            ws = (ok_f if i < 2 else ok_r) and not self._wss_sna[i]
-            ps = ok_p and not self._prs_sna[i]
+            ws = (ok_f if i < 2 else ok_r) and not self.wss_sna[i]
+            ps = ok_p and not self.prs_sna[i]
             inp.wheel_speed_valid[i] = 1 if ws else 0
             inp.pressure_valid[i] = 1 if ps else 0
             all_ok = all_ok and ws and ps
-        inp.accel_valid = 1 if ok_v and not self._acc_sna else 0
-        inp.master_valid = 1 if ok_v and not self._mc_sna else 0
+        inp.accel_valid = 1 if ok_v and not self.acc_sna else 0
+        inp.master_valid = 1 if ok_v and not self.mc_sna else 0
         inp.pedal_pressed = self._pedal if ok_v else 0
         truth = sup.fresh(SLOT_TRUTH_SPEED, now_ns) and sup.fresh(SLOT_TRUTH_SLIP, now_ns)
         inp.truth_valid = 1 if truth else 0
         return all_ok
 
     # ------------------------------------------------------------------ transmit
-    def encode_cmd(self, out: Outputs, safe: bool) -> MessageCodec:
-        """Pack ``ABS_PiezoCmd`` from ``out`` (or the safe command: 0 V, PASS_THROUGH) into ``cmd.buf``."""
+    def encode_cmd(self, out: Outputs, safe: bool, max_step_v: float = 200.0,
+                   limit_v: float = 350.0) -> MessageCodec:
+        """Pack ``ABS_PiezoCmd`` from ``out`` or, with ``safe``, the safe command into ``cmd.buf``.
+
+        Safe command: PASS_THROUGH and the voltage driven to 0 V at most ``max_step_v`` per period (a
+        charged stack is discharged in a controlled way, never switched off).  Whatever ``out`` holds,
+        the sent voltage is finite, within +-``limit_v`` and moves at most ``max_step_v`` per period
+        (a second guard behind the core's own invariant).
+        """
         m = self.cmd
         v = m.values
+        sent = self.sent_v
         for i in range(4):
+            prev = sent[i]
             if safe:
-                v[self._i_volt[i]] = 0.0
-                v[self._i_mode[i]] = 0.0
+                target = 0.0
+                mod = 0
             else:
-                v[self._i_volt[i]] = out.voltage_v[i]
-                v[self._i_mode[i]] = 1.0 if out.modulate[i] else 0.0
+                target = out.voltage_v[i]
+                mod = 1 if out.modulate[i] else 0
+                if target != target:
+                    target = 0.0
+                    mod = 0
+            if target > limit_v:
+                target = limit_v
+            elif target < -limit_v:
+                target = -limit_v
+            if target > prev + max_step_v:
+                target = prev + max_step_v
+            elif target < prev - max_step_v:
+                target = prev - max_step_v
+            sent[i] = target
+            self.sent_mod[i] = mod
+            v[self._i_volt[i]] = target
+            v[self._i_mode[i]] = 1.0 if mod else 0.0
         m.pack_protected(v, m.buf)
+        self.monitor.command_sent(sent, self.sent_mod)
         return m
 
     def encode_status(self, mode: int, out: Outputs, discharge: bool, deadline_misses: int,
-                      overruns: int) -> MessageCodec:
+                      overruns: int, lamp: int = -1) -> MessageCodec:
         """Pack ``ABS_Status`` (10 ms): mode, ABS active, lamp, discharge request, timing counters."""
         m = self.status
         v = m.values
         v[self._i_ecumode] = float(mode)
         for i in range(4):
             v[self._i_absact[i]] = 1.0 if (mode != Mode.INIT and out.abs_active[i]) else 0.0
-        v[self._i_lamp] = 0.0 if mode == Mode.ACTIVE else 1.0
+        if lamp < 0:
+            lamp = 0 if mode == Mode.ACTIVE else 1
+        v[self._i_lamp] = float(lamp)
         v[self._i_disch] = 1.0 if discharge else 0.0
         # 12-bit counters saturate (the codec clamps to the DBC maximum as well)
         v[self._i_dlmiss] = float(min(deadline_misses, COUNTER_12BIT_MAX))
@@ -239,9 +309,14 @@ class EcuShell:
         return m
 
     def encode_dtc(self) -> MessageCodec:
-        """Pack ``ABS_StatusDtc`` (10 ms).  No DTC memory yet (later issue): all zeros."""
+        """Pack ``ABS_StatusDtc`` (10 ms): number of active DTCs, the most recent DTC and its status byte."""
         m = self.dtc
-        m.pack_protected(m.values, m.buf)
+        v = m.values
+        mon = self.monitor
+        v[self._i_ndtc] = float(mon.active_dtcs)
+        v[self._i_lastdtc] = float(mon.last_dtc)
+        v[self._i_lastst] = float(mon.last_dtc_status)
+        m.pack_protected(v, m.buf)
         return m
 
     def encode_diag(self, out: Outputs, valid: bool) -> MessageCodec:

@@ -1,0 +1,155 @@
+"""Fault benchmark: injected fault -> detection time -> mode -> stopping distance vs the fault-free run.
+
+``python -m bench.faults --json out/faults.json [--no-doc]`` runs each case of :data:`CASES` through the
+in-process codec loop (:mod:`sim.codec_loop`; dry asphalt, 25 m/s, realistic sensing, seed 1, fault from
+``FAULT_AT_S``) and regenerates the table between the ``bench.faults`` markers of docs/reliability.md.
+
+Columns: detection = first DTC testFailed after the fault start (ECU time); safe = first period after the
+detection in which every affected output is in its defined state (faulty wheel / all wheels
+PASS_THROUGH at 0 V, or for a DEGRADED wheel that wheel); ``max |V|`` over the whole run; distance and
+its change against the fault-free run.  Goals (issue 6): detection within 3 cycles of the message
+timeout for communication faults, fail-safe within 10 ms of detection, no crash, no command beyond
++-350 V.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+from controller.core.types import Mode
+from controller.runtime import EcuNode
+from plant_sim.faults import FaultSpec
+from plant_sim.runtime import PlantRun, Scenario
+from sim import codec_loop
+
+FAULT_AT_S = 0.5
+DOC = Path(__file__).resolve().parents[1] / "docs" / "reliability.md"
+CASES: list[tuple[str, tuple[FaultSpec, ...]]] = [
+    ("none (reference)", ()),
+    ("frame loss 100 % WSS_WhlSpdFront", (FaultSpec("frame_loss", FAULT_AT_S, message="WSS_WhlSpdFront"),)),
+    ("frame loss 30 % all frames", (FaultSpec("frame_loss", FAULT_AT_S, rate=0.3),)),
+    ("delay 3 ms + jitter 2 ms", (FaultSpec("delay", FAULT_AT_S, value=0.003, jitter_s=0.002),)),
+    ("corrupt CRC 70 % PIEZO_BrakePressure",
+     (FaultSpec("corrupt_crc", FAULT_AT_S, message="PIEZO_BrakePressure", rate=0.7),)),
+    ("frozen counter VEH_Sensors", (FaultSpec("frozen_counter", FAULT_AT_S, message="VEH_Sensors"),)),
+    ("WSS dropout FL", (FaultSpec("sensor_dropout", FAULT_AT_S, wheel=0),)),
+    ("WSS stuck RL", (FaultSpec("sensor_stuck", FAULT_AT_S, wheel=2),)),
+    ("WSS jump +40 rad/s FR", (FaultSpec("sensor_jump", FAULT_AT_S, wheel=1, value=40.0),)),
+    ("WSS noise burst 15 rad/s RR 0.2 s",
+     (FaultSpec("sensor_noise", FAULT_AT_S, FAULT_AT_S + 0.2, wheel=3, value=15.0),)),
+    ("pressure dropout FL", (FaultSpec("sensor_dropout", FAULT_AT_S, wheel=0, signal="pressure"),)),
+    ("pressure stuck FR", (FaultSpec("sensor_stuck", FAULT_AT_S, wheel=1, signal="pressure"),)),
+    ("amplifier open FL", (FaultSpec("amp_open", FAULT_AT_S, wheel=0),)),
+    ("amplifier short FR", (FaultSpec("amp_short", FAULT_AT_S, wheel=1),)),
+    ("amplifier saturation 50 V RL", (FaultSpec("amp_saturation", FAULT_AT_S, wheel=2, value=50.0),)),
+    ("bus flood ID 0x001, 3 frames/ms", (FaultSpec("bus_flood", FAULT_AT_S, value=3),)),
+    ("replay of frames 0.2 s old", (FaultSpec("replay", FAULT_AT_S, value=0.2),)),
+    ("ECU silent (plant side)", (FaultSpec("ecu_silent", FAULT_AT_S),)),
+]
+
+
+def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: int = 1) -> dict[str, Any]:
+    """One case; returns the row of the table (times in ms relative to the fault start)."""
+    st: dict[str, Any] = {"detect_ns": None, "safe_ns": None, "max_v": 0.0, "modes": [], "dtcs": []}
+    t0_ns = round(FAULT_AT_S * 1e9)
+
+    def obs(k: int, node: EcuNode, pr: PlantRun) -> None:
+        sh = node.shell
+        mon = sh.monitor
+        st["max_v"] = max(st["max_v"], *(abs(x) for x in sh.sent_v))
+        if not st["modes"] or st["modes"][-1] != node.mode:
+            st["modes"].append(node.mode)
+        now = (node.k - 1) * round(node.config.period_s * 1e9)
+        if st["detect_ns"] is None and now >= t0_ns:
+            firsts = [t for t in mon.first_failed_ns if t >= t0_ns]
+            if firsts:
+                st["detect_ns"] = min(firsts)
+                st["dtcs"] = [e.text for e in mon.active()][:3]
+        if st["detect_ns"] is not None and st["safe_ns"] is None:
+            safe = True
+            for i in range(4):
+                affected = node.mode in (Mode.PASSIVE, Mode.FAILSAFE) or mon.wheel_failed[i]
+                if affected and (sh.sent_v[i] != 0.0 or sh.sent_mod[i] != 0):
+                    safe = False
+            if safe:
+                st["safe_ns"] = now
+
+    t = time.perf_counter()
+    crashed = ""
+    try:
+        r = codec_loop.run(Scenario(road="dry_asphalt", sensing="realistic", initial_speed_mps=v0, seed=seed,
+                                    faults=faults), observer=obs)
+    except Exception as exc:  # a crash is a result, not the end of the benchmark
+        crashed = f"{type(exc).__name__}: {exc}"
+        r = None
+    det = None if st["detect_ns"] is None else (st["detect_ns"] - t0_ns) / 1e6
+    safe = None
+    if st["safe_ns"] is not None and st["detect_ns"] is not None:
+        safe = (st["safe_ns"] - st["detect_ns"]) / 1e6
+    return {
+        "fault": name,
+        "detection_ms": det,
+        "safe_after_detection_ms": safe,
+        "dtcs": st["dtcs"],
+        "modes": [Mode(m).name for m in st["modes"]],
+        "mode_reached": Mode(max(st["modes"], key=lambda m: (m != Mode.INIT, m))).name if st["modes"] else "",
+        "stop_distance_m": None if r is None else r.stop_distance_m,
+        "stopped": None if r is None else r.stopped,
+        "plant_ecu_timeout": None if r is None else r.ecu_timeout,
+        "max_abs_voltage_v": st["max_v"],
+        "crash": crashed,
+        "wall_s": round(time.perf_counter() - t, 2),
+    }
+
+
+def _fmt(x: float | None, spec: str = ".1f") -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    ref = rows[0]["stop_distance_m"]
+    out = ["| fault | detection (ms) | safe after detection (ms) | first DTCs | mode reached | distance (m) "
+           "| vs fault-free | max abs V |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        d = r["stop_distance_m"]
+        rel = "-" if d is None or ref is None else f"{100.0 * (d - ref) / ref:+.1f} %"
+        extra = " (plant: ECU timeout)" if r["plant_ecu_timeout"] else ""
+        out.append(f"| {r['fault']} | {_fmt(r['detection_ms'])} | {_fmt(r['safe_after_detection_ms'])} | "
+                   f"{' '.join(r['dtcs']) or '-'} | {r['mode_reached']}{extra} | {_fmt(d, '.2f')} | {rel} | "
+                   f"{r['max_abs_voltage_v']:.0f} |" + (f" crash: {r['crash']}" if r["crash"] else ""))
+    return "\n".join(out)
+
+
+def write_doc(md: str, path: Path = DOC) -> None:
+    text = path.read_text()
+    new = re.sub(r"(<!-- BEGIN bench.faults -->\n).*?(\n<!-- END bench.faults -->)",
+                 lambda m: m.group(1) + md + m.group(2), text, flags=re.S)
+    path.write_text(new)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.faults", description=__doc__.split("\n")[0])
+    ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/reliability.md")
+    ns = ap.parse_args(argv)
+    rows = [run_case(name, f) for name, f in CASES]
+    md = ("Dry asphalt, 25 m/s, realistic sensing, seed 1, fault from 0.5 s; in-process codec loop "
+          "(`python -m bench.faults`).\n\n" + table(rows))
+    print(md)
+    if ns.json is not None:
+        ns.json.parent.mkdir(parents=True, exist_ok=True)
+        ns.json.write_text(json.dumps(rows, indent=2) + "\n")
+    if not ns.no_doc:
+        write_doc(md)
+    bad = [r for r in rows if r["crash"] or r["max_abs_voltage_v"] > 350.0]
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,233 @@
+"""Plant-side fault injection: frames on the wire, sensors, amplifier, the ECU link (seeded).
+
+Faults are listed in the scenario (``[[faults]]`` tables in the scenario TOML, or
+``Scenario(faults=(FaultSpec(...),))``); each is active for ``start_s <= t < end_s`` of plant time.
+Every random decision comes from one :class:`random.Random` seeded with the scenario seed, so a
+faulty run is reproducible bit for bit.
+
+Kinds (``FaultSpec.kind``) and what ``value`` / ``rate`` mean:
+
+=================  ===============================================================================
+``frame_loss``     each frame of ``message`` ("" = every plant frame) is lost with probability ``rate``
+``delay``          frames of ``message`` arrive ``value`` s late, plus uniform jitter ``0..jitter_s``
+``corrupt_crc``    byte 0 (the E2E CRC) of a frame is inverted with probability ``rate``
+``frozen_counter`` the E2E counter of ``message`` stays at its value at ``start_s`` (CRC recomputed:
+                   a stuck sender, not a corrupted frame)
+``sensor_dropout`` wheel ``wheel``'s ``signal`` (``wheel_speed`` | ``pressure``) reads 0
+``sensor_stuck``   ... keeps the value it had at ``start_s``
+``sensor_jump``    ... is offset by ``value`` (rad/s or Pa)
+``sensor_noise``   ... gets Gaussian noise of standard deviation ``value`` (noise burst)
+``amp_open``       channel ``wheel`` open load: the stack is disconnected and keeps its charge;
+                   the amplifier reports OPEN_LOAD
+``amp_short``      channel ``wheel`` shorted: stack voltage 0, amplifier reports SHORT
+``amp_saturation`` channel ``wheel`` output limited to +-``value`` V, SATURATION reported while clipping
+``bus_flood``      ``value`` frames per period of ID ``flood_id`` (default 0x001, wins arbitration):
+                   of the bus capacity (``BUS_FRAMES_PER_S``) what the flood leaves is shared by the
+                   plant frames in ID order, the rest is lost
+``replay``         frames recorded ``value`` s earlier are sent again in addition (replay attack)
+``ecu_silent``     nothing the ECU sends reaches the plant (the plant's ECU timeout applies)
+=================  ===============================================================================
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections import deque
+from dataclasses import dataclass
+from typing import Final
+
+from dbc import e2e
+from dbc.codec import Codec
+
+FAULT_KINDS: Final = ("frame_loss", "delay", "corrupt_crc", "frozen_counter", "sensor_dropout",
+                      "sensor_stuck", "sensor_jump", "sensor_noise", "amp_open", "amp_short",
+                      "amp_saturation", "bus_flood", "replay", "ecu_silent")
+SENSOR_KINDS: Final = ("sensor_dropout", "sensor_stuck", "sensor_jump", "sensor_noise")
+AMP_KINDS: Final = ("amp_open", "amp_short", "amp_saturation")
+# 500 kbit/s, 8-byte standard frames with worst-case stuffing: ~135 bits (notes-reliability 4.3)
+BUS_FRAMES_PER_S: Final = 500_000 / 135.0
+# amplifier fault codes (PIEZO_AmpFault value table)
+AMP_OK: Final = 0
+AMP_OPEN_LOAD: Final = 1
+AMP_SHORT: Final = 2
+AMP_SATURATION: Final = 5
+
+Frame = tuple[int, bytes, int]
+
+
+@dataclass(frozen=True, slots=True)
+class FaultSpec:
+    """One injected fault (see the module docstring for the kinds)."""
+
+    kind: str
+    start_s: float = 0.0
+    end_s: float = math.inf
+    message: str = ""
+    wheel: int = 0
+    signal: str = "wheel_speed"
+    rate: float = 1.0
+    value: float = 0.0
+    jitter_s: float = 0.0
+    flood_id: int = 0x001
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` on an unusable spec."""
+        if self.kind not in FAULT_KINDS:
+            raise ValueError(f"unknown fault kind '{self.kind}' (known: {', '.join(FAULT_KINDS)})")
+        if not 0 <= self.wheel <= 3:
+            raise ValueError("fault wheel must be 0..3 (FL, FR, RL, RR)")
+        if self.signal not in ("wheel_speed", "pressure"):
+            raise ValueError("fault signal must be 'wheel_speed' or 'pressure'")
+        if not 0.0 <= self.rate <= 1.0:
+            raise ValueError("fault rate must be within 0..1")
+        if not self.end_s > self.start_s >= 0.0:
+            raise ValueError("fault window needs 0 <= start_s < end_s")
+        if not 0 <= self.flood_id <= 0x7FF:
+            raise ValueError("flood_id must be an 11-bit ID")
+
+    def active(self, t_s: float) -> bool:
+        return self.start_s <= t_s < self.end_s
+
+
+class FaultInjector:
+    """Applies :class:`FaultSpec` s to the plant's samples, amplifier and outgoing frames."""
+
+    def __init__(self, specs: tuple[FaultSpec, ...], seed: int, period_s: float, codec: Codec) -> None:
+        for s in specs:
+            s.validate()
+            if s.message and s.message not in {m.name for m in codec.messages}:
+                raise ValueError(f"fault message '{s.message}' is not in the DBC")
+        self.specs = specs
+        self.rng = random.Random(seed ^ 0x5EED)
+        self.period_s = period_s
+        self.codec = codec
+        self._ids = {m.name: m.frame_id for m in codec.messages}
+        self._stuck: dict[int, float] = {}
+        self._frozen: dict[int, int] = {}  # frame id -> frozen counter
+        self._delayed: list[tuple[float, Frame]] = []
+        self._history: deque[tuple[float, Frame]] = deque()
+        self._budget = 0.0
+        self.amp_fault = [AMP_OK] * 4  # fault state applied to the amplifier this period
+        self.amp_limit_v = [math.inf] * 4
+        self.frames_lost = 0
+        self.frames_corrupted = 0
+        self.frames_injected = 0
+
+    # ------------------------------------------------------------------ sensors and amplifier
+    def apply_sample(self, t_s: float, wheel_speed: list[float], pressure: list[float]) -> None:
+        """Sensor faults, in place on the values about to be encoded."""
+        for i, s in enumerate(self.specs):
+            if s.kind not in SENSOR_KINDS:
+                continue
+            vec = wheel_speed if s.signal == "wheel_speed" else pressure
+            w = s.wheel
+            if not s.active(t_s):
+                self._stuck.pop(i, None)
+                continue
+            if s.kind == "sensor_dropout":
+                vec[w] = 0.0
+            elif s.kind == "sensor_stuck":
+                vec[w] = self._stuck.setdefault(i, vec[w])
+            elif s.kind == "sensor_jump":
+                vec[w] = max(0.0, vec[w] + s.value)
+            else:
+                vec[w] = max(0.0, vec[w] + self.rng.gauss(0.0, s.value))
+
+    def update_amplifier(self, t_s: float) -> None:
+        """Amplifier fault state for this period (read by the plant's amplifier and its status frame)."""
+        for w in range(4):
+            self.amp_fault[w] = AMP_OK
+            self.amp_limit_v[w] = math.inf
+        for s in self.specs:
+            if s.kind in AMP_KINDS and s.active(t_s):
+                if s.kind == "amp_open":
+                    self.amp_fault[s.wheel] = AMP_OPEN_LOAD
+                elif s.kind == "amp_short":
+                    self.amp_fault[s.wheel] = AMP_SHORT
+                else:
+                    self.amp_fault[s.wheel] = AMP_SATURATION
+                    self.amp_limit_v[s.wheel] = abs(s.value)
+
+    def ecu_silent(self, t_s: float) -> bool:
+        """True while nothing from the ECU reaches the plant."""
+        return any(s.kind == "ecu_silent" and s.active(t_s) for s in self.specs)
+
+    # ------------------------------------------------------------------ frames
+    def _match(self, s: FaultSpec, frame_id: int) -> bool:
+        return not s.message or self._ids[s.message] == frame_id
+
+    def frames(self, t_s: float, frames: list[Frame]) -> list[Frame]:
+        """Frame faults on the plant's frames of one period; returns what reaches the bus, in order."""
+        out: list[Frame] = []
+        for f in frames:
+            self._history.append((t_s, f))
+            fid, data, dlc = f
+            keep = True
+            for i, s in enumerate(self.specs):
+                if not s.active(t_s) or not self._match(s, fid):
+                    if s.kind == "frozen_counter" and not s.active(t_s):
+                        self._frozen.pop(i * 4096 + fid, None)
+                    continue
+                if s.kind == "frame_loss" and self.rng.random() < s.rate:
+                    keep = False
+                elif s.kind == "corrupt_crc" and self.rng.random() < s.rate and dlc >= 2:
+                    b = bytearray(data)
+                    b[0] ^= 0xFF
+                    data = bytes(b)
+                    self.frames_corrupted += 1
+                elif s.kind == "frozen_counter" and dlc >= 2:
+                    m = self.codec.by_id(fid)
+                    if m is not None and m.e2e_data_id is not None:
+                        cnt = self._frozen.setdefault(i * 4096 + fid, data[1] & 0x0F)
+                        b = bytearray(data)
+                        e2e.p11_protect(b, dlc, m.e2e_data_id, cnt)
+                        data = bytes(b)
+                elif s.kind == "delay":
+                    late = s.value + (self.rng.uniform(0.0, s.jitter_s) if s.jitter_s > 0.0 else 0.0)
+                    self._delayed.append((t_s + late, (fid, data, dlc)))
+                    keep = False
+            if keep:
+                out.append((fid, data, dlc))
+            else:
+                self.frames_lost += 1
+        # delayed frames due now (in the order they were sent)
+        if self._delayed:
+            due = [x for x in self._delayed if x[0] <= t_s + 1e-12]
+            if due:
+                self._delayed = [x for x in self._delayed if x[0] > t_s + 1e-12]
+                out.extend(f for _, f in due)
+                self.frames_lost -= len(due)
+        for s in self.specs:
+            if not s.active(t_s):
+                continue
+            if s.kind == "replay":
+                old = t_s - s.value
+                for ts, f in self._history:
+                    if ts > old:
+                        break
+                    if abs(ts - old) < 0.5 * self.period_s and self._match(s, f[0]):
+                        out.append(f)
+                        self.frames_injected += 1
+            elif s.kind == "bus_flood":
+                out = self._flood(s, out)
+        keep_s = max([s.value for s in self.specs if s.kind == "replay"], default=0.0) + 2 * self.period_s
+        while self._history and self._history[0][0] < t_s - keep_s:
+            self._history.popleft()
+        return out
+
+    def _flood(self, s: FaultSpec, frames: list[Frame]) -> list[Frame]:
+        n_flood = int(s.value)
+        cap = BUS_FRAMES_PER_S * self.period_s
+        self._budget = min(self._budget + cap - n_flood, cap)
+        flood = [(s.flood_id, bytes(self.rng.getrandbits(8) for _ in range(8)), 8) for _ in range(n_flood)]
+        self.frames_injected += n_flood
+        winners = sorted(frames, key=lambda f: f[0])  # arbitration: lower ID first
+        room = int(self._budget) if self._budget > 0 else 0
+        kept = winners[:room]
+        self.frames_lost += len(winners) - len(kept)
+        self._budget -= len(kept)
+        if self._budget < 0:
+            self._budget = 0.0
+        ids = {id(f) for f in kept}
+        return flood + [f for f in frames if id(f) in ids]
