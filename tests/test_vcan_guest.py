@@ -22,12 +22,13 @@ from pathlib import Path
 
 import pytest
 
+from tools.vcan_guest.selftest import parse_capture
+
 pytestmark = pytest.mark.vcan
 
 REPO = Path(__file__).resolve().parents[1]
 HARNESS = [sys.executable, "-m", "tools.vcan_guest"]
 SESSION_RC = 42
-_FRAME_RE = re.compile(r"^\(\d+\.\d+\)\s+(\S+)\s+([0-9A-Fa-f]+)#([0-9A-Fa-f]*)")
 
 
 def _harness(
@@ -39,13 +40,10 @@ def _harness(
 
 
 def _frames(path: Path) -> list[tuple[str, str, str]]:
-    """(channel, id, data) of each frame line of a candump -L / python-can .log capture."""
-    out = []
-    for line in path.read_text().splitlines():
-        m = _FRAME_RE.match(line.strip())
-        if m:
-            out.append((m.group(1), m.group(2).upper(), m.group(3).upper()))
-    return out
+    """(channel, id, data) of each frame line of a candump -L / python-can .log capture, in bus order
+    (kernel timestamp order: on an SMP guest two sockets may *read* a ping and its pong in different
+    orders, see ``parse_capture``)."""
+    return parse_capture(path.read_text())
 
 
 def _procs_mentioning(token: str) -> list[str]:

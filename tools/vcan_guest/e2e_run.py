@@ -1,20 +1,21 @@
 """ECU and plant end to end on a real vcan0, meant to run *inside* the harness (guest or vcan host).
 
-``python -m tools.vcan_guest.e2e_run OUT_DIR [--run ROAD:SPEED:SENSING[:SEED]] ...`` does, per run and
-in this order, on ``vcan0`` (``-i socketcan -c vcan0``):
+``python -m tools.vcan_guest.e2e_run OUT_DIR [--run ROAD:SPEED:SENSING[:SEED]] ...`` does on ``vcan0``
+(``-i socketcan -c vcan0``):
 
-1. starts the recorders ``candump -L vcan0 > RUN/candump.log`` and ``python -m can.logger -i socketcan
-   -c vcan0 -f RUN/canlogger.log`` and waits until the logger is connected (candump, a C program, is
-   up long before);
-2. starts ``abs-ecu --mode lockstep --log RUN/ecu.log --stats RUN/ecu_stats.json`` and ``abs-plant
-   --mode lockstep --road ROAD --speed SPEED --sensing SENSING --seed SEED --log RUN/plant.log
-   --results RUN/result.json`` as two separate processes (the plant waits for the ECU's heartbeat);
-3. waits for the plant to finish the stop, SIGTERMs the ECU (it commands the safe state and flushes its
-   log), then stops the recorders;
+1. starts the session recorders ``candump -L vcan0 > OUT/candump.log`` and ``python -m can.logger -i
+   socketcan -c vcan0 -f OUT/canlogger.log`` and waits until the logger is connected (candump, a C
+   program, is up long before);
+2. per run, one after the other: starts ``abs-ecu --mode lockstep --log RUN/ecu.log --stats
+   RUN/ecu_stats.json`` and ``abs-plant --mode lockstep --road ROAD --speed SPEED --sensing SENSING --seed
+   SEED --log RUN/plant.log --results RUN/result.json`` as two separate processes (the plant waits for
+   the ECU's heartbeat), waits for the plant to finish the stop and SIGTERMs the ECU (it commands the
+   safe state and flushes its log); ``t_begin``/``t_end`` in ``e2e.json`` bracket the run's frames;
+3. stops the recorders;
 
-and writes ``OUT/e2e.json`` (runs, exit codes, wall times).  Every child's stdout/stderr goes to
-``RUN/<name>.out``.  Exit status 0 when every process of every run exited 0 and every plant stopped.
-The host-side assertions are in tests/test_vcan_e2e.py.
+and writes ``OUT/e2e.json`` (runs, exit codes, time windows, wall times).  Each process's output goes
+to ``RUN/ecu.out`` / ``RUN/plant.out``.  Exit status 0 when every process of every run exited 0 and
+every plant stopped.  The host-side assertions are in tests/test_vcan_e2e.py.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from pathlib import Path
 IFACE = "vcan0"
 BUS_ARGS = ("-i", "socketcan", "-c", IFACE)
 #: Default runs: one short stop per road; both sensing modes (ideal adds the SIM_Truth* frames).
-DEFAULT_RUNS = ("dry_asphalt:10:ideal:0", "wet_asphalt:10:realistic:3", "wet_jennite:5:ideal:0")
+DEFAULT_RUNS = ("dry_asphalt:5:ideal:0", "wet_asphalt:5:realistic:3", "wet_jennite:3:ideal:0")
 START_TIMEOUT_S = 120.0
 RUN_TIMEOUT_S = 300.0
 
@@ -79,6 +80,8 @@ class RunRecord:
     rc: dict[str, int | None] = field(default_factory=dict)
     wall_s: dict[str, float] = field(default_factory=dict)
     errors: list[str] = field(default_factory=list)
+    t_begin: float = 0.0
+    t_end: float = 0.0
 
 
 def _tool(name: str, module: str) -> list[str]:
@@ -114,58 +117,71 @@ def _stop(proc: subprocess.Popen[bytes], sig: int, timeout_s: float = 30.0) -> i
     return int(proc.returncode)
 
 
-def run_one(spec: RunSpec, out: Path) -> RunRecord:
-    """One stop with both recorders; files under ``out/spec.name``."""
+def start_recorders(out: Path, env: dict[str, str]) -> tuple[list[subprocess.Popen[bytes]], str | None]:
+    """``candump -L`` and ``python -m can.logger`` on vcan0 for the whole session; waits for both."""
+    procs: list[subprocess.Popen[bytes]] = []
+    with (out / "candump.log").open("wb") as fh, (out / "candump.err").open("wb") as err:
+        procs.append(subprocess.Popen(["candump", "-L", IFACE], stdout=fh, stderr=err,
+                                      stdin=subprocess.DEVNULL))
+    with (out / "canlogger.out").open("wb") as fh:
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "can.logger", *BUS_ARGS, "-f", str(out / "canlogger.log")],
+            stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env))
+    if not _wait_output(procs[1], out / "canlogger.out", "Connected to", START_TIMEOUT_S):
+        return procs, "can.logger did not connect"
+    if procs[0].poll() is not None:
+        return procs, f"candump exited early ({procs[0].returncode})"
+    return procs, None
+
+
+def stop_recorders(procs: list[subprocess.Popen[bytes]]) -> dict[str, int]:
+    time.sleep(0.3)  # the recorders have read the ECU's last frames
+    rc = {}
+    if len(procs) > 1:
+        rc["canlogger"] = _stop(procs[1], signal.SIGINT)  # closes its file on KeyboardInterrupt
+    if procs:
+        rc["candump"] = _stop(procs[0], signal.SIGTERM)  # flushes and exits 0 on SIGTERM
+    return rc
+
+
+def run_one(spec: RunSpec, out: Path, env: dict[str, str]) -> RunRecord:
+    """One stop: abs-ecu and abs-plant started together (the plant waits for the ECU's heartbeat).
+
+    ``t_begin`` / ``t_end`` (``time.time()``, the clock of the kernel's frame timestamps) bracket every
+    frame of the run, so the session captures can be split per run; runs are seconds apart.
+    """
     d = out / spec.name
     d.mkdir(parents=True, exist_ok=True)
     rec = RunRecord(spec=asdict(spec), dir=spec.name)
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
     procs: list[subprocess.Popen[bytes]] = []
     t0 = time.monotonic()
+    rec.t_begin = time.time()
 
-    def start(args: list[str], name: str, stdout: Path | None = None) -> subprocess.Popen[bytes]:
-        with (stdout or d / f"{name}.out").open("wb") as fh, (d / f"{name}.err").open("wb") as err:
-            p = subprocess.Popen(args, stdout=fh, stderr=err, stdin=subprocess.DEVNULL, env=env)
+    def start(args: list[str], name: str) -> subprocess.Popen[bytes]:
+        with (d / f"{name}.out").open("wb") as fh:
+            p = subprocess.Popen(args, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
         procs.append(p)
         return p
 
     try:
-        candump = start(["candump", "-L", IFACE], "candump", stdout=d / "candump.log")
-        logger = start([sys.executable, "-m", "can.logger", *BUS_ARGS, "-f", str(d / "canlogger.log")],
-                       "canlogger")
-        if not _wait_output(logger, d / "canlogger.out", "Connected to", START_TIMEOUT_S):
-            rec.errors.append("can.logger did not connect")
-            return rec
-        if candump.poll() is not None:
-            rec.errors.append(f"candump exited early ({candump.returncode})")
-            return rec
-        rec.wall_s["recorders_ready"] = round(time.monotonic() - t0, 3)
         ecu = start([*_tool("abs-ecu", "controller"), *BUS_ARGS, "--mode", "lockstep",
                      "--log", str(d / "ecu.log"), "--stats", str(d / "ecu_stats.json")], "ecu")
-        if not _wait_output(ecu, d / "ecu.out", "abs-ecu:", START_TIMEOUT_S):
-            rec.errors.append("abs-ecu did not start")
-            return rec
-        t_run = time.monotonic()
         plant = start([*_tool("abs-plant", "plant_sim"), *BUS_ARGS, "--mode", "lockstep",
                        "--road", spec.road, "--speed", repr(spec.speed), "--sensing", spec.sensing,
-                       "--seed", str(spec.seed), "--log", str(d / "plant.log"),
-                       "--results", str(d / "result.json")], "plant")
+                       "--seed", str(spec.seed), "--wait-ecu", str(START_TIMEOUT_S),
+                       "--log", str(d / "plant.log"), "--results", str(d / "result.json")], "plant")
         try:
             rec.rc["plant"] = plant.wait(timeout=RUN_TIMEOUT_S)
         except subprocess.TimeoutExpired:
             rec.errors.append(f"abs-plant did not finish within {RUN_TIMEOUT_S:g} s")
             return rec
-        rec.wall_s["plant"] = round(time.monotonic() - t_run, 3)
-        rec.rc["ecu"] = _stop(ecu, signal.SIGTERM)
-        time.sleep(0.3)  # the recorders have seen the ECU's last frames
+        rec.wall_s["plant"] = round(time.monotonic() - t0, 3)
+        rec.rc["ecu"] = _stop(ecu, signal.SIGTERM)  # safe state commanded, log flushed, exit 0
     finally:
-        for p in procs[2:]:
+        for p in procs:
             if p.poll() is None:
                 _stop(p, signal.SIGKILL)
-        if len(procs) > 1:
-            rec.rc["canlogger"] = _stop(procs[1], signal.SIGINT)  # closes its file on KeyboardInterrupt
-        if procs:
-            rec.rc["candump"] = _stop(procs[0], signal.SIGTERM)  # flushes and exits 0 on SIGTERM
+        rec.t_end = time.time()
         rec.wall_s["total"] = round(time.monotonic() - t0, 3)
     if rec.rc.get("plant") != 0 or rec.rc.get("ecu") != 0:
         rec.errors.append(f"exit codes {rec.rc}")
@@ -192,18 +208,37 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    records = []
-    for spec in runs:
-        rec = run_one(spec, out)
-        records.append(rec)
-        state = "ok" if rec.ok else "FAIL: " + "; ".join(rec.errors)
-        print(f"e2e {spec.name}: {state}; wall {rec.wall_s}", flush=True)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    records: list[RunRecord] = []
+    # warm the guest's page cache with the ECU's and plant's imports while can.logger starts (the first
+    # import of numpy/cantools over 9p under TCG costs ~10 s more than a warm one)
+    warm = subprocess.Popen([sys.executable, "-c", "import numpy, cantools, can, controller.__main__, "
+                             "plant_sim.__main__"], stdin=subprocess.DEVNULL, env=env)
+    recorders, error = start_recorders(out, env)
+    try:
+        warm.wait(timeout=START_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        warm.kill()
+        warm.wait()
+    t_ready = time.monotonic() - t0
+    try:
+        if error is None:
+            for spec in runs:
+                rec = run_one(spec, out, env)
+                records.append(rec)
+                state = "ok" if rec.ok else "FAIL: " + "; ".join(rec.errors)
+                print(f"e2e {spec.name}: {state}; wall {rec.wall_s}", flush=True)
+    finally:
+        recorder_rc = stop_recorders(recorders)
+    if error is None and any(recorder_rc.values()):
+        error = f"recorder exit codes {recorder_rc}"
     summary = {
         "iface": IFACE,
         "mode": os.environ.get("VCAN_GUEST_MODE", "?"),
         "python": sys.executable,
         "runs": [asdict(r) for r in records],
-        "ok": all(r.ok for r in records),
+        "recorders": {"rc": recorder_rc, "ready_s": round(t_ready, 3), "error": error},
+        "ok": error is None and len(records) == len(runs) and all(r.ok for r in records),
         "wall_s": round(time.monotonic() - t0, 3),
     }
     (out / "e2e.json").write_text(json.dumps(summary, indent=1) + "\n")

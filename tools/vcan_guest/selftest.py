@@ -31,20 +31,29 @@ PING_ID = 0x200
 PONG_ID = 0x201
 N_PINGS = 20
 CANSEND_FRAMES = ("123#DEADBEEF", "1ABCDEF0#0102030405060708")
-_FRAME_RE = re.compile(r"^\(\d+\.\d+\)\s+(\S+)\s+([0-9A-Fa-f]+)#([0-9A-Fa-f]*)")
+_FRAME_RE = re.compile(r"^\((\d+\.\d+)\)\s+(\S+)\s+([0-9A-Fa-f]+)#([0-9A-Fa-f]*)")
 
 
 def parse_capture(text: str) -> list[tuple[str, str, str]]:
-    """``(channel, id, data)`` of each frame line of a ``candump -L`` / python-can ``.log`` file.
+    """``(channel, id, data)`` of each frame line of a ``candump -L`` / python-can ``.log`` file, in
+    *bus order*: sorted (stably) by the kernel receive timestamp, not in the order the file has them.
 
     Ids are upper-case hex as written (3 digits standard, 8 extended), data upper-case hex.
+
+    Why not file order: vcan loops each frame back through the *sending* CPU's backlog and delivers it
+    to the sockets one after the other.  On an SMP kernel a frame sent meanwhile from another CPU (the
+    responder's pong, sent as soon as the responder's socket got the ping) can reach some sockets
+    before the ping does, so one recorder reads ``pong, ping`` while the other reads ``ping, pong``
+    (the selftest's rare "42 vs 42 frames" failure under load).  The timestamp is taken when the frame
+    enters the stack, before any delivery, so it orders causally related frames correctly everywhere.
     """
     frames = []
     for line in text.splitlines():
         m = _FRAME_RE.match(line.strip())
         if m:
-            frames.append((m.group(1), m.group(2).upper(), m.group(3).upper()))
-    return frames
+            frames.append((float(m.group(1)), m.group(2), m.group(3).upper(), m.group(4).upper()))
+    frames.sort(key=lambda f: f[0])
+    return [f[1:] for f in frames]
 
 
 def _ping_payload(i: int) -> bytes:
