@@ -350,3 +350,55 @@ def test_scenario_files_load(tmp_path: Path) -> None:
     bad.write_text('[scenario]\nroad = "dry_asphalt"\nspeed = 3\n')
     with pytest.raises(ScenarioError, match="unknown scenario keys"):
         load_scenario(bad)
+
+
+def _complete_lines(path: Path) -> list[can.Message]:
+    """Frames of a log whose writer was SIGKILLed: every complete line parses (a torn last line is
+    what an OS-level kill can leave; nothing before it may be lost or garbled)."""
+    text = path.read_text()
+    lines = [ln for ln in text.splitlines(keepends=True) if ln.endswith("\n") and ln.strip()]
+    clean = path.with_suffix(".complete.log")
+    clean.write_text("".join(lines))
+    return frames(clean)
+
+
+def test_sigkill_ecu_plant_falls_back_to_pass_through(procs: Procs, hub: Hub, tmp_path: Path) -> None:
+    e = procs.start(["-m", "controller", *hub.bus_args(), "--log", str(tmp_path / "ecu.log")],
+                    tmp_path / "e.err")
+    wait_line(e, "abs-ecu:")
+    p = procs.start(["-m", "plant_sim", *hub.bus_args(), "--road", "dry_asphalt", "--speed", "30",
+                     "--results", str(tmp_path / "result.json"), "--log", str(tmp_path / "plant.log")],
+                    tmp_path / "p.err")
+    wait_line(p, "abs-plant: running")
+    time.sleep(0.5)
+    e.send_signal(signal.SIGKILL)  # no safe command from the ECU: the plant must notice on its own
+    e.wait(RUN_TIMEOUT_S)
+    assert p.wait(RUN_TIMEOUT_S) == 0
+    res = json.loads((tmp_path / "result.json").read_text())
+    assert res["ecu_timeout"] and res["stopped"] and not res["aborted"]
+    plant_log = frames(tmp_path / "plant.log")  # the surviving process's log is complete
+    assert any(m.arbitration_id == CMD_ID for m in plant_log)
+    _complete_lines(tmp_path / "ecu.log")
+
+
+def test_sigkill_plant_ecu_commands_safe_state(procs: Procs, hub: Hub, tmp_path: Path) -> None:
+    e = procs.start(["-m", "controller", *hub.bus_args(), "--log", str(tmp_path / "ecu.log")],
+                    tmp_path / "e.err")
+    wait_line(e, "abs-ecu:")
+    p = procs.start(["-m", "plant_sim", *hub.bus_args(), "--road", "dry_asphalt", "--speed", "30",
+                     "--log", str(tmp_path / "plant.log")], tmp_path / "p.err")
+    wait_line(p, "abs-plant: running")
+    time.sleep(0.5)
+    p.send_signal(signal.SIGKILL)
+    p.wait(RUN_TIMEOUT_S)
+    t_kill = time.time()
+    time.sleep(0.5)
+    assert e.poll() is None
+    e.send_signal(signal.SIGTERM)
+    assert e.wait(RUN_TIMEOUT_S) == 0
+    ecu_log = frames(tmp_path / "ecu.log")
+    cmds = [m for m in ecu_log if m.arbitration_id == CMD_ID and m.timestamp > t_kill + 0.1]
+    assert len(cmds) > 100 and all(is_safe_cmd(m) for m in cmds)
+    st = [status(m) for m in ecu_log if m.arbitration_id == STATUS_ID and m.timestamp > t_kill + 0.1]
+    assert st and all(s["EcuMode"] in (3, 4) and s["PzDischReq"] == 1 and s["WarnLamp"] == 1 for s in st)
+    _complete_lines(tmp_path / "plant.log")
