@@ -3,11 +3,12 @@
 Production ABS does not measure vehicle speed: it builds a reference speed from the wheels and
 an accelerometer.  Here (sample time T = ``ControllerParams.period_s``):
 
-* Before braking the wheels roll freely: ``V_ref`` follows the mean wheel speed ``R_w*mean(omega_i)``
-  through a first-order filter (``reference_filter_s``).
+* Before braking the wheels roll freely: ``V_ref`` follows the mean of the wheel speeds without the
+  fastest and the slowest (robust to one faulty sensor) through a first-order filter.
 * While braking every wheel is held at the target slip, so no wheel shows the vehicle speed; the
   reference integrates the measured deceleration, ``V_ref += T*a_x``, and is never allowed below
-  the fastest wheel (the car cannot be slower than a braked wheel).
+  the second-fastest wheel (the car cannot be slower than a braked wheel; the second-fastest, so that
+  one stuck-high sensor cannot drag the reference up).
 * Wheel acceleration comes from a disturbance observer on each wheel (eq. 19), whose unknown
   input is the tyre torque ``R_w*F_t``:
   ``omega_hat' = (T_nom + tau_hat - K_B*P_B)/I_w + l1*(omega - omega_hat)``,
@@ -30,6 +31,8 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
     """Update and return the vehicle reference speed V_ref in m/s (``ax_mps2``: checked a_x)."""
     r = p.plant.wheel_radius_m
     fastest = 0.0
+    second = 0.0
+    slowest = p.derived.w_max_radps
     total = 0.0
     count = 0
     w_max = p.derived.w_max_radps
@@ -40,9 +43,23 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
             total = total + w
             count = count + 1
             if w > fastest:
+                second = fastest
                 fastest = w
+            elif w > second:
+                second = w
+            if w < slowest:
+                slowest = w
+    # One faulty sensor must not move the reference: a stuck-high wheel would drag it up and
+    # release every brake.  Use the second-fastest wheel as the bound and the mean without the
+    # extreme wheels (the median of three) as the free-rolling speed, as production ABS does.
+    if count >= 3:
+        mean = (total - fastest - slowest) * r / (count - 2)
+        fastest = second
+    elif count > 0:
+        mean = total * r / count
+    else:
+        mean = 0.0
     fastest = fastest * r
-    mean = total * r / count if count > 0 else 0.0
     # The fastest wheel bounds the reference from below while braking; filter it first, since the
     # maximum of four noisy tone-ring readings is biased upwards by their noise.  Complementary
     # filter: the measured deceleration carries it between samples, so it does not lag (and so
