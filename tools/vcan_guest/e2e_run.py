@@ -39,6 +39,18 @@ BUS_ARGS = ("-i", "socketcan", "-c", IFACE)
 DEFAULT_RUNS = ("dry_asphalt:5:ideal:0", "wet_asphalt:5:realistic:3", "wet_jennite:3:ideal:0")
 START_TIMEOUT_S = 120.0
 RUN_TIMEOUT_S = 300.0
+RCVBUF = 8 << 20
+
+
+def _guest_rcvbuf() -> None:
+    """Inside the guest only (never on a user's host): 8 MiB default socket receive buffers.  On a loaded
+    host the guest's recorders can be descheduled long enough to overflow the default (~200 KiB) and
+    drop frames (seen once: candump 11130 frames vs can.logger 13184 while the full suite ran)."""
+    if os.environ.get("VCAN_GUEST_MODE") != "vm":
+        return
+    for name in ("rmem_max", "rmem_default"):
+        with contextlib.suppress(OSError):
+            Path(f"/proc/sys/net/core/{name}").write_text(f"{RCVBUF}\n")
 
 
 @dataclass(frozen=True)
@@ -210,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     records: list[RunRecord] = []
+    _guest_rcvbuf()
     # warm the guest's page cache with the ECU's and plant's imports while can.logger starts (the first
     # import of numpy/cantools over 9p under TCG costs ~10 s more than a warm one)
     warm = subprocess.Popen([sys.executable, "-c", "import numpy, cantools, can, controller.__main__, "
