@@ -287,7 +287,27 @@ class EcuRuntime:
         if msg.is_extended_id:
             self.node.on_unknown()  # 29-bit 0x020 is not our 11-bit 0x020
             return -1
-        return self.node.on_frame(msg.arbitration_id, msg.data, msg.dlc, now_ns)
+        try:
+            return self.node.on_frame(msg.arbitration_id, msg.data, msg.dlc, now_ns)
+        except Exception:  # a decoder failure is an internal error (latched FAILSAFE), not a crash
+            self.node.shell.monitor.internal_error = 1
+            return -1
+
+    def _cycle(self, now_ns: int, stopping: bool = False) -> None:
+        """``node.cycle`` guarded: an exception anywhere in the cycle (the core step is guarded inside
+        it) is an internal error (latched FAILSAFE from the next cycle on) and this period sends the
+        safe command, or nothing if even that fails (the amplifier discharges on a silent bus)."""
+        node = self.node
+        try:
+            node.cycle(now_ns, stopping)
+        except Exception:
+            node.shell.monitor.internal_error = 1
+            node.n_tx = 0
+            try:
+                node.tx[0] = node.shell.encode_cmd(node.out, True, node._max_step_v, node._limit_v)
+                node.n_tx = 1
+            except Exception:
+                pass
 
     def _drain(self, now_ns: int) -> None:
         recv = self.bus.recv
@@ -320,7 +340,7 @@ class EcuRuntime:
         for a lossy bus)."""
         sent = self.node.shell.sent_v
         for k in range(8):
-            self.node.cycle(now_ns + k * self.period_ns, stopping=True)
+            self._cycle(now_ns + k * self.period_ns, stopping=True)
             self._send_tx()
             if k >= 1 and sent[0] == 0.0 and sent[1] == 0.0 and sent[2] == 0.0 and sent[3] == 0.0:
                 break
@@ -342,7 +362,7 @@ class EcuRuntime:
                 idx = n & (LATENESS_RING - 1)
                 self._late[idx] = start - release
                 self._drain(start)
-                node.cycle(start)
+                self._cycle(start)
                 self._send_tx()
                 done = clock.now_ns()
                 self._work[idx] = done - start
@@ -404,7 +424,7 @@ class EcuRuntime:
                 now = node.k * period
                 if self._handle(msg, now) == SET_TRIGGER_SLOT:
                     idle_safe_sent = False
-                    node.cycle(now)
+                    self._cycle(now)
                     self._send_tx()
             self.send_safe(node.k * period)
         finally:
