@@ -155,6 +155,11 @@ class Plant:
         self._slip = [0.0] * 4
         self._fn = [0.0] * 4
         self._p_start = [0.0] * 4
+        # folded constants of the first-order valve model (eq. 12) for this run's stack coefficients
+        self._kv_pa_per_v = [valve.gain_pa_per_v(a) for a in self.stack_gain_m_per_v]
+        self._koff_pa = [valve.offset_pa(0.0, b) for b in self.stack_offset_m]
+        self._decay = math.exp(-self.h_s / valve.tau_s)
+        self._decay_pt = math.exp(-self.h_s / valve.pass_through_tau_s)
 
     # ------------------------------------------------------------------ integration
     def step(self, cmd: PlantCommand) -> None:
@@ -168,8 +173,8 @@ class Plant:
         h = self.h_s
         omega, pres = self.wheel_speed_radps, self.brake_pressure_pa
         model = valve.model
-        tau = valve.tau_s
         tau_pt = valve.pass_through_tau_s
+        decay, decay_pt, eta_b = self._decay, self._decay_pt, valve.eta_b
         p_start = self._p_start
         for _ in range(p.substeps):
             t = self.time_s
@@ -181,11 +186,15 @@ class Plant:
                 p_start[i] = pres[i]
                 gain, offset = self.stack_gain_m_per_v[i], self.stack_offset_m[i]
                 if model == "first_order":
+                    # eq. 12 with the held command; same operations as reduced_target_pa/first_order_step,
+                    # with the per-wheel gains and the exponentials folded once in __init__
                     if cmd.modulate[i]:
-                        target = reduced_target_pa(valve, volts[i], p_mc, gain, offset)
-                        pres[i] = first_order_step(pres[i], target, tau, h)
+                        target = self._kv_pa_per_v[i] * volts[i] + (eta_b * p_mc + self._koff_pa[i])
+                        if target < 0.0:
+                            target = 0.0
+                        pres[i] = target + (pres[i] - target) * decay
                     else:
-                        pres[i] = first_order_step(pres[i], p_mc, tau_pt, h)
+                        pres[i] = p_mc + (pres[i] - p_mc) * decay_pt
                     continue
                 x = flapper_displacement_m(valve, stack_stroke_m(volts[i], gain, offset))
                 if model == "second_order":

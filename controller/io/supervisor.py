@@ -125,6 +125,8 @@ ST_FAILED_SINCE_CLEAR: Final = 0x20
 ST_NOT_COMPLETED_THIS_CYCLE: Final = 0x40
 ST_WARNING_INDICATOR: Final = 0x80
 ST_INITIAL: Final = ST_NOT_COMPLETED_SINCE_CLEAR | ST_NOT_COMPLETED_THIS_CYCLE
+# an entry with none of these bits, not latched and passed (or untested) is settled: debounce skips it
+_FAILED_OR_LAMP: Final = ST_TEST_FAILED | ST_WARNING_INDICATOR
 
 
 class FaultKind(IntEnum):
@@ -633,9 +635,18 @@ class Supervisor:
         status = self.status
         confirm = round(CONFIRM_S / self.params.period_s)
         active = 0
+        latched = self.latched
         for e in range(len(raw)):
             r = raw[e]
             st = status[e]
+            # Fast path for the common case, an entry passed and settled: nothing below would change it.
+            if (
+                r <= 0
+                and not st & _FAILED_OR_LAMP
+                and not latched[e]
+                and (r == 0 or (fdc[e] == FDC_MIN and not st & ST_INITIAL))
+            ):
+                continue
             if r > 0:
                 # Dem counter-based debounce with "jump up": a failing sample restarts from 0 (not from the
                 # passed end -128), time-qualified monitors (step 127) fail at once
