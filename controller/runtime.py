@@ -124,7 +124,8 @@ class EcuNode:
             self._maybe_reconfigure()
         ready = sh.refresh(now_ns)
         mon = sh.monitor
-        mode = mon.update(now_ns, sh, ready, self.deadline_misses)
+        # late periods = misses + periods skipped by an overrun: one long stall counts as many misses
+        mode = mon.update(now_ns, sh, ready, self.deadline_misses + self.overruns)
         if mode != Mode.INIT and not self.started:
             self.started = True
         mon.apply(sh.inputs)
