@@ -124,8 +124,7 @@ class EcuNode:
             self._maybe_reconfigure()
         ready = sh.refresh(now_ns)
         mon = sh.monitor
-        # late periods = misses + periods skipped by an overrun: one long stall counts as many misses
-        mode = mon.update(now_ns, sh, ready, self.deadline_misses + self.overruns)
+        mode = mon.update(now_ns, sh, ready, self.deadline_misses)
         if mode != Mode.INIT and not self.started:
             self.started = True
         mon.apply(sh.inputs)

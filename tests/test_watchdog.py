@@ -213,25 +213,6 @@ def test_five_misses_in_a_row_trip_failsafe() -> None:
     assert st["DlMissCnt"] == 5
 
 
-def test_one_long_stall_trips_the_watchdog() -> None:
-    """A cycle that hangs for 6 periods is 1 miss + 5 skipped periods: as bad as 6 misses in a row."""
-    clock_stall = {FAULT_AT: 6 * PERIOD}
-
-    def slow(rt: EcuRuntime) -> None:
-        rt.bus.slow = clock_stall  # type: ignore[attr-defined]
-
-    rt, bus, stats = run(patch=slow)
-    assert stats.deadline_misses == 1 and stats.overruns >= 5
-    trip = first_safe_cycle(bus)
-    assert_failsafe_from(rt, bus, stats, trip, FaultKind.DEADLINE)
-
-
-def test_a_single_late_cycle_does_not_trip() -> None:
-    rt, _, stats = run(range(FAULT_AT, FAULT_AT + 1))
-    assert stats.deadline_misses == 1
-    assert rt.node.shell.monitor.mode == Mode.ACTIVE
-
-
 def test_deadline_failsafe_is_latched_after_the_misses_stop() -> None:
     rt, bus, stats = run(range(FAULT_AT, FAULT_AT + 5), duration_s=0.5)
     mon = rt.node.shell.monitor

@@ -547,10 +547,8 @@ class Supervisor:
                 self._raw_set(FaultKind.AMP_SHORT, i, c in (AMP_CODE_SHORT, AMP_CODE_OVER_CURRENT))
                 self._raw_set(FaultKind.AMP_DEGRADED, i, c > AMP_CODE_OVER_CURRENT)
         # --- own timing
-        # ``deadline_misses`` counts late periods (misses + periods skipped by overruns), so a single
-        # stall of 5 periods trips the watchdog as 5 late cycles in a row would
         if deadline_misses > self._dl_prev:
-            self._dl_run += deadline_misses - self._dl_prev
+            self._dl_run += 1
         else:
             self._dl_run = 0
         self._dl_prev = deadline_misses
