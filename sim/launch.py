@@ -91,9 +91,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ns = build_parser().parse_args(argv)
+    ap = build_parser()
+    ns = ap.parse_args(argv)
     out = ns.out or Path("out") / time.strftime("launch-%Y%m%d-%H%M%S")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        ap.exit(2, f"launch: error: cannot create the output folder {out}: {exc.strerror}\n")
     plant_args: list[str] = []
     for flag, value in (("--scenario", ns.scenario), ("--road", ns.road), ("--speed", ns.speed),
                         ("--sensing", ns.sensing), ("--seed", ns.seed)):
