@@ -1,0 +1,37 @@
+"""Import rules: the ECU never imports the plant simulator, and the plant never imports the ECU.
+
+Only ``sim/`` (the in-process composition root), ``bench/`` and ``tests/`` may import both; the wire
+contract ``dbc/`` is shared by both sides and imports neither.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FORBIDDEN = {
+    "controller": {"plant_sim", "sim", "bench"},
+    "plant_sim": {"controller", "sim", "bench"},
+    "dbc": {"controller", "plant_sim", "sim", "bench"},
+}
+
+
+def _imports(path: Path) -> set[str]:
+    roots: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            roots.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            roots.add(node.module.split(".")[0])
+    return roots
+
+
+@pytest.mark.parametrize("package", sorted(FORBIDDEN))
+def test_import_boundaries(package: str) -> None:
+    files = sorted((ROOT / package).rglob("*.py"))
+    assert files
+    bad = {str(f.relative_to(ROOT)): sorted(_imports(f) & FORBIDDEN[package]) for f in files}
+    assert not {k: v for k, v in bad.items() if v}
