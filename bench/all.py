@@ -85,11 +85,17 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
     if name == "step":
         rows = [("core step, 4 wheels, median / p99",
                  f"{f(r['step_median_us'], 2)} / {f(r['step_p99_us'], 2)} us"),
-                ("cycle, fast codec + E2E + step, median / p99",
+                ("full ECU cycle (with supervision), median / p99",
                  f"{f(r['cycle_median_us'], 2)} / {f(r['cycle_p99_us'], 2)} us"),
-                ("cycle, cantools + dicts (naive), median", f"{f(r['naive_cycle_median_us'], 2)} us"),
-                ("naive / fast", f"{f(r['cycle_ratio'])}x (I/O part only {f(r['io_ratio'])}x; "
-                                 f"bound with free I/O {f(r['ratio_bound'])}x)"),
+                ("decode + E2E + step + encode (no supervision), median / p99",
+                 f"{f(r['io_cycle_median_us'], 2)} / {f(r['io_cycle_p99_us'], 2)} us"),
+                ("cycle, cantools + dicts (naive, no supervision), median",
+                 f"{f(r['naive_cycle_median_us'], 2)} us"),
+                ("naive / decode+step+encode",
+                 f"{f(r['io_cycle_ratio'])}x (I/O part only {f(r['io_ratio'])}x; bound with free I/O "
+                 f"{f(r['ratio_bound'])}x; naive / full ECU cycle {f(r['cycle_ratio'])}x)"),
+                ("supervision (monitors, DTC debounce, modes), median",
+                 f"{f(r['supervision_median_us'], 1)} us"),
                 ("replayed stop", f"{r['periods']} periods, {f(r['frames_per_period'])} frames/period")]
     elif name == "ecu_cycle":
         rows = [("cycle median / p99 / max", f"{f(r['cycle_median_us'])} / {f(r['cycle_p99_us'])} / "

@@ -125,6 +125,37 @@ def time_cycle(frames: list[Frames], repeat: int) -> list[int]:
     return samples
 
 
+def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
+    """Per-period ns of decode + step + encode alone: ``EcuNode.cycle`` without the supervisor.
+
+    The naive cycle has no supervision (monitors, DTC debounce, mode manager), so this is the
+    like-for-like figure for the issue's ratio; ``cycle - this`` is what the supervision costs.
+    """
+    clock = time.perf_counter_ns
+    samples: list[int] = []
+    for _ in range(repeat):
+        node = EcuNode(EcuConfig(), Codec.from_path())
+        sh, on_frame = node.shell, node.on_frame
+        st, out = State(), Outputs()
+        max_step, limit = node._max_step_v, node._limit_v  # the cycle's own slew and limit settings
+        div_status, div_diag = node._div_status, node._div_diag
+        for k, period in enumerate(frames):
+            now = k * 1_000_000
+            t0 = clock()
+            for fid, data, dlc in period:
+                on_frame(fid, data, dlc, now)
+            sh.refresh(now)
+            core_step(node.params, st, sh.inputs, out)
+            sh.encode_cmd(out, False, max_step, limit)
+            if k % div_status == 0:
+                sh.encode_status(1, out, False, 0, 0, 0)
+                sh.encode_dtc()
+            if k % div_diag == 0:
+                sh.encode_diag(out, True)
+            samples.append(clock() - t0)
+    return samples
+
+
 class NaiveEcu:
     """The ECU cycle written the obvious way: cantools, dicts, and the same core step."""
 
@@ -236,6 +267,7 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
     try:
         step_ns = time_step(params, snaps, repeat)
         cycle_ns = time_cycle(frames, repeat)
+        io_ns = time_cycle_unsupervised(frames, repeat)
         naive_ns = time_naive(frames, params, naive_repeat)
     finally:
         gc.enable()
@@ -248,6 +280,8 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         "step_max_us": max(step_ns) * us,
         "cycle_median_us": percentile(cycle_ns, 50) * us,
         "cycle_p99_us": percentile(cycle_ns, 99) * us,
+        "io_cycle_median_us": percentile(io_ns, 50) * us,
+        "io_cycle_p99_us": percentile(io_ns, 99) * us,
         "naive_cycle_median_us": percentile(naive_ns, 50) * us,
         "naive_cycle_p99_us": percentile(naive_ns, 99) * us,
         "steps_timed": len(step_ns),
@@ -257,14 +291,18 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         "machine": machine(),
     }
     res["cycle_ratio"] = res["naive_cycle_median_us"] / res["cycle_median_us"]
+    # like for like: the naive cycle has no supervision either
+    res["io_cycle_ratio"] = res["naive_cycle_median_us"] / res["io_cycle_median_us"]
+    res["supervision_median_us"] = res["cycle_median_us"] - res["io_cycle_median_us"]
     # Both cycles run the same core step, so the ratio is bounded by naive/step (Amdahl); the I/O-only
     # ratio shows what the codec itself buys.
     step_med = res["step_median_us"]
-    res["io_ratio"] = (res["naive_cycle_median_us"] - step_med) / max(1e-9, res["cycle_median_us"] - step_med)
+    io_only = max(1e-9, res["io_cycle_median_us"] - step_med)
+    res["io_ratio"] = (res["naive_cycle_median_us"] - step_med) / io_only
     res["ratio_bound"] = res["naive_cycle_median_us"] / step_med
     res["goals"] = [
         goal_row("core step median", res["step_median_us"], STEP_GOAL_US, "us", False),
-        goal_row("naive / fast cycle (median)", res["cycle_ratio"], CYCLE_RATIO_GOAL, "x", True),
+        goal_row("naive / fast decode+step+encode", res["io_cycle_ratio"], CYCLE_RATIO_GOAL, "x", True),
     ]
     return res
 
@@ -276,10 +314,14 @@ def format_table(r: dict[str, Any]) -> str:
         f"{r['frames_per_period']:.1f} frames/period)",
         f"{'':34s} {'median':>9s} {'p99':>9s}  [us]",
         f"{'core step (4 wheels)':34s} {r['step_median_us']:9.2f} {r['step_p99_us']:9.2f}",
-        f"{'cycle: fast codec + E2E + step':34s} {r['cycle_median_us']:9.2f} {r['cycle_p99_us']:9.2f}",
+        f"{'cycle: full ECU (with supervision)':34s} {r['cycle_median_us']:9.2f} {r['cycle_p99_us']:9.2f}",
+        f"{'cycle: decode + E2E + step + encode':34s} {r['io_cycle_median_us']:9.2f} "
+        f"{r['io_cycle_p99_us']:9.2f}",
         f"{'cycle: cantools + dicts (naive)':34s} {r['naive_cycle_median_us']:9.2f} "
         f"{r['naive_cycle_p99_us']:9.2f}",
-        f"naive / fast: {r['cycle_ratio']:.1f}x; without the shared core step (I/O part only): "
+        f"naive / decode+step+encode: {r['io_cycle_ratio']:.1f}x "
+        f"(naive / full ECU cycle {r['cycle_ratio']:.1f}x, "
+        f"supervision {r['supervision_median_us']:.1f} us); without the shared core step (I/O part only): "
         f"{r['io_ratio']:.1f}x; upper bound with free I/O (naive / step): {r['ratio_bound']:.1f}x",
         format_goals(r["goals"]),
     ]
