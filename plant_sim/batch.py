@@ -100,7 +100,7 @@ class BatchPlant:
         stack_offset = valve.stack_offset_m + g2 * valve.stack_offset_bound_m
         self.valve_gain_pa_per_v = valve.gain_pa_per_v(stack_gain)  # K_v per wheel and vehicle (eq. 12)
         # stack part of P_off (eq. 12): valve.offset_pa(p_mc, b) = eta_B*p_mc + this
-        self._offset_pa = valve.offset_pa(0.0, stack_offset) - valve.eta_b * 0.0
+        self._offset_pa = valve.offset_pa(0.0, stack_offset)
         self.time_s = 0.0
         self.speed_mps = v0.copy()
         self.distance_m = np.zeros(n)

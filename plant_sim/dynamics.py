@@ -3,8 +3,11 @@
 These functions are the single source of the physics: the fixed-step :class:`plant_sim.plant.Plant`
 (offline runner, plant process, benchmarks), the continuous-time right-hand side
 :func:`plant_sim.plant.derivatives` used for ``scipy.integrate.solve_ivp`` cross-checks, and the
-batch simulator all call them.  They are written with plain arithmetic so that they accept
-Python floats and numpy arrays alike (no ``math.*`` here for that reason).
+batch simulator :mod:`plant_sim.batch` call them.  ``normal_loads``, ``longitudinal_accel``,
+``brake_torque`` and ``wheel_accel`` are plain arithmetic and accept Python floats and numpy arrays
+alike; ``slip`` and ``slip_rate`` branch on the speed and are scalar (the batch regularises the
+speed with ``np.maximum(v, SLIP_SPEED_EPS_MPS)``).  The fixed-step plant writes eq. 19 inline with the
+sub-step mean pressure, since it runs eight times per wheel and millisecond.
 
 Conventions: SI units; wheel index 0..3 = FL, FR, RL, RR; ``ax_mps2 < 0`` while braking.
 """

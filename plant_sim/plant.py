@@ -331,11 +331,10 @@ def derivatives(
     ax = dynamics.longitudinal_accel(vp, v, mus[0] + mus[1], mus[2] + mus[3])
     fn_f, fn_r = dynamics.normal_loads(vp, ax)
     fns = (fn_f, fn_f, fn_r, fn_r)
-    k_b = params.brake.torque_gain_nm_per_pa
     p_mc = maneuver.master_pressure(t)
     dx = [ax, v, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     for i in range(4):
-        wdot = (r * mus[i] * fns[i] - k_b * pres[i]) / vp.wheel_inertia_kgm2
+        wdot = dynamics.wheel_accel(vp, mus[i] * fns[i], dynamics.brake_torque(params.brake, pres[i]))
         if omega[i] <= 0.0 and wdot < 0.0:
             wdot = 0.0
         dx[2 + i] = wdot
