@@ -1,12 +1,21 @@
 """Allocation-free CAN codec with E2E, compiled once from cantools' own signal definitions.
 
-Why generated code: a generic per-signal loop costs ~0.2 us per signal in CPython; straight-line code
-specialised per message (constants folded in: start bit, mask, sign bit, scale, offset, limits, SNA) is
-3-5x faster and is what makes the codec >= 10x faster than ``cantools`` (``python -m bench.codec``). The
-source is generated at start-up from the loaded :class:`cantools.database.can.Database` -- nothing is
-hand-typed -- and kept in :attr:`MessageCodec.source` for review and for the static no-allocation scan
-(tests/test_codec.py). Only Intel (little-endian) integer signals are supported; anything else is
-refused at build time with ``NotImplementedError``.
+Two backends run the same algorithm from the same :class:`SignalSpec` objects (read from the loaded
+:class:`cantools.database.can.Database` at start-up -- nothing is hand-typed) and give bit-identical frames
+and values (tests/test_codec_backends.py):
+
+* ``"c"`` (default where it is built): the extension :mod:`dbc._ccodec` (dbc/_ccodec.c), a table-driven
+  loop over the signal specs that does its CRC, counter and sequence checks with the board's own E2E code
+  (dbc/c/abs_e2e.c). It is what makes the codec >= 10x faster than ``cantools`` (``python -m bench.codec``):
+  a CRC plus an 11-signal decode costs ~1 us in CPython however the Python is written.
+* ``"python"`` (fallback where no C compiler was available at install time): straight-line code generated
+  per message (constants folded in: start bit, mask, sign bit, scale, offset, limits, SNA), kept in
+  :attr:`MessageCodec.source` for review and for the static no-allocation scan (tests/test_codec.py).
+
+``Codec(db, backend=...)`` chooses; the default comes from the environment variable ``ABS_CODEC_BACKEND``
+(``auto`` | ``c`` | ``python``; ``auto`` = C if importable). :data:`BACKEND` is the default in effect and
+:data:`BACKEND_REASON` says why. Only Intel (little-endian) integer signals are supported; anything else
+is refused at build time with ``NotImplementedError``.
 
 Semantics (all physical values in DBC units, in DBC signal order, as ``float`` in an ``array('d')``):
 
@@ -29,6 +38,7 @@ from __future__ import annotations
 
 import linecache
 import math
+import os
 import struct
 from array import array
 from collections.abc import Callable
@@ -40,7 +50,59 @@ from cantools.database.can import Database, Message
 
 from dbc import e2e
 
-__all__ = ["Codec", "MessageCodec", "SignalSpec", "message_attribute"]
+try:
+    from dbc import _ccodec
+except ImportError as _exc:  # not built: no compiler or Python headers at install time
+    _ccodec = None
+    _CCODEC_MISSING = f"dbc._ccodec is not built ({_exc}); reinstall with a C compiler for the fast backend"
+else:
+    _CCODEC_MISSING = ""
+
+__all__ = ["BACKEND", "BACKEND_REASON", "Codec", "MessageCodec", "SignalSpec", "c_backend_available",
+           "message_attribute", "resolve_backend"]
+
+#: Environment variable that selects the default backend: ``auto`` (C if built), ``c`` or ``python``.
+BACKEND_ENV: Final = "ABS_CODEC_BACKEND"
+_BACKENDS: Final = ("auto", "c", "python")
+
+
+def c_backend_available() -> bool:
+    """True if the compiled backend :mod:`dbc._ccodec` was built and imports."""
+    return _ccodec is not None
+
+
+def resolve_backend(backend: str | None = None) -> str:
+    """``"c"`` or ``"python"`` for a requested backend (``None``: the ``ABS_CODEC_BACKEND`` value).
+
+    ``auto`` picks C where it is built. Asking for ``c`` where it is not raises ``RuntimeError`` with the
+    reason, rather than silently running 10x slower than expected.
+    """
+    want = (backend if backend is not None else os.environ.get(BACKEND_ENV, "auto")).strip().lower() or "auto"
+    if want not in _BACKENDS:
+        raise ValueError(f"codec backend must be one of {', '.join(_BACKENDS)}, got {want!r}")
+    if want == "python":
+        return "python"
+    if _ccodec is None:
+        if want == "c":
+            raise RuntimeError(_CCODEC_MISSING)
+        return "python"
+    return "c"
+
+
+def _default_backend() -> tuple[str, str]:
+    try:
+        chosen = resolve_backend()
+    except (ValueError, RuntimeError) as exc:
+        return "python", f"{exc}; using the pure-Python backend"
+    if chosen == "c":
+        return "c", "compiled extension dbc._ccodec"
+    if _CCODEC_MISSING:
+        return "python", _CCODEC_MISSING
+    return "python", f"{BACKEND_ENV}=python"
+
+
+#: Default backend of :class:`Codec` in this process and why (``python -m bench.codec`` prints both).
+BACKEND, BACKEND_REASON = _default_backend()
 
 #: ``BA_ "E2E_Profile"`` value of a P11C protected message.
 E2E_PROFILE_P11C: Final = "P11C"
@@ -98,6 +160,37 @@ class SignalSpec:
         """Physical value of ``raw`` exactly as the generated code computes it."""
         return raw * self.scale + self.offset
 
+    @property
+    def phys_kind(self) -> int:
+        """Conversion case both backends special-case: 0 identity, 1 scale only, 2 scale and offset."""
+        if self.scale == 1.0 and self.offset == 0.0:
+            return 0
+        return 1 if self.offset == 0.0 else 2
+
+    @property
+    def raw_limits(self) -> tuple[int, int]:
+        """Raw codes written for values below ``minimum`` / above ``maximum`` (the runtime formula)."""
+        return (round((self.minimum - self.offset) / self.scale),
+                round((self.maximum - self.offset) / self.scale))
+
+    @property
+    def nan_raw(self) -> int:
+        """Raw code written for NaN: the SNA code if the signal has one, else its initial value."""
+        return self.sna_raw if self.sna_raw is not None else self.initial_raw
+
+    def c_layout(self) -> tuple[object, ...]:
+        """Row of the :class:`dbc._ccodec.Engine` signal table (see dbc/_ccodec.c ``engine_init``)."""
+        mask = self.mask
+        raw_min, raw_max = self.raw_limits
+        sna: int | None = None
+        if self.sna_raw is not None:
+            lo = -(1 << (self.length - 1)) if self.signed else 0
+            hi = (1 << (self.length - 1)) - 1 if self.signed else mask
+            # An SNA code outside the raw range can never be decoded (as in the Python backend).
+            sna = self.sna_raw & mask if lo <= self.sna_raw <= hi else None
+        return (self.start, self.length, self.signed, self.phys_kind, self.scale, self.offset,
+                self.minimum, self.maximum, (raw_min & mask, raw_max & mask, self.nan_raw & mask), sna)
+
 
 def message_attribute(message: Message, name: str, default: int | str) -> int | str:
     """Value of the DBC message attribute ``name`` (ENUM values as their string), else ``default``."""
@@ -123,16 +216,26 @@ class MessageCodec:
     Attributes: ``name``, ``frame_id``, ``length`` (DLC), ``cycle_time_s``, ``signal_names`` (DBC order),
     ``signals`` (:class:`SignalSpec` tuple), ``values`` (``array('d')`` scratch of physical values),
     ``buf`` (``bytearray(length)`` scratch frame), ``sna`` (``array('b')``, 1 where the last accepted frame
-    carried SNA), ``e2e_data_id`` (``None`` if unprotected), ``tx`` / ``rx`` (:class:`dbc.e2e.P11Sender` /
-    :class:`dbc.e2e.P11Receiver` or ``None``), ``source`` (generated Python), and the hot-path callables
-    ``pack``, ``pack_protected`` (``None`` if unprotected) and ``unpack`` (see module docstring).
+    carried SNA), ``e2e_data_id`` (``None`` if unprotected), ``tx`` / ``rx`` (sender / receiver state with
+    the API of :class:`dbc.e2e.P11Sender` / :class:`dbc.e2e.P11Receiver` -- those classes on the Python
+    backend, :class:`dbc._ccodec.Sender` / ``Receiver`` on the C one -- or ``None``), ``backend``
+    (``"c"`` | ``"python"``), ``source`` (generated Python, also kept on the C backend as the readable
+    reference), and the hot-path callables ``pack``, ``pack_protected`` (``None`` if unprotected) and
+    ``unpack`` (see module docstring).
     """
 
-    __slots__ = ("_index", "buf", "cycle_time_s", "e2e_data_id", "frame_id", "length", "name", "pack",
-                 "pack_protected", "rx", "signal_names", "signals", "sna", "source", "tx", "unpack", "values")
+    __slots__ = ("_engine", "_index", "backend", "buf", "cycle_time_s", "e2e_data_id", "frame_id", "length",
+                 "name", "pack", "pack_protected", "rx", "signal_names", "signals", "sna", "source", "tx",
+                 "unpack", "values")
 
-    def __init__(self, message: Message, max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER) -> None:
-        """Compile the codec of ``message``; ``max_delta_counter`` configures its E2E receiver."""
+    def __init__(self, message: Message, max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER,
+                 backend: str | None = None) -> None:
+        """Compile the codec of ``message``; ``max_delta_counter`` configures its E2E receiver.
+
+        ``backend``: ``"auto"``, ``"c"`` or ``"python"`` (``None``: ``ABS_CODEC_BACKEND``, see
+        :func:`resolve_backend`).
+        """
+        self.backend: str = resolve_backend(backend)
         if message.is_multiplexed() or message.is_container:
             raise NotImplementedError(f"{message.name}: multiplexed/container messages are not supported")
         self.name: str = message.name
@@ -147,14 +250,26 @@ class MessageCodec:
         self.buf = bytearray(self.length)
         profile = message_attribute(message, "E2E_Profile", "NONE")
         self.e2e_data_id: int | None = None
-        self.tx: e2e.P11Sender | None = None
-        self.rx: e2e.P11Receiver | None = None
+        self.tx: e2e.P11Sender | _ccodec.Sender | None = None
+        self.rx: e2e.P11Receiver | _ccodec.Receiver | None = None
         if profile == E2E_PROFILE_P11C:
             self.e2e_data_id = int(message_attribute(message, "E2E_DataID", -1))
             self._check_e2e_layout()
+            # Validates data ID, length and max_delta_counter with clear errors on both backends.
             self.tx = e2e.P11Sender(self.e2e_data_id, self.length)
             self.rx = e2e.P11Receiver(self.e2e_data_id, self.length, max_delta_counter)
+            if self.backend == "c":
+                self.tx = _ccodec.Sender(self.e2e_data_id, self.length)
+                self.rx = _ccodec.Receiver(self.e2e_data_id, self.length, max_delta_counter)
         self.source = self._generate()
+        self._engine: _ccodec.Engine | None = None
+        if self.backend == "c":
+            self._engine = _ccodec.Engine(self.length, tuple(s.c_layout() for s in self.signals), self.sna,
+                                          self.rx, self.tx)
+            self.pack = self._engine.pack
+            self.unpack = self._engine.unpack
+            self.pack_protected = self._engine.pack_protected if self.rx is not None else None
+            return
         namespace = self._namespace()
         filename = f"<dbc.codec generated {self.name}>"
         # Registered so that tracebacks and tracemalloc show the generated lines.
@@ -180,7 +295,8 @@ class MessageCodec:
         return self.rx.counter if self.rx is not None else -1
 
     def __repr__(self) -> str:
-        return f"MessageCodec({self.name!r}, frame_id=0x{self.frame_id:03X}, length={self.length})"
+        return (f"MessageCodec({self.name!r}, frame_id=0x{self.frame_id:03X}, length={self.length}, "
+                f"backend={self.backend!r})")
 
     # -- code generation --------------------------------------------------------------------------------
 
@@ -233,16 +349,16 @@ class MessageCodec:
 
     def _encode_lines(self, spec: SignalSpec, first: bool) -> list[str]:
         i = spec.index
-        nan_raw = spec.sna_raw if spec.sna_raw is not None else spec.initial_raw
-        if spec.scale == 1.0 and spec.offset == 0.0:
+        nan_raw = spec.nan_raw
+        kind = spec.phys_kind
+        if kind == 0:
             conv = "round(x)"
-        elif spec.offset == 0.0:
+        elif kind == 1:
             conv = f"round(x / {_lit(spec.scale)})"
         else:
             conv = f"round((x - {_lit(spec.offset)}) / {_lit(spec.scale)})"
         # Raw codes of the clamp limits, computed once with the same formula as the runtime conversion.
-        raw_min = round((spec.minimum - spec.offset) / spec.scale)
-        raw_max = round((spec.maximum - spec.offset) / spec.scale)
+        raw_min, raw_max = spec.raw_limits
         op = "=" if first else "|="
         return [
             f"    x = values[{i}]  # {spec.name} [{spec.unit}]",
@@ -264,9 +380,10 @@ class MessageCodec:
             sign = 1 << (spec.length - 1)
             raw = f"(({raw}) ^ {sign:#x}) - {sign:#x}"
         # array('d') converts ints on store, so integer signals need no float arithmetic.
-        if spec.scale == 1.0 and spec.offset == 0.0:
+        kind = spec.phys_kind
+        if kind == 0:
             phys = "{r}"
-        elif spec.offset == 0.0:
+        elif kind == 1:
             phys = f"({{r}}) * {_lit(spec.scale)}"
         else:
             phys = f"({{r}}) * {_lit(spec.scale)} + {_lit(spec.offset)}"
@@ -298,13 +415,14 @@ class MessageCodec:
             out.append("def pack_protected(values, buf):")
             out.append('    """Pack payload, next counter, DataID nibble, CRC; return counter."""')
             out.append("    cnt = tx.counter")
-            out.append(f"    tx.counter = cnt + 1 if cnt < {e2e.COUNTER_MAX} else 0")
             out.append(f"    u = {nib << 12:#x} | (cnt << 8)")
             for spec in payload:
                 out += self._encode_lines(spec, False)
             out += self._crc_lines("u")
             out.append("    u |= c")
             out.append(self._store_line())
+            # Only a frame that was written consumes a counter (pack_into raises on a short buffer).
+            out.append(f"    tx.counter = cnt + 1 if cnt < {e2e.COUNTER_MAX} else 0")
             out.append("    return cnt")
             out.append("")
         out.append("def unpack(data, length, values):")
@@ -344,26 +462,31 @@ class Codec:
     True
     """
 
-    __slots__ = ("_by_id", "_by_name", "db", "messages")
+    __slots__ = ("_by_id", "_by_name", "backend", "db", "messages")
 
-    def __init__(self, db: Database, max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER) -> None:
-        """Compile every message of ``db``; ``max_delta_counter`` is used for all E2E receivers."""
+    def __init__(self, db: Database, max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER,
+                 backend: str | None = None) -> None:
+        """Compile every message of ``db``; ``max_delta_counter`` is used for all E2E receivers.
+
+        ``backend``: ``"auto"`` | ``"c"`` | ``"python"``, ``None`` = ``ABS_CODEC_BACKEND`` (module docstring).
+        """
         self.db = db
+        self.backend: str = resolve_backend(backend)
         self.messages: tuple[MessageCodec, ...] = tuple(
-            MessageCodec(m, max_delta_counter) for m in db.messages
+            MessageCodec(m, max_delta_counter, self.backend) for m in db.messages
         )
         self._by_name: dict[str, MessageCodec] = {m.name: m for m in self.messages}
         self._by_id: dict[int, MessageCodec] = {m.frame_id: m for m in self.messages}
 
     @classmethod
-    def from_path(cls, path: str | Path | None = None,
-                  max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER) -> Codec:
+    def from_path(cls, path: str | Path | None = None, max_delta_counter: int = e2e.DEFAULT_MAX_DELTA_COUNTER,
+                  backend: str | None = None) -> Codec:
         """Load ``path`` (default: the packaged ``abs_piezo.dbc``) with ``strict=True`` and compile it."""
         if path is None:
             from dbc import load_database
 
-            return cls(load_database(), max_delta_counter)
-        return cls(cantools.database.load_file(str(path), strict=True), max_delta_counter)
+            return cls(load_database(), max_delta_counter, backend)
+        return cls(cantools.database.load_file(str(path), strict=True), max_delta_counter, backend)
 
     def message(self, name: str) -> MessageCodec:
         """Codec of message ``name``; ``KeyError`` if unknown."""

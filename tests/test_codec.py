@@ -9,6 +9,7 @@ import math
 import textwrap
 import tracemalloc
 from array import array
+from collections.abc import Callable
 
 import crccheck.crc
 import pytest
@@ -21,7 +22,12 @@ from dbc.codec import Codec, MessageCodec, SignalSpec
 from dbc.e2e import E2EStatus
 
 DB = load_database()
-CODEC = Codec(DB)
+# Every behavioural test runs on both backends; tests/test_codec_backends.py shows they are bit-identical.
+_BUILT = ("python", "c") if codec_mod.c_backend_available() else ("python",)
+CODECS = {b: Codec(DB, backend=b) for b in _BUILT}
+BACKENDS = [pytest.param(b) for b in ("python", "c") if b in CODECS] + (
+    [] if "c" in CODECS else [pytest.param("c", marks=pytest.mark.skip(reason=codec_mod.BACKEND_REASON))])
+CODEC = CODECS["python"]  # the generated source (static scan) is the same on both backends
 NAMES = [m.name for m in CODEC.messages]
 SETTINGS = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -50,8 +56,9 @@ def _phys(mc: MessageCodec, raws: list[int]) -> array:
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_pack_unpack_equals_cantools(name: str) -> None:
-    mc = CODEC.message(name)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_pack_unpack_equals_cantools(name: str, backend: str) -> None:
+    mc = CODECS[backend].message(name)
     msg = DB.get_message_by_name(name)
 
     @SETTINGS
@@ -86,8 +93,9 @@ def test_pack_unpack_equals_cantools(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_physical_rounding_equals_cantools(name: str) -> None:
-    mc = CODEC.message(name)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_physical_rounding_equals_cantools(name: str, backend: str) -> None:
+    mc = CODECS[backend].message(name)
     msg = DB.get_message_by_name(name)
     strategies = [st.floats(s.minimum, s.maximum, allow_nan=False) for s in mc.signals]
 
@@ -102,8 +110,9 @@ def test_physical_rounding_equals_cantools(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", [m.name for m in CODEC.messages if m.rx is not None])
-def test_pack_protected_matches_oracle_and_round_trips(name: str) -> None:
-    mc = CODEC.message(name)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_pack_protected_matches_oracle_and_round_trips(name: str, backend: str) -> None:
+    mc = CODECS[backend].message(name)
     msg = DB.get_message_by_name(name)
     tx = e2e.P11Sender(mc.e2e_data_id, mc.length)
     rx = e2e.P11Receiver(mc.e2e_data_id, mc.length)
@@ -124,8 +133,9 @@ def test_pack_protected_matches_oracle_and_round_trips(name: str) -> None:
         assert decoded[f"{name}_CNT"] == k % 15 and decoded[f"{name}_DataIDNib"] == mc.e2e_data_id >> 8
 
 
-def test_clamping_and_nan() -> None:
-    cmd = CODEC.message("ABS_PiezoCmd")
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_clamping_and_nan(backend: str) -> None:
+    cmd = CODECS[backend].message("ABS_PiezoCmd")
     v = array("d", cmd.values)
     fl, fr, rl, rr = (cmd.index(f"PzCmdVolt_{w}") for w in ("FL", "FR", "RL", "RR"))
     v[fl], v[fr], v[rl], v[rr] = 1e9, -400.0, math.nan, math.inf
@@ -134,7 +144,7 @@ def test_clamping_and_nan() -> None:
     assert raw["PzCmdVolt_FL"] == 350 and raw["PzCmdVolt_FR"] == -350
     assert raw["PzCmdVolt_RL"] == 0  # no SNA on a command: NaN -> GenSigStartValue (0 V, safe)
     assert raw["PzCmdVolt_RR"] == 350
-    wss = CODEC.message("WSS_WhlSpdFront")
+    wss = CODECS[backend].message("WSS_WhlSpdFront")
     w = array("d", wss.values)
     w[wss.index("WhlSpd_FL")] = math.nan
     w[wss.index("WhlSpd_FR")] = -3.0
@@ -144,8 +154,9 @@ def test_clamping_and_nan() -> None:
     assert raw["WhlSpd_FL"] == 0xFFFF and raw["WhlSpd_FR"] == 0
 
 
-def test_no_partial_update_on_error() -> None:
-    mc = CODEC.message("PIEZO_BrakePressure")
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_no_partial_update_on_error(backend: str) -> None:
+    mc = CODECS[backend].message("PIEZO_BrakePressure")
     mc.rx.reset()
     src = array("d", mc.values)
     src[mc.index("BrkPrs_FL")] = 100.0
@@ -165,13 +176,14 @@ def test_no_partial_update_on_error() -> None:
     assert mc.rx_counter == cnt
 
 
-def test_codec_lookup() -> None:
-    assert CODEC.by_id(0x010) is CODEC.message("ABS_PiezoCmd")
-    assert CODEC.by_id(0x7FF) is None
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_codec_lookup(backend: str) -> None:
+    assert CODECS[backend].by_id(0x010) is CODECS[backend].message("ABS_PiezoCmd")
+    assert CODECS[backend].by_id(0x7FF) is None
     assert Codec.from_path().message("ABS_Diag").pack_protected is None
-    diag = CODEC.message("ABS_Diag")
+    diag = CODECS[backend].message("ABS_Diag")
     assert diag.unpack(bytes(8), 7, diag.values) == E2EStatus.WRONG_DLC
-    assert CODEC.message("ABS_PiezoCmd").cycle_time_s == 0.001
+    assert CODECS[backend].message("ABS_PiezoCmd").cycle_time_s == 0.001
 
 
 # -- allocation-free proof ------------------------------------------------------------------------------
@@ -248,33 +260,55 @@ def test_generated_namespace_has_no_free_builtins() -> None:
         assert names <= {"round", "pack_into", "from_bytes", "rx_seq", "rx_reject"}
 
 
-def test_tracemalloc_no_growth() -> None:
-    msgs = CODEC.messages
+def _growth(cycle: Callable[[], None], n: int) -> tuple[int, list[object]]:
+    """Bytes still held after ``n`` more calls of ``cycle`` (warmed up first), and the top lines.
+
+    Allocations made inside C functions are attributed to the Python line that calls them, so this test
+    file is traced too: that is what makes the proof cover the compiled backend.
+    """
+    for _ in range(1000):
+        cycle()
+    gc.collect()
+    filters = [tracemalloc.Filter(True, pattern) for pattern in
+               (f"*{codec_mod.__name__.replace('.', '/')}.py", f"*{e2e.__name__.replace('.', '/')}.py",
+                "<dbc.codec generated*", __file__)]
+    tracemalloc.start(1)
+    try:
+        before = tracemalloc.take_snapshot().filter_traces(filters)
+        for _ in range(n):
+            cycle()
+        after = tracemalloc.take_snapshot().filter_traces(filters)
+    finally:
+        tracemalloc.stop()
+    growth = sum(max(0, s.size_diff) for s in after.compare_to(before, "filename"))
+    return growth, list(after.compare_to(before, "lineno")[:5])
+
+
+def test_growth_probe_sees_a_leak_in_this_file() -> None:
+    kept: list[float] = []
+
+    def leaky() -> None:
+        kept.append(float(len(kept)) + 0.5)  # a new float object kept per call
+
+    growth, _ = _growth(leaky, 2000)
+    assert growth > 1024
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_tracemalloc_no_growth(backend: str) -> None:
+    msgs = CODECS[backend].messages
     bufs = [bytearray(m.length) for m in msgs]
     outs = [array("d", m.values) for m in msgs]
+    pairs = tuple(zip(msgs, bufs, outs, strict=True))
 
     def cycle() -> None:
-        for m, buf, out in zip(msgs, bufs, outs, strict=True):
+        for m, buf, out in pairs:
             if m.pack_protected is not None:
                 m.pack_protected(m.values, buf)
             else:
                 m.pack(m.values, buf)
             m.unpack(buf, m.length, out)
 
-    for _ in range(1000):
-        cycle()
-    gc.collect()
-    filters = [tracemalloc.Filter(True, pattern) for pattern in
-               (f"*{codec_mod.__name__.replace('.', '/')}.py", f"*{e2e.__name__.replace('.', '/')}.py",
-                "<dbc.codec generated*")]
-    tracemalloc.start(1)
-    try:
-        before = tracemalloc.take_snapshot().filter_traces(filters)
-        for _ in range(10_000 // len(msgs) + 1):
-            cycle()
-        after = tracemalloc.take_snapshot().filter_traces(filters)
-    finally:
-        tracemalloc.stop()
-    growth = sum(max(0, s.size_diff) for s in after.compare_to(before, "filename"))
-    assert growth < 1024, after.compare_to(before, "lineno")[:5]
+    growth, top = _growth(cycle, 10_000 // len(msgs) + 1)
+    assert growth < 1024, top
     assert all(m.rx is None or m.rx.status == E2EStatus.OK for m in msgs)

@@ -111,6 +111,11 @@ void abs_e2e_rx_init(abs_e2e_rx_t *rx, uint16_t data_id, uint8_t length, uint8_t
     rx->data_id = (uint16_t)(data_id & 0x0FFFu);
     rx->length = length;
     rx->max_delta = max_delta;
+    abs_e2e_rx_reset(rx);
+}
+
+void abs_e2e_rx_reset(abs_e2e_rx_t *rx)
+{
     rx->counter = -1;
     rx->lost = 0u;
     rx->status = ABS_E2E_NO_NEW_DATA;
@@ -127,21 +132,10 @@ int abs_e2e_accepted(abs_e2e_status_t status)
     return (status == ABS_E2E_OK) || (status == ABS_E2E_OK_SOME_LOST) || (status == ABS_E2E_INITIAL);
 }
 
-abs_e2e_status_t abs_e2e_p11_check(abs_e2e_rx_t *rx, const uint8_t *frame, size_t len)
+abs_e2e_status_t abs_e2e_check_sequence(abs_e2e_rx_t *rx, uint8_t counter)
 {
-    uint8_t counter;
     int delta;
 
-    if (len != (size_t)rx->length) {
-        rx->status = ABS_E2E_WRONG_DLC;
-        return rx->status;
-    }
-    if (((frame[1] >> 4) != ((rx->data_id >> 8) & 0x0Fu)) ||
-        (abs_e2e_p11_crc(rx->data_id, frame, len) != frame[0])) {
-        rx->status = ABS_E2E_WRONG_CRC;
-        return rx->status;
-    }
-    counter = (uint8_t)(frame[1] & 0x0Fu);
     if (counter > ABS_E2E_COUNTER_MAX) {
         rx->status = ABS_E2E_INVALID_COUNTER;
         return rx->status;
@@ -169,4 +163,18 @@ abs_e2e_status_t abs_e2e_p11_check(abs_e2e_rx_t *rx, const uint8_t *frame, size_
     }
     rx->counter = (int8_t)counter;
     return rx->status;
+}
+
+abs_e2e_status_t abs_e2e_p11_check(abs_e2e_rx_t *rx, const uint8_t *frame, size_t len)
+{
+    if (len != (size_t)rx->length) {
+        rx->status = ABS_E2E_WRONG_DLC;
+        return rx->status;
+    }
+    if (((frame[1] >> 4) != ((rx->data_id >> 8) & 0x0Fu)) ||
+        (abs_e2e_p11_crc(rx->data_id, frame, len) != frame[0])) {
+        rx->status = ABS_E2E_WRONG_CRC;
+        return rx->status;
+    }
+    return abs_e2e_check_sequence(rx, (uint8_t)(frame[1] & 0x0Fu));
 }

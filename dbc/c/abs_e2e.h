@@ -61,6 +61,12 @@ void abs_e2e_p11_protect(uint8_t *frame, size_t len, uint16_t data_id, uint8_t c
 uint8_t abs_e2e_next_counter(uint8_t counter);
 
 void abs_e2e_rx_init(abs_e2e_rx_t *rx, uint16_t data_id, uint8_t length, uint8_t max_delta);
+/* Forget the counter (e.g. after a reset of the sender): the next good frame reports INITIAL. */
+void abs_e2e_rx_reset(abs_e2e_rx_t *rx);
+/* Counter check of a frame whose CRC already passed: 0xF -> INVALID_COUNTER, then the delta
+ * (mod 15) to the last counter: 0 REPEATED, 1 OK, 2..max_delta OK_SOME_LOST, else WRONG_SEQUENCE
+ * (resynchronises, so the next frame is OK). Updates and returns rx->status. */
+abs_e2e_status_t abs_e2e_check_sequence(abs_e2e_rx_t *rx, uint8_t counter);
 /* Full check: DLC, CRC + nibble, counter 0xF, sequence. Data usable iff abs_e2e_accepted(). */
 abs_e2e_status_t abs_e2e_p11_check(abs_e2e_rx_t *rx, const uint8_t *frame, size_t len);
 /* Call once per cycle without a new frame. */
