@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
 import cantools
 import pytest
 
@@ -146,3 +152,28 @@ def test_docs_can_md_is_current() -> None:
 
     text = DOC_PATH.read_text(encoding="utf-8")
     assert render(text) == text, "docs/can.md is stale: run python -m dbc.gen_docs"
+
+
+def test_installed_wheel_carries_the_dbc_the_c_sources_and_the_compiled_codec(tmp_path: Path) -> None:
+    """Build the wheel, unpack it away from the checkout and use it: DBC found, C codec importable."""
+    repo = Path(__file__).resolve().parents[1]
+    wheels = tmp_path / "wheels"
+    cmd = [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheels), str(repo)]
+    build = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stderr[-2000:]
+    (wheel,) = wheels.glob("piezo_abs-*.whl")
+    site = tmp_path / "site"
+    with zipfile.ZipFile(wheel) as z:
+        z.extractall(site)
+    names = {p.relative_to(site).as_posix() for p in site.rglob("*") if p.is_file()}
+    assert {"dbc/abs_piezo.dbc", "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h", "dbc/_ccodec.pyi"} <= names
+    compiler = shutil.which("gcc") is not None
+    probe = ("import sys; sys.path.insert(0, sys.argv[1]); import dbc, dbc.codec as c; "
+             "assert dbc.__file__.startswith(sys.argv[1]), dbc.__file__; "
+             "db = dbc.load_database(); print(dbc.DBC_PATH, len(db.messages), c.BACKEND)")
+    run = subprocess.run([sys.executable, "-c", probe, str(site)], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=120)
+    assert run.returncode == 0, run.stderr
+    path, n_messages, backend = run.stdout.split()
+    assert Path(path).is_relative_to(site) and int(n_messages) == len(DB.messages)
+    assert backend == ("c" if compiler else "python")
