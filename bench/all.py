@@ -145,10 +145,18 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
                          f"{f(s['robustness_held_percent'])} % of stops (min margin "
                          f"{f(s['robustness_min_margin_per_s2'], 0)} 1/s^2)"))
     elif name == "codec":
-        rows = [("pack / cantools encode", f"{f(r['pack_us'], 2)} / {f(r['cantools_encode_us'], 2)} us, "
+        rows = [("backend", f"{r.get('backend', 'python')} ({r.get('backend_reason', '')})"),
+                ("pack / cantools encode", f"{f(r['pack_us'], 2)} / {f(r['cantools_encode_us'], 2)} us, "
                                            f"{f(r['pack_ratio'])}x"),
                 ("unpack / cantools decode", f"{f(r['unpack_us'], 2)} / {f(r['cantools_decode_us'], 2)} us, "
-                                             f"{f(r['unpack_ratio'])}x")]
+                                             f"{f(r['unpack_ratio'])}x"),
+                ("unpack / (cantools decode + E2E check)",
+                 f"{f(r['unpack_ratio_vs_cantools_with_e2e'])}x")]
+        py = r.get("python_backend")
+        if py:
+            rows.append(("pure-Python fallback (no compiler at install), same run",
+                         f"pack {f(py['pack_us'], 2)} us ({f(py['pack_ratio'])}x), unpack "
+                         f"{f(py['unpack_us'], 2)} us ({f(py['unpack_ratio'])}x)"))
     elif name == "busload":
         rows = [("default schedule", f"{f(r['load_percent_default'], 2)} % at {r['bitrate'] // 1000} kbit/s"),
                 ("with IDEAL-run truth frames", f"{f(r['load_percent_with_sim'], 2)} %")]
@@ -170,7 +178,8 @@ DESCRIPTIONS = {
     "monte_carlo": "Batch simulator (numpy, equal to the scalar model run by run): stack uncertainty "
                    "gamma1/gamma2 in [-1, 1] per wheel, sensor noise, initial speed 10-30 m/s, "
                    "ideal sensing.",
-    "codec": "Generated codec vs cantools per frame (issue 3).",
+    "codec": "Codec vs cantools per frame, E2E included (issue 3): the compiled backend dbc._ccodec, and "
+             "the generated pure-Python fallback in the same run.",
     "busload": "Worst-case CAN bus load of the DBC schedule (issue 3).",
 }
 

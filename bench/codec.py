@@ -1,10 +1,14 @@
-"""Codec speed vs cantools: ``python -m bench.codec [--json PATH] [--frames N]``.
+"""Codec speed vs cantools: ``python -m bench.codec [--json PATH] [--frames N] [--backend B]``.
 
 For every E2E-protected message: ``pack_protected`` (pack + counter + CRC) against cantools ``encode`` and
 ``unpack`` (DLC + CRC + counter check + decode into a preallocated array) against cantools ``decode``, in the
 same process on the same frames. cantools does no E2E, so ``cantools_decode_e2e_us`` also reports cantools
 ``decode`` plus :meth:`dbc.e2e.P11Receiver.check` (what a cantools-based receiver would really spend).
 Times are microseconds per frame, best of ``--repeat`` runs (less scheduler noise on a shared machine).
+
+The top-level figures are for ``--backend`` (default: the codec's default, i.e. the compiled backend where
+it is built). When that is the C backend, ``python_backend`` reports the pure-Python fallback in the same
+run, so the JSON shows what a machine without a compiler gets.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from dbc import codec as codec_mod
 from dbc import e2e, load_database
 from dbc.codec import Codec, MessageCodec
 
@@ -90,9 +95,21 @@ def bench_message(mc: MessageCodec, frames: int, repeat: int) -> dict[str, Any]:
     return res
 
 
-def run(frames: int, repeat: int) -> dict[str, Any]:
+def run(frames: int, repeat: int, backend: str | None = None) -> dict[str, Any]:
     """Benchmark all protected messages; averages are over messages (each message weighted equally)."""
-    codec = Codec(load_database())
+    codec = Codec(load_database(), backend=backend)
+    result = _run_codec(codec, frames, repeat)
+    result["backend"] = codec.backend
+    result["backend_reason"] = (codec_mod.BACKEND_REASON if backend is None
+                                else f"requested with --backend {backend}")
+    if codec.backend == "c":
+        py = _run_codec(Codec(load_database(), backend="python"), frames, repeat)
+        result["python_backend"] = {k: py[k] for k in ("pack_us", "unpack_us", "cantools_encode_us",
+                                                       "cantools_decode_us", "pack_ratio", "unpack_ratio")}
+    return result
+
+
+def _run_codec(codec: Codec, frames: int, repeat: int) -> dict[str, Any]:
     rows = [bench_message(m, frames, repeat) for m in codec.messages if m.pack_protected is not None]
 
     def mean(key: str) -> float:
@@ -120,8 +137,14 @@ def format_table(result: dict[str, Any]) -> str:
                      f"{r['cantools_encode_us']:7.2f} {r['pack_ratio']:5.1f} {r['unpack_us']:7.2f} "
                      f"{r['cantools_decode_us']:7.2f} {r['unpack_ratio']:5.1f} "
                      f"{r['cantools_decode_e2e_us']:7.2f}")
-    lines.append(f"(us per frame; goal >= {TARGET_RATIO:.0f}x; unpack vs cantools decode + e2e check: "
+    lines.append(f"(us per frame, {result['backend']} backend: {result['backend_reason']}; goal >= "
+                 f"{TARGET_RATIO:.0f}x; unpack vs cantools decode + e2e check: "
                  f"{result['unpack_ratio_vs_cantools_with_e2e']:.1f}x)")
+    py = result.get("python_backend")
+    if py:
+        lines.append(f"pure-Python fallback in the same run: pack {py['pack_us']:.2f} us "
+                     f"({py['pack_ratio']:.1f}x), unpack {py['unpack_us']:.2f} us "
+                     f"({py['unpack_ratio']:.1f}x)")
     return "\n".join(lines)
 
 
@@ -131,10 +154,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", type=Path, help="write the result as JSON")
     p.add_argument("--frames", type=int, default=15_000, help="frames per timing run and message")
     p.add_argument("--repeat", type=int, default=3, help="timing runs per measurement (best is kept)")
+    p.add_argument("--backend", choices=("auto", "c", "python"), default=None,
+                   help=f"codec backend to time (default: ${codec_mod.BACKEND_ENV} or auto)")
     args = p.parse_args(argv)
+    if args.frames < 15 or args.repeat < 1:
+        p.error("--frames must be >= 15 (one counter cycle) and --repeat >= 1")
     gc.disable()  # as in the real-time processes; keeps collector pauses out of the numbers
     try:
-        result = run(args.frames, args.repeat)
+        result = run(args.frames, args.repeat, args.backend)
     finally:
         gc.enable()
     print(format_table(result))

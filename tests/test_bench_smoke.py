@@ -29,6 +29,23 @@ def test_step(tmp_path: Path) -> None:
     assert r["periods"] == 60 and r["steps_timed"] == 60
 
 
+@pytest.mark.parametrize("backend", ["auto", "python"])
+def test_codec(tmp_path: Path, backend: str) -> None:
+    from bench import codec
+    from dbc.codec import Codec, resolve_backend
+
+    out = tmp_path / "codec.json"
+    assert codec.main(["--json", str(out), "--frames", "30", "--repeat", "1", "--backend", backend]) == 0
+    r = _load(out, ("pack_us", "unpack_us", "cantools_encode_us", "cantools_decode_us", "backend"))
+    assert r["backend"] == resolve_backend(backend)
+    assert ("python_backend" in r) == (r["backend"] == "c")
+    protected = sum(1 for m in Codec.from_path(backend="python").messages if m.rx is not None)
+    assert len(r["messages"]) == protected
+    assert all(m["pack_us"] > 0 and m["unpack_us"] > 0 for m in r["messages"])
+    with pytest.raises(SystemExit):
+        codec.main(["--frames", "3"])
+
+
 def test_ecu_cycle(tmp_path: Path) -> None:
     from bench import ecu_cycle
 
