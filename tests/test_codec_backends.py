@@ -10,9 +10,12 @@ no-allocation scan of the C hot path and the check that the extension really get
 from __future__ import annotations
 
 import math
+import os
 import re
 import shutil
 import struct
+import subprocess
+import sys
 import sysconfig
 from array import array
 from pathlib import Path
@@ -442,3 +445,40 @@ def test_extension_is_built_where_a_compiler_and_headers_exist() -> None:
     if shutil.which("gcc") is None or not headers.exists():
         pytest.skip("no gcc or no Python headers: the pure-Python backend is expected here")
     assert codec_mod.c_backend_available(), codec_mod.BACKEND_REASON
+
+
+def _sanitizer_runtime(name: str) -> str | None:
+    out = subprocess.run(["gcc", f"-print-file-name={name}"], capture_output=True, text=True).stdout.strip()
+    return out if out and Path(out).is_absolute() and Path(out).exists() else None
+
+
+@needs_c
+def test_c_backend_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
+    """Rebuild dbc._ccodec with AddressSanitizer + UndefinedBehaviorSanitizer and rerun the codec tests on it.
+
+    UB aborts (``-fno-sanitize-recover``), so any out-of-bounds access, bad shift or overflowing conversion
+    that the property tests provoke fails this test, not only wrong bytes.
+    """
+    asan, ubsan = _sanitizer_runtime("libasan.so"), _sanitizer_runtime("libubsan.so")
+    if shutil.which("gcc") is None or asan is None or ubsan is None:
+        pytest.skip("gcc with libasan and libubsan is needed")
+    repo = Path(__file__).resolve().parents[1]
+    pkg = tmp_path / "dbc"
+    shutil.copytree(repo / "dbc", pkg, ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+    suffix = sysconfig.get_config_var("EXT_SUFFIX")
+    cmd = ["gcc", "-shared", "-fPIC", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
+           "-fno-sanitize-recover=undefined", "-ffp-contract=off", "-I", str(pkg),
+           "-I", sysconfig.get_paths()["include"], str(pkg / "_ccodec.c"), str(pkg / "c" / "abs_e2e.c"),
+           "-o", str(pkg / f"_ccodec{suffix}")]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    env = {**os.environ, "LD_PRELOAD": f"{asan}:{ubsan}", "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=1",
+           "PYTHONPATH": str(tmp_path), "ABS_CODEC_BACKEND": "c"}
+    where = subprocess.run([sys.executable, "-c", "import dbc._ccodec as m; print(m.__file__)"], cwd=tmp_path,
+                           env=env, capture_output=True, text=True, timeout=120)
+    assert where.returncode == 0 and where.stdout.strip().startswith(str(pkg)), where.stderr[-2000:]
+    tests = [str(repo / "tests" / "test_codec_backends.py"), str(repo / "tests" / "test_codec.py")]
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x", *tests,
+                          "-k", "not asan and not wheel"], cwd=tmp_path, env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert run.returncode == 0, (run.stdout[-3000:], run.stderr[-3000:])
+    assert " passed" in run.stdout and "failed" not in run.stdout
