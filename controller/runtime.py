@@ -124,7 +124,7 @@ class EcuNode:
             self._maybe_reconfigure()
         ready = sh.refresh(now_ns)
         mon = sh.monitor
-        mode = mon.update(now_ns, sh, ready, self.deadline_misses)
+        mode = mon.update(now_ns, sh, ready, self.deadline_misses, self.overruns)
         if mode != Mode.INIT and not self.started:
             self.started = True
         mon.apply(sh.inputs)

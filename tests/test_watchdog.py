@@ -1,5 +1,6 @@
-"""Watchdog faults of the ECU on the real-time loop: DEADLINE (5 deadline misses in a row) and INTERNAL
-(an exception in the ECU cycle).  Both are FAILSAFE, latched until restart (docs/reliability.md).
+"""Watchdog faults of the ECU on the real-time loop: DEADLINE (5 deadline misses in a row, or one stall of
+STALL_MAX_S after start-up) and INTERNAL (an exception in the ECU cycle).  Both are FAILSAFE, latched until
+restart (docs/reliability.md).
 
 :class:`EcuRuntime` runs on an injected fake clock and a fake bus that plays a braking plant (frames per
 DBC cycle time, stack voltage echoed back); deadline misses are made by charging extra work time to chosen
@@ -18,7 +19,7 @@ import pytest
 import controller.runtime as runtime
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
-from controller.io.supervisor import FDC_MIN, ST_TEST_FAILED, ST_WARNING_INDICATOR, FaultKind
+from controller.io.supervisor import FDC_MIN, ST_TEST_FAILED, ST_WARNING_INDICATOR, STALL_MAX_S, FaultKind
 from controller.runtime import EcuConfig, EcuNode, EcuRuntime, LoopStats
 from dbc import load_database
 from dbc.codec import Codec
@@ -113,11 +114,13 @@ class PlantBus(can.BusABC):
 
 
 def run(slow_cycles: range = range(0), duration_s: float = DURATION_S,
-        patch: Callable[[EcuRuntime], None] | None = None) -> tuple[EcuRuntime, PlantBus, LoopStats]:
+        patch: Callable[[EcuRuntime], None] | None = None,
+        stalls: dict[int, int] | None = None) -> tuple[EcuRuntime, PlantBus, LoopStats]:
+    """``slow_cycles``: cycles charged LATE work; ``stalls``: cycle -> extra work time (ns)."""
     clock = FakeClock()
     bus = PlantBus(clock)
     rt = EcuRuntime(EcuNode(EcuConfig(), Codec(DB)), bus, clock=clock, spin_s=2e-4, sync=False)
-    bus.slow = dict.fromkeys(slow_cycles, LATE)
+    bus.slow = {**dict.fromkeys(slow_cycles, LATE), **(stalls or {})}
     if patch is not None:
         patch(rt)
     stats = rt.run_realtime(duration_s=duration_s)
@@ -226,6 +229,36 @@ def test_deadline_failsafe_is_latched_after_the_misses_stop() -> None:
     # a restart (new node) starts clean (supervisor mode: the node reports PASSIVE after the stop)
     rt2, _, _ = run()
     assert rt2.node.shell.monitor.mode == Mode.ACTIVE and not rt2.node.shell.monitor.failsafe_latched
+
+
+STALL_PERIODS = round(STALL_MAX_S * 1e9 / PERIOD)
+
+
+def test_one_long_stall_after_start_trips_failsafe() -> None:
+    """One stall of STALL_MAX_S (a late cycle that skips the following periods) is a DEADLINE at once."""
+    rt, bus, stats = run(stalls={FAULT_AT: STALL_PERIODS * PERIOD})
+    assert stats.deadline_misses == 1 and stats.overruns == STALL_PERIODS - 1
+    trip = first_safe_cycle(bus)
+    assert trip == FAULT_AT + 1  # the first cycle after the stall sends the safe command
+    assert_failsafe_from(rt, bus, stats, trip, FaultKind.DEADLINE)
+
+
+def test_a_stall_just_below_the_limit_does_not_trip() -> None:
+    rt, _, stats = run(stalls={FAULT_AT: (STALL_PERIODS - 1) * PERIOD})
+    mon = rt.node.shell.monitor
+    assert stats.deadline_misses == 1 and stats.overruns == STALL_PERIODS - 2
+    assert not mon.failed(FaultKind.DEADLINE) and not mon.failsafe_latched
+    # The 2 ms wheel-speed frames are 10 ms old by then: COM_TIMEOUT (PASSIVE, recoverable) is right.
+    assert {e.kind for e in mon.active()} <= {FaultKind.COM_TIMEOUT} and mon.mode != Mode.FAILSAFE
+
+
+def test_a_long_stall_during_start_up_does_not_trip() -> None:
+    """The first cycles of a real-time start are slow (imports, caches, first frames): not armed in INIT."""
+    rt, bus, stats = run(stalls={0: 5 * STALL_PERIODS * PERIOD})
+    mon = rt.node.shell.monitor
+    assert stats.overruns >= 5 * STALL_PERIODS - 1
+    assert bus.decoded(STATUS_ID, "ABS_Status")[0][1]["EcuMode"] == int(Mode.INIT)  # the stall was in INIT
+    assert not mon.failed(FaultKind.DEADLINE) and not mon.failsafe_latched and mon.mode == Mode.ACTIVE
 
 
 def _raise_once_in_core(rt: EcuRuntime, monkeypatch: pytest.MonkeyPatch) -> None:
