@@ -191,6 +191,17 @@ FAULT_TABLE: Final[dict[FaultKind, tuple[Reaction, bool, int, str, tuple[int, ..
 }
 WHEEL_KINDS: Final = frozenset(k for k, v in FAULT_TABLE.items() if len(v[4]) == 4)
 COM_KINDS: Final = (FaultKind.COM_TIMEOUT, FaultKind.COM_E2E, FaultKind.COM_COUNTER)
+# Plain ints of the kinds the per-period loops index with (no enum attribute lookups there).
+_COM_TIMEOUT: Final = int(FaultKind.COM_TIMEOUT)
+_COM_E2E: Final = int(FaultKind.COM_E2E)
+_COM_COUNTER: Final = int(FaultKind.COM_COUNTER)
+_WSS_SIGNAL: Final = int(FaultKind.WSS_SIGNAL)
+_WSS_ERRATIC: Final = int(FaultKind.WSS_ERRATIC)
+_PRS_SIGNAL: Final = int(FaultKind.PRS_SIGNAL)
+_AMP_TRACKING: Final = int(FaultKind.AMP_TRACKING)
+_AMP_OPEN_LOAD: Final = int(FaultKind.AMP_OPEN_LOAD)
+_AMP_SHORT: Final = int(FaultKind.AMP_SHORT)
+_AMP_DEGRADED: Final = int(FaultKind.AMP_DEGRADED)
 
 # PIEZO_AmpFault codes (DBC value table)
 AMP_CODE_OPEN: Final = 1
@@ -379,6 +390,7 @@ class Supervisor:
         self.failed_periods = array("q", [0] * m)
         self.first_failed_ns = array("q", [-1] * m)  # for the fault benchmark (detection time)
         self._raw = array("b", [0] * m)  # this period: 1 failing, -1 passing, 0 not tested
+        self._raw_clear = array("b", [0] * m)
         self.mode = int(Mode.INIT)
         self.wheel_failed = array("b", [0] * 4)
         self.accel_failed = 0
@@ -497,15 +509,20 @@ class Supervisor:
         inp: Inputs = sh.inputs  # type: ignore[attr-defined]
         p = self.params
         raw = self._raw
-        for e in range(len(raw)):
-            raw[e] = 0
+        raw[:] = self._raw_clear  # all "not tested" (array slice copy: no per-entry loop, no allocation)
+        # The per-slot / per-wheel monitors write raw[] directly (1 failing, -1 passing) rather than through
+        # _raw_set: ~50 method calls per period were a fifth of the supervision cost.
+        base = self._base
         # --- communication
+        b_to, b_e2e, b_cnt = base[_COM_TIMEOUT], base[_COM_E2E], base[_COM_COUNTER]
+        seen, sm, bucket = sup.seen, sup.sm, sup.bucket
         for slot in self.com_slots:
-            if sup.seen[slot]:
-                self._raw_set(FaultKind.COM_TIMEOUT, slot, not sup.fresh(slot, now_ns))
-            if sup.sm[slot] != SM_NODATA:
-                self._raw_set(FaultKind.COM_E2E, slot, sup.sm[slot] == SM_INVALID)
-                self._raw_set(FaultKind.COM_COUNTER, slot, sup.bucket[slot] >= MAX_WRONG_COUNTERS)
+            if seen[slot]:
+                raw[b_to + slot] = -1 if sup.fresh(slot, now_ns) else 1
+            st = sm[slot]
+            if st != SM_NODATA:
+                raw[b_e2e + slot] = 1 if st == SM_INVALID else -1
+                raw[b_cnt + slot] = 1 if bucket[slot] >= MAX_WRONG_COUNTERS else -1
         # --- signals (evaluated only while the carrying message is usable)
         r_m = p.plant.wheel_radius_m
         w_max = p.max_speed_mps / r_m
@@ -520,18 +537,22 @@ class Supervisor:
         ws = inp.wheel_speed_radps
         pb = inp.brake_pressure_pa
         all_ws = ok_f and ok_r
+        b_wss, b_err, b_prs = base[_WSS_SIGNAL], base[_WSS_ERRATIC], base[_PRS_SIGNAL]
+        erratic = self._erratic_hit
+        p_max = p.max_pressure_pa
         for i in range(4):
             if ok_f if i < 2 else ok_r:
                 w = ws[i]
-                bad = wss_sna[i] != 0 or not 0.0 <= w <= w_max
-                self._raw_set(FaultKind.WSS_SIGNAL, i, bad)
-                if bad:
+                if wss_sna[i] != 0 or not 0.0 <= w <= w_max:
+                    raw[b_wss + i] = 1
                     all_ws = False
-                self._raw_set(FaultKind.WSS_ERRATIC, i, self._erratic_hit[i] != 0)
-                self._erratic_hit[i] = 0
+                else:
+                    raw[b_wss + i] = -1
+                raw[b_err + i] = 1 if erratic[i] != 0 else -1
+                erratic[i] = 0
             if ok_p:
                 x = pb[i]
-                self._raw_set(FaultKind.PRS_SIGNAL, i, prs_sna[i] != 0 or not 0.0 <= x <= p.max_pressure_pa)
+                raw[b_prs + i] = 1 if prs_sna[i] != 0 or not 0.0 <= x <= p_max else -1
         if all_ws:
             self._dropout(now_ns, ws, r_m)
         mc_ok = False
@@ -550,15 +571,18 @@ class Supervisor:
             for i in range(4):
                 self._prs_bad_since_ns[i] = -1
         if ok_a:
+            b_trk = base[_AMP_TRACKING]
+            track = self._track_fail
             for i in range(4):
-                self._raw_set(FaultKind.AMP_TRACKING, i, self._track_fail[i] != 0)
+                raw[b_trk + i] = 1 if track[i] != 0 else -1
         if ok_af:
             codes = sh.amp_fault_code  # type: ignore[attr-defined]
+            b_open, b_short, b_deg = base[_AMP_OPEN_LOAD], base[_AMP_SHORT], base[_AMP_DEGRADED]
             for i in range(4):
                 c = codes[i]
-                self._raw_set(FaultKind.AMP_OPEN_LOAD, i, c == AMP_CODE_OPEN)
-                self._raw_set(FaultKind.AMP_SHORT, i, c in (AMP_CODE_SHORT, AMP_CODE_OVER_CURRENT))
-                self._raw_set(FaultKind.AMP_DEGRADED, i, c > AMP_CODE_OVER_CURRENT)
+                raw[b_open + i] = 1 if c == AMP_CODE_OPEN else -1
+                raw[b_short + i] = 1 if c in (AMP_CODE_SHORT, AMP_CODE_OVER_CURRENT) else -1
+                raw[b_deg + i] = 1 if c > AMP_CODE_OVER_CURRENT else -1
         # --- own timing
         if deadline_misses > self._dl_prev:
             self._dl_run += 1
