@@ -733,7 +733,8 @@ class Supervisor:
         worst = 0
         accel = 0
         status = self.status
-        for e in range(len(status)):
+        # _debounce counted the failed or latched entries: with none (the normal case) skip the scan.
+        for e in range(len(status) if self.active_dtcs else 0):
             if not (status[e] & ST_TEST_FAILED or self.latched[e]):
                 continue
             rc = self._reaction[e]
