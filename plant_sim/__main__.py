@@ -5,10 +5,13 @@ Examples::
     abs-plant -i socketcan -c vcan0 --road wet_asphalt --speed 25
     abs-plant -i remote -c ws://127.0.0.1:54701/ --scenario plant_sim/scenarios/dry_10.toml \\
         --mode lockstep --log plant.log --results result.json
+    abs-plant -i socketcan -c vcan0 --fault sensor_stuck,wheel=RL,start_s=0.5
 
-Flags override the scenario file.  The run ends by itself when the vehicle stops; the result is printed
-on stdout (one line) and written to ``--results``.  SIGINT/SIGTERM: the run is aborted, the partial
-result reported (``aborted``), the log flushed, exit status 0.  Bad input: one line, exit status 2.
+Flags override the scenario file; ``--fault`` specs (``KIND[,key=value]...``, see
+:func:`plant_sim.faults.parse_fault`) are added after its ``[[faults]]``.  The run ends by itself when the
+vehicle stops; the result is printed on stdout (one line) and written to ``--results``.  SIGINT/SIGTERM:
+the run is aborted, the partial result reported (``aborted``), the log flushed, exit status 0.  Bad input:
+one line, exit status 2.
 """
 
 from __future__ import annotations
@@ -17,12 +20,14 @@ import argparse
 import os
 import signal
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import NoReturn
 
 import can
 import can.cli
 
+from plant_sim.faults import FAULT_HELP, parse_fault
 from plant_sim.runtime import PlantRun, PlantRuntime, Scenario, ScenarioError, load_scenario, write_results
 
 
@@ -49,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--sensing", choices=("ideal", "realistic"), help="ideal also sends SIM_Truth* frames")
     ap.add_argument("--seed", type=int, help="sensor-noise seed")
     ap.add_argument("--period", type=float, help="control period in s (default 0.001)")
+    ap.add_argument("--fault", action="append", metavar="SPEC",
+                    help=FAULT_HELP + "; added after the scenario file's [[faults]]")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
     ap.add_argument("--log", type=Path,
                     help="log every frame (python-can writer by extension: .log .asc .blf)")
@@ -78,15 +85,22 @@ def _set_realtime_priority(priority: int) -> str | None:
 
 
 def scenario_from_args(ns: argparse.Namespace) -> Scenario:
+    """The scenario of the command line: ``--scenario`` (or the defaults), the flags, then ``--fault``.
+
+    Raises :class:`ScenarioError` on a bad scenario or fault spec.
+    """
+    try:
+        cli_faults = tuple(parse_fault(text) for text in getattr(ns, "fault", None) or ())
+    except ValueError as exc:
+        raise ScenarioError(f"argument --fault: {exc}") from None
     over = {"road": ns.road, "initial_speed_mps": ns.speed, "controller": ns.controller,
             "sensing": ns.sensing, "seed": ns.seed, "period_s": ns.period}
     if ns.scenario is not None:
-        return load_scenario(ns.scenario, **over)
-    base = Scenario()
-    kw = {k: v for k, v in over.items() if v is not None}
-    from dataclasses import replace
-
-    sc = replace(base, **kw)
+        sc = load_scenario(ns.scenario, **over)
+    else:
+        sc = replace(Scenario(), **{k: v for k, v in over.items() if v is not None})
+    if cli_faults:
+        sc = replace(sc, faults=sc.faults + cli_faults)
     sc.validate()
     return sc
 

@@ -27,6 +27,9 @@ Kinds (``FaultSpec.kind``) and what ``value`` / ``rate`` mean:
 ``replay``         frames recorded ``value`` s earlier are sent again in addition (replay attack)
 ``ecu_silent``     nothing the ECU sends reaches the plant (the plant's ECU timeout applies)
 =================  ===============================================================================
+
+On a command line (``--fault`` of ``abs-plant``, ``abs-launch``, ``abs-sim --bus virtual``) a fault is
+written ``KIND[,key=value]...``, see :func:`parse_fault` and :func:`format_fault`.
 """
 
 from __future__ import annotations
@@ -34,10 +37,10 @@ from __future__ import annotations
 import math
 import random
 from collections import deque
-from dataclasses import dataclass
-from typing import Final
+from dataclasses import MISSING, dataclass, fields
+from typing import Any, Final
 
-from dbc import e2e
+from dbc import e2e, load_database
 from dbc.codec import Codec
 
 FAULT_KINDS: Final = ("frame_loss", "delay", "corrupt_crc", "frozen_counter", "sensor_dropout",
@@ -88,6 +91,127 @@ class FaultSpec:
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s < self.end_s
+
+
+WHEEL_NAMES: Final = ("FL", "FR", "RL", "RR")  # FaultSpec.wheel 0..3
+#: Keys of a command-line fault spec (every FaultSpec field but ``kind``, which comes first).
+FAULT_KEYS: Final = tuple(f.name for f in fields(FaultSpec) if f.name != "kind")
+#: ``--help`` text of the ``--fault`` options (abs-plant, abs-launch, abs-sim).
+FAULT_HELP: Final = (
+    "inject a plant-side fault (repeatable): KIND[,key=value]..., e.g. sensor_stuck,wheel=RL,start_s=0.5 or "
+    "frame_loss,message=WSS_WhlSpdFront,rate=1.0,start_s=0.5,end_s=0.8; "
+    f"kinds: {', '.join(FAULT_KINDS)}; keys: {', '.join(FAULT_KEYS)} "
+    "(wheel: FL|FR|RL|RR or 0..3, flood_id: decimal or 0x hex; see docs/reliability.md)"
+)
+_TYPES: Final = {f.name: f.type if isinstance(f.type, str) else f.type.__name__  # "float" | "int" | "str"
+                 for f in fields(FaultSpec)}
+_DEFAULTS: Final = {f.name: f.default for f in fields(FaultSpec) if f.default is not MISSING}
+
+
+def _convert(key: str, raw: str) -> float | int | str:
+    """``raw`` as the type of FaultSpec field ``key``; ``ValueError`` with the problem (no spec text)."""
+    kind = _TYPES[key]
+    if key == "wheel" and raw.upper() in WHEEL_NAMES:
+        return WHEEL_NAMES.index(raw.upper())
+    if kind == "str":
+        return raw
+    try:
+        if kind == "int":
+            try:
+                return int(raw, 10)
+            except ValueError:
+                return int(raw, 0)  # 0x001, 0o17, 0b101
+        x = float(raw)
+    except ValueError:
+        what = "FL, FR, RL, RR or 0..3" if key == "wheel" else "an integer" if kind == "int" else "a number"
+        raise ValueError(f"bad value for {key}: '{raw}' (expected {what})") from None
+    if math.isnan(x):
+        raise ValueError(f"bad value for {key}: '{raw}' (expected a number)")
+    return x
+
+
+def parse_fault(text: str) -> FaultSpec:
+    """Parse a command-line fault spec into a validated :class:`FaultSpec`.
+
+    Syntax: ``KIND[,key=value]...``.  ``KIND`` is one of :data:`FAULT_KINDS`; the keys are the
+    :class:`FaultSpec` fields (:data:`FAULT_KEYS`: ``start_s``, ``end_s``, ``message``, ``wheel``,
+    ``signal``, ``rate``, ``value``, ``jitter_s``, ``flood_id``), each at most once; keys left out keep
+    their defaults.  Values are converted by the field's type: float (SI units: s, rad/s, Pa, V;
+    ``inf`` allowed, ``nan`` not), int (decimal or with a ``0x`` / ``0o`` / ``0b`` prefix) or str;
+    ``wheel`` also takes ``FL`` / ``FR`` / ``RL`` / ``RR`` (case-insensitive).  Whitespace around the
+    items is ignored.  Examples::
+
+        sensor_stuck,wheel=RL,start_s=0.5
+        frame_loss,message=WSS_WhlSpdFront,rate=1.0,start_s=0.5,end_s=0.8
+        bus_flood,flood_id=0x001,rate=0.75
+        sensor_jump,wheel=fr,signal=pressure,value=2e5
+
+    Raises ``ValueError`` with a one-line message naming the bad part (unknown kind, unknown key,
+    an item without ``=``, a duplicate key, a bad number), a failed :meth:`FaultSpec.validate`, or a
+    ``message`` that is not in the DBC.  :func:`format_fault` is the inverse.
+    """
+    items = [item.strip() for item in text.split(",")]
+    where = f"bad fault spec '{text}'"
+    kind, kinds, keys = items[0], ", ".join(FAULT_KINDS), ", ".join(FAULT_KEYS)
+    if not kind:
+        raise ValueError(f"{where}: expected KIND[,key=value]... with KIND one of: {kinds}")
+    if "=" in kind:
+        raise ValueError(f"{where}: the spec must start with the fault kind (one of: {kinds})")
+    if kind not in FAULT_KINDS:
+        raise ValueError(f"{where}: unknown fault kind '{kind}' (known: {kinds})")
+    values: dict[str, Any] = {}
+    for item in items[1:]:
+        key, eq, raw = item.partition("=")
+        key, raw = key.strip(), raw.strip()
+        if not eq:
+            what = "empty item (stray ',')" if not item else f"'{item}' is not key=value"
+            raise ValueError(f"{where}: {what} (valid keys: {keys})")
+        if key == "kind":
+            raise ValueError(f"{where}: the kind is the first item, not a key (valid keys: {keys})")
+        if key not in FAULT_KEYS:
+            raise ValueError(f"{where}: unknown key '{key}' (valid keys: {keys})")
+        if key in values:
+            raise ValueError(f"{where}: duplicate key '{key}'")
+        try:
+            values[key] = _convert(key, raw)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+    spec = FaultSpec(kind, **values)
+    try:
+        spec.validate()
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    if spec.message:
+        names = [m.name for m in load_database().messages]
+        if spec.message not in names:
+            raise ValueError(f"{where}: message '{spec.message}' is not in the DBC "
+                             f"(known: {', '.join(names)})")
+    return spec
+
+
+def format_fault(spec: FaultSpec) -> str:
+    """The command-line text of ``spec`` (kind, then the non-default fields); ``parse_fault`` inverts it.
+
+    Floats are written with ``repr`` (exact round trip), ``wheel`` as FL/FR/RL/RR, ``flood_id`` in hex.
+    Raises ``ValueError`` if a string field holds ``,`` or ``=`` (it could not be parsed back).
+    """
+    parts = [spec.kind]
+    for key in FAULT_KEYS:
+        v = getattr(spec, key)
+        if v == _DEFAULTS[key]:
+            continue
+        if key == "wheel" and isinstance(v, int) and 0 <= v <= 3:
+            text = WHEEL_NAMES[v]
+        elif key == "flood_id" and isinstance(v, int) and v >= 0:
+            text = f"0x{v:03X}"
+        elif isinstance(v, float):
+            text = repr(v)
+        else:
+            text = str(v)
+            if "," in text or "=" in text:
+                raise ValueError(f"fault {key} '{text}' has ',' or '=': it cannot be written as a fault spec")
+        parts.append(f"{key}={text}")
+    return ",".join(parts)
 
 
 class FaultInjector:

@@ -5,9 +5,12 @@ Examples::
     abs-sim --road dry_asphalt --speed 20
     abs-sim --road wet_jennite --speed 30 --sensing realistic --seed 3 --out out/jennite30
     abs-sim --road my_surface.toml --speed 15 --no-controller --format npz
+    abs-sim --bus virtual --speed 10 --fault sensor_stuck,wheel=RL,start_s=0.3
 
 By default the scenario runs twice, with and without the controller, so that the reduction and the
 distance bar chart (paper Figs. 9/11/13) can be shown; ``--no-compare`` runs only the requested case.
+``--fault`` (plant-side fault injection, ``KIND[,key=value]...``) needs ``--bus virtual``: the default
+in-process loop has no CAN frames and no plant runtime to inject into.
 Exit status: 0 on success, 2 on bad input (message on stderr, no traceback).
 """
 
@@ -23,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plant_sim.faults import FAULT_HELP, FaultSpec, parse_fault
 from plant_sim.params import PlantParams, ValveParams
 from plant_sim.tyre import SurfaceError, get_surface
 from sim.offline import RunConfig, RunResult, run
@@ -80,17 +84,20 @@ def build_parser() -> argparse.ArgumentParser:
                          "logs in --out); default none: the in-process loop without CAN")
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                     help="timing with --bus virtual (default lockstep)")
+    ap.add_argument("--fault", action="append", metavar="SPEC",
+                    help=FAULT_HELP + "; needs --bus virtual")
     return ap
 
 
-def _run_on_virtual_bus(args: argparse.Namespace, plant: PlantParams) -> int:
-    """``--bus virtual``: one stop through the CAN codec and python-can (sim.bus_run)."""
+def _run_on_virtual_bus(args: argparse.Namespace, plant: PlantParams,
+                        faults: tuple[FaultSpec, ...] = ()) -> int:
+    """``--bus virtual``: one stop through the CAN codec and python-can (sim.bus_run), with ``faults``."""
     from plant_sim.runtime import Scenario, write_results
     from sim.bus_run import run_virtual
     from sim.logplot import plot
 
     sc = Scenario(road=args.road, initial_speed_mps=args.speed, controller=not args.no_controller,
-                  sensing=args.sensing, seed=args.seed)
+                  sensing=args.sensing, seed=args.seed, faults=faults)
     ecu_log, plant_log = args.out / "ecu.log", args.out / "plant.log"
     result = run_virtual(sc, args.mode, ecu_log=ecu_log, plant_log=plant_log, plant_params=plant)
     print(result.line())
@@ -139,6 +146,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     try:
+        faults = tuple(parse_fault(text) for text in args.fault or ())
+    except ValueError as exc:
+        ap.exit(2, f"abs-sim: error: argument --fault: {exc}\n")
+    if faults and args.bus != "virtual":
+        ap.exit(2, "abs-sim: error: --fault needs --bus virtual (the default --bus none loop has no CAN "
+                   "frames and no plant runtime to inject faults into)\n")
+    try:
         surface = get_surface(args.road)
     except SurfaceError as exc:
         ap.exit(2, f"abs-sim: error: {exc}\n")
@@ -157,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.exit(2, f"abs-sim: error: cannot create output folder {args.out}: {exc}\n")
 
     if args.bus == "virtual":
-        return _run_on_virtual_bus(args, plant)
+        return _run_on_virtual_bus(args, plant, faults)
     main_run = run(base)
     other = None if args.no_compare else run(replace(base, controller=not base.controller))
     ctl, unc = (main_run, other) if base.controller else (other, main_run)

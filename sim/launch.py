@@ -2,13 +2,15 @@
 
     python -m sim.launch --road wet_asphalt --speed 25            # real time
     python -m sim.launch --scenario plant_sim/scenarios/dry_10.toml --mode lockstep --out out/run1
+    python -m sim.launch --mode lockstep --speed 20 --fault sensor_stuck,wheel=RL,start_s=0.5
 
 Transport (``--bus auto``, the default): ``socketcan`` on ``vcan0`` when the kernel has CAN and the
 interface exists (what a user sees with ``candump vcan0``), otherwise a local python-can-remote hub on
 127.0.0.1 that this command starts and stops itself (:mod:`sim.hub`).  ``--bus hub`` / ``--bus vcan0``
 force one.  Both processes log (``ecu.log``, ``plant.log``, candump format) into ``--out``; the plant
-writes ``result.json``; ``plant.png`` is drawn from the plant log.  Exit status: the plant's, 2 on
-bad input.
+writes ``result.json``; ``plant.png`` is drawn from the plant log.  ``--fault`` specs are checked here
+(:func:`plant_sim.faults.parse_fault`) before anything starts and passed on to the plant.  Exit status:
+the plant's, 2 on bad input.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+from plant_sim.faults import FAULT_HELP, format_fault, parse_fault
 from sim.hub import Hub, HubError
 
 
@@ -87,12 +90,17 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--sensing", choices=("ideal", "realistic"))
     ap.add_argument("--seed", type=int, help="sensor-noise seed")
     ap.add_argument("--no-controller", action="store_true", help="plant ignores the ECU (no-ABS baseline)")
+    ap.add_argument("--fault", action="append", metavar="SPEC", help=FAULT_HELP + "; passed on to the plant")
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     ns = ap.parse_args(argv)
+    try:  # before the output folder and any process: a bad spec costs nothing
+        faults = [parse_fault(text) for text in ns.fault or ()]
+    except ValueError as exc:
+        ap.exit(2, f"launch: error: argument --fault: {exc}\n")
     out = ns.out or Path("out") / time.strftime("launch-%Y%m%d-%H%M%S")
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -105,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
             plant_args += [flag, str(value)]
     if ns.no_controller:
         plant_args.append("--no-controller")
+    for spec in faults:
+        plant_args += ["--fault", format_fault(spec)]
     use_vcan = ns.bus == "vcan0" or (ns.bus == "auto" and socketcan_available())
     if ns.bus == "vcan0" and not socketcan_available():
         print("launch: error: vcan0 is not available (no kernel CAN or no vcan0 interface)", file=sys.stderr)
