@@ -13,6 +13,8 @@ implementation of the ECU behaviour.
   without blocking, runs the node, sends.  A *deadline miss* is a cycle whose work ended after the next
   release time; an *overrun* is a whole period skipped (the schedule then jumps by whole periods so the
   phase is kept and no burst of catch-up cycles follows).  Both counters are sent in ``ABS_Status``.
+  A *stall* is a cycle that ended ``STALL_MAX_S`` (10 ms) or more after its deadline: once the ECU is
+  out of INIT the supervisor latches FAILSAFE on it (DEADLINE), whatever the period.
 * ``lockstep``: no timer; the node steps once per complete sensor set (the arrival of the set's last
   frame, ``PIEZO_BrakePressure``).  ECU time is ``k*T`` (k = steps done), so the run, and a replay of its
   log, are deterministic.
@@ -39,6 +41,7 @@ from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
 from controller.core.step import step as core_step
 from controller.core.types import Mode, Outputs, State
 from controller.io.shell import SET_TRIGGER_SLOT, EcuShell
+from controller.io.supervisor import STALL_MAX_S
 from dbc.codec import Codec, MessageCodec
 
 LATENESS_RING: Final = 1 << 16  # wake-up lateness samples kept for percentiles (~65 s at 1 kHz)
@@ -98,6 +101,7 @@ class EcuNode:
         self.mode = int(Mode.INIT)
         self.deadline_misses = 0
         self.overruns = 0
+        self.stalls = 0  # cycles that ended >= STALL_MAX_S after their deadline (supervisor: DEADLINE)
 
     def on_frame(self, frame_id: int, data: bytes | bytearray, dlc: int, now_ns: int) -> int:
         """Decode one frame (see :meth:`EcuShell.on_frame`); returns its slot."""
@@ -124,7 +128,7 @@ class EcuNode:
             self._maybe_reconfigure()
         ready = sh.refresh(now_ns)
         mon = sh.monitor
-        mode = mon.update(now_ns, sh, ready, self.deadline_misses, self.overruns)
+        mode = mon.update(now_ns, sh, ready, self.deadline_misses, self.stalls)
         if mode != Mode.INIT and not self.started:
             self.started = True
         mon.apply(sh.inputs)
@@ -196,6 +200,7 @@ class LoopStats:
     cycles: int = 0
     deadline_misses: int = 0
     overruns: int = 0
+    stalls: int = 0
     lateness_p50_us: float = 0.0
     lateness_p99_us: float = 0.0
     lateness_max_us: float = 0.0
@@ -236,6 +241,7 @@ class EcuRuntime:
         self.clock = clock or Clock()
         self.spin_ns = int(spin_s * 1e9)
         self.period_ns = round(node.config.period_s * 1e9)
+        self.stall_ns = round(STALL_MAX_S * 1e9)
         self.stop_requested = False
         self.log_errors = 0
         self.channel = channel
@@ -381,6 +387,8 @@ class EcuRuntime:
                     self._trigger_ns = -1
                 if done > release:
                     node.deadline_misses += 1
+                    if done - release >= self.stall_ns:
+                        node.stalls += 1
                     if done >= release + period:
                         skipped = (done - release) // period
                         node.overruns += skipped
@@ -444,6 +452,7 @@ class EcuRuntime:
         st.cycles = n if n else self.node.k
         st.deadline_misses = self.node.deadline_misses
         st.overruns = self.node.overruns
+        st.stalls = self.node.stalls
         st.lateness_p50_us, st.lateness_p99_us, st.lateness_max_us = _percentiles(self._late, n)
         st.work_p50_us, st.work_p99_us, st.work_max_us = _percentiles(self._work, n)
         st.frames_rx = self.frames_rx

@@ -231,34 +231,77 @@ def test_deadline_failsafe_is_latched_after_the_misses_stop() -> None:
     assert rt2.node.shell.monitor.mode == Mode.ACTIVE and not rt2.node.shell.monitor.failsafe_latched
 
 
-STALL_PERIODS = round(STALL_MAX_S * 1e9 / PERIOD)
+STALL_NS = round(STALL_MAX_S * 1e9)
+
+
+class SilentBus(can.BusABC):
+    """A bus on the fake clock that receives nothing (the ECU free-runs) and drops what it sends."""
+
+    def __init__(self, clock: FakeClock) -> None:
+        self.clock = clock
+        super().__init__(channel="silent")
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        pass
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        if timeout:
+            self.clock.sleep(timeout)
+        return None
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        raise AssertionError("not used")
 
 
 def test_one_long_stall_after_start_trips_failsafe() -> None:
-    """One stall of STALL_MAX_S (a late cycle that skips the following periods) is a DEADLINE at once."""
-    rt, bus, stats = run(stalls={FAULT_AT: STALL_PERIODS * PERIOD})
-    assert stats.deadline_misses == 1 and stats.overruns == STALL_PERIODS - 1
+    """A cycle that ends STALL_MAX_S after its deadline is a DEADLINE at once (one miss, not five)."""
+    rt, bus, stats = run(stalls={FAULT_AT: STALL_NS + PERIOD})  # ends ~STALL_MAX_S after the next release
+    assert stats.deadline_misses == 1 and stats.stalls == 1 and stats.overruns == STALL_NS // PERIOD
     trip = first_safe_cycle(bus)
     assert trip == FAULT_AT + 1  # the first cycle after the stall sends the safe command
     assert_failsafe_from(rt, bus, stats, trip, FaultKind.DEADLINE)
 
 
 def test_a_stall_just_below_the_limit_does_not_trip() -> None:
-    rt, _, stats = run(stalls={FAULT_AT: (STALL_PERIODS - 1) * PERIOD})
+    rt, _, stats = run(stalls={FAULT_AT: STALL_NS + PERIOD - 100 * TICK})  # 0.1 ms short of the limit
     mon = rt.node.shell.monitor
-    assert stats.deadline_misses == 1 and stats.overruns == STALL_PERIODS - 2
-    assert not mon.failed(FaultKind.DEADLINE) and not mon.failsafe_latched
-    # The 2 ms wheel-speed frames are 10 ms old by then: COM_TIMEOUT (PASSIVE, recoverable) is right.
-    assert {e.kind for e in mon.active()} <= {FaultKind.COM_TIMEOUT} and mon.mode != Mode.FAILSAFE
+    assert stats.deadline_misses == 1 and stats.stalls == 0
+    assert not mon.failed(FaultKind.DEADLINE) and not mon.failsafe_latched and mon.mode != Mode.FAILSAFE
+    # The 2 ms wheel-speed frames are ~11 ms old by then: COM_TIMEOUT (PASSIVE, recoverable) is right.
+    assert {e.kind for e in mon.active()} == {FaultKind.COM_TIMEOUT}
 
 
 def test_a_long_stall_during_start_up_does_not_trip() -> None:
     """The first cycles of a real-time start are slow (imports, caches, first frames): not armed in INIT."""
-    rt, bus, stats = run(stalls={0: 5 * STALL_PERIODS * PERIOD})
+    rt, bus, stats = run(stalls={0: 5 * STALL_NS})
     mon = rt.node.shell.monitor
-    assert stats.overruns >= 5 * STALL_PERIODS - 1
+    assert stats.stalls == 1
     assert bus.decoded(STATUS_ID, "ABS_Status")[0][1]["EcuMode"] == int(Mode.INIT)  # the stall was in INIT
     assert not mon.failed(FaultKind.DEADLINE) and not mon.failsafe_latched and mon.mode == Mode.ACTIVE
+
+
+def test_long_periods_do_not_count_as_stalls() -> None:
+    """At a 20 ms period (the longest the ECU accepts) on-time cycles are no stall, a 10 ms late one is."""
+    period = 20 * PERIOD
+    clock = FakeClock()
+    node = EcuNode(EcuConfig(period_s=period / 1e9), Codec(DB))
+    bus = SilentBus(clock)
+    try:
+        rt = EcuRuntime(node, bus, clock=clock, spin_s=2e-4, sync=False)
+        stats = rt.run_realtime(duration_s=0.5)
+        assert stats.cycles == 25 and stats.deadline_misses == 0 and stats.stalls == 0
+        real_cycle = node.cycle
+
+        def late_cycle(now_ns: int, stopping: bool = False) -> int:
+            if node.k == 30:
+                clock.t += period + STALL_NS  # this cycle ends STALL_MAX_S after its deadline
+            return real_cycle(now_ns, stopping)
+
+        node.cycle = late_cycle  # type: ignore[method-assign]
+        stats = rt.run_realtime(duration_s=0.5)
+        assert node.stalls == 1 and node.deadline_misses == 1
+    finally:
+        bus.shutdown()
 
 
 def _raise_once_in_core(rt: EcuRuntime, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -108,10 +108,11 @@ AMP_TRACK_V: Final = 40.0
 AMP_TRACK_FRAMES: Final = 3  # consecutive AmpStatus frames (30 ms)
 CMD_HISTORY: Final = 8  # commands kept for the comparison (transport delay of a bus)
 DEADLINE_MISSES_IN_A_ROW: Final = 5  # watchdog: the loop is late 5 periods in a row
-# Watchdog for one long stall: a cycle that leaves this long without a command (its own period plus the
-# skipped ones) counts as DEADLINE at once. Equal to the ECU's shortest receive timeout: after such a gap
-# its inputs went stale and the estimator integrated over a hole. Five late cycles in a row never see it
-# (the loop catches up in one). Armed only once the ECU has left INIT: real-time start-up is slow.
+# Watchdog for one long stall: a cycle that ends this long after its deadline (the runtime measures it and
+# counts it in ``stalls``) is a DEADLINE fault at once, whatever the period. Equal to the ECU's shortest
+# receive timeout: after such a gap its inputs went stale and the estimator integrated over a hole. Five
+# late cycles in a row never see it (the loop catches up in one). Armed only once the ECU has left INIT:
+# real-time start-up is slow.
 STALL_MAX_S: Final = TIMEOUT_MIN_S
 # DTC maturation
 FDC_MAX: Final = 127
@@ -420,8 +421,7 @@ class Supervisor:
         self._cmd_idx = 0
         self._dl_prev = 0
         self._dl_run = 0
-        self._ov_prev = 0
-        self._stall_periods = max(1, round(STALL_MAX_S / params.period_s))
+        self._stalls_prev = 0
         self._armed = 0  # the stall watchdog: set by the first decision other than INIT
         self.internal_error = 0
 
@@ -497,12 +497,12 @@ class Supervisor:
     def _raw_set(self, kind: int, index: int, failing: bool) -> None:
         self._raw[self._base[kind] + index] = 1 if failing else -1
 
-    def update(self, now_ns: int, shell: object, ready: bool, deadline_misses: int, overruns: int = 0) -> int:
+    def update(self, now_ns: int, shell: object, ready: bool, deadline_misses: int, stalls: int) -> int:
         """Run the monitors on the shell's latest data, debounce, decide the mode; returns it.
 
-        ``deadline_misses`` / ``overruns``: the runtime's running counts (late cycles / whole periods
-        skipped). DEADLINE fails on :data:`DEADLINE_MISSES_IN_A_ROW` late cycles in a row, or, after
-        start-up, on one stall of :data:`STALL_MAX_S` or more (a late cycle plus the periods it skipped).
+        ``deadline_misses`` / ``stalls``: the runtime's running counts of late cycles and of cycles that
+        ended :data:`STALL_MAX_S` or more after their deadline. DEADLINE fails on
+        :data:`DEADLINE_MISSES_IN_A_ROW` late cycles in a row or, once out of INIT, on one stall.
         """
         sh = shell  # EcuShell (not imported: the shell imports this module)
         sup: RxSupervisor = sh.supervisor  # type: ignore[attr-defined]
@@ -589,8 +589,8 @@ class Supervisor:
         else:
             self._dl_run = 0
         self._dl_prev = deadline_misses
-        stalled = self._armed != 0 and overruns - self._ov_prev + 1 >= self._stall_periods
-        self._ov_prev = overruns
+        stalled = self._armed != 0 and stalls > self._stalls_prev
+        self._stalls_prev = stalls
         self._raw_set(FaultKind.DEADLINE, 0, self._dl_run >= DEADLINE_MISSES_IN_A_ROW or stalled)
         self._raw_set(FaultKind.INTERNAL, 0, self.internal_error != 0)
         self._debounce(now_ns)
