@@ -9,14 +9,15 @@
  * every test of the Python process also exercises the C that goes onto the piezo driver board.
  *
  * Results are bit-identical to the Python backend (tests/test_codec_backends.py): conversions are
- * done in double with round-half-even (rint in the default rounding mode, as Python's round()), in
- * the same operation order, and the module is built with -ffp-contract=off so that no FMA fuses
- * ``raw * scale + offset``.
+ * done in double with round half to even computed like CPython's float round() (round_half_even(),
+ * independent of the FPU rounding mode), in the same operation order, and the module is built with
+ * -ffp-contract=off so that no FMA fuses ``raw * scale + offset``.
  *
  * Hot-path functions (Engine.pack, Engine.pack_protected, Engine.unpack) call no allocating API: the
  * frame is read through the bytes/bytearray macros or the buffer protocol, values are written into
- * the caller's array('d') buffer, and the returned status / counter are small cached ints. Errors
- * (wrong argument types, a too-short output buffer) raise, as the Python backend does.
+ * the caller's array('d') buffer, and the returned status / counter are small cached ints. Misuse
+ * (wrong argument types, a too-short buffer) raises TypeError / ValueError / BufferError before any
+ * state changes; the exception types are not the Python backend's (docs/can.md, section 6).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -27,6 +28,11 @@
 #include <string.h>
 
 #include "c/abs_e2e.h"
+
+/* SHA-256 of the C sources, set by setup.py; dbc.codec refuses a build whose hash differs from the tree. */
+#ifndef ABS_CCODEC_SOURCE_HASH
+#define ABS_CCODEC_SOURCE_HASH ""
+#endif
 
 #define MAX_FRAME_BYTES 8
 #define E2E_SIGNALS 3 /* CRC, CNT, DataIDNib come first in every P11C message (checked in Python) */
@@ -627,26 +633,26 @@ static PyObject *engine_unpack(EngineObject *self, PyObject *const *args, Py_ssi
         PyErr_SetString(PyExc_TypeError, "unpack(data, length, values) takes 3 arguments");
         return NULL;
     }
-    if (frame_length(args[1], &length) < 0) {
+    /* All argument checks come before the receiver state changes: misuse raises and changes nothing. */
+    if (frame_length(args[1], &length) < 0 || read_frame(args[0], frame) < 0) {
+        return NULL;
+    }
+    if (values_buffer(args[2], &vview, self->n_signals, 1) < 0) {
         return NULL;
     }
     if (length != self->length) {
         if (rx != NULL) {
             rx->rx.status = ABS_E2E_WRONG_DLC;
         }
+        PyBuffer_Release(&vview);
         return PyLong_FromLong((long)ABS_E2E_WRONG_DLC);
-    }
-    if (read_frame(args[0], frame) < 0) {
-        return NULL;
     }
     if (rx != NULL) {
         status = abs_e2e_p11_check(&rx->rx, frame, (size_t)length);
         if (!abs_e2e_accepted(status)) {
+            PyBuffer_Release(&vview);
             return PyLong_FromLong((long)status);
         }
-    }
-    if (values_buffer(args[2], &vview, self->n_signals, 1) < 0) {
-        return NULL;
     }
     for (k = length - 1; k >= 0; k--) {
         u = (u << 8) | frame[k];
@@ -716,7 +722,8 @@ PyMODINIT_FUNC PyInit__ccodec(void)
     }
     if (PyModule_AddObjectRef(m, "Receiver", (PyObject *)&ReceiverType) < 0 ||
         PyModule_AddObjectRef(m, "Sender", (PyObject *)&SenderType) < 0 ||
-        PyModule_AddObjectRef(m, "Engine", (PyObject *)&EngineType) < 0) {
+        PyModule_AddObjectRef(m, "Engine", (PyObject *)&EngineType) < 0 ||
+        PyModule_AddStringConstant(m, "SOURCE_HASH", ABS_CCODEC_SOURCE_HASH) < 0) {
         Py_DECREF(m);
         return NULL;
     }

@@ -1,17 +1,24 @@
 """Type stub of the compiled codec backend (dbc/_ccodec.c). Build instances through :mod:`dbc.codec`."""
 
 from array import array
-from collections.abc import Buffer
+
+from dbc.e2e import Buffer
 
 class Receiver:
     """P11C receiver state, same API as :class:`dbc.e2e.P11Receiver` (state in the board's abs_e2e_rx_t)."""
 
-    counter: int
-    status: int
-    lost: int
-    max_delta_counter: int
-    data_id: int
-    length: int
+    @property
+    def counter(self) -> int: ...
+    @property
+    def status(self) -> int: ...
+    @property
+    def lost(self) -> int: ...
+    @property
+    def max_delta_counter(self) -> int: ...
+    @property
+    def data_id(self) -> int: ...
+    @property
+    def length(self) -> int: ...
     def __init__(self, data_id: int, length: int, max_delta_counter: int = 2) -> None: ...
     def reset(self) -> None: ...
     def reject(self, status: int, /) -> int: ...
@@ -22,12 +29,18 @@ class Receiver:
 class Sender:
     """P11C sender state, same API as :class:`dbc.e2e.P11Sender`."""
 
-    counter: int
-    data_id: int
-    length: int
+    @property
+    def counter(self) -> int: ...
+    @property
+    def data_id(self) -> int: ...
+    @property
+    def length(self) -> int: ...
     def __init__(self, data_id: int, length: int) -> None: ...
     def protect(self, buf: bytearray, /) -> int: ...
     def reset(self) -> None: ...
+
+#: SHA-256 of the C sources this build was compiled from (dbc.codec.c_sources_hash).
+SOURCE_HASH: str
 
 class Engine:
     """Table-driven pack / unpack of one message (rows from :meth:`dbc.codec.SignalSpec.c_layout`)."""

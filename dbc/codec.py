@@ -36,6 +36,7 @@ Per call these functions build no list/dict/set/tuple, no string, raise nothing 
 
 from __future__ import annotations
 
+import hashlib
 import linecache
 import math
 import os
@@ -43,6 +44,7 @@ import struct
 from array import array
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 from typing import Final
 
 import cantools
@@ -50,16 +52,42 @@ from cantools.database.can import Database, Message
 
 from dbc import e2e
 
-try:
-    from dbc import _ccodec
-except ImportError as _exc:  # not built: no compiler or Python headers at install time
-    _ccodec = None
-    _CCODEC_MISSING = f"dbc._ccodec is not built ({_exc}); reinstall with a C compiler for the fast backend"
-else:
-    _CCODEC_MISSING = ""
+#: C sources the extension is built from; setup.py compiles their SHA-256 into it (``SOURCE_HASH``).
+C_SOURCES: Final = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
 
-__all__ = ["BACKEND", "BACKEND_REASON", "Codec", "MessageCodec", "SignalSpec", "c_backend_available",
-           "message_attribute", "resolve_backend"]
+
+def c_sources_hash(root: Path) -> str:
+    """SHA-256 over :data:`C_SOURCES` below ``root`` (the ``dbc`` package folder), as setup.py computes it."""
+    h = hashlib.sha256()
+    for name in C_SOURCES:
+        h.update(name.encode())
+        h.update((root / name).read_bytes())
+    return h.hexdigest()
+
+
+def _import_ccodec() -> tuple[ModuleType | None, str]:
+    """The extension, or ``None`` and why not: not built, or built from other sources than those here."""
+    try:
+        from dbc import _ccodec as mod
+    except ImportError as exc:  # not built: no compiler or Python headers at install time
+        return None, f"dbc._ccodec is not built ({exc}); reinstall with a C compiler for the fast backend"
+    here = Path(__file__).resolve().parent
+    try:
+        current = c_sources_hash(here)
+    except OSError:  # sources not shipped next to the package: nothing to compare against
+        return mod, ""
+    if getattr(mod, "SOURCE_HASH", "") != current:
+        # An edited _ccodec.c / abs_e2e.c with an old build (e.g. `pip install -e .` failed quietly):
+        # running it would test and ship code that is not in the tree.
+        return None, (f"dbc._ccodec ({mod.__file__}) is stale: it was built from other C sources than "
+                      f"those in {here}; rebuild with `pip install -e .` (add -v to see compiler errors)")
+    return mod, ""
+
+
+_ccodec, _CCODEC_MISSING = _import_ccodec()
+
+__all__ = ["BACKEND", "BACKEND_REASON", "C_SOURCES", "Codec", "MessageCodec", "SignalSpec",
+           "c_backend_available", "c_sources_hash", "message_attribute", "resolve_backend"]
 
 #: Environment variable that selects the default backend: ``auto`` (C if built), ``c`` or ``python``.
 BACKEND_ENV: Final = "ABS_CODEC_BACKEND"
@@ -93,7 +121,7 @@ def _default_backend() -> tuple[str, str]:
     try:
         chosen = resolve_backend()
     except (ValueError, RuntimeError) as exc:
-        return "python", f"{exc}; using the pure-Python backend"
+        return "unavailable", f"Codec() without a backend argument raises: {exc}"
     if chosen == "c":
         return "c", "compiled extension dbc._ccodec"
     if _CCODEC_MISSING:
@@ -101,7 +129,9 @@ def _default_backend() -> tuple[str, str]:
     return "python", f"{BACKEND_ENV}=python"
 
 
-#: Default backend of :class:`Codec` in this process and why (``python -m bench.codec`` prints both).
+#: What ``Codec()`` without a ``backend`` argument uses in this process (``"c"``, ``"python"``, or
+#: ``"unavailable"`` when ``ABS_CODEC_BACKEND`` asks for something it cannot have) and why.
+#: ``python -m bench.codec`` prints both.
 BACKEND, BACKEND_REASON = _default_backend()
 
 #: ``BA_ "E2E_Profile"`` value of a P11C protected message.

@@ -1,10 +1,12 @@
 """The compiled codec backend (dbc/_ccodec.c) is bit-identical to the generated Python one.
 
 tests/test_codec.py shows each backend equals cantools on in-range values; this module shows the two
-backends agree bit for bit on *everything*, including the inputs cantools refuses (NaN, inf, out of range,
-half-way values, garbage frames, wrong DLCs, short buffers), and that the C receiver and sender behave
-exactly like :class:`dbc.e2e.P11Receiver` / :class:`dbc.e2e.P11Sender`. It also holds the static
-no-allocation scan of the C hot path and the check that the extension really gets built where a compiler is.
+backends agree bit for bit on every valid call, including the inputs cantools refuses (NaN, inf, out of
+range, half-way values, garbage frames, wrong DLCs, data shorter or longer than the DLC; misuse such as
+a too-short output buffer raises on both, with different exception types), and that the C receiver and
+sender behave exactly like :class:`dbc.e2e.P11Receiver` / :class:`dbc.e2e.P11Sender`. It also holds the
+static no-allocation scan of the C hot path and the check that the extension really gets built (from the
+sources in the tree) where a compiler is.
 """
 
 from __future__ import annotations
@@ -238,6 +240,15 @@ def test_c_engine_refuses_misuse_with_clear_errors() -> None:
         mc.unpack(buf, "8", mc.values)  # type: ignore[arg-type]
     diag = Codec(DB, backend="c").message("ABS_Diag")
     assert diag.pack_protected is None and diag.rx is None
+    # a bad values argument is refused before the receiver sees the frame: no counter is consumed
+    tx = Codec(DB, backend="c").message("ABS_PiezoCmd")
+    assert tx.pack_protected is not None and mc.rx is not None
+    tx.pack_protected(tx.values, tx.buf)
+    before = (mc.rx.counter, mc.rx.status, mc.rx.lost)
+    with pytest.raises(TypeError):
+        mc.unpack(tx.buf, mc.length, [0.0] * len(mc.signals))  # type: ignore[arg-type]
+    assert (mc.rx.counter, mc.rx.status, mc.rx.lost) == before
+    assert mc.unpack(tx.buf, mc.length, mc.values) == E2EStatus.INITIAL
 
 
 @needs_c
@@ -252,6 +263,8 @@ def test_backend_selection(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv(codec_mod.BACKEND_ENV, "fortran")
     with pytest.raises(ValueError, match="auto, c, python"):
         Codec(DB)
+    backend, reason = codec_mod._default_backend()  # what BACKEND / BACKEND_REASON say at import
+    assert backend == "unavailable" and "raises" in reason and "fortran" in reason
     assert "backend='c'" in repr(Codec(DB, backend="c").message("ABS_PiezoCmd"))
 
 
@@ -440,11 +453,39 @@ def test_c_hot_path_is_what_the_codec_binds() -> None:
 
 
 def test_extension_is_built_where_a_compiler_and_headers_exist() -> None:
-    """``pip install -e .`` must build dbc._ccodec on a machine with gcc and Python.h (as CI has)."""
+    """``pip install -e .`` must build dbc._ccodec on a machine with gcc and Python.h (as CI has), from the
+    sources in this tree (a quietly failed rebuild would leave an old one: it must not count as built)."""
     headers = Path(sysconfig.get_paths()["include"], "Python.h")
     if shutil.which("gcc") is None or not headers.exists():
         pytest.skip("no gcc or no Python headers: the pure-Python backend is expected here")
     assert codec_mod.c_backend_available(), codec_mod.BACKEND_REASON
+    from dbc import _ccodec
+
+    assert codec_mod.c_sources_hash(C_SOURCE.parent) == _ccodec.SOURCE_HASH
+
+
+@needs_c
+def test_a_stale_build_is_refused_with_the_reason(tmp_path: Path) -> None:
+    """The built extension next to C sources it was not built from: the codec falls back and says why."""
+    from dbc import _ccodec
+
+    pkg = tmp_path / "dbc"
+    shutil.copytree(C_SOURCE.parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    assert Path(_ccodec.__file__).name in {p.name for p in pkg.iterdir()}
+    with (pkg / "_ccodec.c").open("a") as fh:
+        fh.write("/* an edit that was never compiled */\n")
+    probe = (f"import dbc, dbc.codec as c; assert dbc.__file__.startswith({str(pkg)!r}); "
+             "print(c.BACKEND); print(c.BACKEND_REASON)")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "ABS_CODEC_BACKEND": "auto"}
+    run = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr
+    backend, reason = run.stdout.strip().splitlines()
+    assert backend == "python" and "stale" in reason and "pip install -e ." in reason
+    env["ABS_CODEC_BACKEND"] = "c"
+    forced = subprocess.run([sys.executable, "-c", "import dbc.codec as c; c.Codec.from_path()"],
+                            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert forced.returncode != 0 and "RuntimeError" in forced.stderr and "stale" in forced.stderr
 
 
 def _sanitizer_runtime(name: str) -> str | None:
@@ -453,6 +494,7 @@ def _sanitizer_runtime(name: str) -> str | None:
 
 
 @needs_c
+@pytest.mark.slow
 def test_c_backend_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
     """Rebuild dbc._ccodec with AddressSanitizer + UndefinedBehaviorSanitizer and rerun the codec tests on it.
 
@@ -468,6 +510,7 @@ def test_c_backend_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
     suffix = sysconfig.get_config_var("EXT_SUFFIX")
     cmd = ["gcc", "-shared", "-fPIC", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
            "-fno-sanitize-recover=undefined", "-ffp-contract=off", "-I", str(pkg),
+           f'-DABS_CCODEC_SOURCE_HASH="{codec_mod.c_sources_hash(pkg)}"',
            "-I", sysconfig.get_paths()["include"], str(pkg / "_ccodec.c"), str(pkg / "c" / "abs_e2e.c"),
            "-o", str(pkg / f"_ccodec{suffix}")]
     subprocess.run(cmd, check=True, capture_output=True, timeout=300)
@@ -478,7 +521,8 @@ def test_c_backend_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
     assert where.returncode == 0 and where.stdout.strip().startswith(str(pkg)), where.stderr[-2000:]
     tests = [str(repo / "tests" / "test_codec_backends.py"), str(repo / "tests" / "test_codec.py")]
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x", *tests,
-                          "-k", "not asan and not wheel"], cwd=tmp_path, env=env, capture_output=True,
+                          "-k", "not asan and not stale"], cwd=tmp_path, env=env, capture_output=True,
                          text=True, timeout=900)
-    assert run.returncode == 0, (run.stdout[-3000:], run.stderr[-3000:])
-    assert " passed" in run.stdout and "failed" not in run.stdout
+    assert run.returncode == 0, (run.stdout[-3000:], run.stderr[-3000:])  # a sanitizer report aborts
+    summary = run.stdout.strip().splitlines()[-1]
+    assert re.search(r"\b\d{2,} passed\b", summary) and " failed" not in summary, summary

@@ -154,11 +154,18 @@ def test_docs_can_md_is_current() -> None:
     assert render(text) == text, "docs/can.md is stale: run python -m dbc.gen_docs"
 
 
+_NOT_SOURCES = shutil.ignore_patterns(".git", ".venv", "build", "dist", "out", "*.egg-info", "__pycache__",
+                                     "*.so", ".hypothesis", ".pytest_cache", ".ruff_cache")
+
+
 def test_installed_wheel_carries_the_dbc_the_c_sources_and_the_compiled_codec(tmp_path: Path) -> None:
-    """Build the wheel, unpack it away from the checkout and use it: DBC found, C codec importable."""
+    """Build the wheel from a clean copy of the tree, unpack it and use it with nothing of the checkout on
+    the path (``-S``: no .pth files, so not the editable install either): DBC found, C codec imported."""
     repo = Path(__file__).resolve().parents[1]
+    src = tmp_path / "src"
+    shutil.copytree(repo, src, ignore=_NOT_SOURCES)  # no stale build/ or .so can leak into the wheel
     wheels = tmp_path / "wheels"
-    cmd = [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheels), str(repo)]
+    cmd = [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheels), str(src)]
     build = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert build.returncode == 0, build.stderr[-2000:]
     (wheel,) = wheels.glob("piezo_abs-*.whl")
@@ -166,14 +173,20 @@ def test_installed_wheel_carries_the_dbc_the_c_sources_and_the_compiled_codec(tm
     with zipfile.ZipFile(wheel) as z:
         z.extractall(site)
     names = {p.relative_to(site).as_posix() for p in site.rglob("*") if p.is_file()}
-    assert {"dbc/abs_piezo.dbc", "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h", "dbc/_ccodec.pyi"} <= names
+    shipped = {"dbc/abs_piezo.dbc", "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h", "dbc/_ccodec.c", "dbc/_ccodec.pyi"}
+    assert shipped <= names
     compiler = shutil.which("gcc") is not None
-    probe = ("import sys; sys.path.insert(0, sys.argv[1]); import dbc, dbc.codec as c; "
-             "assert dbc.__file__.startswith(sys.argv[1]), dbc.__file__; "
-             "db = dbc.load_database(); print(dbc.DBC_PATH, len(db.messages), c.BACKEND)")
-    run = subprocess.run([sys.executable, "-c", probe, str(site)], capture_output=True, text=True,
-                         cwd=tmp_path, timeout=120)
+    assert any(n.startswith("dbc/_ccodec.") and n.endswith(".so") for n in names) == compiler
+    deps = [p for p in sys.path if p.endswith("site-packages")]  # cantools & co., without their .pth files
+    probe = ("import sys; sys.path[:0] = sys.argv[1:]; import dbc, dbc.codec as c; "
+             "db = dbc.load_database(); m = c._ccodec; "
+             "print(dbc.__file__, dbc.DBC_PATH, m.__file__ if m else '-', len(db.messages), c.BACKEND)")
+    run = subprocess.run([sys.executable, "-S", "-c", probe, str(site), *deps], capture_output=True,
+                         text=True, cwd=tmp_path, timeout=120)
     assert run.returncode == 0, run.stderr
-    path, n_messages, backend = run.stdout.split()
-    assert Path(path).is_relative_to(site) and int(n_messages) == len(DB.messages)
+    init, dbc_path, ext, n_messages, backend = run.stdout.split()
+    assert Path(init).is_relative_to(site) and Path(dbc_path).is_relative_to(site)
+    assert int(n_messages) == len(DB.messages)
     assert backend == ("c" if compiler else "python")
+    if compiler:
+        assert Path(ext).is_relative_to(site)
