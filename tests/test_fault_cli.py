@@ -274,4 +274,6 @@ def test_abs_sim_virtual_bus_with_a_stuck_wheel_sensor(tmp_path: Path) -> None:
             modes.add(status.decode(m.data, decode_choices=False)["EcuMode"])
         elif m.arbitration_id == dtc.frame_id:
             dtcs.add(dtc.decode(m.data, decode_choices=False)["LastDtc"])
-    assert Mode.DEGRADED in modes and dtcs - {0}
+    assert Mode.DEGRADED in modes
+    rl_wss = {d for d in dtcs if d >> 22 == "PCBU".index("C") and (d >> 8) & 0x3FFF == 0x0045}
+    assert rl_wss, [f"{d:06X}" for d in dtcs]  # a C0045-xx DTC: the rear-left wheel-speed sensor
