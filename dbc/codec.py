@@ -45,12 +45,17 @@ from array import array
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 import cantools
 from cantools.database.can import Database, Message
 
 from dbc import e2e
+
+if TYPE_CHECKING:
+    from dbc._ccodec import Engine as CEngine
+    from dbc._ccodec import Receiver as CReceiver
+    from dbc._ccodec import Sender as CSender
 
 #: C sources the extension is built from; setup.py compiles their SHA-256 into it (``SOURCE_HASH``).
 C_SOURCES: Final = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
@@ -280,34 +285,40 @@ class MessageCodec:
         self.buf = bytearray(self.length)
         profile = message_attribute(message, "E2E_Profile", "NONE")
         self.e2e_data_id: int | None = None
-        self.tx: e2e.P11Sender | _ccodec.Sender | None = None
-        self.rx: e2e.P11Receiver | _ccodec.Receiver | None = None
+        self.tx: e2e.P11Sender | CSender | None = None
+        self.rx: e2e.P11Receiver | CReceiver | None = None
+        ext = _ccodec if self.backend == "c" else None
         if profile == E2E_PROFILE_P11C:
             self.e2e_data_id = int(message_attribute(message, "E2E_DataID", -1))
             self._check_e2e_layout()
             # Validates data ID, length and max_delta_counter with clear errors on both backends.
             self.tx = e2e.P11Sender(self.e2e_data_id, self.length)
             self.rx = e2e.P11Receiver(self.e2e_data_id, self.length, max_delta_counter)
-            if self.backend == "c":
-                self.tx = _ccodec.Sender(self.e2e_data_id, self.length)
-                self.rx = _ccodec.Receiver(self.e2e_data_id, self.length, max_delta_counter)
+            if ext is not None:
+                self.tx = ext.Sender(self.e2e_data_id, self.length)
+                self.rx = ext.Receiver(self.e2e_data_id, self.length, max_delta_counter)
         self.source = self._generate()
-        self._engine: _ccodec.Engine | None = None
-        if self.backend == "c":
-            self._engine = _ccodec.Engine(self.length, tuple(s.c_layout() for s in self.signals), self.sna,
-                                          self.rx, self.tx)
+        self._engine: CEngine | None = None
+        self.pack: PackFn
+        self.unpack: UnpackFn
+        self.pack_protected: PackProtectedFn | None
+        if ext is not None:
+            c_rx = self.rx if isinstance(self.rx, ext.Receiver) else None
+            c_tx = self.tx if isinstance(self.tx, ext.Sender) else None
+            rows = tuple(s.c_layout() for s in self.signals)
+            self._engine = ext.Engine(self.length, rows, self.sna, c_rx, c_tx)
             self.pack = self._engine.pack
             self.unpack = self._engine.unpack
-            self.pack_protected = self._engine.pack_protected if self.rx is not None else None
+            self.pack_protected = self._engine.pack_protected if c_rx is not None else None
             return
         namespace = self._namespace()
         filename = f"<dbc.codec generated {self.name}>"
         # Registered so that tracebacks and tracemalloc show the generated lines.
         linecache.cache[filename] = (len(self.source), None, self.source.splitlines(True), filename)
         exec(compile(self.source, filename, "exec"), namespace)
-        self.pack: PackFn = namespace["pack"]
-        self.unpack: UnpackFn = namespace["unpack"]
-        self.pack_protected: PackProtectedFn | None = namespace.get("pack_protected")
+        self.pack = namespace["pack"]  # type: ignore[assignment]
+        self.unpack = namespace["unpack"]  # type: ignore[assignment]
+        self.pack_protected = namespace.get("pack_protected")  # type: ignore[assignment]
 
     # -- introspection (not hot path) -------------------------------------------------------------------
 
