@@ -159,6 +159,10 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.frames < 15 or args.repeat < 1:
         p.error("--frames must be >= 15 (one counter cycle) and --repeat >= 1")
+    try:
+        codec_mod.resolve_backend(args.backend)  # an unbuilt or unknown backend: one line, exit 2
+    except (ValueError, RuntimeError) as exc:
+        p.exit(2, f"{p.prog}: error: {exc}\n")
     gc.disable()  # as in the real-time processes; keeps collector pauses out of the numbers
     try:
         result = run(args.frames, args.repeat, args.backend)

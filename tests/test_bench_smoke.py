@@ -46,6 +46,18 @@ def test_codec(tmp_path: Path, backend: str) -> None:
         codec.main(["--frames", "3"])
 
 
+def test_codec_unknown_backend_is_one_line_exit_2(monkeypatch: pytest.MonkeyPatch,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    from bench import codec
+
+    monkeypatch.setenv("ABS_CODEC_BACKEND", "fortran")
+    with pytest.raises(SystemExit) as exc:
+        codec.main(["--frames", "30"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and "fortran" in err and len(err.splitlines()) == 1
+
+
 def test_ecu_cycle(tmp_path: Path) -> None:
     from bench import ecu_cycle
 
