@@ -102,7 +102,7 @@ def summarise(road: str, par: dict[str, np.ndarray], out: dict[str, np.ndarray])
     }
 
 
-def run(stops: int = 2000, workers: int = 2, seed: int = 1, v_min: float = 10.0, v_max: float = 30.0,
+def run(stops: int = 4000, workers: int = 2, seed: int = 1, v_min: float = 10.0, v_max: float = 30.0,
         noise_max: float = 1.0, chunk: int = 2000, progress: bool = True) -> tuple[dict[str, Any], dict]:
     """Run the sweep; returns the JSON result and the raw per-road arrays (for the plot)."""
     rng = np.random.default_rng(seed)
@@ -213,9 +213,10 @@ def plot(raw: dict[str, Any], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
     ap = argparse.ArgumentParser(prog="python -m bench.monte_carlo", description=__doc__.splitlines()[0])
-    ap.add_argument("--stops", type=int, default=2000, help="stops per road")
+    ap.add_argument("--stops", type=int, default=4000, help="stops per road (default 4000)")
     ap.add_argument("--workers", type=int, default=2, help="processes (1: in this process)")
-    ap.add_argument("--chunk", type=int, default=2000, help="vehicles per batch")
+    ap.add_argument("--chunk", type=int, default=2000,
+                    help="vehicles per batch (default 2000; larger batches amortise numpy's per-call cost)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--v-min", type=float, default=10.0)
     ap.add_argument("--v-max", type=float, default=30.0)
