@@ -88,6 +88,11 @@ class FaultSpec:
             raise ValueError("fault window needs 0 <= start_s < end_s")
         if not 0 <= self.flood_id <= 0x7FF:
             raise ValueError("flood_id must be an 11-bit ID")
+        if self.message:
+            names = [m.name for m in load_database().messages]
+            if self.message not in names:
+                raise ValueError(f"fault message '{self.message}' is not in the DBC "
+                                 f"(known: {', '.join(names)})")
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s < self.end_s
@@ -143,12 +148,12 @@ def parse_fault(text: str) -> FaultSpec:
 
         sensor_stuck,wheel=RL,start_s=0.5
         frame_loss,message=WSS_WhlSpdFront,rate=1.0,start_s=0.5,end_s=0.8
-        bus_flood,flood_id=0x001,rate=0.75
+        bus_flood,flood_id=0x001,value=3
         sensor_jump,wheel=fr,signal=pressure,value=2e5
 
     Raises ``ValueError`` with a one-line message naming the bad part (unknown kind, unknown key,
-    an item without ``=``, a duplicate key, a bad number), a failed :meth:`FaultSpec.validate`, or a
-    ``message`` that is not in the DBC.  :func:`format_fault` is the inverse.
+    an item without ``=``, a duplicate key, a bad number) or a failed :meth:`FaultSpec.validate` (which
+    also checks ``message`` against the DBC).  :func:`format_fault` is the inverse.
     """
     items = [item.strip() for item in text.split(",")]
     where = f"bad fault spec '{text}'"
@@ -181,11 +186,6 @@ def parse_fault(text: str) -> FaultSpec:
         spec.validate()
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
-    if spec.message:
-        names = [m.name for m in load_database().messages]
-        if spec.message not in names:
-            raise ValueError(f"{where}: message '{spec.message}' is not in the DBC "
-                             f"(known: {', '.join(names)})")
     return spec
 
 
@@ -220,8 +220,6 @@ class FaultInjector:
     def __init__(self, specs: tuple[FaultSpec, ...], seed: int, period_s: float, codec: Codec) -> None:
         for s in specs:
             s.validate()
-            if s.message and s.message not in {m.name for m in codec.messages}:
-                raise ValueError(f"fault message '{s.message}' is not in the DBC")
         self.specs = specs
         self.rng = random.Random(seed ^ 0x5EED)
         self.period_s = period_s

@@ -341,10 +341,7 @@ class PlantRun:
         self.safe_cmd = PlantCommand(amp_enable=False)
         self.faults: FaultInjector | None = None
         if scenario.faults:
-            try:  # e.g. a fault on a message the DBC does not have: bad input, not a crash
-                self.faults = FaultInjector(scenario.faults, scenario.seed, scenario.period_s, self.io.codec)
-            except ValueError as exc:
-                raise ScenarioError(str(exc)) from None
+            self.faults = FaultInjector(scenario.faults, scenario.seed, scenario.period_s, self.io.codec)
             self.plant.amplifier.fault = self.faults.amp_fault
             self.plant.amplifier.limit_v = self.faults.amp_limit_v
 
