@@ -13,7 +13,7 @@ and values (tests/test_codec_backends.py):
   :attr:`MessageCodec.source` for review and for the static no-allocation scan (tests/test_codec.py).
 
 ``Codec(db, backend=...)`` chooses; the default comes from the environment variable ``ABS_CODEC_BACKEND``
-(``auto`` | ``c`` | ``python``; ``auto`` = C if importable). :data:`BACKEND` is the default in effect and
+(``auto`` | ``c`` | ``python``; ``auto`` = C if importable). :data:`BACKEND` is what ``Codec()`` uses and
 :data:`BACKEND_REASON` says why. Only Intel (little-endian) integer signals are supported; anything else
 is refused at build time with ``NotImplementedError``.
 
@@ -31,7 +31,8 @@ Semantics (all physical values in DBC units, in DBC signal order, as ``float`` i
   otherwise nothing is touched (no partial update). A signal at its SNA raw value decodes to ``NaN`` and sets
   ``sna[i] = 1``. Returns an :class:`dbc.e2e.E2EStatus` value (non-E2E messages: OK or WRONG_DLC).
 
-Per call these functions build no list/dict/set/tuple, no string, raise nothing and keep no new objects.
+Per call these functions build no list/dict/set/tuple, no string, keep no new objects and raise nothing
+on valid arguments (misuse -- e.g. ``values`` not an ``array('d')`` -- raises; docs/can.md section 6).
 """
 
 from __future__ import annotations
@@ -154,8 +155,8 @@ UnpackFn = Callable[[bytes | bytearray | memoryview, int, array], int]
 class SignalSpec:
     """Everything the code generator needs about one signal, read from cantools (raw = integer code)."""
 
-    __slots__ = ("index", "initial_raw", "length", "maximum", "minimum", "name", "offset", "scale",
-                 "signed", "sna_raw", "start", "unit")
+    __slots__ = ("index", "initial_raw", "length", "maximum", "minimum", "name", "offset", "raw_hi", "raw_lo",
+                 "scale", "signed", "sna_raw", "start", "unit")
 
     def __init__(self, index: int, signal: cantools.database.can.Signal) -> None:
         """Extract the layout of ``signal`` (position ``index`` in its message)."""
@@ -170,10 +171,11 @@ class SignalSpec:
         self.signed: bool = signal.is_signed
         self.scale: float = float(signal.scale)
         self.offset: float = float(signal.offset)
-        raw_lo = -(1 << (self.length - 1)) if self.signed else 0
-        raw_hi = (1 << (self.length - 1)) - 1 if self.signed else (1 << self.length) - 1
-        lo = raw_lo * self.scale + self.offset
-        hi = raw_hi * self.scale + self.offset
+        #: Range of the raw integer code the bits can hold (two's complement if signed).
+        self.raw_lo: int = -(1 << (self.length - 1)) if self.signed else 0
+        self.raw_hi: int = (1 << (self.length - 1)) - 1 if self.signed else (1 << self.length) - 1
+        lo = self.raw_lo * self.scale + self.offset
+        hi = self.raw_hi * self.scale + self.offset
         if self.scale < 0:
             lo, hi = hi, lo
         self.minimum: float = float(signal.minimum) if signal.minimum is not None else lo
@@ -219,10 +221,8 @@ class SignalSpec:
         raw_min, raw_max = self.raw_limits
         sna: int | None = None
         if self.sna_raw is not None:
-            lo = -(1 << (self.length - 1)) if self.signed else 0
-            hi = (1 << (self.length - 1)) - 1 if self.signed else mask
             # An SNA code outside the raw range can never be decoded (as in the Python backend).
-            sna = self.sna_raw & mask if lo <= self.sna_raw <= hi else None
+            sna = self.sna_raw & mask if self.raw_lo <= self.sna_raw <= self.raw_hi else None
         return (self.start, self.length, self.signed, self.phys_kind, self.scale, self.offset,
                 self.minimum, self.maximum, (raw_min & mask, raw_max & mask, self.nan_raw & mask), sna)
 
