@@ -511,7 +511,8 @@ class Supervisor:
         raw = self._raw
         raw[:] = self._raw_clear  # all "not tested" (array slice copy: no per-entry loop, no allocation)
         # The per-slot / per-wheel monitors write raw[] directly (1 failing, -1 passing) rather than through
-        # _raw_set: ~50 method calls per period were a fifth of the supervision cost.
+        # _raw_set: those ~60 method calls plus the per-entry clear loop were about a quarter of update()
+        # under cProfile.
         base = self._base
         # --- communication
         b_to, b_e2e, b_cnt = base[_COM_TIMEOUT], base[_COM_E2E], base[_COM_COUNTER]
