@@ -98,6 +98,7 @@ class Derived:
     obs_l2_i: float  # observer gain on the torque, N*m/(rad/s)/s: l2*I
     inv_inertia: float
     age_angle_rad: float  # tone-ring age compensation angle (0: off or ideal sensing)
+    underbrake_timeout_ticks: int  # under-braked periods after which the watchdog hands a wheel back
 
     @classmethod
     def of(cls, p: ControllerParams) -> Derived:
@@ -131,6 +132,10 @@ class Derived:
             obs_l2_i=wn * wn * n.wheel_inertia_kgm2,
             inv_inertia=1.0 / n.wheel_inertia_kgm2,
             age_angle_rad=age,
+            # The timeout in whole periods (at least one).  Counting integer periods instead of adding
+            # period_s up keeps the trip time exact on a float32 board; for the default 0.25 s at 1 ms it
+            # trips on the same (250th) period as the former float accumulation did.
+            underbrake_timeout_ticks=max(1, round(p.underbrake_timeout_s / p.period_s)),
         )
 
 
@@ -188,8 +193,10 @@ class ControllerParams:
         """Raise ``ValueError`` on a calibration the core cannot run with."""
         if not 0.0 < self.period_s <= 0.02:
             raise ValueError(f"period_s must be within (0, 20 ms], got {self.period_s}")
-        if self.voltage_min_v >= self.voltage_max_v:
-            raise ValueError("voltage_min_v must be below voltage_max_v")
+        if not self.voltage_min_v <= 0.0 <= self.voltage_max_v or self.voltage_min_v >= self.voltage_max_v:
+            raise ValueError("the voltage range must contain 0 V (the safe command) and be non-empty")
+        if not 0.0 <= self.underbrake_timeout_s <= 3600.0:
+            raise ValueError(f"underbrake_timeout_s must be in [0, 3600], got {self.underbrake_timeout_s}")
         if self.boundary_layer_per_s <= 0.0:
             raise ValueError("boundary layer must be positive")
         if not 0.0 < self.road.target_slip < 1.0:

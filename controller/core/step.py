@@ -15,6 +15,12 @@ line to C (docs/porting.md).  Order of work in one period:
 4. output invariant, whatever the inputs: the command is finite, within
    [voltage_min_v, voltage_max_v], and moves at most ``slew_rate_vps*T`` per period.
 
+Each part is one function, and controller/core/c/abs_core.c ports them one for one under the same names
+(``activation``, ``hand_back``, ``underbrake_watchdog``, ``output_invariant``, ``step``); the double build
+of the C is bit-identical to this code (tests/test_core_backends.py), so a change here is made there in
+the same commit.  Time is counted in integer periods (``State.underbrake_ticks``), never accumulated as
+float seconds.
+
 The supervisor (mode manager, DTCs) sits in the I/O shell and expresses its decisions through the
 ``*_valid`` input flags: a wheel whose signals are not valid is put in pass-through here.
 """
@@ -26,6 +32,71 @@ from controller.core.params import ControllerParams
 from controller.core.types import Inputs, Outputs, State
 
 
+def activation(p: ControllerParams, s: State, inp: Inputs, speed_mps: float) -> None:
+    """Arm ABS on the braking edge above ``abs_on_speed_mps``; disarm on release or below the off speed.
+
+    Braking is the pedal switch or a valid master-cylinder pressure above ``brake_on_pressure_pa``.
+    """
+    pedal = inp.pedal_pressed != 0 or (
+        inp.master_valid != 0 and inp.master_pressure_pa > p.brake_on_pressure_pa
+    )
+    if pedal and s.braking == 0 and speed_mps > p.abs_on_speed_mps:
+        s.armed = 1
+    if not pedal or speed_mps < p.abs_off_speed_mps:
+        s.armed = 0
+    s.braking = 1 if pedal else 0
+
+
+def hand_back(p: ControllerParams, s: State, i: int, slip: float) -> None:
+    """Wheel ``i``: forget a hand-back when disarmed; resume ABS once conventional braking locks it."""
+    if s.armed == 0:
+        s.handed_back[i] = 0
+        s.underbrake_ticks[i] = 0
+    elif s.handed_back[i] != 0 and slip > p.road.target_slip:
+        s.handed_back[i] = 0
+
+
+def underbrake_watchdog(
+    p: ControllerParams, s: State, i: int, slip: float, pressure_pa: float, driver_share_pa: float
+) -> bool:
+    """Under-braking watchdog of an active wheel ``i``; False when it hands the wheel back this period.
+
+    Holding the pressure below what the driver alone would get, with the wheel far below target slip, is
+    a model or actuator error (e.g. a stack offset): after ``underbrake_timeout_ticks`` such periods in a
+    row the wheel goes back to conventional braking rather than releasing the brake.
+    """
+    if slip < p.underbrake_slip_ratio * p.road.target_slip and pressure_pa < driver_share_pa:
+        s.underbrake_ticks[i] = s.underbrake_ticks[i] + 1
+        if s.underbrake_ticks[i] >= p.derived.underbrake_timeout_ticks:
+            s.handed_back[i] = 1
+            s.underbrake_ticks[i] = 0
+            return False
+    else:
+        s.underbrake_ticks[i] = 0
+    return True
+
+
+def output_invariant(p: ControllerParams, s: State, i: int, target_v: float) -> float:
+    """Command of wheel ``i``: finite (NaN -> 0 V), within the voltage limits, slew-limited; kept in ``s``."""
+    target = target_v
+    if target != target:  # NaN from a NaN input: fall back to 0 V
+        target = 0.0
+    elif target > p.voltage_max_v:
+        target = p.voltage_max_v
+    elif target < p.voltage_min_v:
+        target = p.voltage_min_v
+    max_step = p.derived.max_step_v
+    v_cmd = s.voltage_v[i]
+    if target > v_cmd + max_step:
+        v_cmd = v_cmd + max_step
+    elif target < v_cmd - max_step:
+        v_cmd = v_cmd - max_step
+    else:
+        v_cmd = target
+    s.voltage_v[i] = v_cmd
+    return v_cmd
+
+
 def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     """Run one control period.  See the module docstring for the contract."""
     n = p.plant
@@ -35,19 +106,9 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     speed = estimator.reference_speed(p, s, inp, ax)
     estimator.slip_and_rate(p, s, inp, out, speed, ax)
     s.initialised = 1
-    s.steps = s.steps + 1
     out.speed_estimate_mps = speed
 
-    # --- activation: ABS is armed on the braking edge above abs_on_speed_mps and stays armed
-    # until the driver releases the brake or the speed falls below abs_off_speed_mps.
-    pedal = inp.pedal_pressed != 0 or (
-        inp.master_valid != 0 and inp.master_pressure_pa > p.brake_on_pressure_pa
-    )
-    if pedal and s.braking == 0 and speed > p.abs_on_speed_mps:
-        s.armed = 1
-    if not pedal or speed < p.abs_off_speed_mps:
-        s.armed = 0
-    s.braking = 1 if pedal else 0
+    activation(p, s, inp, speed)
 
     # --- nominal normal loads from the measured deceleration (eqs. 16-17)
     d = p.derived
@@ -59,57 +120,31 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     p_mc = inp.master_pressure_pa if inp.master_valid else 0.0
     if not 0.0 <= p_mc <= p.max_pressure_pa:
         p_mc = 0.0
-    max_step = d.max_step_v
-    w_max = d.w_max_radps
-    target_slip = p.road.target_slip
     estimate_valve = d.valve_k > 0.0
-    p_max = p.max_pressure_pa
-    c_lambda = p.c_lambda_per_s
-    v_hi = p.voltage_max_v
-    v_lo = p.voltage_min_v
-    underbrake_slip = p.underbrake_slip_ratio * target_slip
     driver_share = n.eta_b * p_mc
-    armed = s.armed != 0
-    # local names for the per-wheel arrays (an attribute lookup costs as much as the arithmetic)
-    wheel_speed = inp.wheel_speed_radps
-    wheel_valid = inp.wheel_speed_valid
-    pressure = inp.brake_pressure_pa
-    pressure_valid = inp.pressure_valid
-    handed_back = s.handed_back
-    underbrake_s = s.underbrake_s
-    voltage = s.voltage_v
-    slip = out.slip
-    slip_rate = out.slip_rate_per_s
+    w_max = d.w_max_radps
+    p_max = p.max_pressure_pa
 
     for i in range(4):
-        w = wheel_speed[i]
-        pb = pressure[i]
+        w = inp.wheel_speed_radps[i]
+        pb = inp.brake_pressure_pa[i]
         # non-finite or out-of-range readings make the channel unusable (NaN fails both tests)
-        usable = wheel_valid[i] != 0 and pressure_valid[i] != 0 and 0.0 <= w <= w_max and 0.0 <= pb <= p_max
-        lam = slip[i]
-        if not armed:
-            handed_back[i] = 0
-            underbrake_s[i] = 0.0
-        elif handed_back[i] != 0 and lam > target_slip:
-            handed_back[i] = 0  # conventional pressure locks the wheel again: resume ABS
-        active = usable and armed and handed_back[i] == 0
+        usable = (
+            inp.wheel_speed_valid[i] != 0
+            and inp.pressure_valid[i] != 0
+            and 0.0 <= w <= w_max
+            and 0.0 <= pb <= p_max
+        )
+        lam = out.slip[i]
+        lam_dot = out.slip_rate_per_s[i]
+        hand_back(p, s, i, lam)
+        active = usable and s.armed != 0 and s.handed_back[i] == 0
         if active:
-            # Under-braking watchdog: holding the pressure below what the driver alone would get,
-            # with the wheel far below target slip, is a model or actuator error (e.g. a stack
-            # offset): hand the wheel back to conventional braking rather than release the brake.
-            if lam < underbrake_slip and pb < driver_share:
-                underbrake_s[i] = underbrake_s[i] + p.period_s
-                if underbrake_s[i] > p.underbrake_timeout_s:
-                    handed_back[i] = 1
-                    underbrake_s[i] = 0.0
-                    active = False
-            else:
-                underbrake_s[i] = 0.0
+            active = underbrake_watchdog(p, s, i, lam, pb, driver_share)
         flag = 1 if active else 0
         s.abs_active[i] = flag
         out.abs_active[i] = flag
-        lam_dot = slip_rate[i]
-        sv = c_lambda * (lam - target_slip) + lam_dot  # s = C*e1 + e2 (eq. 26)
+        sv = smc.surface(p, lam, lam_dot)  # s = C*e1 + e2 (eq. 26)
         out.sliding_surface[i] = sv
         delta = estimator.valve_model_error(p, s, i, pb) if estimate_valve else 0.0
         s.modulated_prev[i] = flag
@@ -117,21 +152,7 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
         if active:
             f = smc.drift_term(p, v_model, ax, lam, lam_dot, fn_front if i < 2 else fn_rear, pb, p_mc, delta)
             target = smc.smc_voltage(p, sv, lam_dot, f, g, phi)
-            if target != target:  # NaN from a NaN input: fall back to 0 V
-                target = 0.0
-            elif target > v_hi:
-                target = v_hi
-            elif target < v_lo:
-                target = v_lo
         else:
             target = 0.0
-        v_cmd = voltage[i]  # slew limit
-        if target > v_cmd + max_step:
-            v_cmd = v_cmd + max_step
-        elif target < v_cmd - max_step:
-            v_cmd = v_cmd - max_step
-        else:
-            v_cmd = target
-        voltage[i] = v_cmd
-        out.voltage_v[i] = v_cmd
+        out.voltage_v[i] = output_invariant(p, s, i, target)
     s.master_prev_pa = p_mc

@@ -31,6 +31,10 @@ def _flags() -> array:
     return array("b", [0] * N_WHEELS)
 
 
+def _ticks() -> array:
+    return array("I", [0] * N_WHEELS)  # uint32_t in the C struct
+
+
 class Inputs:
     """What a real ECU gets each period (decoded and checked by the I/O shell).
 
@@ -85,20 +89,20 @@ class State:
         "omega_hat_radps",
         "pressure_prev_pa",
         "speed_ref_mps",
-        "steps",
         "torque_hat_nm",
-        "underbrake_s",
+        "underbrake_ticks",
         "valve_error_pa",
         "voltage_v",
     )
 
     def __init__(self) -> None:
         self.initialised = 0
-        self.steps = 0
         self.braking = 0
         self.armed = 0  # ABS armed for this stop
         self.handed_back = _flags()  # wheel returned to conventional braking by the watchdog
-        self.underbrake_s = _zeros()  # time spent under-braked while active
+        # periods spent under-braked while active (integer, so no float time accumulates); bounded by
+        # ``Derived.underbrake_timeout_ticks``: the watchdog resets it when it trips
+        self.underbrake_ticks = _ticks()
         self.abs_active = _flags()
         self.speed_ref_mps = 0.0
         self.fastest_filt_mps = 0.0  # low-passed fastest wheel, lower bound of the reference

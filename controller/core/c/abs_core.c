@@ -1,0 +1,461 @@
+/*
+ * abs_core.c - the controller core step, a line-by-line port of the Python package controller.core (see abs_core.h).
+ *
+ * Read it beside the Python: each static function carries the name of the Python function it ports
+ * (params.py: RoadCalibration.mu / dmu_dslip; estimator.py: reference_speed, slip_and_rate,
+ * valve_model_error; smc.py: control_gain, drift_term, surface, boundary_layer, smc_voltage; step.py:
+ * activation, hand_back, underbrake_watchdog, output_invariant, step), and every expression keeps the
+ * Python's operand order and parenthesisation: with -ffp-contract=off the double build then rounds
+ * exactly like CPython, which is what makes it bit-identical (tests/test_core_backends.py). Change the
+ * two together, in the same commit.
+ *
+ * Style (MISRA C:2012 friendly): every literal has the type real_t (ABS_R), every int <-> real_t
+ * conversion is an explicit cast, braces always, one return per function. NaN guards are written as
+ * negated comparisons (!(a <= x) is true for NaN) exactly where the Python writes ``not a <= x``.
+ */
+#include "abs_core.h"
+
+#include <math.h>
+
+#ifdef ABS_CORE_REAL_FLOAT
+#include "abs_expf.h"
+#define ABS_R(x) (x##f)
+#define ABS_EXP(x) abs_core_expf(x)
+#else
+#define ABS_R(x) (x)
+#define ABS_EXP(x) exp(x)
+#endif
+
+#define WHEELS ABS_CORE_N_WHEELS
+#define FRONT_WHEELS (2u)
+
+/* ------------------------------------------------------------------------------------------------ */
+/* params.py: RoadCalibration                                                                         */
+/* ------------------------------------------------------------------------------------------------ */
+
+/* Nominal tyre friction mu(slip) (Burckhardt, odd extension below 0). */
+static real_t road_mu(const abs_core_road_t *road, real_t slip)
+{
+    real_t mu;
+    if (slip >= ABS_R(0.0)) {
+        mu = (road->c1 * (ABS_R(1.0) - ABS_EXP(-road->c2 * slip))) - (road->c3 * slip);
+    } else {
+        mu = -((road->c1 * (ABS_R(1.0) - ABS_EXP(road->c2 * slip))) + (road->c3 * slip));
+    }
+    return mu;
+}
+
+/* Slope mu'(slip) of the nominal curve, for the tyre term of f (eq. 25). */
+static real_t road_dmu_dslip(const abs_core_road_t *road, real_t slip)
+{
+    const real_t a = (slip >= ABS_R(0.0)) ? slip : -slip;
+    return ((road->c1 * road->c2) * ABS_EXP(-road->c2 * a)) - road->c3;
+}
+
+/* ------------------------------------------------------------------------------------------------ */
+/* estimator.py                                                                                       */
+/* ------------------------------------------------------------------------------------------------ */
+
+/* Update and return the vehicle reference speed V_ref in m/s (ax_mps2: the checked a_x). */
+static real_t reference_speed(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
+                              real_t ax_mps2)
+{
+    const real_t r = p->plant.wheel_radius_m;
+    const real_t w_max = p->derived.w_max_radps;
+    real_t fastest = ABS_R(0.0);
+    real_t second = ABS_R(0.0);
+    real_t slowest = p->derived.w_max_radps;
+    real_t total = ABS_R(0.0);
+    uint32_t count = 0u;
+    real_t mean;
+    real_t v;
+    uint32_t i;
+    for (i = 0u; i < WHEELS; i++) {
+        const real_t w = in->wheel_speed_radps[i];
+        /* "w <= w_max" is false for NaN: a non-finite reading never enters the reference */
+        if ((in->wheel_speed_valid[i] != 0u) && (ABS_R(0.0) <= w) && (w <= w_max)) {
+            total = total + w;
+            count = count + 1u;
+            if (w > fastest) {
+                second = fastest;
+                fastest = w;
+            } else if (w > second) {
+                second = w;
+            } else {
+                /* neither fastest nor second */
+            }
+            if (w < slowest) {
+                slowest = w;
+            }
+        }
+    }
+    /* One faulty sensor must not move the reference: second-fastest as the bound, median of three as the
+     * free-rolling speed (estimator.py). */
+    if (count >= 3u) {
+        mean = (((total - fastest) - slowest) * r) / (real_t)(count - 2u);
+        fastest = second;
+    } else if (count > 0u) {
+        mean = (total * r) / (real_t)count;
+    } else {
+        mean = ABS_R(0.0);
+    }
+    fastest = fastest * r;
+    if (s->initialised == 0u) {
+        s->fastest_filt_mps = fastest;
+    } else {
+        const real_t k = p->derived.ref_k;
+        const real_t predicted =
+            (s->braking != 0u) ? (s->fastest_filt_mps + (p->period_s * ax_mps2)) : s->fastest_filt_mps;
+        s->fastest_filt_mps = predicted + ((fastest - predicted) * k);
+    }
+    if ((p->ideal_sensing != 0u) && (in->truth_valid != 0u) && (ABS_R(0.0) <= in->true_speed_mps) &&
+        (in->true_speed_mps <= p->max_speed_mps)) {
+        v = in->true_speed_mps;
+    } else if (s->initialised == 0u) {
+        v = mean;
+    } else if (s->braking == 0u) {
+        v = s->speed_ref_mps + ((mean - s->speed_ref_mps) * p->derived.ref_k);
+    } else {
+        v = s->speed_ref_mps + (p->period_s * ax_mps2);
+        if (v < s->fastest_filt_mps) { /* the car is never slower than a braked wheel */
+            v = s->fastest_filt_mps;
+        }
+    }
+    if (!(v >= ABS_R(0.0))) { /* negative or NaN */
+        v = mean;
+    }
+    if (v > p->max_speed_mps) {
+        v = p->max_speed_mps;
+    }
+    s->speed_ref_mps = v;
+    return v;
+}
+
+/* Fill out->slip and out->slip_rate_per_s for all wheels (one disturbance-observer step each, eq. 19). */
+static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
+                          abs_core_outputs_t *out, real_t speed_mps, real_t ax_mps2)
+{
+    const abs_core_plant_t *n = &p->plant;
+    const abs_core_derived_t *d = &p->derived;
+    const real_t r = n->wheel_radius_m;
+    const real_t t = p->period_s;
+    const real_t v = (speed_mps > p->min_model_speed_mps) ? speed_mps : p->min_model_speed_mps;
+    const real_t inv_v = ABS_R(1.0) / v;
+    const real_t fn_front = d->load_k * ((n->g_mps2 * n->l_rear_m) - (ax_mps2 * n->h_cg_m));
+    const real_t fn_rear = d->load_k * ((n->g_mps2 * n->l_front_m) + (ax_mps2 * n->h_cg_m));
+    /* tone-ring measurement age: open-loop correction by the expected wheel deceleration */
+    const real_t age_shift = ((((ABS_R(1.0) - p->road.target_slip) * ax_mps2) / r) * d->age_angle_rad);
+    const uint8_t use_truth = ((p->ideal_sensing != 0u) && (in->truth_valid != 0u)) ? 1u : 0u;
+    const uint8_t first = (s->initialised == 0u) ? 1u : 0u;
+    uint32_t i;
+    for (i = 0u; i < WHEELS; i++) {
+        real_t omega = in->wheel_speed_radps[i];
+        real_t lam;
+        real_t model_torque;
+        real_t brake;
+        real_t err;
+        real_t accel;
+        real_t wdot;
+        if ((age_shift != ABS_R(0.0)) && (omega > ABS_R(1.0))) {
+            omega = omega + (age_shift / omega);
+        }
+        lam = (speed_mps - (r * omega)) * inv_v;
+        if (speed_mps <= ABS_R(0.0)) {
+            lam = ABS_R(0.0);
+        }
+        model_torque = (r * road_mu(&p->road, lam)) * ((i < FRONT_WHEELS) ? fn_front : fn_rear);
+        brake = n->brake_gain_nm_per_pa * in->brake_pressure_pa[i];
+        if (first != 0u) {
+            s->omega_hat_radps[i] = in->wheel_speed_radps[i];
+            s->torque_hat_nm[i] = ABS_R(0.0);
+        }
+        err = in->wheel_speed_radps[i] - s->omega_hat_radps[i];
+        accel = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
+        s->omega_hat_radps[i] = s->omega_hat_radps[i] + (t * (accel + (d->obs_l1 * err)));
+        s->torque_hat_nm[i] = s->torque_hat_nm[i] + ((t * d->obs_l2_i) * err);
+        wdot = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
+        out->slip[i] = lam;
+        if (use_truth != 0u) {
+            out->slip_rate_per_s[i] = in->true_slip_rate_per_s[i];
+        } else {
+            out->slip_rate_per_s[i] = (((ABS_R(1.0) - lam) * ax_mps2) - (r * wdot)) * inv_v;
+        }
+    }
+}
+
+/* Estimate of the valve's steady-state pressure error vs the nominal model (eq. 12), in Pa. */
+static real_t valve_model_error(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t pressure_pa)
+{
+    const abs_core_plant_t *n = &p->plant;
+    const abs_core_derived_t *d = &p->derived;
+    if ((s->abs_active[i] != 0u) && (s->modulated_prev[i] != 0u)) {
+        real_t tgt = ((n->valve_gain_pa_per_v * s->voltage_v[i]) + (n->eta_b * s->master_prev_pa)) +
+                     n->valve_offset_pa;
+        real_t pred;
+        real_t sample;
+        const real_t bound = p->valve_error_max_pa;
+        if (tgt < ABS_R(0.0)) {
+            tgt = ABS_R(0.0);
+        }
+        pred = tgt + ((s->pressure_prev_pa[i] - tgt) * d->decay);
+        sample = (pressure_pa - pred) * d->inv_one_minus_decay;
+        if (sample > bound) {
+            sample = bound;
+        } else if (sample < -bound) {
+            sample = -bound;
+        } else {
+            /* within the bound */
+        }
+        s->valve_error_pa[i] = s->valve_error_pa[i] + ((sample - s->valve_error_pa[i]) * d->valve_k);
+    }
+    s->pressure_prev_pa[i] = pressure_pa;
+    return s->valve_error_pa[i];
+}
+
+/* ------------------------------------------------------------------------------------------------ */
+/* smc.py                                                                                             */
+/* ------------------------------------------------------------------------------------------------ */
+
+/* Saturation function replacing sgn (paper, after eq. 31). */
+static real_t sat(real_t x)
+{
+    real_t y = x;
+    if (x > ABS_R(1.0)) {
+        y = ABS_R(1.0);
+    } else if (x < ABS_R(-1.0)) {
+        y = ABS_R(-1.0);
+    } else {
+        /* linear inside the boundary layer */
+    }
+    return y;
+}
+
+/* Nominal g of eq. 25 in 1/(V*s^2). */
+static real_t control_gain(const abs_core_params_t *p, real_t speed_mps)
+{
+    return p->derived.gain_num / speed_mps;
+}
+
+/* Nominal f of eq. 25 in 1/s^2 (a_x constant over the step, eq. 24), valve error added to P_off. */
+static real_t drift_term(const abs_core_params_t *p, real_t speed_mps, real_t ax_mps2, real_t slip,
+                         real_t slip_rate, real_t normal_load_n, real_t pressure_pa, real_t master_pressure_pa,
+                         real_t valve_error_pa)
+{
+    const abs_core_plant_t *n = &p->plant;
+    const abs_core_derived_t *d = &p->derived;
+    const real_t p_off = ((n->eta_b * master_pressure_pa) + n->valve_offset_pa) + valve_error_pa;
+    return ((-((ABS_R(2.0) * ax_mps2) + ((d->f_load * normal_load_n) * road_dmu_dslip(&p->road, slip))) *
+             slip_rate) +
+            (d->f_pressure * (p_off - pressure_pa))) /
+           speed_mps;
+}
+
+/* Sliding variable s = C*e1 + e2 (eq. 26), in 1/s. */
+static real_t surface(const abs_core_params_t *p, real_t slip, real_t slip_rate)
+{
+    return (p->c_lambda_per_s * (slip - p->road.target_slip)) + slip_rate;
+}
+
+/* Phi in 1/s: constant, or widened as knee/V (at most boundary_layer_max_factor) below the knee. */
+static real_t boundary_layer(const abs_core_params_t *p, real_t speed_mps)
+{
+    real_t phi = p->boundary_layer_per_s;
+    if (speed_mps < p->boundary_layer_knee_mps) {
+        real_t factor = p->boundary_layer_knee_mps / speed_mps;
+        if (factor > p->boundary_layer_max_factor) {
+            factor = p->boundary_layer_max_factor;
+        }
+        phi = phi * factor;
+    }
+    return phi;
+}
+
+/* Unlimited voltage command of eq. 32 (or its discrete-time realisation), in V. */
+static real_t smc_voltage(const abs_core_params_t *p, real_t s, real_t slip_rate, real_t f, real_t g, real_t phi)
+{
+    const real_t x = sat(s / phi);
+    const real_t feedback = ((p->c_lambda_per_s * slip_rate) + (p->k_lambda_per_s2 * x)) * p->derived.reach_scale;
+    real_t v = ABS_R(0.0);
+    if (g > ABS_R(1.0e-9)) { /* g > 0 for any plausible V; false for NaN */
+        v = (-f - feedback) / g;
+    }
+    return v;
+}
+
+/* ------------------------------------------------------------------------------------------------ */
+/* step.py                                                                                            */
+/* ------------------------------------------------------------------------------------------------ */
+
+/* Arm ABS on the braking edge above abs_on_speed_mps; disarm on release or below abs_off_speed_mps. */
+static void activation(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
+                       real_t speed_mps)
+{
+    const uint8_t pedal =
+        ((in->pedal_pressed != 0u) || ((in->master_valid != 0u) && (in->master_pressure_pa > p->brake_on_pressure_pa)))
+            ? 1u
+            : 0u;
+    if ((pedal != 0u) && (s->braking == 0u) && (speed_mps > p->abs_on_speed_mps)) {
+        s->armed = 1u;
+    }
+    if ((pedal == 0u) || (speed_mps < p->abs_off_speed_mps)) {
+        s->armed = 0u;
+    }
+    s->braking = pedal;
+}
+
+/* Per wheel: clear the hand-back when disarmed; resume ABS when conventional pressure locks the wheel. */
+static void hand_back(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip)
+{
+    if (s->armed == 0u) {
+        s->handed_back[i] = 0u;
+        s->underbrake_ticks[i] = 0u;
+    } else if ((s->handed_back[i] != 0u) && (slip > p->road.target_slip)) {
+        s->handed_back[i] = 0u;
+    } else {
+        /* keep */
+    }
+}
+
+/* Under-braking watchdog of an active wheel: returns 0 when it hands the wheel back this period. */
+static uint8_t underbrake_watchdog(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip,
+                                   real_t pressure_pa, real_t driver_share_pa)
+{
+    uint8_t active = 1u;
+    if ((slip < (p->underbrake_slip_ratio * p->road.target_slip)) && (pressure_pa < driver_share_pa)) {
+        s->underbrake_ticks[i] = s->underbrake_ticks[i] + 1u;
+        if (s->underbrake_ticks[i] >= p->derived.underbrake_timeout_ticks) {
+            s->handed_back[i] = 1u;
+            s->underbrake_ticks[i] = 0u;
+            active = 0u;
+        }
+    } else {
+        s->underbrake_ticks[i] = 0u;
+    }
+    return active;
+}
+
+/* Output invariant: finite (NaN -> 0 V), within the voltage limits, slew-limited; stores the command. */
+static real_t output_invariant(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t target_v)
+{
+    const real_t max_step = p->derived.max_step_v;
+    real_t target = target_v;
+    real_t v_cmd = s->voltage_v[i];
+    if (isnan(target)) {
+        target = ABS_R(0.0);
+    } else if (target > p->voltage_max_v) {
+        target = p->voltage_max_v;
+    } else if (target < p->voltage_min_v) {
+        target = p->voltage_min_v;
+    } else {
+        /* within the limits */
+    }
+    if (target > (v_cmd + max_step)) {
+        v_cmd = v_cmd + max_step;
+    } else if (target < (v_cmd - max_step)) {
+        v_cmd = v_cmd - max_step;
+    } else {
+        v_cmd = target;
+    }
+    s->voltage_v[i] = v_cmd;
+    return v_cmd;
+}
+
+void abs_core_init(abs_core_state_t *s)
+{
+    uint32_t i;
+    s->speed_ref_mps = ABS_R(0.0);
+    s->fastest_filt_mps = ABS_R(0.0);
+    s->master_prev_pa = ABS_R(0.0);
+    s->initialised = 0u;
+    s->braking = 0u;
+    s->armed = 0u;
+    for (i = 0u; i < WHEELS; i++) {
+        s->omega_hat_radps[i] = ABS_R(0.0);
+        s->torque_hat_nm[i] = ABS_R(0.0);
+        s->voltage_v[i] = ABS_R(0.0);
+        s->valve_error_pa[i] = ABS_R(0.0);
+        s->pressure_prev_pa[i] = ABS_R(0.0);
+        s->underbrake_ticks[i] = 0u;
+        s->handed_back[i] = 0u;
+        s->abs_active[i] = 0u;
+        s->modulated_prev[i] = 0u;
+    }
+}
+
+void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
+                   abs_core_outputs_t *out)
+{
+    const abs_core_plant_t *n = &p->plant;
+    const abs_core_derived_t *d = &p->derived;
+    real_t ax = (in->accel_valid != 0u) ? in->accel_mps2 : ABS_R(0.0);
+    real_t speed;
+    real_t fn_front;
+    real_t fn_rear;
+    real_t v_model;
+    real_t g;
+    real_t phi;
+    real_t p_mc;
+    real_t driver_share;
+    uint8_t estimate_valve;
+    uint32_t i;
+    if (!((-p->max_accel_mps2 <= ax) && (ax <= p->max_accel_mps2))) { /* also catches NaN */
+        ax = ABS_R(0.0);
+    }
+    speed = reference_speed(p, s, in, ax);
+    slip_and_rate(p, s, in, out, speed, ax);
+    s->initialised = 1u;
+    out->speed_estimate_mps = speed;
+
+    activation(p, s, in, speed);
+
+    /* nominal normal loads from the measured deceleration (eqs. 16-17) */
+    fn_front = d->load_k * ((n->g_mps2 * n->l_rear_m) - (ax * n->h_cg_m));
+    fn_rear = d->load_k * ((n->g_mps2 * n->l_front_m) + (ax * n->h_cg_m));
+    v_model = (speed > p->min_model_speed_mps) ? speed : p->min_model_speed_mps;
+    g = control_gain(p, v_model);
+    phi = boundary_layer(p, v_model);
+    p_mc = (in->master_valid != 0u) ? in->master_pressure_pa : ABS_R(0.0);
+    if (!((ABS_R(0.0) <= p_mc) && (p_mc <= p->max_pressure_pa))) {
+        p_mc = ABS_R(0.0);
+    }
+    estimate_valve = (d->valve_k > ABS_R(0.0)) ? 1u : 0u;
+    driver_share = n->eta_b * p_mc;
+
+    for (i = 0u; i < WHEELS; i++) {
+        const real_t w = in->wheel_speed_radps[i];
+        const real_t pb = in->brake_pressure_pa[i];
+        /* non-finite or out-of-range readings make the channel unusable (NaN fails both tests) */
+        const uint8_t usable = ((in->wheel_speed_valid[i] != 0u) && (in->pressure_valid[i] != 0u) &&
+                                (ABS_R(0.0) <= w) && (w <= d->w_max_radps) && (ABS_R(0.0) <= pb) &&
+                                (pb <= p->max_pressure_pa))
+                                   ? 1u
+                                   : 0u;
+        const real_t lam = out->slip[i];
+        const real_t lam_dot = out->slip_rate_per_s[i];
+        real_t sv;
+        real_t delta;
+        real_t target;
+        uint8_t active;
+        hand_back(p, s, i, lam);
+        active = ((usable != 0u) && (s->armed != 0u) && (s->handed_back[i] == 0u)) ? 1u : 0u;
+        if (active != 0u) {
+            active = underbrake_watchdog(p, s, i, lam, pb, driver_share);
+        }
+        s->abs_active[i] = active;
+        out->abs_active[i] = active;
+        sv = surface(p, lam, lam_dot);
+        out->sliding_surface[i] = sv;
+        delta = (estimate_valve != 0u) ? valve_model_error(p, s, i, pb) : ABS_R(0.0);
+        s->modulated_prev[i] = active;
+        out->modulate[i] = active;
+        if (active != 0u) {
+            const real_t f = drift_term(p, v_model, ax, lam, lam_dot, (i < FRONT_WHEELS) ? fn_front : fn_rear, pb,
+                                        p_mc, delta);
+            target = smc_voltage(p, sv, lam_dot, f, g, phi);
+        } else {
+            target = ABS_R(0.0);
+        }
+        out->voltage_v[i] = output_invariant(p, s, i, target);
+    }
+    s->master_prev_pa = p_mc;
+}
