@@ -1,9 +1,17 @@
-"""Build of the optional compiled codec backend ``dbc._ccodec`` (all other metadata is in pyproject.toml).
+"""Build of the optional compiled backends (all other metadata is in pyproject.toml).
+
+* ``dbc._ccodec``: the CAN codec (dbc/_ccodec.c + the board's E2E code).
+* ``controller.core._ccore`` and ``controller.core._ccore_f32``: the controller core's board C
+  (controller/core/c/abs_core.c) for the host, built with ``real_t`` = double (bit-identical to the Python
+  reference, the default core where built) and = float with the project's own expf (the board's arithmetic).
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
-:mod:`dbc.codec` falls back to its generated pure-Python backend (``dbc.codec.BACKEND`` says which one runs).
-The SHA-256 of the C sources is compiled in (``dbc._ccodec.SOURCE_HASH``): :mod:`dbc.codec` refuses a build
-that does not match the sources next to it (an edit whose rebuild failed quietly).
+:mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
+which one runs). The SHA-256 of the C sources is compiled in (``SOURCE_HASH``): the selection modules refuse
+a build that does not match the sources next to them (an edit whose rebuild failed quietly).
+
+Flags: ``-ffp-contract=off`` is what makes the compiled arithmetic round like CPython's (no FMA contraction);
+never ``-ffast-math`` (the NaN guards depend on IEEE comparisons).
 """
 
 import hashlib
@@ -11,18 +19,44 @@ from pathlib import Path
 
 from setuptools import Extension, setup
 
-PKG = Path(__file__).resolve().parent / "dbc"
+ROOT = Path(__file__).resolve().parent
 # Same files, order and hashing as dbc.codec.C_SOURCES / c_sources_hash (tests/test_codec_backends.py
 # checks that the built extension carries the hash dbc.codec computes).
 C_SOURCES = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
+# Same as controller.core.backend.C_SOURCES (tests/test_core_backends.py checks the built hash).
+CORE_C_SOURCES = ("_ccore.c", "c/abs_core.c", "c/abs_core.h", "c/abs_expf.c", "c/abs_expf.h")
+WARNINGS = ["-Wall", "-Wextra"]
+CORE_WARNINGS = [*WARNINGS, "-Wconversion", "-Wdouble-promotion"]
 
 
-def sources_hash() -> str:
+def sources_hash(pkg: Path, names: tuple[str, ...]) -> str:
     h = hashlib.sha256()
-    for name in C_SOURCES:
+    for name in names:
         h.update(name.encode())
-        h.update((PKG / name).read_bytes())
+        h.update((pkg / name).read_bytes())
     return h.hexdigest()
+
+
+CORE_HASH = sources_hash(ROOT / "controller" / "core", CORE_C_SOURCES)
+
+
+def core_extension(name: str, real_float: bool) -> Extension:
+    macros = [("ABS_CCORE_SOURCE_HASH", f'"{CORE_HASH}"')]
+    sources = ["controller/core/_ccore.c", "controller/core/c/abs_core.c"]
+    if real_float:
+        macros.append(("ABS_CORE_REAL_FLOAT", "1"))
+        sources.append("controller/core/c/abs_expf.c")
+    return Extension(
+        name,
+        sources=sources,
+        include_dirs=["controller/core"],
+        depends=["controller/core/c/abs_core.h", "controller/core/c/abs_expf.h"],
+        define_macros=macros,
+        # glibc exp() is what CPython's math.exp calls: the double build rounds exactly like the reference.
+        extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+        libraries=["m"],
+        optional=True,
+    )
 
 
 setup(
@@ -32,10 +66,12 @@ setup(
             sources=["dbc/_ccodec.c", "dbc/c/abs_e2e.c"],
             include_dirs=["dbc"],
             depends=["dbc/c/abs_e2e.h"],
-            define_macros=[("ABS_CCODEC_SOURCE_HASH", f'"{sources_hash()}"')],
+            define_macros=[("ABS_CCODEC_SOURCE_HASH", f'"{sources_hash(ROOT / "dbc", C_SOURCES)}"')],
             # Bit-identical to the Python backend: no FMA contraction of raw * scale + offset.
-            extra_compile_args=["-O2", "-ffp-contract=off", "-Wall", "-Wextra"],
+            extra_compile_args=["-O2", "-ffp-contract=off", *WARNINGS],
             optional=True,
-        )
+        ),
+        core_extension("controller.core._ccore", real_float=False),
+        core_extension("controller.core._ccore_f32", real_float=True),
     ]
 )

@@ -37,9 +37,9 @@ from typing import Any, Final
 
 import can
 
+from controller.core import backend
 from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
-from controller.core.step import step as core_step
-from controller.core.types import Mode, Outputs, State
+from controller.core.types import Mode
 from controller.io.shell import SET_TRIGGER_SLOT, EcuShell
 from controller.io.supervisor import STALL_MAX_S
 from dbc.codec import Codec, MessageCodec
@@ -66,6 +66,8 @@ class EcuConfig:
     road: Road | None = None
     sensing: str | None = None  # "ideal" | "realistic" | None
     period_s: float = 1.0e-3
+    #: core backend (controller.core.backend): None = the process default (ABS_CORE_BACKEND, C if built)
+    core_backend: str | None = None
 
     def params_for(self, road: int, sensing: int) -> ControllerParams:
         """Calibration for a ``SIM_Control`` road / sensing value (-1 = unknown)."""
@@ -79,18 +81,32 @@ class EcuConfig:
         return p
 
 
+def core_step(core: backend.Core, params: Any, state: Any, inputs: Any, outputs: Any) -> None:
+    """One period of the controller core on ``core``'s backend (module level: the seam fault-injection
+    tests wrap)."""
+    core.step(params, state, inputs, outputs)
+
+
 class EcuNode:
-    """Shell + core for one ECU: ``on_frame`` per received frame, ``cycle`` once per period."""
+    """Shell + core for one ECU: ``on_frame`` per received frame, ``cycle`` once per period.
+
+    ``core`` is the controller core's backend (:func:`controller.core.backend.core` of
+    ``config.core_backend``): its ``State`` / ``Inputs`` / ``Outputs`` are ``state``, ``shell.inputs`` and
+    ``out``; ``params`` stays the Python :class:`ControllerParams` (the one source of truth) and
+    ``core_params`` is what the backend's step reads, rebuilt from it.
+    """
 
     def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:
         self.config = config
-        self.shell = EcuShell(codec or Codec.from_path(), config.period_s)
+        self.core = backend.core(config.core_backend)
+        self.shell = EcuShell(codec or Codec.from_path(), config.period_s, self.core.Inputs())
         self.params = config.params_for(-1, -1)
+        self.core_params = self.core.params(self.params)
         self._max_step_v = self.params.slew_rate_vps * self.params.period_s
         self._limit_v = max(-self.params.voltage_min_v, self.params.voltage_max_v)
         self._params_key = (-1, -1)
-        self.state = State()
-        self.out = Outputs()
+        self.state = self.core.State()
+        self.out = self.core.Outputs()
         self.started = False  # latched when the supervisor left INIT (clean start)
         self.k = 0  # cycles done
         period = config.period_s
@@ -114,6 +130,7 @@ class EcuNode:
             # Only before the start: a calibration switch mid-stop would be a discontinuity.
             self._params_key = key
             self.params = self.config.params_for(sh.sim_road, sh.sim_sensing)
+            self.core_params = self.core.params(self.params)
 
     def cycle(self, now_ns: int, stopping: bool = False) -> int:
         """One control period at ``now_ns``: validity, supervision, core step, encode; returns ``n_tx``.
@@ -135,7 +152,7 @@ class EcuNode:
         safe = stopping or mode == Mode.INIT or mode == Mode.PASSIVE or mode == Mode.FAILSAFE
         if self.started:
             try:
-                core_step(self.params, self.state, sh.inputs, self.out)
+                core_step(self.core, self.core_params, self.state, sh.inputs, self.out)
             except Exception:  # any failure of the core is a latched FAILSAFE
                 mon.internal_error = 1
                 safe = True

@@ -5,7 +5,9 @@ Each control period k (T = ``ControllerParams.period_s``):
 1. the plant's sensors are sampled at t_k (:meth:`plant_sim.plant.Plant.sample`);
 2. the samples are copied into the core's :class:`~controller.core.types.Inputs` (the same
    mapping the ECU's I/O shell does after decoding CAN frames; ground truth only in ideal sensing);
-3. :func:`controller.core.step.step` computes the commands;
+3. the controller core computes the commands: the backend ``RunConfig.core_backend`` names
+   (:mod:`controller.core.backend`; default the board's C compiled for the host where it is built, else
+   the Python reference :func:`controller.core.step.step` -- bit-identical either way);
 4. the plant integrates [t_k, t_k+1) with the commands held.
 
 This module is the composition root for in-process runs: it is the only place besides the CAN
@@ -19,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controller.core import backend
 from controller.core.params import ControllerParams, RoadCalibration
-from controller.core.step import step as controller_step
-from controller.core.types import Inputs, Outputs, State
+from controller.core.types import Inputs, Outputs
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
 from plant_sim.tyre import Burckhardt, Surface
@@ -62,6 +64,7 @@ class RunConfig:
     maneuver: BrakeManeuver = field(default_factory=BrakeManeuver)
     record: bool = True
     command_delay_periods: int = 0  # transport delay ECU -> valve in whole periods (CAN, driver board)
+    core_backend: str | None = None  # controller.core.backend name; None: ABS_CORE_BACKEND / C if built
 
     def controller_params(self) -> ControllerParams:
         base = self.ecu or ControllerParams()
@@ -146,7 +149,10 @@ def run(cfg: RunConfig) -> RunResult:
         seed=cfg.seed,
         ideal_sensors=(cfg.sensing == "ideal"),
     )
-    inp, out, st = Inputs(), Outputs(), State()
+    core = backend.core(cfg.core_backend)
+    core_params = core.params(ecu)
+    controller_step = core.step
+    inp, out, st = core.Inputs(), core.Outputs(), core.State()
     cmd = PlantCommand()
     sample = PlantSample()
     rec: dict[str, list] = {k: [] for k in SERIES}
@@ -161,7 +167,7 @@ def run(cfg: RunConfig) -> RunResult:
         plant.sample(sample)
         if cfg.controller:
             fill_inputs(sample, inp, truth)
-            controller_step(ecu, st, inp, out)
+            controller_step(core_params, st, inp, out)
             if delay:
                 pending.append((list(out.voltage_v), [m != 0 for m in out.modulate]))
                 volts, mods = pending.pop(0)

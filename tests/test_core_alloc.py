@@ -157,9 +157,16 @@ def test_static_scan_of_everything_reachable_from_step() -> None:
     assert not problems, "\n".join(problems)
 
 
+# Host-side tooling that lives beside the core but is not part of the port: backend selection (imports the
+# compiled extension) and the board's parameter-header generator.  No module of the port may import them.
+HOST_SIDE = {"backend.py", "gen_params.py"}
+
+
 def test_core_imports_nothing_with_side_effects() -> None:
     for path in CORE_DIR.glob("*.py"):
         tree = ast.parse(path.read_text())
+        if path.name in HOST_SIDE:
+            continue
         for node in ast.walk(tree):
             if isinstance(node, ast.Import | ast.ImportFrom):
                 mod = node.module if isinstance(node, ast.ImportFrom) else node.names[0].name
@@ -167,6 +174,12 @@ def test_core_imports_nothing_with_side_effects() -> None:
                 assert root in {"__future__", "controller", "math", "array", "enum", "dataclasses"}, (
                     f"{path.name} imports {mod}: the core must stay portable (no I/O, clocks, numpy, plant)"
                 )
+                names = {a.name for a in node.names} if isinstance(node, ast.ImportFrom) else set()
+                for host in HOST_SIDE:
+                    stem = host.removesuffix(".py")
+                    assert mod != f"controller.core.{stem}" and stem not in names, (
+                        f"{path.name} imports the host-side module {stem}: the port must not depend on it"
+                    )
 
 
 def test_no_memory_growth_over_10000_steps() -> None:

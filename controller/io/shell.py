@@ -72,11 +72,15 @@ COUNTER_12BIT_MAX: Final = 4095
 class EcuShell:
     """Decode/check received frames into ``inputs``; encode outputs into the ECU's frames."""
 
-    def __init__(self, codec: Codec, period_s: float = 1.0e-3) -> None:
-        """Resolve messages and signal indices once (``KeyError`` if the DBC lacks one)."""
+    def __init__(self, codec: Codec, period_s: float = 1.0e-3, inputs: Inputs | None = None) -> None:
+        """Resolve messages and signal indices once (``KeyError`` if the DBC lacks one).
+
+        ``inputs``: the core's input struct to fill (the compiled core's ``Inputs`` on the C backend,
+        :class:`controller.core.backend.Core`); default a :class:`controller.core.types.Inputs`.
+        """
         self.codec = codec
         self.period_s = period_s
-        self.inputs = Inputs()
+        self.inputs = inputs if inputs is not None else Inputs()
         rx = [codec.message(n) for n in RX_MESSAGES]
         self.rx_codecs: tuple[MessageCodec, ...] = tuple(rx)
         self.supervisor = RxSupervisor([timeout_for_cycle_s(m.cycle_time_s) for m in rx])
