@@ -43,7 +43,7 @@ from controller.core import types as py_types
 from controller.core.params import ControllerParams
 
 __all__ = ["BACKEND", "BACKEND_ENV", "BACKEND_REASON", "C_SOURCES", "PARAM_FIELDS", "Core", "available",
-           "c_sources_hash", "core", "param_values", "resolve_backend"]
+           "c_sources_hash", "core", "param_values", "resolve_backend", "unavailable_reason"]
 
 #: C sources both extensions are built from; setup.py compiles their SHA-256 into them (``SOURCE_HASH``).
 C_SOURCES: Final = ("_ccore.c", "c/abs_core.c", "c/abs_core.h", "c/abs_expf.c", "c/abs_expf.h")
@@ -118,6 +118,11 @@ _EXT: Final = {name: _import(name) for name in _MODULES}
 def available(name: str = "c") -> bool:
     """True if the compiled backend ``name`` (``"c"`` or ``"c_f32"``) was built from these sources."""
     return _EXT[name][0] is not None
+
+
+def unavailable_reason(name: str = "c") -> str:
+    """Why the compiled backend ``name`` is not available (empty if it is)."""
+    return _EXT[name][1]
 
 
 def resolve_backend(backend: str | None = None) -> str:

@@ -1,0 +1,25 @@
+"""Shared fixtures: the controller core's backends (controller.core.backend).
+
+``core`` runs a test once per core this machine built: the Python reference always, the board's C
+(``real_t`` = double, bit-identical) where the extension is built (otherwise that case is skipped with
+the reason). One set of tests for both forms of the law, as panda runs its safety tests against the C.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from controller.core import backend
+
+#: Backends a behavioural core test runs on; the float32 build has its own tolerance tests.
+CORE_BACKENDS = [
+    pytest.param("python", id="python"),
+    pytest.param("c", id="c", marks=pytest.mark.skipif(not backend.available("c"),
+                                                        reason=backend.unavailable_reason("c"))),
+]
+
+
+@pytest.fixture(params=CORE_BACKENDS)
+def core(request: pytest.FixtureRequest) -> backend.Core:
+    """The :class:`controller.core.backend.Core` of one backend (immutable: safe to share across examples)."""
+    return backend.core(request.param)
