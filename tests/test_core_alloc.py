@@ -15,9 +15,8 @@ import tracemalloc
 from pathlib import Path
 
 import controller.core as core_pkg
+from controller.core.backend import Core
 from controller.core.params import ControllerParams, Road
-from controller.core.step import step
-from controller.core.types import Inputs, Outputs, State
 from plant_sim.params import PlantParams
 from plant_sim.plant import Plant, PlantCommand, PlantSample
 from plant_sim.tyre import get_surface
@@ -182,12 +181,21 @@ def test_core_imports_nothing_with_side_effects() -> None:
                     )
 
 
-def test_no_memory_growth_over_10000_steps() -> None:
-    p = ControllerParams().for_road(Road.WET_ASPHALT)
+def _core_step(core: Core, p: object, st: object, inp: object, out: object) -> None:
+    core.step(p, st, inp, out)
+
+
+# What the compiled step allocates is attributed to the Python line that calls it.
+STEP_CALL_LINE = _core_step.__code__.co_firstlineno + 1
+
+
+def test_no_memory_growth_over_10000_steps(core: Core) -> None:
+    """Run on each built backend (tests/conftest.py): the Python core and the board's C."""
+    p = core.params(ControllerParams().for_road(Road.WET_ASPHALT))
     surface = get_surface("wet_asphalt")
     plants = [Plant(PlantParams(), surface, 35.0, ideal_sensors=False)]
     sample, cmd = PlantSample(), PlantCommand()
-    st, inp, out = State(), Inputs(), Outputs()
+    st, inp, out = core.State(), core.Inputs(), core.Outputs()
     stops = 0
 
     def cycle() -> None:
@@ -198,7 +206,7 @@ def test_no_memory_growth_over_10000_steps() -> None:
             plants[0] = plant = Plant(PlantParams(), surface, 35.0, ideal_sensors=False, seed=stops)
         plant.sample(sample)
         fill_inputs(sample, inp, truth=False)
-        step(p, st, inp, out)
+        _core_step(core, p, st, inp, out)
         for i in range(4):
             cmd.voltage_v[i] = out.voltage_v[i]
             cmd.modulate[i] = out.modulate[i] != 0
@@ -214,7 +222,8 @@ def test_no_memory_growth_over_10000_steps() -> None:
         cycle()
     after = tracemalloc.take_snapshot()
     tracemalloc.stop()
-    core_filter = [tracemalloc.Filter(True, str(CORE_DIR / "*"))]
+    core_filter = [tracemalloc.Filter(True, str(CORE_DIR / "*")),
+                   tracemalloc.Filter(True, __file__, STEP_CALL_LINE)]
     growth = sum(
         s.size_diff
         for s in after.filter_traces(core_filter).compare_to(before.filter_traces(core_filter), "filename")

@@ -8,13 +8,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from controller.core import smc
+from controller.core.backend import Core
 from controller.core.params import ControllerParams, Road
-from controller.core.step import step
-from controller.core.types import Inputs, Outputs, State
 
 P = ControllerParams().for_road(Road.DRY_ASPHALT)
 
@@ -152,7 +151,8 @@ def test_robustness_condition_holds_over_the_controlled_stops() -> None:
             assert robustness_bound(p, v, f_prime) < k_eff, (road, v)
 
 
-@settings(max_examples=300, deadline=None)
+# ``core`` (tests/conftest.py): once per built backend, the Python reference and the board's C.
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     st.lists(
         st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e3, 1e3)),
@@ -161,10 +161,11 @@ def test_robustness_condition_holds_over_the_controlled_stops() -> None:
     ),
     st.integers(0, 1),
 )
-def test_output_invariant_whatever_the_inputs(values: list[float], flag: int) -> None:
+def test_output_invariant_whatever_the_inputs(core: Core, values: list[float], flag: int) -> None:
     """Commands stay finite, within +-350 V and slew-limited for any input, NaN and inf included."""
     p = P
-    st_, inp, out = State(), Inputs(), Outputs()
+    cp = core.params(p)
+    st_, inp, out = core.State(), core.Inputs(), core.Outputs()
     prev = array("d", [0.0] * 4)
     for k in range(5):
         for i in range(4):
@@ -180,7 +181,7 @@ def test_output_invariant_whatever_the_inputs(values: list[float], flag: int) ->
         inp.pedal_pressed = 1
         inp.true_speed_mps = values[12]
         inp.truth_valid = k % 2
-        step(p, st_, inp, out)
+        core.step(cp, st_, inp, out)
         for i in range(4):
             v = out.voltage_v[i]
             assert math.isfinite(v)
@@ -189,20 +190,20 @@ def test_output_invariant_whatever_the_inputs(values: list[float], flag: int) ->
             prev[i] = v
 
 
-def test_safe_outputs_without_braking() -> None:
-    st_, inp, out = State(), Inputs(), Outputs()
+def test_safe_outputs_without_braking(core: Core) -> None:
+    st_, inp, out = core.State(), core.Inputs(), core.Outputs()
     for i in range(4):
         inp.wheel_speed_radps[i] = 60.0
         inp.wheel_speed_valid[i] = 1
         inp.pressure_valid[i] = 1
     for _ in range(10):
-        step(P, st_, inp, out)
+        core.step(core.params(P), st_, inp, out)
     assert list(out.modulate) == [0, 0, 0, 0]
     assert list(out.voltage_v) == [0.0] * 4
 
 
-def test_braking_that_starts_below_the_on_speed_stays_conventional() -> None:
-    st_, inp, out = State(), Inputs(), Outputs()
+def test_braking_that_starts_below_the_on_speed_stays_conventional(core: Core) -> None:
+    st_, inp, out = core.State(), core.Inputs(), core.Outputs()
     for i in range(4):
         inp.wheel_speed_radps[i] = 2.0 / 0.3
         inp.wheel_speed_valid[i] = 1
@@ -210,5 +211,5 @@ def test_braking_that_starts_below_the_on_speed_stays_conventional() -> None:
     inp.pedal_pressed = 1
     inp.master_pressure_pa, inp.master_valid = 100e5, 1
     for _ in range(10):
-        step(P, st_, inp, out)
+        core.step(core.params(P), st_, inp, out)
     assert list(out.abs_active) == [0, 0, 0, 0]
