@@ -1,134 +1,115 @@
-"""Batch closed loop for Monte Carlo: N vehicles, the vectorised plant and a vectorised copy of the ECU law.
+"""Batch closed loop for Monte Carlo: N vehicles, the vectorised plant and the controller core, per period T.
 
-The ECU core (:mod:`controller.core`) stays pure Python and allocation-free; it is not numpy-fied.  For
-thousands of stops per second this module runs the same control law on arrays, per period T:
+The control law exists in exactly two forms, the Python reference (:mod:`controller.core`) and its C port
+(controller/core/c/abs_core.c); this module restates none of it. Per period:
 
 1. sample the batch plant (:class:`plant_sim.batch.BatchPlant`) at t_k: ideal sensors (the paper's
    case: the harness's true speed and slip rate) plus optional white measurement noise on the wheel
    speeds, brake and master-cylinder pressures and the accelerometer;
-2. :class:`BatchController` computes the commands, calling the core's own SMC formulas
-   (:func:`controller.core.smc.control_gain`, :func:`~controller.core.smc.drift_term`,
-   :func:`~controller.core.smc.surface`) with numpy arrays; the few core functions that branch on
-   scalars (``sat``, ``boundary_layer``, ``smc_voltage``, the activation and watchdog logic of
-   :func:`controller.core.step.step`) are restated here with ``np.where`` and checked against the
-   scalar ones in tests/test_batch.py;
+2. :class:`BatchController` steps the core for every vehicle: with the compiled core one C loop over N
+   ``abs_core_*_t`` structs (:func:`controller.core._ccore.step_batch`, the structs held in numpy
+   structured arrays laid out by the extension), else the scalar Python core once per vehicle (the
+   fallback where nothing was compiled; same results bit for bit, about 100x slower);
 3. the plant integrates [t_k, t_k+1) with the commands held; vehicles that stopped are dropped.
 
-Noise-free, the result equals :func:`sim.offline.run` with ideal sensing run by run (stopping distance
-within 1e-9 relative in tests/test_batch.py).  Not covered: realistic sensing (tone rings, reference-speed
-estimation, observer) and the second-order / nonlinear valve models.
+Noise-free, a stop equals :func:`sim.offline.run` with ideal sensing run by run (stopping distance within
+1e-9 relative in tests/test_batch.py: the plants agree to rounding, the controllers exactly). Not covered:
+realistic sensing (the tone-ring model is not vectorised) and the second-order / nonlinear valve models.
 
-Per vehicle the run also records the slip RMS error (as :mod:`sim.offline`: t >= 0.3 s, V >= 2 m/s)
-and the margin of the SMC robustness condition, eq. 33 (docs/model.md section 7):
-``K_eff - (|Delta f| + |Delta g| |f'| + eta)/(1 - |Delta g|)`` with this vehicle's own stack errors,
-``|Delta g| = |gamma1| phi1/a_hat``, ``|Delta f| = R K_B |gamma2| (A1/A2)(C2/C1)(l2/l1) phi2/(I V tau)``,
-``f' = C e2``, ``eta = 1 % of K`` and ``K_eff = K/(1 + C T/2)`` (the discrete-time reaching gain), on
-every wheel the ABS modulates.  The condition held for a stop when its minimum margin is positive.
+Per vehicle the run also records
+
+* the slip RMS error per wheel, the one metric of :mod:`sim.offline` (:func:`sim.offline.slip_rms_window`):
+  the true slip against the road's peak slip, over the periods from ``SLIP_RMS_START_S`` = 0.3 s after
+  brake onset while the vehicle is faster than ``SLIP_RMS_MIN_SPEED_MPS`` = 2 m/s;
+* the margin of the SMC robustness condition, eq. 33 (docs/model.md section 7):
+  ``K_eff - (|Delta f| + |Delta g| |f'| + eta)/(1 - |Delta g|)`` with this vehicle's own stack errors,
+  ``|Delta g| = |gamma1| phi1/a_hat``, ``|Delta f| = R K_B |gamma2| (A1/A2)(C2/C1)(l2/l1) phi2/(I V tau)``,
+  ``f' = C e2``, ``eta = 1 % of K`` and ``K_eff = K/(1 + alpha C T)`` (the reaching gain of the discrete
+  realisation, ``ControllerParams.derived.reach_scale``; alpha = ``reaching_delay_factor`` = 2 by
+  default), on every wheel the ABS modulates. The condition held for a stop when its minimum margin is
+  positive.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from controller.core import smc
-from controller.core.params import ControllerParams, Derived, NominalPlant, RoadCalibration
+from controller.core import backend
+from controller.core.params import ControllerParams, RoadCalibration
 from plant_sim.batch import BatchPlant, FloatArray
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver
 from plant_sim.tyre import Surface
-from sim.offline import MAX_SIM_TIME_S, SLIP_RMS_MIN_SPEED_MPS, SLIP_RMS_START_S, road_calibration
+from sim.offline import MAX_SIM_TIME_S, road_calibration, slip_rms_window
+
+_KIND_DTYPES = {"B": np.uint8, "I": np.uint32}
+# Input flags the batch never clears: every sensor of the batch plant is valid, ground truth included.
+_VALID_FLAGS = ("wheel_speed_valid", "pressure_valid", "accel_valid", "master_valid", "truth_valid")
 
 
-@dataclass(frozen=True, slots=True)
-class _ArrayRoad:
-    """:class:`RoadCalibration` whose ``dmu_dslip`` accepts arrays (same formula, ``np.exp``)."""
-
-    target_slip: float
-    c1: float
-    c2: float
-    c3: float
-
-    def dmu_dslip(self, slip: FloatArray) -> FloatArray:
-        return self.c1 * self.c2 * np.exp(-self.c2 * np.abs(slip)) - self.c3
-
-
-@dataclass(frozen=True, slots=True)
-class _ArrayParams:
-    """The part of :class:`ControllerParams` that ``smc.drift_term`` reads, with an array-friendly road."""
-
-    plant: NominalPlant
-    road: _ArrayRoad
-    derived: Derived
-
-
-def sat(x: FloatArray) -> FloatArray:
-    """:func:`controller.core.smc.sat` for arrays."""
-    return np.clip(x, -1.0, 1.0)
-
-
-def boundary_layer(p: ControllerParams, speed_mps: FloatArray) -> FloatArray:
-    """:func:`controller.core.smc.boundary_layer` for arrays: Phi widened as knee/V below the knee."""
-    factor = np.minimum(p.boundary_layer_knee_mps / speed_mps, p.boundary_layer_max_factor)
-    return np.where(
-        speed_mps < p.boundary_layer_knee_mps, p.boundary_layer_per_s * factor, p.boundary_layer_per_s
-    )
-
-
-def smc_voltage(
-    p: ControllerParams, s: FloatArray, slip_rate: FloatArray, f: FloatArray, g: FloatArray, phi: FloatArray
-) -> FloatArray:
-    """:func:`controller.core.smc.smc_voltage` for arrays (eq. 32 or its discrete-time realisation), V."""
-    feedback = (p.c_lambda_per_s * slip_rate + p.k_lambda_per_s2 * sat(s / phi)) * p.derived.reach_scale
-    return np.where(g > 1.0e-9, (-f - feedback) / np.where(g > 1.0e-9, g, 1.0), 0.0)
+def struct_dtype(core: backend.Core, kind: str) -> np.dtype:
+    """numpy structured dtype laid out exactly as the C struct ``kind`` (``"state"``, ``"inputs"``, ...)."""
+    assert core.module is not None
+    size, rows = core.module.layout()[kind]
+    real = np.float32 if core.real == "float32" else np.float64
+    formats = [(real if k == "r" else _KIND_DTYPES[k], (count,)) if count > 1 else (real if k == "r" else
+               _KIND_DTYPES[k]) for _, _, k, count in rows]
+    return np.dtype({"names": [r[0] for r in rows], "formats": formats, "offsets": [r[1] for r in rows],
+                     "itemsize": size})
 
 
 class BatchController:
-    """The ECU law of :func:`controller.core.step.step` (ideal sensing) for N vehicles at once.
+    """The controller core (:func:`controller.core.step.step`, ideal sensing) for N vehicles.
 
-    State arrays mirror :class:`controller.core.types.State`: ``armed``, ``braking`` (N,) bool;
-    ``handed_back`` (4, N) bool; ``underbrake_s``, ``voltage_v`` (4, N).
+    ``core_backend`` as :func:`controller.core.backend.core` (default: the compiled core where built).
+    On a compiled core the N states, inputs and outputs are numpy structured arrays (``states``,
+    ``inputs``, ``outputs``) stepped by one ``step_batch`` call; on the Python core, lists of the scalar
+    objects stepped one by one.
     """
 
-    def __init__(self, params: ControllerParams, n: int) -> None:
+    def __init__(self, params: ControllerParams, n: int, core_backend: str | None = None) -> None:
         if not params.ideal_sensing:
             raise ValueError("the batch controller implements ideal sensing only")
         params.validate()
         self.p = params
-        r = params.road
-        self._pa = _ArrayParams(params.plant, _ArrayRoad(r.target_slip, r.c1, r.c2, r.c3), params.derived)
-        self.armed = np.zeros(n, dtype=bool)
-        self.braking = np.zeros(n, dtype=bool)
-        self.handed_back = np.zeros((4, n), dtype=bool)
-        self.underbrake_s = np.zeros((4, n))
-        self.voltage_v = np.zeros((4, n))
-        self.modulate = np.zeros((4, n), dtype=bool)
-        self.valve_error_pa = np.zeros((4, n))
-        self.pressure_prev_pa = np.zeros((4, n))
-        self.modulated_prev = np.zeros((4, n), dtype=bool)
-        self.master_prev_pa = np.zeros(n)
-        self._decay = math.exp(-params.period_s / params.plant.valve_tau_s)
-        self._fn = np.empty((4, n))
+        self.core = backend.core(core_backend)
+        self._cp = self.core.params(params)
+        self.n = n
+        if self.core.compiled:
+            self.states = np.zeros(n, struct_dtype(self.core, "state"))  # == abs_core_init(): all zero
+            self.inputs = np.zeros(n, struct_dtype(self.core, "inputs"))
+            self.outputs = np.zeros(n, struct_dtype(self.core, "outputs"))
+            for name in _VALID_FLAGS:
+                self.inputs[name] = 1
+        else:
+            c = self.core
+            self._scalar = [(c.State(), c.Inputs(), c.Outputs()) for _ in range(n)]
+            for _, inp, _ in self._scalar:
+                for name in _VALID_FLAGS:
+                    if name in ("wheel_speed_valid", "pressure_valid"):
+                        arr = getattr(inp, name)
+                        for i in range(4):
+                            arr[i] = 1
+                    else:
+                        setattr(inp, name, 1)
+            self._volts = np.zeros((4, n))
+            self._mod = np.zeros((4, n), dtype=bool)
 
     def keep(self, index: np.ndarray) -> None:
         """Drop every vehicle not in ``index``."""
-        self.armed, self.braking = self.armed[index], self.braking[index]
-        self.master_prev_pa = self.master_prev_pa[index]
-        for name in (
-            "handed_back",
-            "underbrake_s",
-            "voltage_v",
-            "modulate",
-            "valve_error_pa",
-            "pressure_prev_pa",
-            "modulated_prev",
-        ):
-            setattr(self, name, getattr(self, name)[:, index])
-        self._fn = np.empty((4, index.shape[0]))
+        if self.core.compiled:
+            self.states = self.states[index]
+            self.inputs = self.inputs[index]
+            self.outputs = self.outputs[index]
+        else:
+            self._scalar = [self._scalar[j] for j in index.tolist()]
+            self._volts, self._mod = self._volts[:, index], self._mod[:, index]
+        self.n = int(index.shape[0])
 
     def step(
         self,
@@ -139,101 +120,45 @@ class BatchController:
         pedal: np.ndarray,
         true_speed_mps: FloatArray,
         true_slip_rate_per_s: FloatArray,
-    ) -> tuple[FloatArray, np.ndarray, FloatArray]:
-        """One period; returns ``(voltage_v, modulate, slip)`` (4, N), slip being the ECU's estimate."""
-        p, n = self.p, self.p.plant
-        r = n.wheel_radius_m
-        ax = np.where((accel_mps2 >= -p.max_accel_mps2) & (accel_mps2 <= p.max_accel_mps2), accel_mps2, 0.0)
-        # reference speed, ideal sensing: the harness's true speed when plausible, else the fastest wheel
-        w_max = p.max_speed_mps / r
-        plausible_w = np.where(wheel_speed_radps <= w_max, wheel_speed_radps, 0.0)
-        fastest = np.maximum(plausible_w.max(axis=0), 0.0) * r
-        plausible_v = (true_speed_mps >= 0.0) & (true_speed_mps <= p.max_speed_mps)
-        speed = np.where(plausible_v, true_speed_mps, fastest)
-        speed = np.minimum(speed, p.max_speed_mps)
-        v_model = np.maximum(speed, p.min_model_speed_mps)
-        lam = np.where(speed <= 0.0, 0.0, (speed - r * wheel_speed_radps) / v_model)
-        lam_dot = true_slip_rate_per_s
+    ) -> tuple[FloatArray, np.ndarray]:
+        """One period for all vehicles (wheel arrays (4, N), vehicle arrays (N,)); returns the commands
+        ``(voltage_v, modulate)`` as (4, N) arrays."""
+        if self.core.compiled:
+            inp = self.inputs
+            inp["wheel_speed_radps"] = wheel_speed_radps.T
+            inp["brake_pressure_pa"] = brake_pressure_pa.T
+            inp["true_slip_rate_per_s"] = true_slip_rate_per_s.T
+            inp["accel_mps2"] = accel_mps2
+            inp["master_pressure_pa"] = master_pressure_pa
+            inp["pedal_pressed"] = pedal
+            inp["true_speed_mps"] = true_speed_mps
+            self.core.module.step_batch(self._cp, self.states, inp, self.outputs)  # type: ignore[union-attr]
+            out = self.outputs
+            return out["voltage_v"].T, out["modulate"].T != 0
+        return self._step_scalar(wheel_speed_radps, brake_pressure_pa, accel_mps2, master_pressure_pa, pedal,
+                                 true_speed_mps, true_slip_rate_per_s)
 
-        # activation (step.py): armed on the braking edge above abs_on, disarmed on release / below abs_off
-        p_mc = np.where(
-            (master_pressure_pa >= 0.0) & (master_pressure_pa <= p.max_pressure_pa), master_pressure_pa, 0.0
-        )
-        brake_on = pedal | (master_pressure_pa > p.brake_on_pressure_pa)
-        self.armed = (self.armed | (brake_on & ~self.braking & (speed > p.abs_on_speed_mps))) & ~(
-            ~brake_on | (speed < p.abs_off_speed_mps)
-        )
-        self.braking = brake_on
-
-        # nominal normal loads from the measured deceleration (eqs. 16-17, ECU calibration)
-        k = n.mass_kg / (2.0 * (n.l_front_m + n.l_rear_m))
-        fn = self._fn
-        fn[0] = k * (n.g_mps2 * n.l_rear_m - ax * n.h_cg_m)
-        fn[1] = fn[0]
-        fn[2] = k * (n.g_mps2 * n.l_front_m + ax * n.h_cg_m)
-        fn[3] = fn[2]
-        g = smc.control_gain(p, v_model)
-        phi = boundary_layer(p, v_model)
-        usable = (
-            (wheel_speed_radps >= 0.0)
-            & (wheel_speed_radps <= w_max)
-            & (brake_pressure_pa >= 0.0)
-            & (brake_pressure_pa <= p.max_pressure_pa)
-        )
-
-        # under-braking watchdog (step.py): hand a wheel back to conventional braking
-        target_slip = p.road.target_slip
-        hb = np.where(self.armed, self.handed_back & ~(lam > target_slip), False)
-        ub = np.where(self.armed, self.underbrake_s, 0.0)
-        active = usable & self.armed & ~hb
-        under = (lam < p.underbrake_slip_ratio * target_slip) & (brake_pressure_pa < n.eta_b * p_mc)
-        ub = np.where(active, np.where(under, ub + p.period_s, 0.0), ub)
-        trip = active & (ub > p.underbrake_timeout_s)
-        self.handed_back = hb | trip
-        self.underbrake_s = np.where(trip, 0.0, ub)
-        active &= ~trip
-
-        # valve-model error estimate (estimator.valve_model_error): stack uncertainty seen in P_B
-        if p.valve_error_filter_s > 0.0:
-            decay = self._decay
-            update = active & self.modulated_prev
-            tgt = np.maximum(
-                n.valve_gain_pa_per_v * self.voltage_v + n.eta_b * self.master_prev_pa + n.valve_offset_pa,
-                0.0,
-            )
-            pred = tgt + (self.pressure_prev_pa - tgt) * decay
-            sample = np.clip(
-                (brake_pressure_pa - pred) / (1.0 - decay), -p.valve_error_max_pa, p.valve_error_max_pa
-            )
-            k_f = p.period_s / p.valve_error_filter_s
-            self.valve_error_pa = np.where(
-                update, self.valve_error_pa + (sample - self.valve_error_pa) * k_f, self.valve_error_pa
-            )
-            self.pressure_prev_pa = np.array(brake_pressure_pa, dtype=float)
-        self.modulated_prev = active
-        self.master_prev_pa = p_mc
-
-        sv = smc.surface(p, lam, lam_dot)
-        f = smc.drift_term(
-            self._pa,
-            v_model,
-            ax,
-            lam,
-            lam_dot,
-            fn,
-            brake_pressure_pa,
-            p_mc,  # type: ignore[arg-type]
-            self.valve_error_pa,
-        )
-        target = np.where(active, smc_voltage(p, sv, lam_dot, f, g, phi), 0.0)
-        target = np.where(np.isnan(target), 0.0, target)
-        target = np.clip(target, p.voltage_min_v, p.voltage_max_v)
-        prev = self.voltage_v
-        max_step = p.slew_rate_vps * p.period_s
-        hi, lo = prev + max_step, prev - max_step
-        self.voltage_v = np.where(target > hi, hi, np.where(target < lo, lo, target))
-        self.modulate = active
-        return self.voltage_v, active, lam
+    def _step_scalar(self, w: FloatArray, pb: FloatArray, ax: FloatArray, mc: FloatArray, pedal: np.ndarray,
+                     v: FloatArray, rate: FloatArray) -> tuple[FloatArray, np.ndarray]:
+        step, cp = self.core.step, self._cp
+        w_l, pb_l, rate_l = w.T.tolist(), pb.T.tolist(), rate.T.tolist()
+        ax_l, mc_l, ped_l, v_l = ax.tolist(), mc.tolist(), pedal.tolist(), v.tolist()
+        volts, mod = self._volts, self._mod
+        for j, (st, inp, out) in enumerate(self._scalar):
+            ws, ps, rs = w_l[j], pb_l[j], rate_l[j]
+            for i in range(4):
+                inp.wheel_speed_radps[i] = ws[i]
+                inp.brake_pressure_pa[i] = ps[i]
+                inp.true_slip_rate_per_s[i] = rs[i]
+            inp.accel_mps2 = ax_l[j]
+            inp.master_pressure_pa = mc_l[j]
+            inp.pedal_pressed = 1 if ped_l[j] else 0
+            inp.true_speed_mps = v_l[j]
+            step(cp, st, inp, out)
+            for i in range(4):
+                volts[i, j] = out.voltage_v[i]
+                mod[i, j] = out.modulate[i] != 0
+        return volts, mod
 
 
 @dataclass(slots=True)
@@ -283,8 +208,6 @@ def run_batch(
     pp = plant or PlantParams()
     man = maneuver or BrakeManeuver()
     base = ecu or ControllerParams().for_road(road_calibration(surface))
-    from dataclasses import replace
-
     p = replace(base, ideal_sensing=True)
     bp = BatchPlant(pp, surface, v0, g1, g2, man, period_s=p.period_s)
     ctl = BatchController(p, n_all)
@@ -321,12 +244,11 @@ def run_batch(
     )  # |Delta f| * V
     inv_1_dg = 1.0 / (1.0 - dg)
     eta = 0.01 * p.k_lambda_per_s2
-    k_eff = p.k_lambda_per_s2 / (1.0 + p.reaching_delay_factor * p.c_lambda_per_s * p.period_s)
+    k_eff = p.k_lambda_per_s2 * p.derived.reach_scale  # K/(1 + alpha*C*T)
     c_lam = p.c_lambda_per_s
     r = pp.vehicle.wheel_radius_m
     n_max = int(MAX_SIM_TIME_S / p.period_s)
     eps = 0.05  # plant_sim.dynamics.SLIP_SPEED_EPS_MPS
-    rms_start = man.onset_s + SLIP_RMS_START_S
     pending = 0  # stopped vehicles still in the arrays (dropped in bulk: compaction is not free)
     k = 0
 
@@ -356,10 +278,10 @@ def run_batch(
                 a_meas = ax + (accel_noise_mps2 * sc) * rng.standard_normal(m, dtype=np.float32)
                 mc_meas += (pressure_noise_pa * sc) * rng.standard_normal(m, dtype=np.float32)
             pedal = np.full(m, p_mc > 2.0e5)
-            volts, mod, _ = ctl.step(w_meas, p_meas, a_meas, mc_meas, pedal, v, slip_rate)
+            volts, mod = ctl.step(w_meas, p_meas, a_meas, mc_meas, pedal, v, slip_rate)
             # figures of the stop at t_k (sim.offline: slip error after 0.3 s above 2 m/s)
-            if t >= rms_start:
-                win = v >= SLIP_RMS_MIN_SPEED_MPS
+            win = slip_rms_window(t, v, man.onset_s)
+            if win.any():
                 e = slip - target
                 e *= e
                 e *= win

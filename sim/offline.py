@@ -32,6 +32,18 @@ MAX_SIM_TIME_S = 60.0
 SLIP_RMS_START_S = 0.3  # after brake onset: excludes the reaching phase
 SLIP_RMS_MIN_SPEED_MPS = 2.0  # below this the ABS is about to hand back to conventional braking
 
+
+def slip_rms_window(time_s: float | np.ndarray, speed_mps: float | np.ndarray, onset_s: float) -> np.ndarray:
+    """Periods that count for the slip RMS error (the one definition, also :mod:`sim.batch`'s).
+
+    From ``SLIP_RMS_START_S`` after brake onset (the reaching phase excluded) while the vehicle is faster
+    than ``SLIP_RMS_MIN_SPEED_MPS`` (below it the ABS hands back to conventional braking). The metric is
+    ``sqrt(mean((slip - slip_peak)**2))`` per wheel over these periods, with the plant's true slip and
+    the road's peak slip.
+    """
+    return np.asarray((np.asarray(time_s) >= onset_s + SLIP_RMS_START_S) & (np.asarray(speed_mps) >=
+                                                                              SLIP_RMS_MIN_SPEED_MPS))
+
 SERIES = (
     "time_s",
     "speed_mps",
@@ -207,7 +219,7 @@ def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:
     slip_rms = [math.nan] * 4
     if cfg.record and len(series["time_s"]):
         t, v = series["time_s"], series["speed_mps"]
-        window = (t >= cfg.maneuver.onset_s + SLIP_RMS_START_S) & (v >= SLIP_RMS_MIN_SPEED_MPS)
+        window = slip_rms_window(t, v, cfg.maneuver.onset_s)
         if window.any():
             err = series["slip"][window] - target
             slip_rms = [float(np.sqrt(np.mean(err[:, i] ** 2))) for i in range(4)]

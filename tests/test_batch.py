@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from controller.core import smc
+from controller.core import backend
 from controller.core.params import ControllerParams, Road
 from plant_sim.batch import BatchPlant, burckhardt_mu_and_slope
 from plant_sim.params import PlantParams, StackUncertainty
@@ -60,36 +61,63 @@ def test_plant_step_equals_scalar_plant_with_pass_through_and_lock() -> None:
     assert scalar.wheel_speed_radps[3] == 0.0 and bp.wheel_speed_radps[3, 0] == 0.0  # locked rear wheel
 
 
-def test_array_formulas_equal_the_core_scalar_ones() -> None:
-    """sat, boundary_layer, smc_voltage, drift_term and the tyre curve: arrays == the scalar functions."""
+def test_tyre_curve_arrays_equal_the_scalar_curve() -> None:
+    """The batch plant's vectorised Burckhardt mu and slope equal the scalar curve's."""
     rng = np.random.default_rng(3)
-    p = ControllerParams(ideal_sensing=True).for_road(Road.WET_JENNITE)
-    pa = batch._ArrayParams(
-        p.plant, batch._ArrayRoad(p.road.target_slip, p.road.c1, p.road.c2, p.road.c3), p.derived
-    )
-    n = 500
-    speed = rng.uniform(0.5, 40.0, n)
-    slip = rng.uniform(-0.2, 1.0, n)
-    rate = rng.uniform(-50.0, 50.0, n)
-    ax = rng.uniform(-10.0, 0.0, n)
-    fn = rng.uniform(2000.0, 5000.0, n)
-    pb = rng.uniform(0.0, 150e5, n)
-    s = smc.surface(p, slip, rate)
-    f = smc.drift_term(pa, speed, ax, slip, rate, fn, pb, 160e5)  # type: ignore[arg-type]
-    g = smc.control_gain(p, speed)
-    phi = batch.boundary_layer(p, speed)
-    volt = batch.smc_voltage(p, s, rate, f, g, phi)
+    slip = rng.uniform(-0.2, 1.0, 500)
     curve = get_surface("wet_jennite").curve
     mu, slope = burckhardt_mu_and_slope(curve, slip)  # type: ignore[arg-type]
-    for i in range(n):
-        fi = smc.drift_term(p, speed[i], ax[i], slip[i], rate[i], fn[i], pb[i], 160e5)
-        assert f[i] == pytest.approx(fi, rel=1e-12, abs=1e-9)
-        assert phi[i] == smc.boundary_layer(p, float(speed[i]))
-        assert batch.sat(np.array(s[i] / phi[i])) == smc.sat(float(s[i] / phi[i]))
-        want = smc.smc_voltage(p, float(s[i]), float(rate[i]), fi, float(g[i]), float(phi[i]))
-        assert volt[i] == pytest.approx(want, rel=1e-12, abs=1e-9)
+    for i in range(slip.shape[0]):
         assert mu[i] == pytest.approx(curve.mu(float(slip[i])), rel=1e-13, abs=1e-15)
         assert slope[i] == pytest.approx(curve.dmu_dslip(float(slip[i])), rel=1e-13, abs=1e-13)
+
+
+def _batch_inputs(rng: np.random.Generator, n: int, k: int) -> tuple[np.ndarray, ...]:
+    """Plausible ideal-sensing inputs of N vehicles braking, with implausible values sprinkled in."""
+    v = rng.uniform(0.0, 35.0, n) * (1.0 - 0.001 * k)
+    w = (v * (1.0 - rng.uniform(-0.05, 0.6, (4, n)))) / 0.3
+    pb = rng.uniform(0.0, 120e5, (4, n))
+    w[rng.random((4, n)) < 0.01] = np.nan
+    pb[rng.random((4, n)) < 0.01] = np.inf
+    ax = rng.uniform(-12.0, 1.0, n)
+    mc = np.full(n, 150e5 if k > 2 else 0.0)
+    return w, pb, ax, mc, mc > 2e5, v, rng.uniform(-30.0, 30.0, (4, n))
+
+
+@pytest.mark.skipif(not backend.available("c"), reason=backend.unavailable_reason("c"))
+def test_c_batch_step_equals_the_scalar_python_core_bit_for_bit() -> None:
+    """One step_batch call over N structs == the Python core stepped per vehicle (commands, every period),
+    across a compaction of the vehicle set."""
+    rng = np.random.default_rng(11)
+    p = replace(ControllerParams().for_road(Road.WET_ASPHALT), ideal_sensing=True)
+    n = 40
+    c_ctl = batch.BatchController(p, n, core_backend="c")
+    py_ctl = batch.BatchController(p, n, core_backend="python")
+    modulated = commanded = 0
+    for k in range(300):
+        args = _batch_inputs(rng, c_ctl.n, k)
+        vc, mc_ = c_ctl.step(*args)
+        vp, mp = py_ctl.step(*args)
+        np.testing.assert_array_equal(vc, vp)
+        np.testing.assert_array_equal(mc_, mp)
+        modulated += int(mc_.sum())
+        commanded += int(np.count_nonzero(vc))
+        if k == 150:
+            keep = np.nonzero(rng.random(n) < 0.6)[0]
+            c_ctl.keep(keep)
+            py_ctl.keep(keep)
+    assert c_ctl.n == py_ctl.n < n
+    assert modulated > 1000 and commanded > 1000  # the law ran, not only the pass-through
+
+
+def test_struct_dtype_is_the_c_layout() -> None:
+    if not backend.available("c"):
+        pytest.skip(backend.unavailable_reason("c"))
+    core = backend.core("c")
+    for kind, cls in (("state", core.State), ("inputs", core.Inputs), ("outputs", core.Outputs)):
+        dt = batch.struct_dtype(core, kind)
+        assert dt.itemsize == core.module.layout()[kind][0]  # type: ignore[union-attr]
+        assert set(dt.names or ()) == {n for n in dir(cls()) if not n.startswith("_")}
 
 
 def test_noise_and_robustness_figures_are_reproducible_and_finite() -> None:
