@@ -6,8 +6,11 @@ Inputs are realistic: one closed-loop stop (dry asphalt, 20 m/s, realistic sensi
 codec exactly like :mod:`sim.codec_loop`, and every period's received frames and the core's ``Inputs``
 are recorded.  The benchmark then replays them (fresh state each repetition, so it retraces the stop):
 
-* ``step``: :func:`controller.core.step.step` for the 4 wheels alone, each call timed with
-  ``perf_counter_ns`` (the input copy is outside the timed region);
+* ``step``: the controller core for the 4 wheels alone on the default backend
+  (:data:`controller.core.backend.BACKEND`: the board's C compiled for the host where it is built), each
+  call timed with ``perf_counter_ns``, the Python -> C call included (the input copy is outside the timed
+  region); ``python_step`` the same on the Python reference (:func:`controller.core.step.step`), in the
+  same run;
 * ``cycle``: our ECU cycle, :class:`controller.runtime.EcuNode` ``on_frame`` for each frame of the period
   (fast codec: DLC + E2E + decode into preallocated arrays) and ``cycle`` (validity, step, encode
   ``ABS_PiezoCmd`` and, at their rates, ``ABS_Status``/``ABS_StatusDtc``/``ABS_Diag``);
@@ -15,8 +18,9 @@ are recorded.  The benchmark then replays them (fresh state each repetition, so 
   with :class:`dbc.e2e.P11Receiver`, dicts copied into ``Inputs``, the same core step, output dicts,
   cantools ``encode`` and :func:`dbc.e2e.p11_protect`.  It is the in-run baseline of the ratio.
 
-Goals (issue 7): core step <= 5 us median, full cycle >= 10x faster than the naive one.  Times in us;
-``gc`` disabled while timing, as in the real-time processes.
+Goals: core step on the default backend <= 1 us median (issue 11; the Python reference's goal was 5 us,
+issue 7), full cycle >= 10x faster than the naive one.  Times in us; ``gc`` disabled while timing, as in
+the real-time processes.
 """
 
 from __future__ import annotations
@@ -31,14 +35,15 @@ from typing import Any
 import cantools
 
 from bench.common import format_goals, goal_row, machine, percentile, write_json
-from controller.core.step import step as core_step
-from controller.core.types import Inputs, Outputs, State
+from controller.core import backend
+from controller.core.backend import Core
+from controller.core.params import ControllerParams
 from controller.runtime import EcuConfig, EcuNode
 from dbc import e2e, load_database
 from dbc.codec import E2E_PROFILE_P11C, Codec, message_attribute
 from plant_sim.runtime import PlantRun, Scenario
 
-STEP_GOAL_US = 5.0
+STEP_GOAL_US = 1.0  # default backend (the compiled core)
 CYCLE_RATIO_GOAL = 10.0
 WHEELS = ("FL", "FR", "RL", "RR")
 _ARRAYS = ("wheel_speed_radps", "wheel_speed_valid", "brake_pressure_pa", "pressure_valid", "stack_voltage_v",
@@ -84,7 +89,7 @@ def record(road: str = "dry_asphalt", speed_mps: float = 20.0, max_periods: int 
 
 
 
-def _load(inp: Inputs, snap: tuple[Any, ...]) -> None:
+def _load(inp: Any, snap: tuple[Any, ...]) -> None:
     for k, a in enumerate(_ARRAYS):
         arr = getattr(inp, a)
         vals = snap[k]
@@ -94,16 +99,17 @@ def _load(inp: Inputs, snap: tuple[Any, ...]) -> None:
         setattr(inp, a, snap[len(_ARRAYS) + k])
 
 
-def time_step(params: Any, snaps: list[tuple[Any, ...]], repeat: int) -> list[int]:
-    """Per-call ns of the core step over ``repeat`` replays of the recorded stop."""
+def time_step(core: Core, params: ControllerParams, snaps: list[tuple[Any, ...]], repeat: int) -> list[int]:
+    """Per-call ns of ``core``'s step over ``repeat`` replays of the recorded stop (call included)."""
     clock = time.perf_counter_ns
     samples: list[int] = []
+    step, cp = core.step, core.params(params)
     for _ in range(repeat):
-        st, inp, out = State(), Inputs(), Outputs()
+        st, inp, out = core.State(), core.Inputs(), core.Outputs()
         for snap in snaps:
             _load(inp, snap)
             t0 = clock()
-            core_step(params, st, inp, out)
+            step(cp, st, inp, out)
             samples.append(clock() - t0)
     return samples
 
@@ -136,7 +142,8 @@ def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
     for _ in range(repeat):
         node = EcuNode(EcuConfig(), Codec.from_path())
         sh, on_frame = node.shell, node.on_frame
-        st, out = State(), Outputs()
+        step, cp = node.core.step, node.core_params
+        st, out = node.core.State(), node.core.Outputs()
         max_step, limit = node._max_step_v, node._limit_v  # the cycle's own slew and limit settings
         div_status, div_diag = node._div_status, node._div_diag
         for k, period in enumerate(frames):
@@ -145,7 +152,7 @@ def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
             for fid, data, dlc in period:
                 on_frame(fid, data, dlc, now)
             sh.refresh(now)
-            core_step(node.params, st, sh.inputs, out)
+            step(cp, st, sh.inputs, out)
             sh.encode_cmd(out, False, max_step, limit)
             if k % div_status == 0:
                 sh.encode_status(1, out, False, 0, 0, 0)
@@ -157,11 +164,12 @@ def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
 
 
 class NaiveEcu:
-    """The ECU cycle written the obvious way: cantools, dicts, and the same core step."""
+    """The ECU cycle written the obvious way: cantools, dicts, and the same core step (default backend)."""
 
     def __init__(self, params: Any) -> None:
         self.db = load_database()
-        self.params = params
+        self.core = backend.core()
+        self.params = self.core.params(params)
         self.rx = {m.frame_id: m for m in self.db.messages}
         self.receivers: dict[int, e2e.P11Receiver] = {}
         self.senders: dict[str, int] = {}
@@ -171,7 +179,7 @@ class NaiveEcu:
                 self.receivers[m.frame_id] = e2e.P11Receiver(data_id, m.length)
                 self.senders[m.name] = 0
         self.signals: dict[str, float] = {}
-        self.state, self.inputs, self.out = State(), Inputs(), Outputs()
+        self.state, self.inputs, self.out = self.core.State(), self.core.Inputs(), self.core.Outputs()
         self.k = 0
         self.alive = 0
         self.tx: list[bytes] = []
@@ -202,7 +210,7 @@ class NaiveEcu:
             inp.master_pressure_pa = sig["MstCylPrs"] * 1e5
             inp.master_valid = 1
             inp.pedal_pressed = 1 if sig["BrkPedalSw"] == 1 else 0
-        core_step(self.params, self.state, inp, self.out)
+        self.core.step(self.params, self.state, inp, self.out)
         out = self.out
         cmd = {f"PzCmdVolt_{w}": out.voltage_v[i] for i, w in enumerate(WHEELS)}
         cmd.update({f"VlvMode_{w}": int(out.modulate[i]) for i, w in enumerate(WHEELS)})
@@ -264,8 +272,10 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
     frames, snaps, params = record(max_periods=max_periods)
     gc.collect()
     gc.disable()
+    default = backend.core()
     try:
-        step_ns = time_step(params, snaps, repeat)
+        step_ns = time_step(default, params, snaps, repeat)
+        py_step_ns = time_step(backend.core("python"), params, snaps, repeat)
         cycle_ns = time_cycle(frames, repeat)
         io_ns = time_cycle_unsupervised(frames, repeat)
         naive_ns = time_naive(frames, params, naive_repeat)
@@ -273,11 +283,15 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         gc.enable()
     us = 1e-3
     res: dict[str, Any] = {
+        "backend": default.name,
+        "backend_reason": backend.BACKEND_REASON,
         "periods": len(frames),
         "frames_per_period": sum(len(f) for f in frames) / max(1, len(frames)),
         "step_median_us": percentile(step_ns, 50) * us,
         "step_p99_us": percentile(step_ns, 99) * us,
         "step_max_us": max(step_ns) * us,
+        "python_step_median_us": percentile(py_step_ns, 50) * us,
+        "python_step_p99_us": percentile(py_step_ns, 99) * us,
         "cycle_median_us": percentile(cycle_ns, 50) * us,
         "cycle_p99_us": percentile(cycle_ns, 99) * us,
         "io_cycle_median_us": percentile(io_ns, 50) * us,
@@ -290,6 +304,7 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         "cantools": cantools.__version__,
         "machine": machine(),
     }
+    res["step_speedup"] = res["python_step_median_us"] / res["step_median_us"]
     res["cycle_ratio"] = res["naive_cycle_median_us"] / res["cycle_median_us"]
     # like for like: the naive cycle has no supervision either
     res["io_cycle_ratio"] = res["naive_cycle_median_us"] / res["io_cycle_median_us"]
@@ -301,7 +316,8 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
     res["io_ratio"] = (res["naive_cycle_median_us"] - step_med) / io_only
     res["ratio_bound"] = res["naive_cycle_median_us"] / step_med
     res["goals"] = [
-        goal_row("core step median", res["step_median_us"], STEP_GOAL_US, "us", False),
+        goal_row(f"core step median ({default.name} backend)", res["step_median_us"], STEP_GOAL_US, "us",
+                 False),
         goal_row("naive / fast decode+step+encode", res["io_cycle_ratio"], CYCLE_RATIO_GOAL, "x", True),
     ]
     return res
@@ -313,7 +329,9 @@ def format_table(r: dict[str, Any]) -> str:
         f"ECU core step and cycle, replay of a recorded stop ({r['periods']} periods, "
         f"{r['frames_per_period']:.1f} frames/period)",
         f"{'':34s} {'median':>9s} {'p99':>9s}  [us]",
-        f"{'core step (4 wheels)':34s} {r['step_median_us']:9.2f} {r['step_p99_us']:9.2f}",
+        f"{'core step (4 wheels), ' + r['backend']:34s} {r['step_median_us']:9.2f} {r['step_p99_us']:9.2f}",
+        f"{'core step (4 wheels), python':34s} {r['python_step_median_us']:9.2f} "
+        f"{r['python_step_p99_us']:9.2f}",
         f"{'cycle: full ECU (with supervision)':34s} {r['cycle_median_us']:9.2f} {r['cycle_p99_us']:9.2f}",
         f"{'cycle: decode + E2E + step + encode':34s} {r['io_cycle_median_us']:9.2f} "
         f"{r['io_cycle_p99_us']:9.2f}",

@@ -25,8 +25,12 @@ def test_step(tmp_path: Path) -> None:
     out = tmp_path / "step.json"
     args = ["--json", str(out), "--repeat", "1", "--naive-repeat", "1", "--max-periods", "60"]
     assert step.main(args) == 0
-    r = _load(out, ("step_median_us", "step_p99_us", "cycle_median_us", "naive_cycle_median_us"))
+    r = _load(out, ("step_median_us", "step_p99_us", "cycle_median_us", "naive_cycle_median_us", "backend",
+                    "python_step_median_us"))
     assert r["periods"] == 60 and r["steps_timed"] == 60
+    from controller.core.backend import BACKEND
+
+    assert r["backend"] == BACKEND and r["python_step_median_us"] > 0.0
 
 
 @pytest.mark.parametrize("backend", ["auto", "python"])
