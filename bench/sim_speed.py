@@ -33,9 +33,8 @@ from scipy.integrate import solve_ivp
 
 from bench.common import format_goals, goal_row, machine, write_json
 from bench.paper import ROADS, SPEEDS_MPS
+from controller.core import backend
 from controller.core.params import ControllerParams
-from controller.core.step import step as core_step
-from controller.core.types import Inputs, Outputs, State
 from plant_sim import dynamics
 from plant_sim.params import PlantParams
 from plant_sim.plant import STOP_SPEED_MPS, BrakeManeuver, PlantCommand, derivatives
@@ -77,7 +76,9 @@ def ivp_run(surface: Surface, v0: float, controller: bool, method: str = "LSODA"
     r = pp.vehicle.wheel_radius_m
     x = np.array([v0, 0.0, *([v0 / r] * 4), 0.0, 0.0, 0.0, 0.0])
     cmd = PlantCommand()
-    st, inp, out = State(), Inputs(), Outputs()
+    core = backend.core()  # the default core (the compiled one where built), as sim.offline
+    core_step, core_params = core.step, core.params(ecu)
+    st, inp, out = core.State(), core.Inputs(), core.Outputs()
     # per-component absolute tolerances: speed m/s, distance m, wheel speeds rad/s, pressures Pa
     atol = np.array([1e-6, 1e-6, 1e-5, 1e-5, 1e-5, 1e-5, 1.0, 1.0, 1.0, 1.0])
     nfev = 0
@@ -106,7 +107,7 @@ def ivp_run(surface: Surface, v0: float, controller: bool, method: str = "LSODA"
             inp.master_pressure_pa, inp.master_valid = p_mc, 1
             inp.pedal_pressed = 1 if p_mc > 2.0e5 else 0
             inp.true_speed_mps, inp.truth_valid = v, 1
-            core_step(ecu, st, inp, out)
+            core_step(core_params, st, inp, out)
             for i in range(4):
                 cmd.voltage_v[i] = out.voltage_v[i]
                 cmd.modulate[i] = out.modulate[i] != 0
