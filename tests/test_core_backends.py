@@ -461,3 +461,49 @@ def test_ecu_node_runs_the_selected_backend(core: backend.Core) -> None:
     assert node.core is core or node.core.name == core.name
     assert type(node.state) is core.State and type(node.out) is core.Outputs
     assert type(node.shell.inputs) is core.Inputs
+
+
+# ------------------------------------------------------------------------------------------------ sanitizers
+
+def _sanitizer_runtime(name: str) -> str | None:
+    out = subprocess.run(["gcc", f"-print-file-name={name}"], capture_output=True, text=True).stdout.strip()
+    return out if out and Path(out).is_absolute() and Path(out).exists() else None
+
+
+@needs_c
+@pytest.mark.slow
+def test_c_core_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
+    """Rebuild both core extensions with AddressSanitizer + UndefinedBehaviorSanitizer and rerun the parity,
+    batch and backend tests on them: any out-of-bounds access (struct views, batch buffers) or undefined
+    conversion the generated inputs provoke aborts the run (``-fno-sanitize-recover``)."""
+    asan, ubsan = _sanitizer_runtime("libasan.so"), _sanitizer_runtime("libubsan.so")
+    if shutil.which("gcc") is None or asan is None or ubsan is None:
+        pytest.skip("gcc with libasan and libubsan is needed")
+    shutil.copytree(ROOT / "controller", tmp_path / "controller",
+                    ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+    pkg = tmp_path / "controller" / "core"
+    suffix = sysconfig.get_config_var("EXT_SUFFIX")
+    digest = backend.c_sources_hash(pkg)
+    f32 = ["-DABS_CORE_REAL_FLOAT", str(pkg / "c" / "abs_expf.c")]
+    for name, extra in (("_ccore", []), ("_ccore_f32", f32)):
+        cmd = ["gcc", "-shared", "-fPIC", "-O1", "-g", "-fno-omit-frame-pointer",
+               "-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-ffp-contract=off",
+               "-I", str(pkg), f'-DABS_CCORE_SOURCE_HASH="{digest}"', "-I", sysconfig.get_paths()["include"],
+               str(pkg / "_ccore.c"), str(pkg / "c" / "abs_core.c"), *extra,
+               "-o", str(pkg / f"{name}{suffix}"), "-lm"]
+        subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    env = {**os.environ, "LD_PRELOAD": f"{asan}:{ubsan}", "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=1",
+           "PYTHONPATH": str(tmp_path), "ABS_CORE_BACKEND": "c"}
+    where = subprocess.run([sys.executable, "-c", "import controller.core.backend as b; print(b.__file__); "
+                            "print(b.available('c') and b.available('c_f32'))"], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=120)
+    assert where.returncode == 0, where.stderr[-2000:]
+    path, ok = where.stdout.split()
+    assert path.startswith(str(pkg)) and ok == "True"
+    tests = [str(ROOT / "tests" / "test_core_backends.py"), str(ROOT / "tests" / "test_batch.py")]
+    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x", *tests, "-m",
+                          "not slow", "-k", "not stale and not selects_the_default"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, (res.stdout[-3000:], res.stderr[-3000:])  # a sanitizer report aborts
+    summary = res.stdout.strip().splitlines()[-1]
+    assert " failed" not in summary and int(summary.split(" passed")[0].split()[-1]) >= 20, summary
