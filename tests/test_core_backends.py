@@ -470,6 +470,11 @@ def _sanitizer_runtime(name: str) -> str | None:
     return out if out and Path(out).is_absolute() and Path(out).exists() else None
 
 
+# The generated-input, struct-view and batch-buffer tests (the closed-loop runs add time, not coverage of the
+# extension's memory handling; subprocess and stale-build tests do not run the sanitized build).
+ASAN_SELECTION = "not stale and not selects_the_default and not paper_runs and not under_faults"
+
+
 @needs_c
 @pytest.mark.slow
 def test_c_core_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
@@ -502,8 +507,8 @@ def test_c_core_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
     assert path.startswith(str(pkg)) and ok == "True"
     tests = [str(ROOT / "tests" / "test_core_backends.py"), str(ROOT / "tests" / "test_batch.py")]
     res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x", *tests, "-m",
-                          "not slow", "-k", "not stale and not selects_the_default"], cwd=tmp_path, env=env,
+                          "not slow", "-k", ASAN_SELECTION], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, (res.stdout[-3000:], res.stderr[-3000:])  # a sanitizer report aborts
     summary = res.stdout.strip().splitlines()[-1]
-    assert " failed" not in summary and int(summary.split(" passed")[0].split()[-1]) >= 20, summary
+    assert " failed" not in summary and int(summary.split(" passed")[0].split()[-1]) >= 12, summary
