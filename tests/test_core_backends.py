@@ -512,3 +512,28 @@ def test_c_core_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
     assert res.returncode == 0, (res.stdout[-3000:], res.stderr[-3000:])  # a sanitizer report aborts
     summary = res.stdout.strip().splitlines()[-1]
     assert " failed" not in summary and int(summary.split(" passed")[0].split()[-1]) >= 12, summary
+
+
+# ------------------------------------------------------------------------------------------------ behaviour
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, 1e9], ids=["nan", "inf", "-inf", "huge"])
+@pytest.mark.parametrize("field", ["wheel_speed_radps", "brake_pressure_pa"])
+def test_a_bad_reading_does_not_stay_in_the_observer(core: backend.Core, field: str, bad: float) -> None:
+    """One implausible reading of wheel 1 (valid flag still set): the observer holds through it, so once
+    the readings are good again the wheel's slip rate and the state are finite and ABS controls it."""
+    p = ControllerParams().for_road(Road.DRY_ASPHALT)
+    cp, st_, inp, out = core.params(p), core.State(), core.Inputs(), core.Outputs()
+    for k in range(400):
+        for i in range(4):
+            inp.wheel_speed_valid[i] = inp.pressure_valid[i] = 1
+            inp.wheel_speed_radps[i] = 20.0 * 0.8 / 0.3
+            inp.brake_pressure_pa[i] = 60e5
+        if k == 100:
+            getattr(inp, field)[1] = bad
+        inp.accel_mps2, inp.accel_valid = -8.0, 1
+        inp.master_pressure_pa, inp.master_valid, inp.pedal_pressed = 100e5, 1, 1
+        core.step(cp, st_, inp, out)
+        if k == 100:
+            assert out.abs_active[1] == 0 and out.voltage_v[1] == st_.voltage_v[1]  # the bad wheel passes
+    assert all(math.isfinite(x) for x in (*st_.omega_hat_radps, *st_.torque_hat_nm, *out.slip_rate_per_s))
+    assert list(out.abs_active) == [1, 1, 1, 1]

@@ -113,6 +113,8 @@ def slip_and_rate(
     age_shift = (1.0 - p.road.target_slip) * ax_mps2 / r * d.age_angle_rad
     use_truth = p.ideal_sensing and inp.truth_valid != 0
     first = s.initialised == 0
+    w_max = d.w_max_radps
+    p_max = p.max_pressure_pa
     for i in range(4):
         omega = inp.wheel_speed_radps[i]
         if age_shift != 0.0 and omega > 1.0:
@@ -121,14 +123,20 @@ def slip_and_rate(
         if speed_mps <= 0.0:
             lam = 0.0
         model_torque = r * p.road.mu(lam) * (fn_front if i < 2 else fn_rear)
-        brake = n.brake_gain_nm_per_pa * inp.brake_pressure_pa[i]
+        w_meas = inp.wheel_speed_radps[i]
+        pb = inp.brake_pressure_pa[i]
+        brake = n.brake_gain_nm_per_pa * pb
+        # A NaN, infinite or out-of-range reading would stay in the observer's integrators for good (and
+        # the wheel's slip rate with it): the observer holds its state through such a period.
+        plausible = 0.0 <= w_meas <= w_max and 0.0 <= pb <= p_max
         if first:
-            s.omega_hat_radps[i] = inp.wheel_speed_radps[i]
+            s.omega_hat_radps[i] = w_meas if plausible else 0.0
             s.torque_hat_nm[i] = 0.0
-        err = inp.wheel_speed_radps[i] - s.omega_hat_radps[i]
-        accel = (model_torque + s.torque_hat_nm[i] - brake) * d.inv_inertia
-        s.omega_hat_radps[i] = s.omega_hat_radps[i] + t * (accel + d.obs_l1 * err)
-        s.torque_hat_nm[i] = s.torque_hat_nm[i] + t * d.obs_l2_i * err
+        if plausible:
+            err = w_meas - s.omega_hat_radps[i]
+            accel = (model_torque + s.torque_hat_nm[i] - brake) * d.inv_inertia
+            s.omega_hat_radps[i] = s.omega_hat_radps[i] + t * (accel + d.obs_l1 * err)
+            s.torque_hat_nm[i] = s.torque_hat_nm[i] + t * d.obs_l2_i * err
         wdot = (model_torque + s.torque_hat_nm[i] - brake) * d.inv_inertia
         out.slip[i] = lam
         if use_truth:

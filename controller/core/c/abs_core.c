@@ -152,9 +152,10 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
         real_t omega = in->wheel_speed_radps[i];
         real_t lam;
         real_t model_torque;
+        real_t w_meas;
+        real_t pb;
         real_t brake;
-        real_t err;
-        real_t accel;
+        uint8_t plausible;
         real_t wdot;
         if ((age_shift != ABS_R(0.0)) && (omega > ABS_R(1.0))) {
             omega = omega + (age_shift / omega);
@@ -164,15 +165,24 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
             lam = ABS_R(0.0);
         }
         model_torque = (r * road_mu(&p->road, lam)) * ((i < FRONT_WHEELS) ? fn_front : fn_rear);
-        brake = n->brake_gain_nm_per_pa * in->brake_pressure_pa[i];
+        w_meas = in->wheel_speed_radps[i];
+        pb = in->brake_pressure_pa[i];
+        brake = n->brake_gain_nm_per_pa * pb;
+        /* a NaN, infinite or out-of-range reading would stay in the integrators for good: hold instead */
+        plausible = ((ABS_R(0.0) <= w_meas) && (w_meas <= d->w_max_radps) && (ABS_R(0.0) <= pb) &&
+                     (pb <= p->max_pressure_pa))
+                        ? 1u
+                        : 0u;
         if (first != 0u) {
-            s->omega_hat_radps[i] = in->wheel_speed_radps[i];
+            s->omega_hat_radps[i] = (plausible != 0u) ? w_meas : ABS_R(0.0);
             s->torque_hat_nm[i] = ABS_R(0.0);
         }
-        err = in->wheel_speed_radps[i] - s->omega_hat_radps[i];
-        accel = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
-        s->omega_hat_radps[i] = s->omega_hat_radps[i] + (t * (accel + (d->obs_l1 * err)));
-        s->torque_hat_nm[i] = s->torque_hat_nm[i] + ((t * d->obs_l2_i) * err);
+        if (plausible != 0u) {
+            const real_t err = w_meas - s->omega_hat_radps[i];
+            const real_t accel = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
+            s->omega_hat_radps[i] = s->omega_hat_radps[i] + (t * (accel + (d->obs_l1 * err)));
+            s->torque_hat_nm[i] = s->torque_hat_nm[i] + ((t * d->obs_l2_i) * err);
+        }
         wdot = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
         out->slip[i] = lam;
         if (use_truth != 0u) {
