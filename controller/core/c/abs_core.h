@@ -26,6 +26,28 @@
  *
  * Units: SI with the unit in the name (_mps, _radps, _pa, _v, _s, _nm). Wheel order FL, FR, RL, RR.
  * Flags (uint8_t) are 0 or 1; the core treats any nonzero input flag as 1.
+ *
+ * Build: C99, -O2 -ffp-contract=off (never -ffast-math), warning-clean with -Wall -Wextra -Wconversion
+ * -Wdouble-promotion -Wpedantic -Werror in both builds. Sources: abs_core.c (+ abs_expf.c with
+ * -DABS_CORE_REAL_FLOAT). The double build needs libm exp() only; the float build no libm at all.
+ * Board: -DABS_CORE_REAL_FLOAT -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard.
+ *
+ * Each tick on the board (parameters from python -m controller.core.gen_params, a const in flash):
+ *
+ *     #include "abs_core_params.h"            -- static const abs_core_params_t ABS_CORE_PARAMS
+ *     static abs_core_state_t state;          -- abs_core_init(&state) once at start-up
+ *     static abs_core_inputs_t in;
+ *     static abs_core_outputs_t out;
+ *
+ *     void control_tick(void)                 -- 1 kHz timer ISR or RTOS task
+ *     {
+ *         shell_fill_inputs(&in);             -- decoded, E2E-checked, *_valid set by the supervisor
+ *         abs_core_step(&ABS_CORE_PARAMS, &state, &in, &out);
+ *         shell_send_piezo_cmd(&out);         -- ABS_PiezoCmd: out.voltage_v[i], out.modulate[i]
+ *     }
+ *
+ * In INIT, PASSIVE and FAILSAFE the shell sends the safe command (PASS_THROUGH, voltage slewed to 0 V)
+ * instead of out, as controller/io/shell.py does; the core keeps running on the valid flags.
  */
 #ifndef ABS_CORE_H
 #define ABS_CORE_H
