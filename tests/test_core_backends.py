@@ -289,6 +289,9 @@ def test_c_structs_have_the_reference_s_fields_and_refuse_rebinding_arrays() -> 
         c.step(ControllerParams(), c.State(), inp, c.Outputs())  # the C step takes its own Params
     with pytest.raises(TypeError):
         c.step(c.params(ControllerParams()), State(), inp, c.Outputs())
+    assert c.module is not None
+    with pytest.raises(ValueError, match="never filled"):
+        c.step(c.module.Params.__new__(c.module.Params), c.State(), inp, c.Outputs())
 
 
 # ---------------------------------------------------------------------------------------------- double parity

@@ -350,6 +350,7 @@ STRUCT_TYPE(OutputsType, "Outputs", outputs_getset,
 typedef struct {
     PyObject_HEAD
     abs_core_params_t p;
+    int ready; /* set by a successful __init__: an unfilled calibration is never stepped */
 } ParamsObject;
 
 static PyTypeObject ParamsType;
@@ -381,6 +382,7 @@ static int params_init(ParamsObject *self, PyObject *args, PyObject *kwds)
     }
     Py_DECREF(seq);
     self->p = p;
+    self->ready = 1;
     return 0;
 }
 
@@ -430,6 +432,10 @@ static int check_args(PyObject *const *args, Py_ssize_t nargs, const char *fn)
     if (!Py_IS_TYPE(args[0], &ParamsType)) {
         PyErr_Format(PyExc_TypeError, "%s: params must be %s.Params (controller.core.backend builds it)", fn,
                      CCORE_NAME);
+        return -1;
+    }
+    if (!((ParamsObject *)args[0])->ready) {
+        PyErr_Format(PyExc_ValueError, "%s: params were never filled (Params.__init__ did not run or failed)", fn);
         return -1;
     }
     return 0;
