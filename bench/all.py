@@ -85,8 +85,10 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
         return f"{x:.{d}f}"
 
     if name == "step":
-        rows = [("core step, 4 wheels, median / p99",
+        rows = [(f"core step, 4 wheels, {r['backend']} backend (default), median / p99",
                  f"{f(r['step_median_us'], 2)} / {f(r['step_p99_us'], 2)} us"),
+                ("core step, 4 wheels, Python reference, median / p99",
+                 f"{f(r['python_step_median_us'], 2)} / {f(r['python_step_p99_us'], 2)} us"),
                 ("full ECU cycle (with supervision), median / p99",
                  f"{f(r['cycle_median_us'], 2)} / {f(r['cycle_p99_us'], 2)} us"),
                 ("decode + E2E + step + encode (no supervision), median / p99",
