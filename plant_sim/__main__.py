@@ -45,7 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="abs-plant", description="ABS plant simulator on CAN (python-can bus).")
     can.cli.add_bus_arguments(ap)
     ap.add_argument("--scenario", type=Path, help="scenario TOML (see plant_sim/scenarios/)")
-    ap.add_argument("--road", help="dry_asphalt | wet_asphalt | wet_jennite | path/to/surface.toml")
+    ap.add_argument("--road", help="a built-in surface, a surface .toml, or segments per side: "
+                    "SURFACE,SURFACE@START_M,... and LEFT|RIGHT (see abs-sim --help)")
     ap.add_argument("--speed", type=float, help="initial speed in m/s")
     ap.add_argument("--controller", dest="controller", action="store_true", default=None,
                     help="apply the ECU's commands (default)")

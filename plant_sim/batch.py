@@ -28,6 +28,7 @@ import numpy as np
 from plant_sim import dynamics
 from plant_sim.params import PlantParams
 from plant_sim.plant import STOP_SPEED_MPS, BrakeManeuver
+from plant_sim.road import RoadProfile
 from plant_sim.tyre import Burckhardt, Surface
 
 FloatArray = np.ndarray[Any, np.dtype[np.float64]]
@@ -66,7 +67,7 @@ class BatchPlant:
     def __init__(
         self,
         params: PlantParams,
-        surface: Surface,
+        surface: Surface | RoadProfile,
         initial_speed_mps: FloatArray,
         gamma1: FloatArray,
         gamma2: FloatArray,
@@ -76,6 +77,11 @@ class BatchPlant:
         """``initial_speed_mps`` (N,) in m/s; ``gamma1``, ``gamma2`` (4, N) within [-1, 1] (eq. 6)."""
         if params.valve.model != "first_order":
             raise ValueError("the batch plant implements the first-order valve model only")
+        if isinstance(surface, RoadProfile):
+            if not surface.is_uniform:
+                raise ValueError("the batch plant simulates one uniform surface; surface changes and "
+                                 "split-mu run in sim.offline / the plant process (plant_sim.plant.Plant)")
+            surface = surface.initial
         if not isinstance(surface.curve, Burckhardt):
             raise ValueError("the batch plant implements Burckhardt curves only")
         v0 = np.asarray(initial_speed_mps, dtype=float)

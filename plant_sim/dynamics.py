@@ -68,3 +68,14 @@ def slip_rate(speed_mps: Any, ax_mps2: Any, slip_value: Any, wheel_accel_radps2:
     """Eq. 18 differentiated: d(lambda)/dt = ((1 - lambda)*a_x - R_w*omega_dot)/V_x."""
     v = speed_mps if speed_mps > SLIP_SPEED_EPS_MPS else SLIP_SPEED_EPS_MPS
     return ((1.0 - slip_value) * ax_mps2 - radius_m * wheel_accel_radps2) / v
+
+
+def yaw_moment(vp: VehicleParams, force_fl_n: Any, force_fr_n: Any, force_rl_n: Any, force_rr_n: Any) -> Any:
+    """Yaw moment of the longitudinal tyre forces about the CG in N*m (ISO 8855: z up, + = toward the left).
+
+    The braking forces ``F_t,i = mu_i*F_N,i`` (eq. 15, positive while braking) act rearward at the tyre
+    contacts, half a track ``t`` left and right of the centre line: ``M_z = (t/2)*((F_FL + F_RL) -
+    (F_FR + F_RR))``.  On split-mu the harder-braking side pulls the car towards it; this is the moment
+    the driver must counter-steer.  Lateral tyre forces are outside this longitudinal model.
+    """
+    return 0.5 * vp.track_m * ((force_fl_n + force_rl_n) - (force_fr_n + force_rr_n))

@@ -28,6 +28,7 @@ class VehicleParams:
     h_cg_m: float = 0.55
     wheel_radius_m: float = 0.30  # dynamic rolling radius R_w
     wheel_inertia_kgm2: float = 0.8  # wheel + tyre + disc, I_w
+    track_m: float = 1.55  # lateral distance between the left and right tyre contacts (both axles)
     drag_coeff: float = 0.30  # C_d
     frontal_area_m2: float = 2.0  # A_f
     air_density_kgpm3: float = 1.2  # rho_air

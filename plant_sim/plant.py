@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from plant_sim import dynamics
 from plant_sim.amplifier import Amplifier
 from plant_sim.params import PlantParams
+from plant_sim.road import WHEEL_IS_REAR, WHEEL_SIDE, RoadProfile, as_profile
 from plant_sim.sensors import Accelerometer, PressureSensors, WheelSpeedSensors
 from plant_sim.tyre import Surface
 from plant_sim.valve import (
@@ -95,15 +96,23 @@ class PlantSample:
     true_wheel_speed_radps: list[float] = field(default_factory=lambda: [0.0] * 4)
     true_pressure_pa: list[float] = field(default_factory=lambda: [0.0] * 4)
     normal_load_n: list[float] = field(default_factory=lambda: [0.0] * 4)
+    tyre_force_n: list[float] = field(default_factory=lambda: [0.0] * 4)  # mu*F_N, + while braking
+    yaw_moment_nm: float = 0.0  # of the longitudinal tyre forces (dynamics.yaw_moment)
+    surface_slip_peak: list[float] = field(default_factory=lambda: [0.0] * 4)  # of the road under each wheel
+    surface_mu_peak: list[float] = field(default_factory=lambda: [0.0] * 4)
 
 
 class Plant:
-    """The vehicle and its brake system; one :meth:`step` = one control period ``period_s``."""
+    """The vehicle and its brake system; one :meth:`step` = one control period ``period_s``.
+
+    ``surface`` is one surface for the whole road or a :class:`plant_sim.road.RoadProfile` (segments
+    along the road, per side); each wheel brakes on the surface under its own contact point.
+    """
 
     def __init__(
         self,
         params: PlantParams,
-        surface: Surface,
+        surface: Surface | RoadProfile,
         initial_speed_mps: float,
         maneuver: BrakeManeuver | None = None,
         period_s: float = 1.0e-3,
@@ -117,7 +126,14 @@ class Plant:
         if params.valve.model not in ("first_order", "second_order", "nonlinear"):
             raise ValueError(f"unknown valve model '{params.valve.model}'")
         self.params = params
-        self.surface = surface
+        self.road = as_profile(surface)
+        self.surface = self.road.initial
+        # the surface under each wheel and the plant distance at which the next one begins (any wheel)
+        self.wheel_surface: list[Surface] = [self.surface] * 4
+        self._curves = [self.surface.curve] * 4
+        self._slip_peak = [0.0] * 4  # of wheel_surface (cached: Surface.mu_peak evaluates the curve)
+        self._mu_peak = [0.0] * 4
+        self._switch_m = -math.inf
         self.maneuver = maneuver or BrakeManeuver()
         self.period_s = period_s
         self.h_s = period_s / params.substeps
@@ -160,6 +176,22 @@ class Plant:
         self._koff_pa = [valve.offset_pa(0.0, b) for b in self.stack_offset_m]
         self._decay = math.exp(-self.h_s / valve.tau_s)
         self._decay_pt = math.exp(-self.h_s / valve.pass_through_tau_s)
+        self._update_surfaces()
+
+    def _update_surfaces(self) -> None:
+        """Look up the surface under each wheel at ``distance_m`` (rear contacts a wheelbase behind)."""
+        road, x, wb = self.road, self.distance_m, self.params.vehicle.wheelbase_m
+        switch = math.inf
+        for i in range(4):
+            pos = x - wb if WHEEL_IS_REAR[i] else x
+            surf = road.surface_at(WHEEL_SIDE[i], pos)
+            self.wheel_surface[i] = surf
+            self._curves[i] = surf.curve
+            self._slip_peak[i] = surf.slip_peak
+            self._mu_peak[i] = surf.mu_peak
+            nxt = road.next_start_m(WHEEL_SIDE[i], pos)
+            switch = min(switch, nxt + (x - pos))
+        self._switch_m = switch
 
     # ------------------------------------------------------------------ integration
     def step(self, cmd: PlantCommand) -> None:
@@ -168,7 +200,7 @@ class Plant:
             self.time_s += self.period_s
             return
         p = self.params
-        vp, valve, curve = p.vehicle, p.valve, self.surface.curve
+        vp, valve, curves = p.vehicle, p.valve, self._curves
         r, inertia, k_b = vp.wheel_radius_m, vp.wheel_inertia_kgm2, self._k_b
         h = self.h_s
         omega, pres = self.wheel_speed_radps, self.brake_pressure_pa
@@ -209,15 +241,17 @@ class Plant:
                 else:
                     pres[i] = first_order_step(pres[i], p_mc, tau_pt, h)
 
-            # --- tyre forces and the load-transfer loop (eqs. 13-17)
+            # --- tyre forces and the load-transfer loop (eqs. 13-17), each wheel on the road under it
+            if self.distance_m >= self._switch_m:
+                self._update_surfaces()
             v = self.speed_mps
             v_den = v if v > dynamics.SLIP_SPEED_EPS_MPS else dynamics.SLIP_SPEED_EPS_MPS
             sl = self._slip
             mu0 = mu1 = mu2 = mu3 = 0.0
             for i in range(4):
                 sl[i] = (v - r * omega[i]) / v_den
-            mu0, mu1 = curve.mu(sl[0]), curve.mu(sl[1])
-            mu2, mu3 = curve.mu(sl[2]), curve.mu(sl[3])
+            mu0, mu1 = curves[0].mu(sl[0]), curves[1].mu(sl[1])
+            mu2, mu3 = curves[2].mu(sl[2]), curves[3].mu(sl[3])
             ax = dynamics.longitudinal_accel(vp, v, mu0 + mu1, mu2 + mu3)
             fn_f, fn_r = dynamics.normal_loads(vp, ax)
             fn = self._fn
@@ -237,7 +271,7 @@ class Plant:
                     omega[i] = 0.0
                     continue
                 wdot = (tyre_torque - brake) / inertia
-                jac = -r * r * fn[i] * curve.dmu_dslip(sl[i]) / (inertia * v_den)
+                jac = -r * r * fn[i] * curves[i].dmu_dslip(sl[i]) / (inertia * v_den)
                 if jac > 0.0:  # unstable branch of the mu curve: do not amplify
                     jac = 0.0
                 w_new = w + h * wdot / (1.0 - h * jac)
@@ -292,6 +326,12 @@ class Plant:
             out.brake_pressure_pa[i] = self.pressure_sensors.sample(i, self.brake_pressure_pa[i])
             out.stack_voltage_v[i] = self.amplifier.voltage_v[i]
             out.normal_load_n[i] = self._fn[i]
+            # tyre force at the sampled slip with the last sub-step's normal load (0 once stopped: no slip)
+            out.tyre_force_n[i] = self._curves[i].mu(s) * self._fn[i] if not self.stopped else 0.0
+            out.surface_slip_peak[i] = self._slip_peak[i]
+            out.surface_mu_peak[i] = self._mu_peak[i]
+        f = out.tyre_force_n
+        out.yaw_moment_nm = dynamics.yaw_moment(vp, f[0], f[1], f[2], f[3])
         p_mc = self.maneuver.master_pressure(t)
         out.master_pressure_pa = self.pressure_sensors.sample(4, p_mc)
         out.pedal_pressed = p_mc > 2.0e5
@@ -309,7 +349,7 @@ def derivatives(
     x: list[float],
     u: PlantCommand,
     params: PlantParams,
-    surface: Surface,
+    surface: Surface | RoadProfile,
     maneuver: BrakeManeuver,
     stack_gain_m_per_v: list[float] | None = None,
     stack_offset_m: list[float] | None = None,
@@ -319,15 +359,19 @@ def derivatives(
     Same equations as :meth:`Plant.step` (ideal amplifier: V = command), for reference
     integrations with ``scipy.integrate.solve_ivp``.  State: [V, distance, omega x4, P_B x4].
     """
-    vp, valve, curve = params.vehicle, params.valve, surface.curve
+    vp, valve, road = params.vehicle, params.valve, as_profile(surface)
     r = vp.wheel_radius_m
     v = x[0]
+    curves = [
+        road.surface_at(WHEEL_SIDE[i], x[1] - (vp.wheelbase_m if WHEEL_IS_REAR[i] else 0.0)).curve
+        for i in range(4)
+    ]
     omega = x[2:6]
     pres = x[6:10]
     gains = stack_gain_m_per_v or [valve.stack_gain_m_per_v] * 4
     offsets = stack_offset_m or [valve.stack_offset_m] * 4
     v_den = v if v > dynamics.SLIP_SPEED_EPS_MPS else dynamics.SLIP_SPEED_EPS_MPS
-    mus = [curve.mu((v - r * omega[i]) / v_den) for i in range(4)]
+    mus = [curves[i].mu((v - r * omega[i]) / v_den) for i in range(4)]
     ax = dynamics.longitudinal_accel(vp, v, mus[0] + mus[1], mus[2] + mus[3])
     fn_f, fn_r = dynamics.normal_loads(vp, ax)
     fns = (fn_f, fn_f, fn_r, fn_r)

@@ -42,7 +42,8 @@ from dbc.codec import Codec, MessageCodec
 from plant_sim.faults import FaultInjector, FaultSpec
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
-from plant_sim.tyre import Surface, get_surface
+from plant_sim.road import RoadProfile, map_surface_names, parse_road
+from plant_sim.tyre import Surface
 
 WHEELS: Final = ("FL", "FR", "RL", "RR")
 # Real time: when no command has arrived since the period's sensor frames went out, the plant waits up
@@ -83,7 +84,9 @@ class ScenarioError(ValueError):
 class Scenario:
     """One braking run as the plant executes it (all SI)."""
 
-    road: str = "dry_asphalt"  # built-in name or a .toml surface file
+    # built-in name or a .toml surface file, or segments per side (plant_sim.road:
+    # "wet_jennite,dry_asphalt@12"; "dry_asphalt|wet_jennite" for split-mu)
+    road: str = "dry_asphalt"
     initial_speed_mps: float = 20.0
     controller: bool = True  # False: ECU commands are ignored (conventional braking baseline)
     sensing: str = "ideal"  # "ideal" (SIM_Truth* frames sent, noise-free sensors) | "realistic"
@@ -111,8 +114,12 @@ class Scenario:
                 raise ScenarioError(str(exc)) from None
 
     def surface(self) -> Surface:
+        """The surface under the front-left wheel at brake onset (the whole road when it is uniform)."""
+        return self.road_profile().initial
+
+    def road_profile(self) -> RoadProfile:
         try:
-            return get_surface(self.road)
+            return parse_road(self.road)
         except (OSError, ValueError) as exc:
             raise ScenarioError(str(exc)) from None
 
@@ -133,8 +140,14 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
     if unknown:
         raise ScenarioError(f"{path}: unknown scenario keys {unknown} (known: {sorted(known)})")
     road = data.get("road")
-    if isinstance(road, str) and road.endswith(".toml") and not Path(road).is_absolute():
-        data["road"] = str(Path(path).parent / road)  # surface files relative to the scenario
+    if isinstance(road, str):
+
+        def relative(name: str) -> str:  # surface files relative to the scenario
+            if name.endswith(".toml") and not Path(name).is_absolute():
+                return str(Path(path).parent / name)
+            return name
+
+        data["road"] = map_surface_names(road, relative)
     data.update({k: v for k, v in overrides.items() if v is not None})
     try:
         if "faults" in data:
@@ -304,6 +317,7 @@ class PlantResult:
     cmds_accepted: int = 0
     cmds_rejected: int = 0
     wall_time_s: float = 0.0
+    peak_yaw_moment_nm: float = 0.0  # max |M_z| of the longitudinal tyre forces (split-mu)
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> str:
@@ -325,8 +339,9 @@ class PlantRun:
                  params: PlantParams | None = None) -> None:
         scenario.validate()
         self.scenario = scenario
-        self.surface = scenario.surface()
-        self.plant = Plant(params or PlantParams(), self.surface, scenario.initial_speed_mps,
+        self.road = scenario.road_profile()
+        self.surface = self.road.initial
+        self.plant = Plant(params or PlantParams(), self.road, scenario.initial_speed_mps,
                            scenario.maneuver(), period_s=scenario.period_s, seed=scenario.seed,
                            ideal_sensors=(scenario.sensing == "ideal"))
         self.io = PlantIO(codec or Codec.from_path(), scenario, self.surface)
@@ -336,6 +351,8 @@ class PlantRun:
         self._t = array("d")
         self._v = array("d")
         self._slip: list[array] = [array("d") for _ in range(4)]
+        self._slip_peak: list[array] = [array("d") for _ in range(4)]  # of the road under each wheel
+        self.peak_yaw_moment_nm = 0.0
         self.ecu_timeout = False
         self.ecu_timeout_at_s: float | None = None
         self.safe_cmd = PlantCommand(amp_enable=False)
@@ -356,6 +373,9 @@ class PlantRun:
         self._v.append(s.speed_mps)
         for i in range(4):
             self._slip[i].append(s.slip[i])
+            self._slip_peak[i].append(s.surface_slip_peak[i])
+        if abs(s.yaw_moment_nm) > self.peak_yaw_moment_nm:
+            self.peak_yaw_moment_nm = abs(s.yaw_moment_nm)
         if self.done:
             return 0
         fi = self.faults
@@ -402,8 +422,8 @@ class PlantRun:
         if len(t):
             window = (t >= sc.onset_s + SLIP_RMS_START_S) & (v >= SLIP_RMS_MIN_SPEED_MPS)
             if window.any():
-                target = self.surface.slip_peak
-                slip_rms = [float(np.sqrt(np.mean((np.frombuffer(self._slip[i], dtype=float)[window] - target)
+                slip_rms = [float(np.sqrt(np.mean((np.frombuffer(self._slip[i], dtype=float)[window]
+                                                   - np.frombuffer(self._slip_peak[i], dtype=float)[window])
                                                   ** 2))) for i in range(4)]
         return PlantResult(
             road=sc.road, v0_mps=sc.initial_speed_mps, controller=sc.controller, sensing=sc.sensing,
@@ -413,7 +433,7 @@ class PlantRun:
             stopped=plant.stopped, slip_rms=slip_rms, periods=self.k,
             ecu_timeout=self.ecu_timeout, ecu_timeout_at_s=self.ecu_timeout_at_s, aborted=aborted,
             cmds_accepted=self.io.cmds_accepted, cmds_rejected=self.io.cmds_rejected,
-            wall_time_s=wall_time_s,
+            wall_time_s=wall_time_s, peak_yaw_moment_nm=self.peak_yaw_moment_nm,
         )
 
 

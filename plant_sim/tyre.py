@@ -258,7 +258,7 @@ def load_surface_file(path: str | Path) -> Surface:
 
 
 def builtin_surfaces() -> dict[str, Surface]:
-    """The surfaces shipped with the package (dry_asphalt, wet_asphalt, wet_jennite)."""
+    """The shipped surfaces: the paper's three, and snow, ice, wet_cobblestone (Burckhardt's table)."""
     out: dict[str, Surface] = {}
     folder = resources.files("plant_sim") / "surfaces"
     for entry in sorted(folder.iterdir(), key=lambda e: e.name):

@@ -5,6 +5,8 @@ Examples::
     abs-sim --road dry_asphalt --speed 20
     abs-sim --road wet_jennite --speed 30 --sensing realistic --seed 3 --out out/jennite30
     abs-sim --road my_surface.toml --speed 15 --no-controller --format npz
+    abs-sim --road 'wet_jennite,dry_asphalt@12' --speed 25        # surface change 12 m into the stop
+    abs-sim --road 'dry_asphalt|wet_jennite' --speed 20           # split-mu: left | right wheels
     abs-sim --bus virtual --speed 10 --fault sensor_stuck,wheel=RL,start_s=0.3
 
 By default the scenario runs twice, with and without the controller, so that the reduction and the
@@ -28,7 +30,8 @@ import numpy as np
 
 from plant_sim.faults import FAULT_HELP, FaultSpec, parse_fault
 from plant_sim.params import PlantParams, ValveParams
-from plant_sim.tyre import SurfaceError, get_surface
+from plant_sim.road import as_profile, parse_road
+from plant_sim.tyre import SurfaceError
 from sim.offline import RunConfig, RunResult, run
 
 WHEELS = ("FL", "FR", "RL", "RR")
@@ -53,7 +56,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--road",
         default="dry_asphalt",
-        help="dry_asphalt | wet_asphalt | wet_jennite, or a surface .toml file (default dry_asphalt)",
+        help="a built-in surface (dry_asphalt, wet_asphalt, wet_jennite, snow, ice, wet_cobblestone) or a "
+             "surface .toml file; segments along the road as SURFACE,SURFACE@START_M,... (m from the front "
+             "axle at brake onset); LEFT|RIGHT for different surfaces under the left and right wheels "
+             "(default dry_asphalt)",
     )
     ap.add_argument("--speed", type=_positive_speed, default=20.0, help="initial speed in m/s (default 20)")
     ap.add_argument(
@@ -140,6 +146,8 @@ def _print_result(label: str, r: RunResult) -> None:
         print(f"  peak |voltage| {r.peak_voltage_v:.1f} V")
     peaks = "  ".join(f"{w} {p / 1e5:.1f}" for w, p in zip(WHEELS, r.peak_pressure_pa, strict=True))
     print(f"  peak brake pressure [bar]: {peaks}")
+    if as_profile(r.config.surface).is_split:
+        print(f"  peak yaw moment of the brake forces: {r.peak_yaw_moment_nm:.0f} N m")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -153,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.exit(2, "abs-sim: error: --fault needs --bus virtual (the default --bus none loop has no CAN "
                    "frames and no plant runtime to inject faults into)\n")
     try:
-        surface = get_surface(args.road)
+        surface = parse_road(args.road)
     except SurfaceError as exc:
         ap.exit(2, f"abs-sim: error: {exc}\n")
     plant = replace(PlantParams(), valve=ValveParams(model=args.valve_model))
@@ -176,7 +184,8 @@ def main(argv: list[str] | None = None) -> int:
     other = None if args.no_compare else run(replace(base, controller=not base.controller))
     ctl, unc = (main_run, other) if base.controller else (other, main_run)
 
-    stem = f"{surface.name}_{args.speed:g}mps_{'smc' if base.controller else 'noabs'}_{args.sensing}"
+    road_stem = surface.name.replace("|", "_vs_").replace(",", "_then_").replace("@", "_at_")
+    stem = f"{road_stem}_{args.speed:g}mps_{'smc' if base.controller else 'noabs'}_{args.sensing}"
     _print_result("with controller" if base.controller else "without controller", main_run)
     if other is not None:
         _print_result("without controller" if base.controller else "with controller", other)

@@ -85,7 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--out", type=Path, help="output directory (default out/launch-<time>)")
     ap.add_argument("--no-plots", action="store_true", help="do not draw plant.png")
     ap.add_argument("--scenario", type=Path, help="plant scenario TOML (plant_sim/scenarios/*.toml)")
-    ap.add_argument("--road", help="dry_asphalt | wet_asphalt | wet_jennite | surface .toml")
+    ap.add_argument("--road", help="a built-in surface, a surface .toml, or segments per side "
+                                   "(abs-sim --help)")
     ap.add_argument("--speed", type=float, help="initial speed in m/s")
     ap.add_argument("--sensing", choices=("ideal", "realistic"))
     ap.add_argument("--seed", type=int, help="sensor-noise seed")

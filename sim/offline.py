@@ -26,6 +26,7 @@ from controller.core.params import ControllerParams, RoadCalibration
 from controller.core.types import Inputs, Outputs
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
+from plant_sim.road import RoadProfile, as_profile
 from plant_sim.tyre import Burckhardt, Surface
 
 MAX_SIM_TIME_S = 60.0
@@ -59,14 +60,21 @@ SERIES = (
     "speed_est_mps",
     "modulate",
     "master_pressure_pa",
+    "tyre_force_n",
+    "yaw_moment_nm",
+    "surface_slip_peak",
 )
 
 
 @dataclass(frozen=True, slots=True)
 class RunConfig:
-    """One closed-loop run."""
+    """One closed-loop run.
 
-    surface: Surface
+    ``surface``: one surface, or a :class:`plant_sim.road.RoadProfile` (segments along the road, per
+    side); the default ECU calibration is the one of the surface under the front-left wheel at onset.
+    """
+
+    surface: Surface | RoadProfile
     initial_speed_mps: float
     controller: bool = True
     sensing: str = "ideal"  # "ideal" | "realistic"
@@ -80,7 +88,7 @@ class RunConfig:
 
     def controller_params(self) -> ControllerParams:
         base = self.ecu or ControllerParams()
-        cal = road_calibration(self.surface)
+        cal = road_calibration(as_profile(self.surface).initial)
         base = base.for_road(cal) if self.ecu is None else base
         from dataclasses import replace
 
@@ -111,10 +119,15 @@ class RunResult:
     peak_voltage_v: float
     peak_pressure_pa: list[float]
     series: dict[str, np.ndarray]
+    peak_yaw_moment_nm: float = 0.0  # max |M_z| of the longitudinal tyre forces over the stop
+
+    @property
+    def road_name(self) -> str:
+        return as_profile(self.config.surface).name
 
     def summary(self) -> dict[str, object]:
         return {
-            "road": self.config.surface.name,
+            "road": self.road_name,
             "v0_mps": self.config.initial_speed_mps,
             "controller": self.config.controller,
             "sensing": self.config.sensing,
@@ -125,6 +138,7 @@ class RunResult:
             "slip_rms": self.slip_rms,
             "peak_voltage_v": self.peak_voltage_v,
             "peak_pressure_bar": [p / 1e5 for p in self.peak_pressure_pa],
+            "peak_yaw_moment_nm": self.peak_yaw_moment_nm,
         }
 
 
@@ -211,17 +225,20 @@ def _record(rec: dict[str, list], s: PlantSample, cmd: PlantCommand, out: Output
     rec["speed_est_mps"].append(out.speed_estimate_mps if ctl else math.nan)
     rec["modulate"].append([1 if m else 0 for m in cmd.modulate])
     rec["master_pressure_pa"].append(s.master_pressure_pa)
+    rec["tyre_force_n"].append(list(s.tyre_force_n))
+    rec["yaw_moment_nm"].append(s.yaw_moment_nm)
+    rec["surface_slip_peak"].append(list(s.surface_slip_peak))
 
 
 def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:
     series = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
-    target = cfg.surface.slip_peak
     slip_rms = [math.nan] * 4
     if cfg.record and len(series["time_s"]):
         t, v = series["time_s"], series["speed_mps"]
         window = slip_rms_window(t, v, cfg.maneuver.onset_s)
         if window.any():
-            err = series["slip"][window] - target
+            # against the peak slip of the road under each wheel at each instant
+            err = series["slip"][window] - series["surface_slip_peak"][window]
             slip_rms = [float(np.sqrt(np.mean(err[:, i] ** 2))) for i in range(4)]
     peak_v = float(np.max(np.abs(series["voltage_cmd_v"]))) if cfg.record and len(series["time_s"]) else 0.0
     peak_p = [math.nan] * 4
@@ -240,4 +257,6 @@ def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:
         peak_voltage_v=peak_v,
         peak_pressure_pa=peak_p,
         series=series,
+        peak_yaw_moment_nm=float(np.max(np.abs(series["yaw_moment_nm"]))) if cfg.record and len(
+            series["time_s"]) else math.nan,
     )

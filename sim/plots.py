@@ -26,26 +26,26 @@ def plot_run(result: RunResult, path: Path, uncontrolled: RunResult | None = Non
     s = result.series
     t = s["time_s"]
     cfg = result.config
-    target = cfg.surface.slip_peak
+    target = s["surface_slip_peak"]  # peak slip of the road under each wheel, per period
     r = cfg.plant.vehicle.wheel_radius_m
     fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
     title = (
-        f"{cfg.surface.name}, v0 = {cfg.initial_speed_mps:g} m/s, {cfg.sensing} sensing"
+        f"{result.road_name}, v0 = {cfg.initial_speed_mps:g} m/s, {cfg.sensing} sensing"
         f" - stop {result.stop_distance_m:.2f} m in {result.stop_time_s:.2f} s"
     )
     fig.suptitle(title)
     ax = axes[0, 0]
     ax.plot(t, s["slip"][:, 0], label="front (FL)")
     ax.plot(t, s["slip"][:, 2], label="rear (RL)")
-    ax.axhline(target, color="k", ls="--", lw=0.8, label=f"target {target:g}")
+    ax.plot(t, target[:, 0], color="k", ls="--", lw=0.8, label="peak slip of the road (FL)")
     ax.set_ylabel("wheel slip [-]")
     ax.set_ylim(-0.05, 1.05)
     ax.set_title("(a) wheel slip")
     ax.legend(loc="upper right", fontsize=8)
     ax = axes[0, 1]
     for i in (0, 2):
-        ax.plot(t, s["slip"][:, i] - target, label=WHEEL_LABELS[i])
-    ax.set_ylabel("slip error [-]")
+        ax.plot(t, s["slip"][:, i] - target[:, i], label=WHEEL_LABELS[i])
+    ax.set_ylabel("slip - peak slip [-]")
     ax.set_ylim(-0.1, 0.1)
     ax.set_title("(b) slip error")
     ax.legend(loc="upper right", fontsize=8)

@@ -105,7 +105,8 @@ def test_bad_surface_files_give_clear_errors(tmp_path: Path, text: str, message:
 
 
 def test_unknown_road_lists_the_builtins() -> None:
-    with pytest.raises(SurfaceError, match="dry_asphalt, wet_asphalt, wet_jennite"):
+    known = "dry_asphalt, ice, snow, wet_asphalt, wet_cobblestone, wet_jennite"
+    with pytest.raises(SurfaceError, match=known):
         get_surface("moon_dust")
 
 
