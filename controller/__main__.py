@@ -24,7 +24,14 @@ import can
 import can.cli
 
 from controller.core.params import Road
-from controller.runtime import EcuConfig, EcuNode, EcuRuntime, replay, set_realtime_priority
+from controller.runtime import (
+    CalibrationRefusedError,
+    EcuConfig,
+    EcuNode,
+    EcuRuntime,
+    replay,
+    set_realtime_priority,
+)
 
 ROADS = {r.name.lower(): r for r in Road if r is not Road.CUSTOM}
 
@@ -56,6 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="road calibration (default auto: from the SIM_Control frame, else dry_asphalt)")
     ap.add_argument("--sensing", choices=("auto", "ideal", "realistic"), default="auto",
                     help="ideal = use SIM_Truth* frames (default auto: from SIM_Control)")
+    ap.add_argument("--target", choices=("adaptive", "paper"), default="adaptive",
+                    help="slip target: adaptive (default) estimates the friction peak per wheel; paper uses "
+                         "the road calibration's target slip and refuses a custom road")
     ap.add_argument("--period", type=_period, default=1.0e-3, help="control period in s (default 0.001)")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
                     help="realtime: own 1 kHz timer; lockstep: one step per received sensor set")
@@ -77,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _config(ns: argparse.Namespace) -> EcuConfig:
     return EcuConfig(road=None if ns.road == "auto" else ROADS[ns.road],
-                     sensing=None if ns.sensing == "auto" else ns.sensing, period_s=ns.period)
+                     sensing=None if ns.sensing == "auto" else ns.sensing, period_s=ns.period,
+                     target_mode=ns.target)
 
 
 def _replay(ns: argparse.Namespace) -> int:
@@ -135,7 +146,10 @@ def main(argv: list[str] | None = None) -> int:
             if err is not None:
                 print(f"abs-ecu: warning: SCHED_FIFO not available ({err}); normal priority", file=sys.stderr)
         print(f"abs-ecu: {ns.mode} on {bus.channel_info}, period {ns.period * 1e3:g} ms", flush=True)
-        stats = rt.run_lockstep(ns.duration) if ns.mode == "lockstep" else rt.run_realtime(ns.duration)
+        try:
+            stats = rt.run_lockstep(ns.duration) if ns.mode == "lockstep" else rt.run_realtime(ns.duration)
+        except CalibrationRefusedError as exc:
+            _fail(f"abs-ecu: error: {exc}")
     finally:
         bus.shutdown()
     d = stats.as_dict()

@@ -55,12 +55,19 @@ SYNC_LEAD_S: Final = 1.0e-4
 SYNC_MAX_FRACTION: Final = 0.02
 
 
+class CalibrationRefusedError(ValueError):
+    """Paper mode was asked to brake on a road it has no target slip for (a custom surface over CAN)."""
+
+
 @dataclass(frozen=True, slots=True)
 class EcuConfig:
     """Start-up configuration of the ECU.
 
     ``road`` / ``sensing`` = None: taken from the harness frame ``SIM_Control`` when it arrives
-    (until then dry asphalt, realistic sensing).
+    (until then dry asphalt, realistic sensing). ``target_mode``: ``"adaptive"`` (default) estimates the
+    friction peak per wheel and needs no road; ``"paper"`` uses the road's calibrated target slip (the
+    paper's controller) and refuses a custom surface (:class:`CalibrationRefusedError`), whose target slip
+    SIM_Control does not carry, instead of braking with another road's.
     """
 
     road: Road | None = None
@@ -68,15 +75,23 @@ class EcuConfig:
     period_s: float = 1.0e-3
     #: core backend (controller.core.backend): None = the process default (ABS_CORE_BACKEND, C if built)
     core_backend: str | None = None
+    target_mode: str = "adaptive"  # "adaptive" | "paper"
 
     def params_for(self, road: int, sensing: int) -> ControllerParams:
         """Calibration for a ``SIM_Control`` road / sensing value (-1 = unknown)."""
         if self.road is not None:
             r = self.road
+        elif road == Road.CUSTOM and self.target_mode == "paper":
+            raise CalibrationRefusedError(
+                "the harness reports a custom road (SIM_Control SimSurface = CUSTOM: a surface file, "
+                "segments or split-mu), whose target slip the ECU is not told; paper target mode needs one "
+                "of the calibrated roads (--road dry_asphalt|wet_asphalt|wet_jennite) -- or use --target "
+                "adaptive")
         else:
             r = Road(road) if road in ROAD_CALIBRATIONS else Road.DRY_ASPHALT
         ideal = self.sensing == "ideal" if self.sensing is not None else sensing == 0
-        p = replace(ControllerParams(period_s=self.period_s).for_road(r), ideal_sensing=ideal)
+        p = replace(ControllerParams(period_s=self.period_s).for_road(r), ideal_sensing=ideal,
+                    target_mode=self.target_mode)
         p.validate()
         return p
 

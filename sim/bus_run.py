@@ -41,9 +41,14 @@ def run_virtual(scenario: Scenario, mode: str = "lockstep", ecu: EcuConfig | Non
         node = EcuNode(ecu or EcuConfig(period_s=scenario.period_s))
         rt_ecu = EcuRuntime(node, bus_ecu, log=can.Logger(str(ecu_log)) if ecu_log else None, spin_s=0.0)
         stats: dict[str, Any] = {}
+        failed: list[BaseException] = []
 
         def ecu_main() -> None:
-            s: LoopStats = rt_ecu.run_lockstep() if mode == "lockstep" else rt_ecu.run_realtime()
+            try:
+                s: LoopStats = rt_ecu.run_lockstep() if mode == "lockstep" else rt_ecu.run_realtime()
+            except Exception as exc:  # re-raised below: an ECU that refused must not look like a result
+                failed.append(exc)
+                return
             stats.update(s.as_dict())
 
         th = threading.Thread(target=ecu_main, name="abs-ecu", daemon=True)
@@ -54,6 +59,8 @@ def run_virtual(scenario: Scenario, mode: str = "lockstep", ecu: EcuConfig | Non
         result = rt_plant.execute(mode)
         rt_ecu.request_stop()
         th.join(timeout_s)
+        if failed:
+            raise failed[0]
         result.extra["ecu"] = stats
         return result
     finally:

@@ -72,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="ideal: true speed and slip rate (paper); realistic: estimated speed, tone-ring sensors",
     )
     ap.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    ap.add_argument("--target", choices=("adaptive", "paper"), default="adaptive",
+                    help="slip target: adaptive (default) estimates the friction peak per wheel; paper is "
+                         "told the road (the calibration of the first surface under the front-left wheel)")
     ap.add_argument(
         "--valve-model",
         choices=("first_order", "second_order", "nonlinear"),
@@ -98,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _run_on_virtual_bus(args: argparse.Namespace, plant: PlantParams,
                         faults: tuple[FaultSpec, ...] = ()) -> int:
     """``--bus virtual``: one stop through the CAN codec and python-can (sim.bus_run), with ``faults``."""
+    from controller.runtime import CalibrationRefusedError, EcuConfig
     from plant_sim.runtime import Scenario, write_results
     from sim.bus_run import run_virtual
     from sim.logplot import plot
@@ -105,7 +109,12 @@ def _run_on_virtual_bus(args: argparse.Namespace, plant: PlantParams,
     sc = Scenario(road=args.road, initial_speed_mps=args.speed, controller=not args.no_controller,
                   sensing=args.sensing, seed=args.seed, faults=faults)
     ecu_log, plant_log = args.out / "ecu.log", args.out / "plant.log"
-    result = run_virtual(sc, args.mode, ecu_log=ecu_log, plant_log=plant_log, plant_params=plant)
+    try:
+        result = run_virtual(sc, args.mode, ecu=EcuConfig(period_s=sc.period_s, target_mode=args.target),
+                             ecu_log=ecu_log, plant_log=plant_log, plant_params=plant)
+    except CalibrationRefusedError as exc:
+        print(f"abs-sim: error: {exc}", file=sys.stderr)
+        return 2
     print(result.line())
     write_results(result, args.out / "result.json")
     files = [args.out / "result.json", ecu_log, plant_log]
@@ -172,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         sensing=args.sensing,
         seed=args.seed,
         plant=plant,
+        target_mode=args.target,
     )
     try:
         args.out.mkdir(parents=True, exist_ok=True)

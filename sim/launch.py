@@ -91,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--sensing", choices=("ideal", "realistic"))
     ap.add_argument("--seed", type=int, help="sensor-noise seed")
     ap.add_argument("--no-controller", action="store_true", help="plant ignores the ECU (no-ABS baseline)")
+    ap.add_argument("--target", choices=("adaptive", "paper"), default="adaptive",
+                    help="ECU slip target (abs-ecu --target; default adaptive)")
     ap.add_argument("--fault", action="append", metavar="SPEC", help=FAULT_HELP + "; passed on to the plant")
     return ap
 
@@ -130,13 +132,18 @@ def main(argv: list[str] | None = None) -> int:
             bus_args = hub.bus_args()
             where = f"python-can-remote hub {hub.channel}"
         print(f"launch: ECU + plant ({ns.mode}) on {where}", flush=True)
-        plant_rc, ecu_rc = run_two_processes(bus_args, plant_args, out, ns.mode)
+        plant_rc, ecu_rc = run_two_processes(bus_args, plant_args, out, ns.mode, ["--target", ns.target])
     except HubError as exc:
         print(f"launch: error: {exc}", file=sys.stderr)
         return 1
     finally:
         if hub is not None:
             hub.stop()
+    if ecu_rc != 0:  # e.g. paper mode refusing a custom road: its message, not a pass-through result
+        lines = (out / "ecu.out").read_text(errors="replace").strip().splitlines()
+        print(f"launch: the ECU failed (exit status {ecu_rc}): {lines[-1] if lines else '(no output)'}",
+              file=sys.stderr)
+        return ecu_rc
     if plant_rc != 0:
         return plant_rc
     print(f"launch: ECU exit status {ecu_rc}; ECU loop: "

@@ -63,6 +63,9 @@ SERIES = (
     "tyre_force_n",
     "yaw_moment_nm",
     "surface_slip_peak",
+    "target_slip",
+    "peak_slip_estimate",
+    "mu_estimate",
 )
 
 
@@ -85,14 +88,18 @@ class RunConfig:
     record: bool = True
     command_delay_periods: int = 0  # transport delay ECU -> valve in whole periods (CAN, driver board)
     core_backend: str | None = None  # controller.core.backend name; None: ABS_CORE_BACKEND / C if built
+    # slip target when ``ecu`` is None: "paper" (the road told: the calibration of the surface under the
+    # front-left wheel at onset) or "adaptive" (the peak search, controller.core.estimator.peak_search)
+    target_mode: str = "paper"
 
     def controller_params(self) -> ControllerParams:
-        base = self.ecu or ControllerParams()
-        cal = road_calibration(as_profile(self.surface).initial)
-        base = base.for_road(cal) if self.ecu is None else base
         from dataclasses import replace
 
-        return replace(base, ideal_sensing=(self.sensing == "ideal"))
+        if self.ecu is not None:
+            return replace(self.ecu, ideal_sensing=(self.sensing == "ideal"))
+        cal = road_calibration(as_profile(self.surface).initial)
+        return replace(ControllerParams().for_road(cal), ideal_sensing=(self.sensing == "ideal"),
+                       target_mode=self.target_mode)
 
 
 def road_calibration(surface: Surface) -> RoadCalibration:
@@ -228,6 +235,9 @@ def _record(rec: dict[str, list], s: PlantSample, cmd: PlantCommand, out: Output
     rec["tyre_force_n"].append(list(s.tyre_force_n))
     rec["yaw_moment_nm"].append(s.yaw_moment_nm)
     rec["surface_slip_peak"].append(list(s.surface_slip_peak))
+    rec["target_slip"].append(list(out.target_slip) if ctl else [math.nan] * 4)
+    rec["peak_slip_estimate"].append(list(out.peak_slip_estimate) if ctl else [math.nan] * 4)
+    rec["mu_estimate"].append(list(out.mu_estimate) if ctl else [math.nan] * 4)
 
 
 def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:

@@ -22,6 +22,8 @@ def test_run_prints_results_and_writes_series_and_plots(
                 "wet_jennite",
                 "--speed",
                 "10",
+                "--target",  # the paper's controller, told the road: the paper's numbers
+                "paper",
                 "--out",
                 str(tmp_path),
                 "--json",

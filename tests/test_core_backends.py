@@ -39,6 +39,7 @@ from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
 from controller.core.types import Inputs, Outputs, State
 from controller.runtime import EcuConfig, EcuNode
 from plant_sim.plant import Plant, PlantCommand, PlantSample
+from plant_sim.road import parse_road
 from plant_sim.runtime import PlantRun, Scenario
 from plant_sim.tyre import get_surface
 from sim import codec_loop
@@ -148,10 +149,13 @@ class Shadow:
         assert_same(st_py, self.state, _fields(State), f"{where}, step {self.steps}: state")
 
 
-def lockstep_run(road: str, v0: float, sensing: str) -> int:
-    """The sim.offline closed loop driven by the Python core, the C core shadowing it; returns periods."""
-    cfg = RunConfig(get_surface(road), v0, sensing=sensing, record=False)
-    p = cfg.controller_params()
+def lockstep_run(road: str, v0: float, sensing: str, target_mode: str = "paper") -> int:
+    """The sim.offline closed loop driven by the Python core, the C core shadowing it; returns periods.
+
+    ``road`` in the text form of plant_sim.road (segments, split-mu); paper mode is told its first surface.
+    """
+    cfg = RunConfig(parse_road(road), v0, sensing=sensing, record=False)
+    p = replace(cfg.controller_params(), target_mode=target_mode)
     plant = Plant(cfg.plant, cfg.surface, v0, cfg.maneuver, period_s=p.period_s, seed=cfg.seed,
                   ideal_sensors=sensing == "ideal")
     py = backend.core("python")
@@ -300,6 +304,17 @@ def test_c_structs_have_the_reference_s_fields_and_refuse_rebinding_arrays() -> 
 @pytest.mark.parametrize(("road", "v0", "sensing"), _runs(PAPER_RUNS, QUICK_RUNS))
 def test_double_build_is_bit_identical_over_the_paper_runs(road: str, v0: float, sensing: str) -> None:
     assert lockstep_run(road, v0, sensing) > 500
+
+
+@needs_c
+@pytest.mark.parametrize(("road", "v0", "sensing"), [
+    ("wet_jennite,dry_asphalt@12", 20.0, "realistic"),  # the peak search follows a surface change
+    ("dry_asphalt|wet_jennite", 12.0, "ideal"),  # split-mu
+    ("snow", 8.0, "realistic"),
+])
+def test_double_build_is_bit_identical_in_adaptive_mode(road: str, v0: float, sensing: str) -> None:
+    """The friction estimate, the peak search and the nominal curve that follows it, in C and Python alike."""
+    assert lockstep_run(road, v0, sensing, "adaptive") > 500
 
 
 @needs_c

@@ -26,7 +26,7 @@ def _closed_loop_matrix(p: ControllerParams) -> np.ndarray:
     t, g, f = p.period_s, 2.5, 0.0
     cols = []
     for e1, e2, scale in ((1e-4, 0.0, 1e-4), (0.0, 1e-3, 1e-3)):
-        s = smc.surface(p, p.road.target_slip + e1, e2)
+        s = smc.surface(p, p.road.target_slip + e1, e2, p.road.target_slip)
         u = f + g * smc.smc_voltage(p, s, e2, f, g, p.boundary_layer_per_s)
         cols.append([(e1 + t * e2 + 0.5 * t * t * u) / scale, (e2 + t * u) / scale])
     return np.array(cols).T
@@ -79,9 +79,9 @@ def _nominal_step(p: ControllerParams, e1: float, e2: float, speed: float) -> tu
     """One period of the nominal model d(e2)/dt = f + g*V under the law (exact for a held V)."""
     lam = p.road.target_slip + e1
     fn, pres, pmc, ax = 4500.0, 60e5, 160e5, -8.0
-    f = smc.drift_term(p, speed, ax, lam, e2, fn, pres, pmc)
+    f = smc.drift_term(p, speed, ax, e2, fn, pres, pmc, 0.0, p.road.dmu_dslip(lam))
     g = smc.control_gain(p, speed)
-    s0 = smc.surface(p, lam, e2)
+    s0 = smc.surface(p, lam, e2, p.road.target_slip)
     u = f + g * smc.smc_voltage(p, s0, e2, f, g, p.boundary_layer_per_s)
     t = p.period_s
     return e1 + t * e2 + 0.5 * t * t * u, e2 + t * u, s0

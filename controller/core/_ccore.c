@@ -78,7 +78,9 @@ static const field_t PARAM_FIELDS[] = {
     P(voltage_max_v, K_REAL), P(brake_on_pressure_pa, K_REAL), P(abs_on_speed_mps, K_REAL),
     P(abs_off_speed_mps, K_REAL), P(underbrake_slip_ratio, K_REAL), P(max_pressure_pa, K_REAL),
     P(max_accel_mps2, K_REAL), P(max_speed_mps, K_REAL), P(min_model_speed_mps, K_REAL),
-    P(valve_error_max_pa, K_REAL), P(ideal_sensing, K_U8),
+    P(valve_error_max_pa, K_REAL), P(search_initial_slip, K_REAL), P(search_min_slip, K_REAL),
+    P(search_max_slip, K_REAL), P(search_drop_ratio, K_REAL), P(search_drop_min, K_REAL),
+    P(search_track_ratio, K_REAL), P(search_mu_min, K_REAL), P(ideal_sensing, K_U8),
     P(road.target_slip, K_REAL), P(road.c1, K_REAL), P(road.c2, K_REAL), P(road.c3, K_REAL),
     P(plant.wheel_radius_m, K_REAL), P(plant.g_mps2, K_REAL), P(plant.l_front_m, K_REAL),
     P(plant.l_rear_m, K_REAL), P(plant.h_cg_m, K_REAL), P(plant.brake_gain_nm_per_pa, K_REAL),
@@ -88,6 +90,8 @@ static const field_t PARAM_FIELDS[] = {
     P(derived.w_max_radps, K_REAL), P(derived.decay, K_REAL), P(derived.inv_one_minus_decay, K_REAL),
     P(derived.valve_k, K_REAL), P(derived.ref_k, K_REAL), P(derived.obs_l1, K_REAL), P(derived.obs_l2_i, K_REAL),
     P(derived.inv_inertia, K_REAL), P(derived.age_angle_rad, K_REAL), P(derived.underbrake_timeout_ticks, K_U32),
+    P(derived.adaptive, K_U8), P(derived.mu_k, K_REAL), P(derived.search_k, K_REAL),
+    P(derived.search_hold_ticks, K_U32), P(derived.inv_road_mu_peak, K_REAL),
 };
 
 static const field_t INPUT_FIELDS[] = {
@@ -105,6 +109,11 @@ static const field_t STATE_FIELDS[] = {
     F(abs_core_state_t, master_prev_pa, K_REAL, 1), F(abs_core_state_t, omega_hat_radps, K_REAL, W),
     F(abs_core_state_t, torque_hat_nm, K_REAL, W), F(abs_core_state_t, voltage_v, K_REAL, W),
     F(abs_core_state_t, valve_error_pa, K_REAL, W), F(abs_core_state_t, pressure_prev_pa, K_REAL, W),
+    F(abs_core_state_t, force_omega_hat_radps, K_REAL, W), F(abs_core_state_t, force_torque_hat_nm, K_REAL, W),
+    F(abs_core_state_t, target_slip, K_REAL, W), F(abs_core_state_t, search_dir, K_REAL, W),
+    F(abs_core_state_t, mu_filt, K_REAL, W), F(abs_core_state_t, mu_max, K_REAL, W),
+    F(abs_core_state_t, peak_slip, K_REAL, W), F(abs_core_state_t, nominal_slip_scale, K_REAL, W),
+    F(abs_core_state_t, nominal_mu_scale, K_REAL, W), F(abs_core_state_t, search_hold_ticks, K_U32, W),
     F(abs_core_state_t, underbrake_ticks, K_U32, W), F(abs_core_state_t, initialised, K_U8, 1),
     F(abs_core_state_t, braking, K_U8, 1), F(abs_core_state_t, armed, K_U8, 1),
     F(abs_core_state_t, handed_back, K_U8, W), F(abs_core_state_t, abs_active, K_U8, W),
@@ -114,12 +123,14 @@ static const field_t STATE_FIELDS[] = {
 static const field_t OUTPUT_FIELDS[] = {
     F(abs_core_outputs_t, voltage_v, K_REAL, W), F(abs_core_outputs_t, speed_estimate_mps, K_REAL, 1),
     F(abs_core_outputs_t, slip, K_REAL, W), F(abs_core_outputs_t, slip_rate_per_s, K_REAL, W),
-    F(abs_core_outputs_t, sliding_surface, K_REAL, W), F(abs_core_outputs_t, modulate, K_U8, W),
+    F(abs_core_outputs_t, sliding_surface, K_REAL, W), F(abs_core_outputs_t, mu_estimate, K_REAL, W),
+    F(abs_core_outputs_t, peak_slip_estimate, K_REAL, W), F(abs_core_outputs_t, target_slip, K_REAL, W),
+    F(abs_core_outputs_t, modulate, K_U8, W),
     F(abs_core_outputs_t, abs_active, K_U8, W),
 };
 
 #define N_OF(a) ((Py_ssize_t)(sizeof(a) / sizeof((a)[0])))
-#define MAX_ARRAYS 12
+#define MAX_ARRAYS 24
 
 _Static_assert(sizeof(uint32_t) == 4, "ticks are exposed with format I");
 _Static_assert(sizeof(unsigned int) == 4, "format I is a 4-byte unsigned int here");
@@ -317,15 +328,18 @@ static PyGetSetDef state_getset[] = {
     GS(STATE_FIELDS, 0), GS(STATE_FIELDS, 1), GS(STATE_FIELDS, 2), GS(STATE_FIELDS, 3), GS(STATE_FIELDS, 4),
     GS(STATE_FIELDS, 5), GS(STATE_FIELDS, 6), GS(STATE_FIELDS, 7), GS(STATE_FIELDS, 8), GS(STATE_FIELDS, 9),
     GS(STATE_FIELDS, 10), GS(STATE_FIELDS, 11), GS(STATE_FIELDS, 12), GS(STATE_FIELDS, 13),
-    GS(STATE_FIELDS, 14), {NULL, NULL, NULL, NULL, NULL},
+    GS(STATE_FIELDS, 14), GS(STATE_FIELDS, 15), GS(STATE_FIELDS, 16), GS(STATE_FIELDS, 17),
+    GS(STATE_FIELDS, 18), GS(STATE_FIELDS, 19), GS(STATE_FIELDS, 20), GS(STATE_FIELDS, 21),
+    GS(STATE_FIELDS, 22), GS(STATE_FIELDS, 23), GS(STATE_FIELDS, 24), {NULL, NULL, NULL, NULL, NULL},
 };
-_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 15, "state_getset lists every field");
+_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 25, "state_getset lists every field");
 
 static PyGetSetDef outputs_getset[] = {
     GS(OUTPUT_FIELDS, 0), GS(OUTPUT_FIELDS, 1), GS(OUTPUT_FIELDS, 2), GS(OUTPUT_FIELDS, 3),
-    GS(OUTPUT_FIELDS, 4), GS(OUTPUT_FIELDS, 5), GS(OUTPUT_FIELDS, 6), {NULL, NULL, NULL, NULL, NULL},
+    GS(OUTPUT_FIELDS, 4), GS(OUTPUT_FIELDS, 5), GS(OUTPUT_FIELDS, 6), GS(OUTPUT_FIELDS, 7),
+    GS(OUTPUT_FIELDS, 8), GS(OUTPUT_FIELDS, 9), {NULL, NULL, NULL, NULL, NULL},
 };
-_Static_assert(sizeof(OUTPUT_FIELDS) / sizeof(OUTPUT_FIELDS[0]) == 7, "outputs_getset lists every field");
+_Static_assert(sizeof(OUTPUT_FIELDS) / sizeof(OUTPUT_FIELDS[0]) == 10, "outputs_getset lists every field");
 
 #define STRUCT_TYPE(var, pyname, getset, doc)                                                                \
     static PyTypeObject var = {                                                                              \

@@ -53,17 +53,20 @@ PARAM_FIELDS: Final = (
     "period_s", "c_lambda_per_s", "k_lambda_per_s2", "boundary_layer_per_s", "boundary_layer_knee_mps",
     "boundary_layer_max_factor", "voltage_min_v", "voltage_max_v", "brake_on_pressure_pa", "abs_on_speed_mps",
     "abs_off_speed_mps", "underbrake_slip_ratio", "max_pressure_pa", "max_accel_mps2", "max_speed_mps",
-    "min_model_speed_mps", "valve_error_max_pa", "ideal_sensing",
+    "min_model_speed_mps", "valve_error_max_pa", "search_initial_slip", "search_min_slip", "search_max_slip",
+    "search_drop_ratio", "search_drop_min", "search_track_ratio", "search_mu_min", "ideal_sensing",
     "road.target_slip", "road.c1", "road.c2", "road.c3",
     "plant.wheel_radius_m", "plant.g_mps2", "plant.l_front_m", "plant.l_rear_m", "plant.h_cg_m",
     "plant.brake_gain_nm_per_pa", "plant.valve_gain_pa_per_v", "plant.valve_offset_pa", "plant.eta_b",
     "derived.load_k", "derived.gain_num", "derived.f_pressure", "derived.f_load", "derived.reach_scale",
     "derived.max_step_v", "derived.w_max_radps", "derived.decay", "derived.inv_one_minus_decay",
     "derived.valve_k", "derived.ref_k", "derived.obs_l1", "derived.obs_l2_i", "derived.inv_inertia",
-    "derived.age_angle_rad", "derived.underbrake_timeout_ticks",
+    "derived.age_angle_rad", "derived.underbrake_timeout_ticks", "derived.adaptive", "derived.mu_k",
+    "derived.search_k", "derived.search_hold_ticks", "derived.inv_road_mu_peak",
 )
 #: Fields that are integers in C (uint8_t / uint32_t); all others are real_t.
-INT_FIELDS: Final = frozenset({"ideal_sensing", "derived.underbrake_timeout_ticks"})
+INT_FIELDS: Final = frozenset({"ideal_sensing", "derived.underbrake_timeout_ticks", "derived.adaptive",
+                               "derived.search_hold_ticks"})
 
 #: Environment variable that selects the default backend: ``auto`` (C if built), ``c`` or ``python``.
 BACKEND_ENV: Final = "ABS_CORE_BACKEND"

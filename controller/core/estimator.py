@@ -122,7 +122,8 @@ def slip_and_rate(
         lam = (speed_mps - r * omega) * inv_v
         if speed_mps <= 0.0:
             lam = 0.0
-        model_torque = r * p.road.mu(lam) * (fn_front if i < 2 else fn_rear)
+        fn = fn_front if i < 2 else fn_rear
+        model_torque = r * nominal_mu(p, s, i, lam) * fn
         w_meas = inp.wheel_speed_radps[i]
         pb = inp.brake_pressure_pa[i]
         brake = n.brake_gain_nm_per_pa * pb
@@ -132,17 +133,46 @@ def slip_and_rate(
         if first:
             s.omega_hat_radps[i] = w_meas if plausible else 0.0
             s.torque_hat_nm[i] = 0.0
+            s.force_omega_hat_radps[i] = s.omega_hat_radps[i]
+            s.force_torque_hat_nm[i] = 0.0
         if plausible:
             err = w_meas - s.omega_hat_radps[i]
             accel = (model_torque + s.torque_hat_nm[i] - brake) * d.inv_inertia
             s.omega_hat_radps[i] = s.omega_hat_radps[i] + t * (accel + d.obs_l1 * err)
             s.torque_hat_nm[i] = s.torque_hat_nm[i] + t * d.obs_l2_i * err
+            # The same observer without a nominal tyre curve estimates the whole tyre torque R*F_t (eq. 19):
+            # the true one through a fixed second-order lag whatever the slip does (with a nominal curve the
+            # estimate would be biased in proportion to the slip rate times the curve's error slope).
+            err = w_meas - s.force_omega_hat_radps[i]
+            accel = (s.force_torque_hat_nm[i] - brake) * d.inv_inertia
+            s.force_omega_hat_radps[i] = s.force_omega_hat_radps[i] + t * (accel + d.obs_l1 * err)
+            s.force_torque_hat_nm[i] = s.force_torque_hat_nm[i] + t * d.obs_l2_i * err
         wdot = (model_torque + s.torque_hat_nm[i] - brake) * d.inv_inertia
+        # friction estimate: tyre force over the normal load (eq. 15)
+        out.mu_estimate[i] = s.force_torque_hat_nm[i] / (r * fn)
         out.slip[i] = lam
         if use_truth:
             out.slip_rate_per_s[i] = inp.true_slip_rate_per_s[i]
         else:
             out.slip_rate_per_s[i] = ((1.0 - lam) * ax_mps2 - r * wdot) * inv_v
+
+
+def nominal_mu(p: ControllerParams, s: State, i: int, slip: float) -> float:
+    """Nominal friction of wheel ``i`` at ``slip``: the calibrated curve (paper mode), or in adaptive mode
+    that curve's shape moved to the estimated peak, ``k_mu*mu_cal(slip*k_slip)`` with ``k_slip =
+    lambda_cal/lambda_d`` and ``k_mu = mu_max/mu_cal(lambda_cal)`` (kept in ``s.nominal_*_scale`` by
+    :func:`peak_search`; ``k_slip = 0``: not under ABS, the calibrated curve)."""
+    if p.derived.adaptive == 0 or s.nominal_slip_scale[i] == 0.0:
+        return p.road.mu(slip)
+    return s.nominal_mu_scale[i] * p.road.mu(slip * s.nominal_slip_scale[i])
+
+
+def nominal_dmu_dslip(p: ControllerParams, s: State, i: int, slip: float) -> float:
+    """Slope of :func:`nominal_mu` at ``slip`` (the tyre term of f, eq. 25)."""
+    if p.derived.adaptive == 0 or s.nominal_slip_scale[i] == 0.0:
+        return p.road.dmu_dslip(slip)
+    k = s.nominal_slip_scale[i]
+    return s.nominal_mu_scale[i] * k * p.road.dmu_dslip(slip * k)
 
 
 def valve_model_error(p: ControllerParams, s: State, i: int, pressure_pa: float) -> float:
@@ -172,3 +202,65 @@ def valve_model_error(p: ControllerParams, s: State, i: int, pressure_pa: float)
         s.valve_error_pa[i] = s.valve_error_pa[i] + (sample - s.valve_error_pa[i]) * d.valve_k
     s.pressure_prev_pa[i] = pressure_pa
     return s.valve_error_pa[i]
+
+
+def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float) -> float:
+    """Slip target lambda_d of wheel ``i`` in adaptive mode: a search for the peak of the mu-slip curve.
+
+    Sliding-mode-style optimum search (Drakunov et al. 1995), driven by the friction estimate ``mu`` (the
+    wheel observer's tyre force over the normal load): the target moves at ``+-search_rate_per_s*lambda_d``
+    and reverses when the low-passed ``mu`` falls ``search_drop_ratio`` (at least ``search_drop_min``) below
+    the best it has seen since the last reversal -- which happens only past the peak going up, or below it
+    going down, and also when the road changes under the wheel. It needs no model of the curve (any peak
+    shape, tables included) and no derivative of noisy signals. It moves only while the wheel follows the
+    target (``|lambda - lambda_d| <= search_track_ratio*lambda_d + 0.01``); a wheel that was not under ABS
+    in the previous period restarts at ``search_initial_slip`` going up. ``s.peak_slip[i]`` keeps the target
+    at which the best ``mu`` was seen: the estimate of the peak's slip. Relative steps keep the search's
+    resolution proportional to the peak (0.017 on ice, 0.2 on dry asphalt).
+    """
+    d = p.derived
+    if s.abs_active[i] == 0 or s.target_slip[i] == 0.0:
+        s.target_slip[i] = p.search_initial_slip
+        s.search_dir[i] = 1.0
+        s.mu_filt[i] = 0.0
+        s.mu_max[i] = 0.0
+        s.peak_slip[i] = p.search_initial_slip
+        s.search_hold_ticks[i] = 0
+        s.nominal_slip_scale[i] = 0.0
+        s.nominal_mu_scale[i] = 1.0
+        return s.target_slip[i]
+    target = s.target_slip[i]
+    if -1.0 <= mu <= 3.0:  # False for NaN: an implausible estimate leaves the search where it is
+        s.mu_filt[i] = s.mu_filt[i] + (mu - s.mu_filt[i]) * d.mu_k
+        err = slip - target
+        if err < 0.0:
+            err = -err
+        if err <= p.search_track_ratio * target + 0.01:
+            mf = s.mu_filt[i]
+            drop = p.search_drop_ratio * s.mu_max[i]
+            if drop < p.search_drop_min:
+                drop = p.search_drop_min
+            if s.search_hold_ticks[i] < d.search_hold_ticks:
+                # right after a start or a reversal the estimate still shows the old slip: no maximum yet
+                s.mu_max[i] = mf
+                s.peak_slip[i] = target
+            elif mf > s.mu_max[i]:
+                s.mu_max[i] = mf
+                s.peak_slip[i] = target
+            elif mf < s.mu_max[i] - drop:
+                s.search_dir[i] = -s.search_dir[i]
+                s.mu_max[i] = mf
+                s.search_hold_ticks[i] = 0
+            target = target + d.search_k * s.search_dir[i] * target
+            if target > p.search_max_slip:
+                target = p.search_max_slip
+            elif target < p.search_min_slip:
+                target = p.search_min_slip
+            s.target_slip[i] = target
+    if s.search_hold_ticks[i] < d.search_hold_ticks:
+        s.search_hold_ticks[i] = s.search_hold_ticks[i] + 1
+    # the nominal curve of the observer and of f follows the estimate (nominal_mu)
+    s.nominal_slip_scale[i] = p.road.target_slip / s.peak_slip[i]
+    if s.mu_max[i] > p.search_mu_min:
+        s.nominal_mu_scale[i] = s.mu_max[i] * d.inv_road_mu_peak
+    return target

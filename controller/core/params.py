@@ -99,6 +99,11 @@ class Derived:
     inv_inertia: float
     age_angle_rad: float  # tone-ring age compensation angle (0: off or ideal sensing)
     underbrake_timeout_ticks: int  # under-braked periods after which the watchdog hands a wheel back
+    adaptive: int  # 1: target_mode "adaptive" (the slip target follows the peak search), 0: "paper"
+    mu_k: float  # T/mu_filter_s
+    search_k: float  # T*search_rate_per_s: relative target move per period
+    search_hold_ticks: int  # periods after a reversal before the next one may happen
+    inv_road_mu_peak: float  # 1/road.mu(road.target_slip): scales the nominal curve to the estimated peak
 
     @classmethod
     def of(cls, p: ControllerParams) -> Derived:
@@ -136,6 +141,11 @@ class Derived:
             # period_s up keeps the trip time exact on a float32 board; for the default 0.25 s at 1 ms it
             # trips on the same (250th) period as the former float accumulation did.
             underbrake_timeout_ticks=max(1, round(p.underbrake_timeout_s / p.period_s)),
+            adaptive=1 if p.target_mode == "adaptive" else 0,
+            mu_k=p.period_s / p.mu_filter_s,
+            search_k=p.period_s * p.search_rate_per_s,
+            search_hold_ticks=max(1, round(p.search_hold_s / p.period_s)),
+            inv_road_mu_peak=1.0 / p.road.mu(p.road.target_slip),
         )
 
 
@@ -178,6 +188,19 @@ class ControllerParams:
     wss_age_intervals: float = 1.0  # age of a tone-ring speed in tooth intervals (mean + hold)
     observer_bandwidth_radps: float = 45.0  # wheel-acceleration observer natural frequency
     observer_damping: float = 0.9
+    # --- slip target (docs/controller.md "Adaptive target"): "paper" = road.target_slip (the road told);
+    # "adaptive" = the friction-peak search of estimator.peak_search, per wheel, from the tyre-force estimate
+    target_mode: str = "paper"
+    search_initial_slip: float = 0.12  # where the search starts each stop (between the surfaces' peaks)
+    search_min_slip: float = 0.01
+    search_max_slip: float = 0.35
+    search_rate_per_s: float = 4.0  # relative speed of the target, d(lambda_d)/dt = +-rate*lambda_d
+    search_drop_ratio: float = 0.01  # mu below its maximum by this share (at least search_drop_min): reverse
+    search_drop_min: float = 0.003
+    search_hold_s: float = 0.04  # after a start or reversal: no maximum taken, no reversal (estimate lag)
+    search_track_ratio: float = 0.25  # search only while |lambda - lambda_d| <= ratio*lambda_d + 0.01
+    mu_filter_s: float = 0.005  # low-pass of the friction estimate the search compares
+    search_mu_min: float = 0.02  # below this estimate the nominal curve keeps its calibrated level
     derived: Derived = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -201,6 +224,13 @@ class ControllerParams:
             raise ValueError("boundary layer must be positive")
         if not 0.0 < self.road.target_slip < 1.0:
             raise ValueError("target slip must be within (0, 1)")
+        if self.target_mode not in ("paper", "adaptive"):
+            raise ValueError(f"target_mode must be 'paper' or 'adaptive', got {self.target_mode!r}")
+        if not 0.0 < self.search_min_slip <= self.search_initial_slip <= self.search_max_slip < 1.0:
+            raise ValueError("need 0 < search_min_slip <= search_initial_slip <= search_max_slip < 1")
+        for name in ("search_rate_per_s", "mu_filter_s", "search_hold_s", "search_drop_min"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be positive")
         if self.abs_off_speed_mps >= self.abs_on_speed_mps:
             raise ValueError("abs_off_speed_mps must be below abs_on_speed_mps (hysteresis)")
         if self.min_model_speed_mps <= 0.0:

@@ -44,30 +44,31 @@ def drift_term(
     p: ControllerParams,
     speed_mps: float,
     ax_mps2: float,
-    slip: float,
     slip_rate: float,
     normal_load_n: float,
     pressure_pa: float,
     master_pressure_pa: float,
-    valve_error_pa: float = 0.0,
+    valve_error_pa: float,
+    dmu_dslip: float,
 ) -> float:
     """Nominal f of eq. 25 in 1/s^2 (a_x assumed constant over the step, eq. 24).
 
     ``valve_error_pa`` is the estimated steady-state error of the valve model (see
-    :func:`controller.core.estimator.valve_model_error`), added to P_off.
+    :func:`controller.core.estimator.valve_model_error`), added to P_off; ``dmu_dslip`` the nominal curve's
+    slope at the wheel's slip (:func:`controller.core.estimator.nominal_dmu_dslip`).
     """
     n = p.plant
     d = p.derived
     p_off = n.eta_b * master_pressure_pa + n.valve_offset_pa + valve_error_pa
     return (
-        -(2.0 * ax_mps2 + d.f_load * normal_load_n * p.road.dmu_dslip(slip)) * slip_rate
+        -(2.0 * ax_mps2 + d.f_load * normal_load_n * dmu_dslip) * slip_rate
         + d.f_pressure * (p_off - pressure_pa)
     ) / speed_mps
 
 
-def surface(p: ControllerParams, slip: float, slip_rate: float) -> float:
-    """Sliding variable s = C*e1 + e2 (eq. 26), in 1/s."""
-    return p.c_lambda_per_s * (slip - p.road.target_slip) + slip_rate
+def surface(p: ControllerParams, slip: float, slip_rate: float, target_slip: float) -> float:
+    """Sliding variable s = C*e1 + e2 (eq. 26), in 1/s, with e1 = slip - target_slip (eq. 23)."""
+    return p.c_lambda_per_s * (slip - target_slip) + slip_rate
 
 
 def boundary_layer(p: ControllerParams, speed_mps: float) -> float:

@@ -47,17 +47,18 @@ def activation(p: ControllerParams, s: State, inp: Inputs, speed_mps: float) -> 
     s.braking = 1 if pedal else 0
 
 
-def hand_back(p: ControllerParams, s: State, i: int, slip: float) -> None:
+def hand_back(p: ControllerParams, s: State, i: int, slip: float, target_slip: float) -> None:
     """Wheel ``i``: forget a hand-back when disarmed; resume ABS once conventional braking locks it."""
     if s.armed == 0:
         s.handed_back[i] = 0
         s.underbrake_ticks[i] = 0
-    elif s.handed_back[i] != 0 and slip > p.road.target_slip:
+    elif s.handed_back[i] != 0 and slip > target_slip:
         s.handed_back[i] = 0
 
 
 def underbrake_watchdog(
-    p: ControllerParams, s: State, i: int, slip: float, pressure_pa: float, driver_share_pa: float
+    p: ControllerParams, s: State, i: int, slip: float, target_slip: float, pressure_pa: float,
+    driver_share_pa: float
 ) -> bool:
     """Under-braking watchdog of an active wheel ``i``; False when it hands the wheel back this period.
 
@@ -65,7 +66,7 @@ def underbrake_watchdog(
     a model or actuator error (e.g. a stack offset): after ``underbrake_timeout_ticks`` such periods in a
     row the wheel goes back to conventional braking rather than releasing the brake.
     """
-    if slip < p.underbrake_slip_ratio * p.road.target_slip and pressure_pa < driver_share_pa:
+    if slip < p.underbrake_slip_ratio * target_slip and pressure_pa < driver_share_pa:
         s.underbrake_ticks[i] = s.underbrake_ticks[i] + 1
         if s.underbrake_ticks[i] >= p.derived.underbrake_timeout_ticks:
             s.handed_back[i] = 1
@@ -137,20 +138,28 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
         )
         lam = out.slip[i]
         lam_dot = out.slip_rate_per_s[i]
-        hand_back(p, s, i, lam)
+        # the slip target: the road's (paper mode) or the peak search's, from last period's activity
+        tgt = p.road.target_slip
+        if d.adaptive != 0:
+            tgt = estimator.peak_search(p, s, i, lam, out.mu_estimate[i])
+        out.target_slip[i] = tgt
+        out.peak_slip_estimate[i] = s.peak_slip[i]
+        hand_back(p, s, i, lam, tgt)
         active = usable and s.armed != 0 and s.handed_back[i] == 0
         if active:
-            active = underbrake_watchdog(p, s, i, lam, pb, driver_share)
+            active = underbrake_watchdog(p, s, i, lam, tgt, pb, driver_share)
         flag = 1 if active else 0
         s.abs_active[i] = flag
         out.abs_active[i] = flag
-        sv = smc.surface(p, lam, lam_dot)  # s = C*e1 + e2 (eq. 26)
+        sv = smc.surface(p, lam, lam_dot, tgt)  # s = C*e1 + e2 (eq. 26)
         out.sliding_surface[i] = sv
         delta = estimator.valve_model_error(p, s, i, pb) if estimate_valve else 0.0
         s.modulated_prev[i] = flag
         out.modulate[i] = flag
         if active:
-            f = smc.drift_term(p, v_model, ax, lam, lam_dot, fn_front if i < 2 else fn_rear, pb, p_mc, delta)
+            slope = estimator.nominal_dmu_dslip(p, s, i, lam)
+            fn = fn_front if i < 2 else fn_rear
+            f = smc.drift_term(p, v_model, ax, lam_dot, fn, pb, p_mc, delta, slope)
             target = smc.smc_voltage(p, sv, lam_dot, f, g, phi)
         else:
             target = 0.0

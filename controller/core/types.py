@@ -82,13 +82,23 @@ class State:
         "armed",
         "braking",
         "fastest_filt_mps",
+        "force_omega_hat_radps",
+        "force_torque_hat_nm",
         "handed_back",
         "initialised",
         "master_prev_pa",
         "modulated_prev",
+        "mu_filt",
+        "mu_max",
+        "nominal_mu_scale",
+        "nominal_slip_scale",
         "omega_hat_radps",
+        "peak_slip",
         "pressure_prev_pa",
+        "search_dir",
+        "search_hold_ticks",
         "speed_ref_mps",
+        "target_slip",
         "torque_hat_nm",
         "underbrake_ticks",
         "valve_error_pa",
@@ -113,6 +123,17 @@ class State:
         self.pressure_prev_pa = _zeros()
         self.modulated_prev = _flags()
         self.master_prev_pa = 0.0
+        self.force_omega_hat_radps = _zeros()  # tyre-force observer without a nominal curve (slip_and_rate)
+        self.force_torque_hat_nm = _zeros()  # its tyre torque R*F_t estimate
+        # friction-peak search per wheel (estimator.peak_search); target_slip 0 = not started this stop
+        self.target_slip = _zeros()  # slip target lambda_d the law tracks (adaptive mode)
+        self.search_dir = _zeros()  # +1: target moving up the mu-slip curve, -1: down
+        self.mu_filt = _zeros()  # low-passed friction estimate
+        self.mu_max = _zeros()  # highest mu_filt since the last reversal
+        self.peak_slip = _zeros()  # slip at which mu_max was seen: the peak-slip estimate
+        self.search_hold_ticks = _ticks()  # periods since the last reversal
+        self.nominal_slip_scale = _zeros()  # nominal curve moved to the estimate (estimator.nominal_mu)
+        self.nominal_mu_scale = _zeros()
 
 
 class Outputs:
@@ -121,10 +142,13 @@ class Outputs:
     __slots__ = (
         "abs_active",
         "modulate",
+        "mu_estimate",
+        "peak_slip_estimate",
         "sliding_surface",
         "slip",
         "slip_rate_per_s",
         "speed_estimate_mps",
+        "target_slip",
         "voltage_v",
     )
 
@@ -136,3 +160,6 @@ class Outputs:
         self.slip = _zeros()
         self.slip_rate_per_s = _zeros()
         self.sliding_surface = _zeros()
+        self.mu_estimate = _zeros()  # tyre force / normal load from the wheel observer (eq. 19)
+        self.peak_slip_estimate = _zeros()  # where the mu-slip peak lies (adaptive search)
+        self.target_slip = _zeros()  # the slip target of this period (paper: the road's)

@@ -56,6 +56,31 @@ static real_t road_dmu_dslip(const abs_core_road_t *road, real_t slip)
 /* estimator.py                                                                                       */
 /* ------------------------------------------------------------------------------------------------ */
 
+/* Nominal friction of wheel i: the calibrated curve, or (adaptive) its shape moved to the estimated peak. */
+static real_t nominal_mu(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip)
+{
+    real_t mu;
+    if ((p->derived.adaptive == 0u) || (s->nominal_slip_scale[i] == ABS_R(0.0))) {
+        mu = road_mu(&p->road, slip);
+    } else {
+        mu = s->nominal_mu_scale[i] * road_mu(&p->road, slip * s->nominal_slip_scale[i]);
+    }
+    return mu;
+}
+
+/* Slope of nominal_mu at slip (the tyre term of f, eq. 25). */
+static real_t nominal_dmu_dslip(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip)
+{
+    real_t slope;
+    if ((p->derived.adaptive == 0u) || (s->nominal_slip_scale[i] == ABS_R(0.0))) {
+        slope = road_dmu_dslip(&p->road, slip);
+    } else {
+        const real_t k = s->nominal_slip_scale[i];
+        slope = (s->nominal_mu_scale[i] * k) * road_dmu_dslip(&p->road, slip * k);
+    }
+    return slope;
+}
+
 /* Update and return the vehicle reference speed V_ref in m/s (ax_mps2: the checked a_x). */
 static real_t reference_speed(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
                               real_t ax_mps2)
@@ -152,6 +177,7 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
         real_t omega = in->wheel_speed_radps[i];
         real_t lam;
         real_t model_torque;
+        real_t fn;
         real_t w_meas;
         real_t pb;
         real_t brake;
@@ -164,7 +190,8 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
         if (speed_mps <= ABS_R(0.0)) {
             lam = ABS_R(0.0);
         }
-        model_torque = (r * road_mu(&p->road, lam)) * ((i < FRONT_WHEELS) ? fn_front : fn_rear);
+        fn = (i < FRONT_WHEELS) ? fn_front : fn_rear;
+        model_torque = (r * nominal_mu(p, s, i, lam)) * fn;
         w_meas = in->wheel_speed_radps[i];
         pb = in->brake_pressure_pa[i];
         brake = n->brake_gain_nm_per_pa * pb;
@@ -176,14 +203,22 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
         if (first != 0u) {
             s->omega_hat_radps[i] = (plausible != 0u) ? w_meas : ABS_R(0.0);
             s->torque_hat_nm[i] = ABS_R(0.0);
+            s->force_omega_hat_radps[i] = s->omega_hat_radps[i];
+            s->force_torque_hat_nm[i] = ABS_R(0.0);
         }
         if (plausible != 0u) {
-            const real_t err = w_meas - s->omega_hat_radps[i];
-            const real_t accel = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
+            real_t err = w_meas - s->omega_hat_radps[i];
+            real_t accel = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
             s->omega_hat_radps[i] = s->omega_hat_radps[i] + (t * (accel + (d->obs_l1 * err)));
             s->torque_hat_nm[i] = s->torque_hat_nm[i] + ((t * d->obs_l2_i) * err);
+            /* the same observer without a nominal curve: the whole tyre torque, unbiased by the curve */
+            err = w_meas - s->force_omega_hat_radps[i];
+            accel = (s->force_torque_hat_nm[i] - brake) * d->inv_inertia;
+            s->force_omega_hat_radps[i] = s->force_omega_hat_radps[i] + (t * (accel + (d->obs_l1 * err)));
+            s->force_torque_hat_nm[i] = s->force_torque_hat_nm[i] + ((t * d->obs_l2_i) * err);
         }
         wdot = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
+        out->mu_estimate[i] = s->force_torque_hat_nm[i] / (r * fn);
         out->slip[i] = lam;
         if (use_truth != 0u) {
             out->slip_rate_per_s[i] = in->true_slip_rate_per_s[i];
@@ -191,6 +226,71 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
             out->slip_rate_per_s[i] = (((ABS_R(1.0) - lam) * ax_mps2) - (r * wdot)) * inv_v;
         }
     }
+}
+
+/* Adaptive slip target of wheel i: optimum search for the peak of the mu-slip curve (estimator.py). */
+static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip, real_t mu)
+{
+    const abs_core_derived_t *d = &p->derived;
+    real_t target;
+    if ((s->abs_active[i] == 0u) || (s->target_slip[i] == ABS_R(0.0))) {
+        s->target_slip[i] = p->search_initial_slip;
+        s->search_dir[i] = ABS_R(1.0);
+        s->mu_filt[i] = ABS_R(0.0);
+        s->mu_max[i] = ABS_R(0.0);
+        s->peak_slip[i] = p->search_initial_slip;
+        s->search_hold_ticks[i] = 0u;
+        s->nominal_slip_scale[i] = ABS_R(0.0);
+        s->nominal_mu_scale[i] = ABS_R(1.0);
+        target = s->target_slip[i];
+    } else {
+        target = s->target_slip[i];
+        if ((ABS_R(-1.0) <= mu) && (mu <= ABS_R(3.0))) { /* false for NaN: the search holds */
+            real_t err;
+            s->mu_filt[i] = s->mu_filt[i] + ((mu - s->mu_filt[i]) * d->mu_k);
+            err = slip - target;
+            if (err < ABS_R(0.0)) {
+                err = -err;
+            }
+            if (err <= ((p->search_track_ratio * target) + ABS_R(0.01))) {
+                const real_t mf = s->mu_filt[i];
+                real_t drop = p->search_drop_ratio * s->mu_max[i];
+                if (drop < p->search_drop_min) {
+                    drop = p->search_drop_min;
+                }
+                if (s->search_hold_ticks[i] < d->search_hold_ticks) {
+                    s->mu_max[i] = mf;
+                    s->peak_slip[i] = target;
+                } else if (mf > s->mu_max[i]) {
+                    s->mu_max[i] = mf;
+                    s->peak_slip[i] = target;
+                } else if (mf < (s->mu_max[i] - drop)) {
+                    s->search_dir[i] = -s->search_dir[i];
+                    s->mu_max[i] = mf;
+                    s->search_hold_ticks[i] = 0u;
+                } else {
+                    /* keep going */
+                }
+                target = target + ((d->search_k * s->search_dir[i]) * target);
+                if (target > p->search_max_slip) {
+                    target = p->search_max_slip;
+                } else if (target < p->search_min_slip) {
+                    target = p->search_min_slip;
+                } else {
+                    /* inside the search range */
+                }
+                s->target_slip[i] = target;
+            }
+        }
+        if (s->search_hold_ticks[i] < d->search_hold_ticks) {
+            s->search_hold_ticks[i] = s->search_hold_ticks[i] + 1u;
+        }
+        s->nominal_slip_scale[i] = p->road.target_slip / s->peak_slip[i];
+        if (s->mu_max[i] > p->search_mu_min) {
+            s->nominal_mu_scale[i] = s->mu_max[i] * d->inv_road_mu_peak;
+        }
+    }
+    return target;
 }
 
 /* Estimate of the valve's steady-state pressure error vs the nominal model (eq. 12), in Pa. */
@@ -247,23 +347,23 @@ static real_t control_gain(const abs_core_params_t *p, real_t speed_mps)
 }
 
 /* Nominal f of eq. 25 in 1/s^2 (a_x constant over the step, eq. 24), valve error added to P_off. */
-static real_t drift_term(const abs_core_params_t *p, real_t speed_mps, real_t ax_mps2, real_t slip,
-                         real_t slip_rate, real_t normal_load_n, real_t pressure_pa, real_t master_pressure_pa,
-                         real_t valve_error_pa)
+static real_t drift_term(const abs_core_params_t *p, real_t speed_mps, real_t ax_mps2, real_t slip_rate,
+                         real_t normal_load_n, real_t pressure_pa, real_t master_pressure_pa, real_t valve_error_pa,
+                         real_t dmu_dslip)
 {
     const abs_core_plant_t *n = &p->plant;
     const abs_core_derived_t *d = &p->derived;
     const real_t p_off = ((n->eta_b * master_pressure_pa) + n->valve_offset_pa) + valve_error_pa;
-    return ((-((ABS_R(2.0) * ax_mps2) + ((d->f_load * normal_load_n) * road_dmu_dslip(&p->road, slip))) *
+    return ((-((ABS_R(2.0) * ax_mps2) + ((d->f_load * normal_load_n) * dmu_dslip)) *
              slip_rate) +
             (d->f_pressure * (p_off - pressure_pa))) /
            speed_mps;
 }
 
 /* Sliding variable s = C*e1 + e2 (eq. 26), in 1/s. */
-static real_t surface(const abs_core_params_t *p, real_t slip, real_t slip_rate)
+static real_t surface(const abs_core_params_t *p, real_t slip, real_t slip_rate, real_t target_slip)
 {
-    return (p->c_lambda_per_s * (slip - p->road.target_slip)) + slip_rate;
+    return (p->c_lambda_per_s * (slip - target_slip)) + slip_rate;
 }
 
 /* Phi in 1/s: constant, or widened as knee/V (at most boundary_layer_max_factor) below the knee. */
@@ -314,12 +414,12 @@ static void activation(const abs_core_params_t *p, abs_core_state_t *s, const ab
 }
 
 /* Per wheel: clear the hand-back when disarmed; resume ABS when conventional pressure locks the wheel. */
-static void hand_back(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip)
+static void hand_back(abs_core_state_t *s, uint32_t i, real_t slip, real_t target_slip)
 {
     if (s->armed == 0u) {
         s->handed_back[i] = 0u;
         s->underbrake_ticks[i] = 0u;
-    } else if ((s->handed_back[i] != 0u) && (slip > p->road.target_slip)) {
+    } else if ((s->handed_back[i] != 0u) && (slip > target_slip)) {
         s->handed_back[i] = 0u;
     } else {
         /* keep */
@@ -328,10 +428,10 @@ static void hand_back(const abs_core_params_t *p, abs_core_state_t *s, uint32_t 
 
 /* Under-braking watchdog of an active wheel: returns 0 when it hands the wheel back this period. */
 static uint8_t underbrake_watchdog(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip,
-                                   real_t pressure_pa, real_t driver_share_pa)
+                                   real_t target_slip, real_t pressure_pa, real_t driver_share_pa)
 {
     uint8_t active = 1u;
-    if ((slip < (p->underbrake_slip_ratio * p->road.target_slip)) && (pressure_pa < driver_share_pa)) {
+    if ((slip < (p->underbrake_slip_ratio * target_slip)) && (pressure_pa < driver_share_pa)) {
         s->underbrake_ticks[i] = s->underbrake_ticks[i] + 1u;
         if (s->underbrake_ticks[i] >= p->derived.underbrake_timeout_ticks) {
             s->handed_back[i] = 1u;
@@ -385,6 +485,16 @@ void abs_core_init(abs_core_state_t *s)
         s->voltage_v[i] = ABS_R(0.0);
         s->valve_error_pa[i] = ABS_R(0.0);
         s->pressure_prev_pa[i] = ABS_R(0.0);
+        s->force_omega_hat_radps[i] = ABS_R(0.0);
+        s->force_torque_hat_nm[i] = ABS_R(0.0);
+        s->target_slip[i] = ABS_R(0.0);
+        s->search_dir[i] = ABS_R(0.0);
+        s->mu_filt[i] = ABS_R(0.0);
+        s->mu_max[i] = ABS_R(0.0);
+        s->peak_slip[i] = ABS_R(0.0);
+        s->nominal_slip_scale[i] = ABS_R(0.0);
+        s->nominal_mu_scale[i] = ABS_R(0.0);
+        s->search_hold_ticks[i] = 0u;
         s->underbrake_ticks[i] = 0u;
         s->handed_back[i] = 0u;
         s->abs_active[i] = 0u;
@@ -445,22 +555,30 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
         real_t sv;
         real_t delta;
         real_t target;
+        real_t tgt = p->road.target_slip;
         uint8_t active;
-        hand_back(p, s, i, lam);
+        /* the slip target: the road's (paper mode) or the peak search's, from last period's activity */
+        if (d->adaptive != 0u) {
+            tgt = peak_search(p, s, i, lam, out->mu_estimate[i]);
+        }
+        out->target_slip[i] = tgt;
+        out->peak_slip_estimate[i] = s->peak_slip[i];
+        hand_back(s, i, lam, tgt);
         active = ((usable != 0u) && (s->armed != 0u) && (s->handed_back[i] == 0u)) ? 1u : 0u;
         if (active != 0u) {
-            active = underbrake_watchdog(p, s, i, lam, pb, driver_share);
+            active = underbrake_watchdog(p, s, i, lam, tgt, pb, driver_share);
         }
         s->abs_active[i] = active;
         out->abs_active[i] = active;
-        sv = surface(p, lam, lam_dot);
+        sv = surface(p, lam, lam_dot, tgt);
         out->sliding_surface[i] = sv;
         delta = (estimate_valve != 0u) ? valve_model_error(p, s, i, pb) : ABS_R(0.0);
         s->modulated_prev[i] = active;
         out->modulate[i] = active;
         if (active != 0u) {
-            const real_t f = drift_term(p, v_model, ax, lam, lam_dot, (i < FRONT_WHEELS) ? fn_front : fn_rear, pb,
-                                        p_mc, delta);
+            const real_t slope = nominal_dmu_dslip(p, s, i, lam);
+            const real_t f = drift_term(p, v_model, ax, lam_dot, (i < FRONT_WHEELS) ? fn_front : fn_rear, pb,
+                                        p_mc, delta, slope);
             target = smc_voltage(p, sv, lam_dot, f, g, phi);
         } else {
             target = ABS_R(0.0);

@@ -107,6 +107,11 @@ typedef struct {
     real_t inv_inertia;
     real_t age_angle_rad;
     uint32_t underbrake_timeout_ticks; /* under-braked periods before a wheel is handed back */
+    uint8_t adaptive;          /* 1: target_mode "adaptive" (peak search), 0: "paper" (road.target_slip) */
+    real_t mu_k;               /* T/mu_filter_s */
+    real_t search_k;           /* T*search_rate_per_s */
+    uint32_t search_hold_ticks; /* periods after a start or reversal without maximum or reversal */
+    real_t inv_road_mu_peak;   /* 1/mu(road.target_slip) of the calibrated curve */
 } abs_core_derived_t;
 
 /*
@@ -132,6 +137,13 @@ typedef struct {
     real_t max_speed_mps;
     real_t min_model_speed_mps;
     real_t valve_error_max_pa;
+    real_t search_initial_slip; /* friction-peak search (controller.core.estimator.peak_search) */
+    real_t search_min_slip;
+    real_t search_max_slip;
+    real_t search_drop_ratio;
+    real_t search_drop_min;
+    real_t search_track_ratio;
+    real_t search_mu_min;
     uint8_t ideal_sensing;
     abs_core_road_t road;
     abs_core_plant_t plant;
@@ -165,6 +177,16 @@ typedef struct {
     real_t voltage_v[ABS_CORE_N_WHEELS]; /* last command, for the slew limit */
     real_t valve_error_pa[ABS_CORE_N_WHEELS];
     real_t pressure_prev_pa[ABS_CORE_N_WHEELS];
+    real_t force_omega_hat_radps[ABS_CORE_N_WHEELS]; /* tyre-force observer without a nominal curve */
+    real_t force_torque_hat_nm[ABS_CORE_N_WHEELS];   /* its tyre torque R*F_t estimate */
+    real_t target_slip[ABS_CORE_N_WHEELS];  /* peak search: the slip target (0: not started this stop) */
+    real_t search_dir[ABS_CORE_N_WHEELS];   /* +1 up the mu-slip curve, -1 down */
+    real_t mu_filt[ABS_CORE_N_WHEELS];      /* low-passed friction estimate */
+    real_t mu_max[ABS_CORE_N_WHEELS];       /* best mu_filt since the last reversal */
+    real_t peak_slip[ABS_CORE_N_WHEELS];    /* target at mu_max: the peak-slip estimate */
+    real_t nominal_slip_scale[ABS_CORE_N_WHEELS]; /* nominal curve moved to the estimate (0: calibrated) */
+    real_t nominal_mu_scale[ABS_CORE_N_WHEELS];
+    uint32_t search_hold_ticks[ABS_CORE_N_WHEELS]; /* periods since the last start or reversal (bounded) */
     uint32_t underbrake_ticks[ABS_CORE_N_WHEELS]; /* bounded by derived.underbrake_timeout_ticks */
     uint8_t initialised;
     uint8_t braking;
@@ -181,6 +203,9 @@ typedef struct {
     real_t slip[ABS_CORE_N_WHEELS];
     real_t slip_rate_per_s[ABS_CORE_N_WHEELS];
     real_t sliding_surface[ABS_CORE_N_WHEELS];
+    real_t mu_estimate[ABS_CORE_N_WHEELS];        /* tyre force / normal load (eq. 15) */
+    real_t peak_slip_estimate[ABS_CORE_N_WHEELS]; /* where the mu-slip peak lies (adaptive search) */
+    real_t target_slip[ABS_CORE_N_WHEELS];        /* the slip target of this period */
     uint8_t modulate[ABS_CORE_N_WHEELS]; /* 1: valve mode MODULATE, 0: PASS_THROUGH */
     uint8_t abs_active[ABS_CORE_N_WHEELS];
 } abs_core_outputs_t;

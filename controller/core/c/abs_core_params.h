@@ -32,6 +32,13 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
     .max_speed_mps = 0x1.68p+6f,
     .min_model_speed_mps = 0x1.0p-1f,
     .valve_error_max_pa = 0x1.6e36p+21f,
+    .search_initial_slip = 0x1.eb851ep-4f,
+    .search_min_slip = 0x1.47ae14p-7f,
+    .search_max_slip = 0x1.666666p-2f,
+    .search_drop_ratio = 0x1.47ae14p-7f,
+    .search_drop_min = 0x1.89374cp-9f,
+    .search_track_ratio = 0x1.0p-2f,
+    .search_mu_min = 0x1.47ae14p-6f,
     .ideal_sensing = 0u,
     .road = {
         .target_slip = 0x1.99999ap-3f,
@@ -67,6 +74,11 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
         .inv_inertia = 0x1.4p+0f,
         .age_angle_rad = 0x1.0c1524p-3f,
         .underbrake_timeout_ticks = 250u,
+        .adaptive = 0u,
+        .mu_k = 0x1.99999ap-3f,
+        .search_k = 0x1.0624dep-8f,
+        .search_hold_ticks = 40u,
+        .inv_road_mu_peak = 0x1.01357ap+0f,
     },
 };
 #else
@@ -88,6 +100,13 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
     .max_speed_mps = 0x1.68p+6,
     .min_model_speed_mps = 0x1.0p-1,
     .valve_error_max_pa = 0x1.6e36p+21,
+    .search_initial_slip = 0x1.eb851eb851eb8p-4,
+    .search_min_slip = 0x1.47ae147ae147bp-7,
+    .search_max_slip = 0x1.6666666666666p-2,
+    .search_drop_ratio = 0x1.47ae147ae147bp-7,
+    .search_drop_min = 0x1.89374bc6a7efap-9,
+    .search_track_ratio = 0x1.0p-2,
+    .search_mu_min = 0x1.47ae147ae147bp-6,
     .ideal_sensing = 0u,
     .road = {
         .target_slip = 0x1.999999999999ap-3,
@@ -123,6 +142,11 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
         .inv_inertia = 0x1.4p+0,
         .age_angle_rad = 0x1.0c152382d7365p-3,
         .underbrake_timeout_ticks = 250u,
+        .adaptive = 0u,
+        .mu_k = 0x1.999999999999ap-3,
+        .search_k = 0x1.0624dd2f1a9fcp-8,
+        .search_hold_ticks = 40u,
+        .inv_road_mu_peak = 0x1.01357946240f9p+0,
     },
 };
 #endif
