@@ -338,6 +338,12 @@ class EcuRuntime:
         node = self.node
         try:
             node.cycle(now_ns, stopping)
+        except CalibrationRefusedError:
+            # not a fault to ride through: the ECU was asked to run without a target slip. Safe command,
+            # then the loop ends with the message (abs-ecu exit 2), never pass-through braking in silence.
+            node.shell.monitor.internal_error = 1
+            self.send_safe(now_ns)
+            raise
         except Exception:
             node.shell.monitor.internal_error = 1
             node.n_tx = 0

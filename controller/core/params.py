@@ -197,7 +197,7 @@ class ControllerParams:
     search_rate_per_s: float = 4.0  # relative speed of the target, d(lambda_d)/dt = +-rate*lambda_d
     search_drop_ratio: float = 0.01  # mu below its maximum by this share (at least search_drop_min): reverse
     search_drop_min: float = 0.003
-    search_hold_s: float = 0.04  # after a start or reversal: no maximum taken, no reversal (estimate lag)
+    search_hold_s: float = 0.08  # after a start or reversal: no maximum taken, no reversal (loop lag)
     search_track_ratio: float = 0.25  # search only while |lambda - lambda_d| <= ratio*lambda_d + 0.01
     mu_filter_s: float = 0.005  # low-pass of the friction estimate the search compares
     search_mu_min: float = 0.02  # below this estimate the nominal curve keeps its calibrated level

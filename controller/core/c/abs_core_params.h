@@ -77,7 +77,7 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
         .adaptive = 0u,
         .mu_k = 0x1.99999ap-3f,
         .search_k = 0x1.0624dep-8f,
-        .search_hold_ticks = 40u,
+        .search_hold_ticks = 80u,
         .inv_road_mu_peak = 0x1.01357ap+0f,
     },
 };
@@ -145,7 +145,7 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
         .adaptive = 0u,
         .mu_k = 0x1.999999999999ap-3,
         .search_k = 0x1.0624dd2f1a9fcp-8,
-        .search_hold_ticks = 40u,
+        .search_hold_ticks = 80u,
         .inv_road_mu_peak = 0x1.01357946240f9p+0,
     },
 };

@@ -1,0 +1,104 @@
+"""Adaptive slip target: friction estimate and peak search on recorded stops, and paper mode's refusal.
+
+The stops are recorded with the offline runner (realistic sensing: tone rings, noise, estimated speed)
+on the default core backend; tests/test_core_backends.py checks that C and Python agree bit for bit.
+Bounds (measured, docs/controller.md "Adaptive target"): the search dithers around the peak by design
+(it must keep moving to see the slope), so it is judged on the median of its peak-slip estimate.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller.core.params import ControllerParams, Road
+from controller.runtime import CalibrationRefusedError, EcuConfig
+from plant_sim.road import parse_road
+from sim import cli
+from sim.offline import RunConfig, RunResult, run
+
+
+def _stop(road: str, v0: float, sensing: str = "realistic") -> RunResult:
+    return run(RunConfig(parse_road(road), v0, sensing=sensing, target_mode="adaptive"))
+
+
+@pytest.fixture(scope="module")
+def uniform_stops() -> dict[str, RunResult]:
+    return {road: _stop(road, 20.0) for road in ("dry_asphalt", "wet_jennite", "snow")}
+
+
+@pytest.mark.parametrize("road", ["dry_asphalt", "wet_jennite", "snow"])
+def test_peak_slip_estimate_converges_on_a_uniform_road(uniform_stops: dict[str, RunResult],
+                                                        road: str) -> None:
+    """From 0.5 s after onset to 5 m/s the median peak-slip estimate of every wheel is within 15 % of the
+    road's peak (0.2 / 0.05 / 0.06), from a start at 0.12."""
+    s = uniform_stops[road].series
+    win = (s["time_s"] >= 0.5) & (s["speed_mps"] > 5.0)
+    est = np.median(s["peak_slip_estimate"][win], axis=0)
+    true = s["surface_slip_peak"][win][0]
+    assert np.all(np.abs(est / true - 1.0) <= 0.15), (est, true)
+
+
+def test_friction_estimate_follows_the_true_friction(uniform_stops: dict[str, RunResult]) -> None:
+    """mu_estimate (tyre-force observer over the normal load from the accelerometer) against the plant's
+    mu = F_t/F_N: median absolute error below 0.02 once braking has built up (t >= 0.3 s, V > 5 m/s)."""
+    for road, r in uniform_stops.items():
+        s = r.series
+        win = (s["time_s"] >= 0.3) & (s["speed_mps"] > 5.0)
+        true_mu = s["tyre_force_n"][win] / np.asarray([_normal_loads(r)])[0][win]
+        err = np.median(np.abs(s["mu_estimate"][win] - true_mu), axis=0)
+        assert np.all(err < 0.02), (road, err)
+
+
+def _normal_loads(r: RunResult) -> np.ndarray:
+    """Normal load per wheel and period from the recorded deceleration (eqs. 16-17, the plant's formula)."""
+    vp = r.config.plant.vehicle
+    ax = r.series["ax_mps2"]
+    k = vp.mass_kg / (2.0 * vp.wheelbase_m)
+    front = k * (vp.g_mps2 * vp.l_rear_m - ax * vp.h_cg_m)
+    rear = k * (vp.g_mps2 * vp.l_front_m + ax * vp.h_cg_m)
+    return np.stack([front, front, rear, rear], axis=1)
+
+
+def test_target_follows_a_surface_change_within_a_few_hundred_ms() -> None:
+    """Wet jennite -> dry asphalt 18 m into a 25 m/s stop: 0.4 s after each wheel meets the change its
+    median target over the next 0.6 s lies within 30 % of dry asphalt's 0.2 (it started at jennite's 0.05);
+    the stop is shorter than with locked wheels."""
+    r = _stop("wet_jennite,dry_asphalt@18", 25.0)
+    s = r.series
+    t = s["time_s"]
+    for i in range(4):
+        change = t[np.argmax(s["surface_slip_peak"][:, i] > 0.1)]
+        before = (t > change - 0.3) & (t < change)
+        assert np.median(s["target_slip"][before, i]) < 0.08
+        after = (t >= change + 0.4) & (t < change + 1.0)
+        assert abs(np.median(s["target_slip"][after, i]) / 0.2 - 1.0) <= 0.3
+    locked = run(RunConfig(parse_road("wet_jennite,dry_asphalt@18"), 25.0, controller=False, record=False))
+    assert r.stop_distance_m < locked.stop_distance_m
+
+
+def test_paper_mode_refuses_a_custom_road_over_can() -> None:
+    cfg = EcuConfig(target_mode="paper")
+    with pytest.raises(CalibrationRefusedError, match=r"custom road.*--target adaptive"):
+        cfg.params_for(int(Road.CUSTOM), 0)
+    # a calibrated road, or a road pinned on the ECU's command line, is what paper mode runs with
+    assert cfg.params_for(int(Road.WET_JENNITE), 0).road.target_slip == 0.05
+    pinned = EcuConfig(road=Road.WET_ASPHALT, target_mode="paper")
+    assert pinned.params_for(int(Road.CUSTOM), 0).road.target_slip == 0.1
+    # adaptive mode needs no road
+    assert EcuConfig().params_for(int(Road.CUSTOM), 0).target_mode == "adaptive"
+
+
+def test_abs_sim_paper_mode_on_a_custom_road_is_refused_on_the_bus(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = cli.main(["--bus", "virtual", "--target", "paper", "--road", "snow", "--speed", "5", "--no-plots",
+                   "--out", str(tmp_path)])
+    assert rc == 2
+    assert "paper target mode needs one of the calibrated roads" in capsys.readouterr().err
+
+
+def test_target_mode_is_validated() -> None:
+    with pytest.raises(ValueError, match="target_mode"):
+        ControllerParams(target_mode="guess")
