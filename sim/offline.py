@@ -91,6 +91,10 @@ class RunConfig:
     # slip target when ``ecu`` is None: "paper" (the road told: the calibration of the surface under the
     # front-left wheel at onset) or "adaptive" (the peak search, controller.core.estimator.peak_search)
     target_mode: str = "paper"
+    # paper mode told the road as it changes: the calibration follows the surface under the front-left wheel
+    # (all wheels get its target; the rear ones a wheelbase early). The oracle of bench.adaptive; not
+    # defined for split-mu (one target for all wheels), where run() refuses it.
+    oracle: bool = False
 
     def controller_params(self) -> ControllerParams:
         from dataclasses import replace
@@ -184,6 +188,9 @@ def run(cfg: RunConfig) -> RunResult:
     )
     core = backend.core(cfg.core_backend)
     core_params = core.params(ecu)
+    if cfg.oracle and (ecu.target_mode != "paper" or as_profile(cfg.surface).is_split):
+        raise ValueError("the oracle is paper mode on a road that is the same left and right")
+    told = plant.wheel_surface[0]
     controller_step = core.step
     inp, out, st = core.Inputs(), core.Outputs(), core.State()
     cmd = PlantCommand()
@@ -198,6 +205,10 @@ def run(cfg: RunConfig) -> RunResult:
     pending: list[tuple[list[float], list[bool]]] = [([0.0] * 4, [False] * 4) for _ in range(delay)]
     for _ in range(n_max):
         plant.sample(sample)
+        if cfg.oracle and plant.wheel_surface[0] is not told:
+            told = plant.wheel_surface[0]
+            ecu = ecu.for_road(road_calibration(told))
+            core_params = core.params(ecu)
         if cfg.controller:
             fill_inputs(sample, inp, truth)
             controller_step(core_params, st, inp, out)

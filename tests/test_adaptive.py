@@ -2,7 +2,7 @@
 
 The stops are recorded with the offline runner (realistic sensing: tone rings, noise, estimated speed)
 on the default core backend; tests/test_core_backends.py checks that C and Python agree bit for bit.
-Bounds (measured, docs/controller.md "Adaptive target"): the search dithers around the peak by design
+Bounds (measured, docs/model.md, section 7 "Adaptive target"): the search dithers around the peak by design
 (it must keep moving to see the slope), so it is judged on the median of its peak-slip estimate.
 """
 

@@ -164,7 +164,10 @@ def nominal_mu(p: ControllerParams, s: State, i: int, slip: float) -> float:
     :func:`peak_search`; ``k_slip = 0``: not under ABS, the calibrated curve)."""
     if p.derived.adaptive == 0 or s.nominal_slip_scale[i] == 0.0:
         return p.road.mu(slip)
-    return s.nominal_mu_scale[i] * p.road.mu(slip * s.nominal_slip_scale[i])
+    x = slip * s.nominal_slip_scale[i]
+    if x > 1.0:  # beyond the calibrated curve's locked end (k_slip = 4 on jennite): flat, not extrapolated
+        x = 1.0
+    return s.nominal_mu_scale[i] * p.road.mu(x)
 
 
 def nominal_dmu_dslip(p: ControllerParams, s: State, i: int, slip: float) -> float:
@@ -172,7 +175,10 @@ def nominal_dmu_dslip(p: ControllerParams, s: State, i: int, slip: float) -> flo
     if p.derived.adaptive == 0 or s.nominal_slip_scale[i] == 0.0:
         return p.road.dmu_dslip(slip)
     k = s.nominal_slip_scale[i]
-    return s.nominal_mu_scale[i] * k * p.road.dmu_dslip(slip * k)
+    x = slip * k
+    if x > 1.0:
+        return 0.0
+    return s.nominal_mu_scale[i] * k * p.road.dmu_dslip(x)
 
 
 def valve_model_error(p: ControllerParams, s: State, i: int, pressure_pa: float) -> float:
@@ -204,7 +210,7 @@ def valve_model_error(p: ControllerParams, s: State, i: int, pressure_pa: float)
     return s.valve_error_pa[i]
 
 
-def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float) -> float:
+def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float, speed_mps: float) -> float:
     """Slip target lambda_d of wheel ``i`` in adaptive mode: a search for the peak of the mu-slip curve.
 
     Sliding-mode-style optimum search (Drakunov et al. 1995), driven by the friction estimate ``mu`` (the
@@ -230,6 +236,11 @@ def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float) -
         s.nominal_mu_scale[i] = 1.0
         return s.target_slip[i]
     target = s.target_slip[i]
+    if speed_mps < p.search_min_speed_mps:
+        # Slow: slip is noisy (a speed error divided by V) and a dither step locks a wheel in a few ms; hold
+        # the best target found (the starts from 3-6 m/s never search: they keep search_initial_slip).
+        s.target_slip[i] = s.peak_slip[i]
+        return s.peak_slip[i]
     if -1.0 <= mu <= 3.0:  # False for NaN: an implausible estimate leaves the search where it is
         s.mu_filt[i] = s.mu_filt[i] + (mu - s.mu_filt[i]) * d.mu_k
         err = slip - target

@@ -188,7 +188,7 @@ class ControllerParams:
     wss_age_intervals: float = 1.0  # age of a tone-ring speed in tooth intervals (mean + hold)
     observer_bandwidth_radps: float = 45.0  # wheel-acceleration observer natural frequency
     observer_damping: float = 0.9
-    # --- slip target (docs/controller.md "Adaptive target"): "paper" = road.target_slip (the road told);
+    # --- slip target (docs/model.md, section 7, "Adaptive target"): "paper" = road.target_slip (road told);
     # "adaptive" = the friction-peak search of estimator.peak_search, per wheel, from the tyre-force estimate
     target_mode: str = "paper"
     search_initial_slip: float = 0.12  # where the search starts each stop (between the surfaces' peaks)
@@ -200,6 +200,7 @@ class ControllerParams:
     search_hold_s: float = 0.08  # after a start or reversal: no maximum taken, no reversal (loop lag)
     search_track_ratio: float = 0.25  # search only while |lambda - lambda_d| <= ratio*lambda_d + 0.01
     mu_filter_s: float = 0.005  # low-pass of the friction estimate the search compares
+    search_min_speed_mps: float = 6.0  # below it the search holds its best target (low-speed locks)
     search_mu_min: float = 0.02  # below this estimate the nominal curve keeps its calibrated level
     derived: Derived = field(init=False, repr=False, compare=False)
 

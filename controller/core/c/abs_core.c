@@ -63,7 +63,11 @@ static real_t nominal_mu(const abs_core_params_t *p, const abs_core_state_t *s, 
     if ((p->derived.adaptive == 0u) || (s->nominal_slip_scale[i] == ABS_R(0.0))) {
         mu = road_mu(&p->road, slip);
     } else {
-        mu = s->nominal_mu_scale[i] * road_mu(&p->road, slip * s->nominal_slip_scale[i]);
+        real_t x = slip * s->nominal_slip_scale[i];
+        if (x > ABS_R(1.0)) { /* beyond the calibrated curve's locked end: flat, not extrapolated */
+            x = ABS_R(1.0);
+        }
+        mu = s->nominal_mu_scale[i] * road_mu(&p->road, x);
     }
     return mu;
 }
@@ -76,7 +80,12 @@ static real_t nominal_dmu_dslip(const abs_core_params_t *p, const abs_core_state
         slope = road_dmu_dslip(&p->road, slip);
     } else {
         const real_t k = s->nominal_slip_scale[i];
-        slope = (s->nominal_mu_scale[i] * k) * road_dmu_dslip(&p->road, slip * k);
+        const real_t x = slip * k;
+        if (x > ABS_R(1.0)) {
+            slope = ABS_R(0.0);
+        } else {
+            slope = (s->nominal_mu_scale[i] * k) * road_dmu_dslip(&p->road, x);
+        }
     }
     return slope;
 }
@@ -229,7 +238,8 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
 }
 
 /* Adaptive slip target of wheel i: optimum search for the peak of the mu-slip curve (estimator.py). */
-static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip, real_t mu)
+static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip, real_t mu,
+                          real_t speed_mps)
 {
     const abs_core_derived_t *d = &p->derived;
     real_t target;
@@ -243,6 +253,10 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
         s->nominal_slip_scale[i] = ABS_R(0.0);
         s->nominal_mu_scale[i] = ABS_R(1.0);
         target = s->target_slip[i];
+    } else if (speed_mps < p->search_min_speed_mps) {
+        /* slow: hold the best target found (a dither step locks a wheel in a few ms) */
+        s->target_slip[i] = s->peak_slip[i];
+        target = s->peak_slip[i];
     } else {
         target = s->target_slip[i];
         if ((ABS_R(-1.0) <= mu) && (mu <= ABS_R(3.0))) { /* false for NaN: the search holds */
@@ -559,7 +573,7 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
         uint8_t active;
         /* the slip target: the road's (paper mode) or the peak search's, from last period's activity */
         if (d->adaptive != 0u) {
-            tgt = peak_search(p, s, i, lam, out->mu_estimate[i]);
+            tgt = peak_search(p, s, i, lam, out->mu_estimate[i], speed);
         }
         out->target_slip[i] = tgt;
         out->peak_slip_estimate[i] = s->peak_slip[i];

@@ -144,6 +144,7 @@ typedef struct {
     real_t search_drop_min;
     real_t search_track_ratio;
     real_t search_mu_min;
+    real_t search_min_speed_mps;
     uint8_t ideal_sensing;
     abs_core_road_t road;
     abs_core_plant_t plant;
