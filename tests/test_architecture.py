@@ -1,7 +1,8 @@
 """Import rules: the ECU never imports the plant simulator, and the plant never imports the ECU.
 
 Only ``sim/`` (the in-process composition root), ``bench/`` and ``tests/`` may import both; the wire
-contract ``dbc/`` is shared by both sides and imports neither.
+contract ``dbc/`` is shared by both sides and imports neither; ``common/`` (CLI and output conventions)
+imports nothing of the project.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ FORBIDDEN = {
     "controller": {"plant_sim", "sim", "bench"},
     "plant_sim": {"controller", "sim", "bench"},
     "dbc": {"controller", "plant_sim", "sim", "bench"},
+    # neutral ground every process may use (CLI and output-file conventions)
+    "common": {"controller", "plant_sim", "sim", "bench", "dbc", "tools"},
 }
 
 

@@ -1,0 +1,123 @@
+"""Output files: checked before any work starts, written atomically, kept inside their folder.
+
+* :func:`check_output_file` / :func:`check_output_dir` prove that a path can be written *before* a run
+  (a benchmark must not run for minutes and then fail on its ``--json`` path).  They create nothing that
+  stays: the test is a temporary probe file in the nearest existing folder, removed at once, which also
+  catches read-only file systems and works as root (where ``os.access`` says yes to everything).
+* :func:`atomic_write_text` / :func:`atomic_write_bytes` / :func:`atomic_path` write to a temporary file
+  beside the target and rename it into place, so a failure never leaves a half-written file.
+* :func:`child_path` keeps a user-supplied name inside the chosen output folder.
+
+All checks raise :class:`common.cli.UsageError` with a message naming the path and the option.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from common.cli import UsageError
+
+
+def _nearest_existing(path: Path) -> Path:
+    p = path
+    while not p.exists():
+        if p.parent == p:
+            break
+        p = p.parent
+    return p
+
+
+def _probe_dir(folder: Path, what: str, target: Path) -> None:
+    """Create and remove a temporary file in ``folder``; UsageError when that is not possible."""
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".write-probe-")
+    except OSError as exc:
+        raise UsageError(f"{what} {target}: cannot write in {folder} ({exc.strerror or exc})") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(name)
+
+
+def check_output_dir(path: str | os.PathLike[str], what: str = "output folder") -> Path:
+    """``path`` as a Path if it is a writable folder or can be created as one; else :class:`UsageError`."""
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise UsageError(f"{what} {target}: exists and is not a folder")
+    base = _nearest_existing(target)
+    if not base.is_dir():
+        raise UsageError(f"{what} {target}: {base} is not a folder")
+    _probe_dir(base, what, target)
+    return target
+
+
+def check_output_file(path: str | os.PathLike[str], what: str = "output file",
+                      suffixes: tuple[str, ...] = ()) -> Path:
+    """``path`` as a Path if a file can be written there (its folder exists or can be created).
+
+    ``suffixes``: the allowed file-name endings (lower case, with the dot), empty for any.
+    """
+    target = Path(path)
+    if suffixes and target.suffix.lower() not in suffixes:
+        allowed = ", ".join(suffixes)
+        raise UsageError(f"{what} {target}: unsupported file type '{target.suffix}' (use {allowed})")
+    if target.name in ("", ".", ".."):
+        raise UsageError(f"{what} {target}: not a file name")
+    if target.is_dir():
+        raise UsageError(f"{what} {target}: is a folder, expected a file")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise UsageError(f"{what} {target}: exists and is not writable")
+    base = _nearest_existing(target.parent)
+    if not base.is_dir():
+        raise UsageError(f"{what} {target}: {base} is not a folder")
+    _probe_dir(base, what, target)
+    return target
+
+
+def child_path(folder: str | os.PathLike[str], name: str, what: str = "name") -> Path:
+    """``folder / name``, refusing a ``name`` that would place the file outside ``folder``."""
+    bad_char = "/" in name or "\\" in name or "\0" in name
+    if not name or name in (".", "..") or bad_char or Path(name).is_absolute():
+        raise UsageError(f"{what} '{name}': must be a plain file name inside {folder}")
+    base = Path(folder)
+    out = base / name
+    if out.resolve().parent != base.resolve():
+        raise UsageError(f"{what} '{name}': must be a plain file name inside {folder}")
+    return out
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` (same suffix); on success it is renamed onto ``path``.
+
+    For writers that want a file name (``np.savez``, ``Figure.savefig``, ``can.Logger``).  On an
+    exception the temporary file is removed and ``path`` is left as it was.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=target.suffix)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (temporary file, fsync, rename)."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    atomic_write_bytes(path, text.encode("utf-8"))
