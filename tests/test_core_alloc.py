@@ -15,9 +15,8 @@ import tracemalloc
 from pathlib import Path
 
 import controller.core as core_pkg
+from controller.core.backend import Core
 from controller.core.params import ControllerParams, Road
-from controller.core.step import step
-from controller.core.types import Inputs, Outputs, State
 from plant_sim.params import PlantParams
 from plant_sim.plant import Plant, PlantCommand, PlantSample
 from plant_sim.tyre import get_surface
@@ -157,9 +156,16 @@ def test_static_scan_of_everything_reachable_from_step() -> None:
     assert not problems, "\n".join(problems)
 
 
+# Host-side tooling that lives beside the core but is not part of the port: backend selection (imports the
+# compiled extension) and the board's parameter-header generator.  No module of the port may import them.
+HOST_SIDE = {"backend.py", "gen_params.py"}
+
+
 def test_core_imports_nothing_with_side_effects() -> None:
     for path in CORE_DIR.glob("*.py"):
         tree = ast.parse(path.read_text())
+        if path.name in HOST_SIDE:
+            continue
         for node in ast.walk(tree):
             if isinstance(node, ast.Import | ast.ImportFrom):
                 mod = node.module if isinstance(node, ast.ImportFrom) else node.names[0].name
@@ -167,14 +173,29 @@ def test_core_imports_nothing_with_side_effects() -> None:
                 assert root in {"__future__", "controller", "math", "array", "enum", "dataclasses"}, (
                     f"{path.name} imports {mod}: the core must stay portable (no I/O, clocks, numpy, plant)"
                 )
+                names = {a.name for a in node.names} if isinstance(node, ast.ImportFrom) else set()
+                for host in HOST_SIDE:
+                    stem = host.removesuffix(".py")
+                    assert mod != f"controller.core.{stem}" and stem not in names, (
+                        f"{path.name} imports the host-side module {stem}: the port must not depend on it"
+                    )
 
 
-def test_no_memory_growth_over_10000_steps() -> None:
-    p = ControllerParams().for_road(Road.WET_ASPHALT)
+def _core_step(core: Core, p: object, st: object, inp: object, out: object) -> None:
+    core.step(p, st, inp, out)
+
+
+# What the compiled step allocates is attributed to the Python line that calls it.
+STEP_CALL_LINE = _core_step.__code__.co_firstlineno + 1
+
+
+def test_no_memory_growth_over_10000_steps(core: Core) -> None:
+    """Run on each built backend (tests/conftest.py): the Python core and the board's C."""
+    p = core.params(ControllerParams().for_road(Road.WET_ASPHALT))
     surface = get_surface("wet_asphalt")
     plants = [Plant(PlantParams(), surface, 35.0, ideal_sensors=False)]
     sample, cmd = PlantSample(), PlantCommand()
-    st, inp, out = State(), Inputs(), Outputs()
+    st, inp, out = core.State(), core.Inputs(), core.Outputs()
     stops = 0
 
     def cycle() -> None:
@@ -185,7 +206,7 @@ def test_no_memory_growth_over_10000_steps() -> None:
             plants[0] = plant = Plant(PlantParams(), surface, 35.0, ideal_sensors=False, seed=stops)
         plant.sample(sample)
         fill_inputs(sample, inp, truth=False)
-        step(p, st, inp, out)
+        _core_step(core, p, st, inp, out)
         for i in range(4):
             cmd.voltage_v[i] = out.voltage_v[i]
             cmd.modulate[i] = out.modulate[i] != 0
@@ -201,7 +222,8 @@ def test_no_memory_growth_over_10000_steps() -> None:
         cycle()
     after = tracemalloc.take_snapshot()
     tracemalloc.stop()
-    core_filter = [tracemalloc.Filter(True, str(CORE_DIR / "*"))]
+    core_filter = [tracemalloc.Filter(True, str(CORE_DIR / "*")),
+                   tracemalloc.Filter(True, __file__, STEP_CALL_LINE)]
     growth = sum(
         s.size_diff
         for s in after.filter_traces(core_filter).compare_to(before.filter_traces(core_filter), "filename")
