@@ -1,0 +1,208 @@
+"""The board side of the C: the Cortex-M4F build, its stack, its instruction count in Unicorn, MISRA.
+
+The board tools are Debian ``gcc-arm-none-eabi``, ``libnewlib-arm-none-eabi``, ``cppcheck`` and PyPI
+``unicorn`` (``.ci/run`` and the ``test`` extras install them).  Where one is missing the tests that need
+it skip with the reason, except in CI (``CI=true``), where a missing tool is a failure: the board checks
+must never pass by not running.
+"""
+
+from __future__ import annotations
+
+import random
+import re
+import textwrap
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from dbc import e2e
+from tools.board import misra, toolchain
+from tools.board.stack import CallGraph, StackError
+
+ROOT = Path(__file__).resolve().parents[1]
+STACK_LIMIT_BYTES = 256
+
+
+def _need(*checks: Callable[[], object]) -> None:
+    """Skip (developer machine) or fail (CI=true) when a board tool is missing."""
+    for check in checks:
+        try:
+            check()
+        except toolchain.ToolMissingError as exc:
+            if toolchain.in_ci():
+                pytest.fail(f"{exc} -- CI=true: the board tools must be installed (see .ci/run)")
+            pytest.skip(str(exc))
+
+
+def _need_cppcheck() -> None:
+    _need(lambda: toolchain.require("cppcheck"), toolchain.misra_addon)
+
+
+# ----------------------------------------------------------------------------- pure Python parts
+def test_thumb_decoder_widths_and_it_blocks() -> None:
+    from tools.board.emulator import thumb_instructions
+
+    # subs r2,r1,r2 | it mi | addmi r2,#15 | cbnz r2,.. | ldrsb.w r2,[r0,#4] (32 bit) | nop (0xbf00, no IT)
+    code = bytes.fromhex("8a1a" "48bf" "0f32" "1ab9" "90f90420" "00bf")
+    assert [(off, it) for off, it in thumb_instructions(code)] == [
+        (0, False), (2, False), (4, True), (6, False), (8, False), (12, False),
+    ]  # fmt: skip
+    # itete eq covers four instructions
+    assert [it for _, it in thumb_instructions(bytes.fromhex("05bf" "0020" "0120" "0220" "0320" "0420"))] == [
+        False, True, True, True, True, False,
+    ]  # fmt: skip
+
+
+def _write_graph(tmp: Path, frames: dict[str, int], edges: list[tuple[str, str]], extern: tuple[str, ...] = ()
+                 ) -> CallGraph:
+    su = tmp / "a.su"
+    su.write_text("".join(f"a.c:1:1:{f}\t{n}\tstatic\n" for f, n in frames.items()))
+    nodes = [f'node: {{ title: "{f}" label: "{f}\\na.c:1:1\\n{n} bytes (static)" }}'
+             for f, n in frames.items()]
+    nodes += [f'node: {{ title: "{f}" label: "{f}\\n<built-in>" shape : ellipse }}' for f in extern]
+    es = [f'edge: {{ sourcename: "{a}" targetname: "{b}" label: "a.c:2:3" }}' for a, b in edges]
+    ci = tmp / "a.ci"
+    ci.write_text('graph: { title: "a.c"\n' + "\n".join(nodes + es) + "\n}\n")
+    return CallGraph.from_files([su], [ci])
+
+
+def test_stack_worst_chain_and_refusals(tmp_path: Path) -> None:
+    g = _write_graph(tmp_path, {"step": 40, "est": 24, "law": 56, "expf": 8},
+                     [("step", "est"), ("step", "law"), ("law", "expf"), ("est", "expf")])  # fmt: skip
+    assert g.worst("step") == (40 + 56 + 8, ("step", "law", "expf"))
+    rec = _write_graph(tmp_path, {"a": 8, "b": 8}, [("a", "b"), ("b", "a")])
+    with pytest.raises(StackError, match="recursion: a -> b -> a"):
+        rec.worst("a")
+    ext = _write_graph(tmp_path, {"a": 8}, [("a", "memset")], extern=("memset",))
+    with pytest.raises(StackError, match="memset: frame unknown"):
+        ext.worst("a")
+    ind = _write_graph(tmp_path, {"a": 8}, [("a", "__indirect_call")], extern=("__indirect_call",))
+    with pytest.raises(StackError, match="indirect call"):
+        ind.worst("a")
+
+
+# ----------------------------------------------------------------------------- E2E image
+@pytest.fixture(scope="module")
+def e2e_build(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    _need(toolchain.check_board_tools)
+    from tools.board.build import E2E_FIRMWARE, build
+
+    return build(E2E_FIRMWARE, tmp_path_factory.mktemp("board-e2e"))
+
+
+def test_e2e_image_links_clean_with_bounded_stack(e2e_build) -> None:  # type: ignore[no-untyped-def]
+    assert e2e_build.double_helpers() == []
+    assert e2e_build.forbidden_symbols() == []
+    stack, chain = e2e_build.worst_stack()
+    assert chain[0] == "abs_e2e_p11_check" and "abs_e2e_check_sequence" in chain
+    assert 0 < stack <= STACK_LIMIT_BYTES
+    assert 0 < e2e_build.library_text_bytes() < e2e_build.image_text_bytes()
+
+
+def test_emulated_e2e_check_matches_python(e2e_build) -> None:  # type: ignore[no-untyped-def]
+    """The ARM build of abs_e2e_p11_check, run in Unicorn, gives dbc.e2e's status for every frame."""
+    _need(toolchain.check_unicorn)
+    from tools.board.emulator import Board
+
+    board = Board(e2e_build.elf, {n: s.address for n, s in e2e_build.symbols.items()})
+    board.reset()
+    rx_addr, frame_addr = e2e_build.address("board_e2e_rx"), e2e_build.address("board_e2e_frame")
+    ref = e2e.P11Receiver(0x010, 8)
+    rng = random.Random(11)
+    counter = 0
+    seen = set()
+    for _ in range(300):
+        buf = bytearray(rng.randbytes(8))
+        counter = (counter + rng.choice((0, 1, 1, 1, 2, 3, 7))) % 15
+        e2e.p11_protect(buf, 8, 0x010, counter)
+        if rng.random() < 0.1:
+            buf[rng.randrange(8)] ^= 1 << rng.randrange(8)  # corrupted on the bus
+        board.write(frame_addr, bytes(buf))
+        status, n = board.call("abs_e2e_p11_check", rx_addr, frame_addr, 8)
+        assert status == ref.check(buf, 8)
+        assert 0 < n < 200
+        seen.add(status)
+    assert {e2e.E2EStatus.OK, e2e.E2EStatus.WRONG_CRC, e2e.E2EStatus.REPEATED, e2e.E2EStatus.OK_SOME_LOST,
+            e2e.E2EStatus.WRONG_SEQUENCE} <= seen  # fmt: skip
+
+
+def test_block_count_equals_instruction_hooks_plus_skipped_it(e2e_build) -> None:  # type: ignore[no-untyped-def]
+    """Block counting (the fast mode) counts every instruction the per-instruction hook sees, plus
+    exactly the IT-block instructions whose condition failed (Unicorn gives those no hook call)."""
+    _need(toolchain.check_unicorn)
+    import unicorn
+
+    from tools.board.emulator import Board, thumb_instructions
+
+    board = Board(e2e_build.elf, {n: s.address for n, s in e2e_build.symbols.items()}, mode="block")
+    board.reset()
+    events: list[tuple[str, int, int]] = []  # in execution order: ("block", addr, size) / ("insn", addr, 0)
+    board.uc.hook_add(unicorn.UC_HOOK_BLOCK, lambda _uc, a, s, _u: events.append(("block", a, s)))
+    board.uc.hook_add(unicorn.UC_HOOK_CODE, lambda _uc, a, _s, _u: events.append(("insn", a, 0)))
+    rx, frame = e2e_build.address("board_e2e_rx"), e2e_build.address("board_e2e_frame")
+    skipped_it = 0
+    for k in range(40):
+        buf = bytearray(8)
+        buf[2] = k
+        e2e.p11_protect(buf, 8, 0x010, (k * 2) % 15)  # every other counter lost: the OK_SOME_LOST path
+        board.write(frame, bytes(buf))
+        events.clear()
+        _, n = board.call("abs_e2e_p11_check", rx, frame, 8)
+        hooks = sum(1 for e in events if e[0] == "insn")
+        blocks = [i for i, e in enumerate(events) if e[0] == "block"]
+        in_blocks = 0
+        skipped_here = 0
+        for j, i in enumerate(blocks):
+            _, addr, size = events[i]
+            stop = blocks[j + 1] if j + 1 < len(blocks) else len(events)
+            hooked = {a for kind, a, _ in events[i + 1 : stop] if kind == "insn"}
+            for off, in_it in thumb_instructions(board.read(addr, size)):
+                in_blocks += 1
+                if addr + off not in hooked:
+                    assert in_it, f"0x{addr + off:08x} counted but not hooked, and not in an IT block"
+                    skipped_here += 1
+        assert n == in_blocks
+        assert hooks + skipped_here == n
+        skipped_it += skipped_here
+    assert skipped_it > 0  # the comparison saw the case it is about
+
+
+# ----------------------------------------------------------------------------- MISRA
+def test_misra_addon_reports_a_known_violation(tmp_path: Path) -> None:
+    """The addon really runs (a broken addon must not look like a clean run)."""
+    _need_cppcheck()
+    src = tmp_path / "bad.c"
+    src.write_text(textwrap.dedent("""\
+        int bad(int x);
+        int bad(int x)
+        {
+            if (x > 0) {
+                goto out;
+            }
+            x = 1;
+        out:
+            return x;
+        }
+    """))
+    rules = {f.rule for f in misra.run([src], suppressions=None)}
+    assert "misra-c2012-15.1" in rules  # goto
+
+
+def test_misra_suppressions_are_documented() -> None:
+    """Every deviation in misra_suppressions.txt has its row, with a reason, in docs/porting.md."""
+    listed = {(d.rule, d.path) for d in misra.read_deviations()}
+    text = (ROOT / "docs" / "porting.md").read_text()
+    section = text.split("### MISRA C:2012 deviations", 1)[1].split("\n#", 1)[0]
+    rows = re.findall(r"^\| `(misra-c2012-[\d.]+)` \| `([^`]+)` \| (.+?) \|$", section, re.MULTILINE)
+    documented = {(rule, path) for rule, path, _ in rows}
+    assert listed == documented
+    assert all(len(reason.strip()) > 20 for _, _, reason in rows)
+
+
+def test_misra_clean_except_listed_deviations() -> None:
+    """cppcheck + MISRA C:2012 over the board's C: no finding outside the deviations list, and no
+    deviation in the list that no longer occurs (cppcheck reports those as unmatchedSuppression)."""
+    _need_cppcheck()
+    findings = misra.run(list(misra.E2E_SOURCES), list(misra.E2E_INCLUDES))
+    assert findings == [], "\n".join(map(str, findings))

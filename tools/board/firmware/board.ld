@@ -1,0 +1,42 @@
+/*
+ * board.ld - memory map of the emulated Cortex-M4F board (STM32F4/G4-like: 512 KiB flash at
+ * 0x08000000, 128 KiB SRAM at 0x20000000). tools/board/emulator.py maps the same two regions.
+ */
+ENTRY(Reset_Handler)
+
+MEMORY
+{
+    FLASH (rx)  : ORIGIN = 0x08000000, LENGTH = 512K
+    RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
+}
+
+_estack = ORIGIN(RAM) + LENGTH(RAM);
+
+SECTIONS
+{
+    .isr_vector : { KEEP(*(.isr_vector)) } > FLASH
+    .text :
+    {
+        *(.text .text.*)
+        *(.rodata .rodata.*)
+        . = ALIGN(4);
+    } > FLASH
+    .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > FLASH
+    _sidata = LOADADDR(.data);
+    .data : AT(_sidata)
+    {
+        . = ALIGN(4);
+        _sdata = .;
+        *(.data .data.*)
+        . = ALIGN(4);
+        _edata = .;
+    } > RAM
+    .bss (NOLOAD) :
+    {
+        . = ALIGN(4);
+        _sbss = .;
+        *(.bss .bss.* COMMON)
+        . = ALIGN(4);
+        _ebss = .;
+    } > RAM
+}

@@ -1,0 +1,124 @@
+"""cppcheck with its MISRA C:2012 addon over the board's C, against the project's list of deviations.
+
+The deviations live in one file, ``tools/board/misra_suppressions.txt`` (cppcheck's
+``--suppressions-list`` format, ``rule:path-glob`` per line), and each one is explained in
+``docs/porting.md`` (tests/test_board.py checks that the two lists are the same).  cppcheck runs with
+``--enable=information``, so a suppression that no longer matches anything is reported
+(``unmatchedSuppression``) like a finding: the list cannot silently go stale.  A clean run therefore
+means: every finding is a listed deviation and every listed deviation still occurs.
+
+cppcheck 2.10 (Debian bookworm) ships the addon but not the rule texts (they are MISRA's copyright):
+findings name the rule number only.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from tools.board import toolchain
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+SUPPRESSIONS = HERE / "misra_suppressions.txt"
+TEMPLATE = "{file}\t{line}\t{id}\t{severity}\t{message}"
+# The board's configuration: float real_t, 32-bit ARM type sizes.
+PLATFORM = "arm32-wchar_t4"
+# What CI checks: the board's C, in the board's configuration.
+E2E_SOURCES = (REPO / "dbc" / "c" / "abs_e2e.c",)
+E2E_INCLUDES = (REPO / "dbc" / "c",)
+
+
+@dataclass(frozen=True, slots=True)
+class Finding:
+    file: str
+    line: int
+    rule: str  # cppcheck id, e.g. misra-c2012-15.5, or a cppcheck check id
+    severity: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}: {self.rule} ({self.severity}) {self.message}"
+
+
+@dataclass(frozen=True, slots=True)
+class Deviation:
+    """One line of the suppressions file: ``rule`` deviated in the files matching ``path``."""
+
+    rule: str
+    path: str  # glob as written in the file ("*" for all files)
+
+
+def read_deviations(path: Path = SUPPRESSIONS) -> list[Deviation]:
+    """Parse the suppressions file (``#`` comments and blank lines ignored)."""
+    out = []
+    for raw in path.read_text().splitlines():
+        line = raw.strip()
+        if not line or line.startswith(("#", "//")):
+            continue
+        rule, _, where = line.partition(":")
+        out.append(Deviation(rule.strip(), where.strip() or "*"))
+    return out
+
+
+def run(
+    sources: Sequence[Path],
+    include_dirs: Sequence[Path] = (),
+    defines: Sequence[str] = (),
+    suppressions: Path | None = SUPPRESSIONS,
+) -> list[Finding]:
+    """Run cppcheck + MISRA over ``sources``; returns the findings left after the suppressions."""
+    cppcheck = toolchain.require("cppcheck")
+    addon = toolchain.misra_addon()
+    cmd = [
+        cppcheck,
+        f"--addon={addon}",
+        f"--addon-python={sys.executable}",
+        "--std=c99",
+        f"--platform={PLATFORM}",
+        "--enable=warning,style,performance,portability,information",
+        "--suppress=missingIncludeSystem",  # newlib headers are not given to cppcheck
+        "--error-exitcode=0",
+        "-q",
+        f"--template={TEMPLATE}",
+    ]
+    # paths relative to the repository, so findings and the suppressions file read "dbc/c/abs_e2e.c"
+    cmd += [f"-I{_relative(str(d))}" for d in include_dirs]
+    cmd += [f"-D{d}" for d in defines]
+    if suppressions is not None:
+        cmd.append(f"--suppressions-list={suppressions}")
+    cmd += [_relative(str(s)) for s in sources]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=REPO)
+    if res.returncode != 0:
+        raise RuntimeError(f"cppcheck failed ({res.returncode}): {res.stderr}{res.stdout}")
+    findings = []
+    for line in (res.stderr + res.stdout).splitlines():
+        parts = line.split("\t")
+        if len(parts) == 5:
+            file, ln, rule, sev, msg = parts
+            line_no = int(ln) if ln.lstrip("-").isdigit() else 0
+            findings.append(Finding(_relative(file), line_no, rule, sev, msg))
+        elif line.strip() and not line.startswith("Checking "):
+            # anything else (an addon crash, a bail-out) must not pass as a clean run
+            findings.append(Finding("", 0, "cppcheck-output", "error", line.strip()))
+    return findings
+
+
+def _relative(file: str) -> str:
+    try:
+        return str((REPO / file).resolve().relative_to(REPO))
+    except ValueError:
+        return file
+
+
+_RULE = re.compile(r"^misra-c2012-(\d+)\.(\d+)$")
+
+
+def rule_key(rule: str) -> tuple[int, int, str]:
+    """Sort key: MISRA rules in numeric order, other cppcheck ids after them."""
+    m = _RULE.match(rule)
+    return (int(m[1]), int(m[2]), "") if m else (999, 0, rule)
