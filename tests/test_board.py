@@ -168,6 +168,111 @@ def test_block_count_equals_instruction_hooks_plus_skipped_it(e2e_build) -> None
     assert skipped_it > 0  # the comparison saw the case it is about
 
 
+# ----------------------------------------------------------------------------- the core on the board
+INSTRUCTIONS_LIMIT = 3000  # per 4-wheel step: under 2 % of a 1 ms period at 168 MHz (issue 11)
+
+
+@pytest.fixture(scope="module")
+def stop():  # type: ignore[no-untyped-def]
+    """One recorded stop: dry asphalt from 20 m/s, realistic sensing (sim.offline's loop, Python core)."""
+    from tools.board.record import record_stop
+
+    return record_stop("dry_asphalt", 20.0, sensing="realistic", seed=0)
+
+
+@pytest.fixture(scope="module")
+def core_image(stop, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    _need(toolchain.check_board_tools)
+    from tools.board.core import build_core
+
+    return build_core(stop.params, tmp_path_factory.mktemp("board-core"))
+
+
+@pytest.fixture(scope="module")
+def core_replay(stop, core_image):  # type: ignore[no-untyped-def]
+    _need(toolchain.check_unicorn)
+    from tools.board.core import replay
+
+    return replay(stop, core_image.elf.parent, core_image)
+
+
+def test_core_image_has_no_double_helper_heap_or_stdio(core_image) -> None:  # type: ignore[no-untyped-def]
+    """The float build links no software double (__aeabi_d*), no malloc/free/printf, no errno (libm)."""
+    assert core_image.double_helpers() == []
+    assert core_image.forbidden_symbols() == []
+    assert "abs_core_expf" in core_image.symbols and "expf" not in core_image.symbols
+    assert 1000 < core_image.library_text_bytes() < 8192
+
+
+def test_core_worst_stack_is_bounded_and_non_recursive(core_image) -> None:  # type: ignore[no-untyped-def]
+    stack, chain = core_image.worst_stack()  # raises on recursion, function pointers, unknown frames
+    assert chain[0] == "abs_core_step"
+    assert 0 < stack <= STACK_LIMIT_BYTES, chain
+
+
+def test_board_checks_catch_double_and_heap(tmp_path: Path) -> None:
+    """The symbol checks are not vacuous: a double multiply and a malloc show up in the link."""
+    _need(toolchain.check_board_tools)
+    from tools.board.build import FIRMWARE_DIR, Firmware, build
+
+    bad = tmp_path / "bad.c"
+    bad.write_text(textwrap.dedent("""\
+        #include <stdlib.h>
+        #include "board.h"
+        volatile double board_x = 2.0;
+        void *volatile board_p;
+        void board_main(void) { board_idle(); }
+        void board_tick_isr(void) { board_x = board_x * 1.5; board_p = malloc(8u); }
+        void board_safe_state(void) { free(board_p); }
+    """))
+    image = build(Firmware("bad", library=(bad,), harness=(), include_dirs=(FIRMWARE_DIR,),
+                           entry="board_tick_isr"), tmp_path / "out")  # fmt: skip
+    assert "__aeabi_dmul" in image.double_helpers()
+    assert {"malloc", "free"} <= set(image.forbidden_symbols())
+
+
+def test_core_instructions_per_step_on_a_recorded_stop(stop, core_replay) -> None:  # type: ignore[no-untyped-def]
+    """Executed instructions of abs_core_step (4 wheels) in Unicorn over every period of the stop."""
+    counts = sorted(core_replay.instructions)
+    assert len(counts) == len(stop.inputs) > 1000
+    median = counts[len(counts) // 2]
+    assert median <= INSTRUCTIONS_LIMIT
+    assert counts[-1] <= INSTRUCTIONS_LIMIT
+    # the stop exercised the law: most periods with ABS modulating, and those cost more than idle ones
+    pairs = list(zip(core_replay.instructions, core_replay.outputs, strict=True))
+    active = [n for n, o in pairs if any(o["modulate"])]
+    idle = [n for n, o in pairs if not any(o["modulate"])]
+    assert len(active) > len(stop.inputs) // 2 and idle
+    assert min(active) > max(idle)
+
+
+def test_core_board_outputs_keep_the_invariant(stop, core_replay) -> None:  # type: ignore[no-untyped-def]
+    """The float32 board build, open loop on the stop's inputs: the output invariant holds every period
+    and the valve modes equal the Python reference's (voltages differ by float rounding, docs/porting.md)."""
+    p = stop.params
+    prev = [0.0] * 4
+    max_step = p.slew_rate_vps * p.period_s * (1 + 1e-6)
+    for out, ref in zip(core_replay.outputs, stop.outputs, strict=True):
+        for i, v in enumerate(out["voltage_v"]):
+            assert p.voltage_min_v <= v <= p.voltage_max_v
+            assert abs(v - prev[i]) <= max_step
+            prev[i] = v
+        assert out["modulate"] == ref["modulate"]
+        assert abs(out["speed_estimate_mps"][0] - ref["speed_estimate_mps"][0]) < 1e-3
+
+
+def test_stack_high_water_in_the_emulator_within_the_static_bound(stop, core_image) -> None:  # type: ignore[no-untyped-def]
+    _need(toolchain.check_unicorn)
+    from tools.board.core import CoreBoard
+
+    board = CoreBoard(core_image)
+    board.board.paint_stack()
+    for snap in stop.inputs[::7]:
+        board.step(snap)
+    used = board.board.stack_high_water()
+    assert 0 < used <= core_image.worst_stack()[0]
+
+
 # ----------------------------------------------------------------------------- MISRA
 def test_misra_addon_reports_a_known_violation(tmp_path: Path) -> None:
     """The addon really runs (a broken addon must not look like a clean run)."""
@@ -204,5 +309,5 @@ def test_misra_clean_except_listed_deviations() -> None:
     """cppcheck + MISRA C:2012 over the board's C: no finding outside the deviations list, and no
     deviation in the list that no longer occurs (cppcheck reports those as unmatchedSuppression)."""
     _need_cppcheck()
-    findings = misra.run(list(misra.E2E_SOURCES), list(misra.E2E_INCLUDES))
+    findings = misra.run(misra.SOURCES, misra.INCLUDES, misra.DEFINES)
     assert findings == [], "\n".join(map(str, findings))

@@ -28,9 +28,11 @@ SUPPRESSIONS = HERE / "misra_suppressions.txt"
 TEMPLATE = "{file}\t{line}\t{id}\t{severity}\t{message}"
 # The board's configuration: float real_t, 32-bit ARM type sizes.
 PLATFORM = "arm32-wchar_t4"
-# What CI checks: the board's C, in the board's configuration.
-E2E_SOURCES = (REPO / "dbc" / "c" / "abs_e2e.c",)
-E2E_INCLUDES = (REPO / "dbc" / "c",)
+# What CI checks: the board's C (the controller core and the E2E code), in the board's configuration.
+CORE_DIR = REPO / "controller" / "core" / "c"
+SOURCES = (CORE_DIR / "abs_core.c", CORE_DIR / "abs_expf.c", REPO / "dbc" / "c" / "abs_e2e.c")
+INCLUDES = (CORE_DIR, REPO / "dbc" / "c")
+DEFINES = ("ABS_CORE_REAL_FLOAT",)  # real_t = float, as on the board
 
 
 @dataclass(frozen=True, slots=True)

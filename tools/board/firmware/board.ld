@@ -19,6 +19,7 @@ SECTIONS
     {
         *(.text .text.*)
         *(.rodata .rodata.*)
+        KEEP(*(.board_meta))   /* tools/board/emulator.py reads struct layouts from here */
         . = ALIGN(4);
     } > FLASH
     .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > FLASH
@@ -39,4 +40,7 @@ SECTIONS
         . = ALIGN(4);
         _ebss = .;
     } > RAM
+    /* No heap: the board code allocates nothing. newlib's sbrk still needs "end" so that an image with
+     * a stray malloc links and tools/board/build.py can name the offending symbol. */
+    PROVIDE(end = _ebss);
 }
