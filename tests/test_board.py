@@ -311,3 +311,60 @@ def test_misra_clean_except_listed_deviations() -> None:
     _need_cppcheck()
     findings = misra.run(misra.SOURCES, misra.INCLUDES, misra.DEFINES)
     assert findings == [], "\n".join(map(str, findings))
+
+
+# ----------------------------------------------------------------------------- bench.c_core and host parity
+def _need_host_f32() -> None:
+    from controller.core import backend
+
+    if not (backend.available("c") and backend.available("c_f32")):
+        reason = f"host core extensions not built: {backend.BACKEND_REASON}"
+        if toolchain.in_ci():
+            pytest.fail(reason + " -- CI=true: pip install -e . must build them")
+        pytest.skip(reason)
+
+
+def test_board_and_host_float32_builds_compute_the_same_bits(stop, core_replay) -> None:  # type: ignore[no-untyped-def]
+    """The emulated Cortex-M4F image and the host float32 extension (same C, real_t = float, the project's
+    expf) give the same output bits for every period of the recorded stop."""
+    _need_host_f32()
+    import struct
+
+    from controller.core import backend
+    from tools.board.record import OUTPUT_FIELDS, apply, snapshot
+
+    f32 = backend.core("c_f32")
+    p, st, inp, out = f32.params(stop.params), f32.State(), f32.Inputs(), f32.Outputs()
+
+    def bits(s: dict) -> bytes:
+        return b"".join(struct.pack(f"<{n}{k}", *s[name]) for name, k, n in OUTPUT_FIELDS)
+
+    for k, (snap, arm) in enumerate(zip(stop.inputs, core_replay.outputs, strict=True)):
+        apply(snap, inp)
+        f32.step(p, st, inp, out)
+        assert bits(arm) == bits(snapshot(out, OUTPUT_FIELDS)), f"period {k}"
+
+
+def test_bench_c_core_quick(tmp_path: Path) -> None:
+    _need(toolchain.check_board_tools, toolchain.check_unicorn)
+    _need_host_f32()
+    import json
+
+    from bench import c_core
+
+    out = tmp_path / "c_core.json"
+    assert c_core.main(["--quick", "--json", str(out)]) == 0
+    r = json.loads(out.read_text())
+    keys = ("runs", "double_bit_identical_runs", "float32_max_distance_rel", "float32_max_slip_rms_abs",
+            "m4f_text_bytes", "m4f_stack_bytes", "m4f_instructions_per_step_median",
+            "m4f_instructions_per_step_max", "m4f_double_helpers")
+    assert all(k in r for k in keys)
+    assert r["runs"] == 2 and r["double_bit_identical_runs"] == 2
+    # float32 is really another arithmetic (not the double build twice), and within the goals
+    assert 0.0 < r["float32_max_distance_rel"] <= c_core.DISTANCE_REL_GOAL
+    assert 0.0 < r["float32_max_slip_rms_abs"] <= c_core.SLIP_RMS_GOAL
+    assert r["m4f_double_helpers"] == []
+    assert 0 < r["m4f_stack_bytes"] <= STACK_LIMIT_BYTES
+    median, worst = r["m4f_instructions_per_step_median"], r["m4f_instructions_per_step_max"]
+    assert 0 < median <= worst <= INSTRUCTIONS_LIMIT
+    assert r["m4f_host_f32_identical_periods"] == r["m4f_periods"] == 1500

@@ -10,67 +10,42 @@ calls ``abs_core_step`` and reads ``board_core_outputs`` back, with the instruct
 
 from __future__ import annotations
 
-import re
+import math
 import struct
 from dataclasses import dataclass
 from pathlib import Path
 
+from controller.core.backend import INT_FIELDS, PARAM_FIELDS, param_values
 from controller.core.params import ControllerParams
 from tools.board.build import FIRMWARE_DIR, REPO, BoardBuild, Firmware, build
 from tools.board.emulator import Board
 from tools.board.record import INPUT_FIELDS, OUTPUT_FIELDS, RecordedStop, Snapshot
 
 CORE_DIR = REPO / "controller" / "core" / "c"
-CORE_HEADER = CORE_DIR / "abs_core.h"
 CORE_SOURCES = (CORE_DIR / "abs_core.c", CORE_DIR / "abs_expf.c")
 BOARD_DEFINES = ("ABS_CORE_REAL_FLOAT",)
 STEP = "abs_core_step"
 
 
 # ----------------------------------------------------------------------------- calibration header
-_STRUCT = re.compile(r"typedef struct \{(?P<body>[^}]*)\} (?P<name>\w+);", re.DOTALL)
-_FIELD = re.compile(r"^\s*(?P<type>\w+)\s+(?P<name>\w+)(?:\[(?P<n>\w+)\])?;", re.MULTILINE)
-
-
-def _structs(header: str) -> dict[str, list[tuple[str, str]]]:
-    body = re.sub(r"/\*.*?\*/", "", header, flags=re.DOTALL)
-    return {m["name"]: [(f["type"], f["name"]) for f in _FIELD.finditer(m["body"])]
-            for m in _STRUCT.finditer(body)}
-
-
 def _f32_literal(x: float) -> str:
     (f,) = struct.unpack("<f", struct.pack("<f", x))  # round to nearest, as C's (float)x
-    text = repr(f)
-    if "e" not in text and "." not in text and "inf" not in text:
-        text += ".0"
-    return f"{text}f"
+    if not math.isfinite(f):
+        raise ValueError(f"calibration value {x!r} is not finite in float")
+    return f"{f!r}f"
 
 
-def params_initializer(params: ControllerParams, header: Path = CORE_HEADER) -> str:
-    """C initializer of ``abs_core_params_t`` for the float build, field by field from ``params``.
+def params_initializer(params: ControllerParams) -> str:
+    """C99 initializer of ``abs_core_params_t`` for the float build, one designator per field.
 
-    The C struct mirrors the Python names (``params.road.c1`` -> ``.road.c1``), so the values are read by
-    the field names of the header; a field the Python calibration lacks is an error, never a default.
+    Fields and values come from :func:`controller.core.backend.param_values` (the flattening the host
+    extensions use, checked there against the C struct), so the board and the host read one calibration.
     """
-    structs = _structs(header.read_text())
-
-    def init(obj: object, type_name: str, indent: str) -> str:
-        lines = []
-        for ctype, name in structs[type_name]:
-            if not hasattr(obj, name):
-                raise AttributeError(f"{type_name}.{name}: no such field in {type(obj).__name__}")
-            value = getattr(obj, name)
-            if ctype in structs:
-                lines.append(f"{indent}.{name} = {{\n{init(value, ctype, indent + '    ')}\n{indent}}},")
-            elif ctype == "real_t":
-                lines.append(f"{indent}.{name} = {_f32_literal(float(value))},")
-            elif ctype in ("uint8_t", "uint16_t", "uint32_t"):
-                lines.append(f"{indent}.{name} = {int(value)}u,")
-            else:
-                raise TypeError(f"{type_name}.{name}: field type {ctype} not handled")
-        return "\n".join(lines)
-
-    return "{\n" + init(params, "abs_core_params_t", "    ") + "\n}"
+    lines = []
+    for name, value in zip(PARAM_FIELDS, param_values(params), strict=True):
+        text = f"{int(value)}u" if name in INT_FIELDS else _f32_literal(float(value))
+        lines.append(f"    .{name} = {text},")
+    return "{\n" + "\n".join(lines) + "\n}"
 
 
 def write_params_header(params: ControllerParams, path: Path) -> None:
