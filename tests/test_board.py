@@ -368,3 +368,15 @@ def test_bench_c_core_quick(tmp_path: Path) -> None:
     median, worst = r["m4f_instructions_per_step_median"], r["m4f_instructions_per_step_max"]
     assert 0 < median <= worst <= INSTRUCTIONS_LIMIT
     assert r["m4f_host_f32_identical_periods"] == r["m4f_periods"] == 1500
+
+
+def test_cli_build_emulate_misra(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _need(toolchain.check_board_tools, toolchain.check_unicorn, _need_cppcheck)
+    from tools.board.__main__ import main
+
+    assert main(["build", "--out", str(tmp_path)]) == 0
+    assert main(["emulate", "--road", "wet_asphalt", "--speed", "10"]) == 0
+    assert main(["misra"]) == 0
+    text = capsys.readouterr().out
+    assert "worst stack" in text and "abs_core_step" in text and "median" in text
+    assert "0 finding(s)" in text

@@ -1,0 +1,85 @@
+"""Board checks from the command line: ``python -m tools.board {build,emulate,misra}``.
+
+    python -m tools.board build [--road dry_asphalt] [--out out/board]   # image, flash, stack, symbol checks
+    python -m tools.board emulate [--road R] [--speed V] [--sensing S]   # instructions per step of a stop
+    python -m tools.board misra                                          # cppcheck + MISRA C:2012
+
+Exit status: 0 when every check holds, 1 when one fails (the reason is printed), 2 when a tool is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+from tools.board import misra, toolchain
+
+STACK_LIMIT_BYTES = 256
+INSTRUCTIONS_LIMIT = 3000
+
+
+def _build(args: argparse.Namespace) -> int:
+    from plant_sim.tyre import get_surface
+    from sim.offline import RunConfig
+    from tools.board.core import build_core
+
+    params = RunConfig(get_surface(args.road), 20.0, sensing="realistic").controller_params()
+    image = build_core(params, args.out)
+    stack, chain = image.worst_stack()
+    print(f"image        {image.elf}")
+    print(f"core flash   {image.library_text_bytes()} B (whole image {image.image_text_bytes()} B)")
+    print(f"worst stack  {stack} B: {' -> '.join(chain)}")
+    bad = image.double_helpers() + image.forbidden_symbols()
+    print(f"forbidden    {', '.join(bad) if bad else 'none (no __aeabi_d*, malloc/free, printf, errno)'}")
+    return 1 if bad or stack > STACK_LIMIT_BYTES else 0
+
+
+def _emulate(args: argparse.Namespace) -> int:
+    from bench.common import percentile
+    from tools.board.core import replay
+    from tools.board.record import record_stop
+
+    stop = record_stop(args.road, args.speed, sensing=args.sensing, seed=args.seed)
+    with tempfile.TemporaryDirectory(prefix="board-") as tmp:
+        res = replay(stop, Path(tmp))
+    n = res.instructions
+    print(f"{args.road} from {args.speed:g} m/s ({args.sensing}): {len(n)} periods, instructions per "
+          f"abs_core_step min {min(n)} / median {percentile(n, 50):.0f} / p99 {percentile(n, 99):.0f} / "
+          f"max {max(n)}")  # fmt: skip
+    return 1 if max(n) > INSTRUCTIONS_LIMIT else 0
+
+
+def _misra(_args: argparse.Namespace) -> int:
+    findings = misra.run(misra.SOURCES, misra.INCLUDES, misra.DEFINES)
+    for f in findings:
+        print(f)
+    listed = misra.read_deviations()
+    print(f"{len(findings)} finding(s) outside the {len(listed)} listed deviations "
+          f"({misra.SUPPRESSIONS.name})")
+    return 1 if findings else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m tools.board", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    b = sub.add_parser("build", help="build the Cortex-M4F image of the core and check it")
+    b.add_argument("--road", default="dry_asphalt", help="calibration (built-in road name or .toml)")
+    b.add_argument("--out", type=Path, default=Path("out/board"), help="build directory")
+    e = sub.add_parser("emulate", help="replay a recorded stop into the image in Unicorn")
+    e.add_argument("--road", default="dry_asphalt")
+    e.add_argument("--speed", type=float, default=20.0, help="initial speed, m/s")
+    e.add_argument("--sensing", choices=("ideal", "realistic"), default="realistic")
+    e.add_argument("--seed", type=int, default=0)
+    sub.add_parser("misra", help="cppcheck + MISRA C:2012 against the deviations list")
+    args = p.parse_args(argv)
+    try:
+        return {"build": _build, "emulate": _emulate, "misra": _misra}[args.cmd](args)
+    except toolchain.ToolMissingError as exc:
+        print(f"python -m tools.board: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
