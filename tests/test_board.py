@@ -94,6 +94,7 @@ def e2e_build(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-unty
 def test_e2e_image_links_clean_with_bounded_stack(e2e_build) -> None:  # type: ignore[no-untyped-def]
     assert e2e_build.double_helpers() == []
     assert e2e_build.forbidden_symbols() == []
+    assert e2e_build.library_ram_bytes() == 0
     stack, chain = e2e_build.worst_stack()
     assert chain[0] == "abs_e2e_p11_check" and "abs_e2e_check_sequence" in chain
     assert 0 < stack <= STACK_LIMIT_BYTES
@@ -201,6 +202,7 @@ def test_core_image_has_no_double_helper_heap_or_stdio(core_image) -> None:  # t
     assert core_image.double_helpers() == []
     assert core_image.forbidden_symbols() == []
     assert "abs_core_expf" in core_image.symbols and "expf" not in core_image.symbols
+    assert core_image.library_ram_bytes() == 0  # no mutable globals: all memory is in the structs passed in
     assert 1000 < core_image.library_text_bytes() < 8192
 
 
@@ -211,7 +213,7 @@ def test_core_worst_stack_is_bounded_and_non_recursive(core_image) -> None:  # t
 
 
 def test_board_checks_catch_double_and_heap(tmp_path: Path) -> None:
-    """The symbol checks are not vacuous: a double multiply and a malloc show up in the link."""
+    """The image checks are not vacuous: a double multiply, a malloc and mutable globals show up."""
     _need(toolchain.check_board_tools)
     from tools.board.build import FIRMWARE_DIR, Firmware, build
 
@@ -229,6 +231,7 @@ def test_board_checks_catch_double_and_heap(tmp_path: Path) -> None:
                            entry="board_tick_isr"), tmp_path / "out")  # fmt: skip
     assert "__aeabi_dmul" in image.double_helpers()
     assert {"malloc", "free"} <= set(image.forbidden_symbols())
+    assert image.library_ram_bytes() >= 8 + 4  # board_x (.data) and board_p (.bss)
 
 
 def test_core_instructions_per_step_on_a_recorded_stop(stop, core_replay) -> None:  # type: ignore[no-untyped-def]

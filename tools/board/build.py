@@ -103,6 +103,11 @@ class BoardBuild:
         kept = linked_flash_bytes(self.map_file)
         return sum(kept.get(str(self.objects[s]), 0) for s in self.firmware.library)
 
+    def library_ram_bytes(self) -> int:
+        """``.data`` + ``.bss`` of the library in the link: its mutable globals (the core must have none)."""
+        kept = linked_bytes(self.map_file, ("data", "bss"))
+        return sum(kept.get(str(self.objects[s]), 0) for s in self.firmware.library)
+
     def image_text_bytes(self) -> int:
         """Flash of the whole linked image (harness, start-up and library code included)."""
         return object_text_bytes(self.elf)
@@ -139,21 +144,24 @@ def object_text_bytes(path: Path) -> int:
     return int(out.splitlines()[1].split()[0])
 
 
-_MAP_SECTION = re.compile(
-    r"^ (?P<sec>\.(?:text|rodata)\S*)\s+(?:\n\s+)?"
-    r"0x(?P<addr>[0-9a-f]+)\s+0x(?P<size>[0-9a-f]+)\s+(?P<obj>\S+)$",
-    re.MULTILINE,
-)
-
-
-def linked_flash_bytes(map_file: Path) -> dict[str, int]:
-    """Bytes of code and read-only data per object file kept in the link (GNU ld ``-Map`` output)."""
+def linked_bytes(map_file: Path, kinds: tuple[str, ...]) -> dict[str, int]:
+    """Bytes per object file of the input sections ``.<kind>*`` kept in the link (GNU ld ``-Map`` output)."""
+    section = re.compile(
+        rf"^ (?P<sec>\.(?:{'|'.join(kinds)})(?:\.\S*)?)\s+(?:\n\s+)?"
+        r"0x(?P<addr>[0-9a-f]+)\s+0x(?P<size>[0-9a-f]+)\s+(?P<obj>\S+)$",
+        re.MULTILINE,
+    )
     text = map_file.read_text()
     start = text.find("Linker script and memory map")
     sizes: dict[str, int] = {}
-    for m in _MAP_SECTION.finditer(text, max(start, 0)):
+    for m in section.finditer(text, max(start, 0)):
         sizes[m["obj"]] = sizes.get(m["obj"], 0) + int(m["size"], 16)
     return sizes
+
+
+def linked_flash_bytes(map_file: Path) -> dict[str, int]:
+    """Bytes of code and read-only data per object file kept in the link."""
+    return linked_bytes(map_file, ("text", "rodata"))
 
 
 def read_symbols(elf: Path) -> dict[str, Symbol]:
