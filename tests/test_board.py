@@ -383,3 +383,52 @@ def test_cli_build_emulate_misra(tmp_path: Path, capsys: pytest.CaptureFixture[s
     text = capsys.readouterr().out
     assert "worst stack" in text and "abs_core_step" in text and "median" in text
     assert "0 finding(s)" in text
+
+
+# ----------------------------------------------------------------------------- CI installs the tools
+def _fake_tools(tmp: Path, installed: set[str], uid: int = 0) -> tuple[Path, Path]:
+    """A PATH dir with dpkg-query/apt-get/id stand-ins that log their calls to ``log``."""
+    bin_dir = tmp / "bin"
+    bin_dir.mkdir()
+    log = tmp / "calls.log"
+    inst = " ".join(sorted(installed))
+    scripts = {
+        "dpkg-query": f'for p in {inst}; do [ "$p" = "${{@: -1}}" ] && printf "install ok installed" '
+                      "&& exit 0; done; exit 1",
+        "apt-get": f'echo "apt-get $*" >> {log}',
+        "id": f"echo {uid}",
+    }  # fmt: skip
+    for name, body in scripts.items():
+        p = bin_dir / name
+        p.write_text(f"#!/bin/bash\n{body}\n")
+        p.chmod(0o755)
+    return bin_dir, log
+
+
+BOARD_PACKAGES = {"gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "cppcheck"}
+
+
+@pytest.mark.parametrize("installed", [BOARD_PACKAGES, {"cppcheck"}], ids=["all-installed", "two-missing"])
+def test_ci_installs_only_missing_board_packages(tmp_path: Path, installed: set[str]) -> None:
+    import os
+    import subprocess
+
+    bin_dir, log = _fake_tools(tmp_path, installed)
+    env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}"}
+    res = subprocess.run([str(ROOT / ".ci" / "board-tools")], env=env, capture_output=True, text=True,
+                         timeout=30)
+    assert res.returncode == 0, res.stderr
+    calls = log.read_text().splitlines() if log.exists() else []
+    missing = sorted(BOARD_PACKAGES - installed)
+    if not missing:
+        assert calls == []  # idempotent and fast: nothing to do, apt-get never runs
+    else:
+        assert calls[0] == "apt-get update -q"
+        assert calls[1].startswith("apt-get install -y -q --no-install-recommends ")
+        assert sorted(calls[1].split()[5:]) == missing
+    # .ci/run calls it, then exactly the README's test command
+    run = (ROOT / ".ci" / "run").read_text()
+    readme_cmd = ("python3 -m venv .venv && .venv/bin/pip install -q -e '.[test]' && "
+                  ".venv/bin/python -m pytest")
+    assert readme_cmd in (ROOT / "README.md").read_text()
+    assert run.index(".ci/board-tools") < run.index(readme_cmd)
