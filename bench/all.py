@@ -34,6 +34,7 @@ BENCHES: dict[str, tuple[list[str], list[str]]] = {
     "monte_carlo": (["--no-progress"], ["--stops", "8000", "--chunk", "4000", "--no-progress"]),
     "codec": (["--frames", "3000"], []),
     "busload": ([], []),
+    "c_core": (["--quick"], []),
 }
 
 
@@ -159,6 +160,20 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
             rows.append(("pure-Python fallback (no compiler at install), same run",
                          f"pack {f(py['pack_us'], 2)} us ({f(py['pack_ratio'])}x), unpack "
                          f"{f(py['unpack_us'], 2)} us ({f(py['unpack_ratio'])}x)"))
+    elif name == "c_core":
+        rows = [("host: double build bit-identical to Python",
+                 f"{r['double_bit_identical_runs']} of {r['runs']} runs, every recorded series"),
+                ("host: float32 build vs Python, worst",
+                 f"distance {f(100 * r['float32_max_distance_rel'], 4)} %, slip RMS "
+                 f"{r['float32_max_slip_rms_abs']:.2e}"),
+                ("Cortex-M4F: core flash / worst stack",
+                 f"{r['m4f_text_bytes']} B / {r['m4f_stack_bytes']} B ({' -> '.join(r['m4f_stack_chain'])})"),
+                ("Cortex-M4F: instructions per step median / max (Unicorn)",
+                 f"{f(r['m4f_instructions_per_step_median'], 0)} / {r['m4f_instructions_per_step_max']} over "
+                 f"{r['m4f_periods']} periods of recorded stops"),
+                ("Cortex-M4F: double helpers in the image", ", ".join(r["m4f_double_helpers"]) or "none"),
+                ("board == host float32 build",
+                 f"{r['m4f_host_f32_identical_periods']} of {r['m4f_periods']} periods, same output bits")]
     elif name == "busload":
         rows = [("default schedule", f"{f(r['load_percent_default'], 2)} % at {r['bitrate'] // 1000} kbit/s"),
                 ("with IDEAL-run truth frames", f"{f(r['load_percent_with_sim'], 2)} %")]
@@ -183,6 +198,9 @@ DESCRIPTIONS = {
     "codec": "Codec vs cantools per frame, E2E included (issue 3): the compiled backend dbc._ccodec, and "
              "the generated pure-Python fallback in the same run.",
     "busload": "Worst-case CAN bus load of the DBC schedule (issue 3).",
+    "c_core": "The controller core in C (issue 11): the host builds against the Python reference on the 18 "
+              "paper runs, and the Cortex-M4F build (arm-none-eabi-gcc -O2, float) run in Unicorn on "
+              "recorded stops.",
 }
 
 
