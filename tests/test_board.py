@@ -206,6 +206,16 @@ def test_core_image_has_no_double_helper_heap_or_stdio(core_image) -> None:  # t
     assert 1000 < core_image.library_text_bytes() < 8192
 
 
+def test_core_code_has_no_fused_multiply_add(core_image) -> None:  # type: ignore[no-untyped-def]
+    """-ffp-contract=off holds in the image: no vfma/vfms/vfnma/vfnms, whose single rounding would make the
+    board compute other bits than the host float build (and than the reference's operation order)."""
+    for func in ("abs_core_step", "abs_core_expf"):
+        ops = core_image.mnemonics(func)
+        assert {"vmul.f32", "vadd.f32"} <= set(ops)  # the disassembly was read
+        fused = [op for op in ops if re.match(r"^vf[mn]", op)]
+        assert fused == [], f"{func}: {fused}"
+
+
 def test_core_worst_stack_is_bounded_and_non_recursive(core_image) -> None:  # type: ignore[no-untyped-def]
     stack, chain = core_image.worst_stack()  # raises on recursion, function pointers, unknown frames
     assert chain[0] == "abs_core_step"

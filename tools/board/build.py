@@ -120,6 +120,20 @@ class BoardBuild:
         """Heap, stdio and errno symbols present in the image (must be empty)."""
         return sorted(n for n in self.symbols if FORBIDDEN.match(n))
 
+    def mnemonics(self, function: str) -> list[str]:
+        """Instruction mnemonics of ``function`` in the linked image (``arm-none-eabi-objdump -d``)."""
+        out = _run([toolchain.require("arm-none-eabi-objdump"), "-d", "--no-show-raw-insn",
+                    f"--disassemble={function}", str(self.elf)])  # fmt: skip
+        body = out.split(f"<{function}>:", 1)
+        if len(body) != 2:
+            raise KeyError(f"{function}: not in {self.elf.name}")
+        found = []
+        for line in body[1].splitlines():
+            parts = line.split("\t")
+            if len(parts) >= 2 and parts[0].strip().endswith(":"):
+                found.append(parts[1].strip())
+        return found
+
     def address(self, name: str) -> int:
         try:
             return self.symbols[name].address

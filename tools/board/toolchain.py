@@ -42,6 +42,7 @@ PACKAGES: dict[str, str] = {
     "arm-none-eabi-gcc": "gcc-arm-none-eabi",
     "arm-none-eabi-nm": "binutils-arm-none-eabi",
     "arm-none-eabi-size": "binutils-arm-none-eabi",
+    "arm-none-eabi-objdump": "binutils-arm-none-eabi",
     "cppcheck": "cppcheck",
 }
 NEWLIB_PACKAGE = "libnewlib-arm-none-eabi"
@@ -104,7 +105,7 @@ def misra_addon() -> Path:
 
 def check_board_tools() -> None:
     """Raise :class:`ToolMissingError` unless compiler, binutils and newlib for the board are all present."""
-    for tool in ("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size"):
+    for tool in ("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size", "arm-none-eabi-objdump"):
         require(tool)
     require_newlib()
 
