@@ -358,6 +358,26 @@ def test_board_and_host_float32_builds_compute_the_same_bits(stop, core_replay) 
         assert bits(arm) == bits(snapshot(out, OUTPUT_FIELDS)), f"period {k}"
 
 
+def test_board_struct_layout_equals_host_float32_layout(core_image) -> None:  # type: ignore[no-untyped-def]
+    """The emulator fills every input field the C struct has, at the offsets the host float build uses
+    (a field added to abs_core_inputs_t without the emulator knowing it would fail here)."""
+    _need_host_f32()
+    _need(toolchain.check_unicorn)
+    from controller.core import backend
+    from tools.board.core import CoreBoard
+    from tools.board.record import INPUT_FIELDS, OUTPUT_FIELDS
+
+    host = backend.core("c_f32").module.layout()
+    board = CoreBoard(core_image)
+    for key, fields, offsets, sym in (("inputs", INPUT_FIELDS, board.input_offsets, "board_core_inputs"),
+                                      ("outputs", OUTPUT_FIELDS, board.output_offsets, "board_core_outputs")):
+        size, host_fields = host[key]
+        assert [(n, off, c) for n, off, _k, c in host_fields] == [
+            (name, off, count) for (name, _kind, count), off in zip(fields, offsets, strict=True)
+        ]
+        assert core_image.symbols[sym].size == size
+
+
 def test_bench_c_core_quick(tmp_path: Path) -> None:
     _need(toolchain.check_board_tools, toolchain.check_unicorn)
     _need_host_f32()

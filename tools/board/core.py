@@ -92,8 +92,8 @@ class CoreBoard:
             self._in,
             self._out,
         )
-        self._in_offsets = self._layout("board_core_inputs_layout", INPUT_FIELDS, "board_core_inputs")
-        self._out_offsets = self._layout("board_core_outputs_layout", OUTPUT_FIELDS, "board_core_outputs")
+        self.input_offsets = self._layout("board_core_inputs_layout", INPUT_FIELDS, "board_core_inputs")
+        self.output_offsets = self._layout("board_core_outputs_layout", OUTPUT_FIELDS, "board_core_outputs")
 
     def _read_word(self, address: int) -> int:
         return struct.unpack("<I", self.board.read(address, 4))[0]
@@ -116,11 +116,11 @@ class CoreBoard:
     def step(self, inputs: Snapshot) -> tuple[Snapshot, int]:
         """One period: returns the outputs and the instructions ``abs_core_step`` executed."""
         b = self.board
-        for (name, kind, count), off in zip(INPUT_FIELDS, self._in_offsets, strict=True):
+        for (name, kind, count), off in zip(INPUT_FIELDS, self.input_offsets, strict=True):
             b.write(self._in + off, struct.pack(f"<{count}{kind}", *inputs[name]))
         _, n = b.call(STEP, *self._args)
         out: Snapshot = {}
-        for (name, kind, count), off in zip(OUTPUT_FIELDS, self._out_offsets, strict=True):
+        for (name, kind, count), off in zip(OUTPUT_FIELDS, self.output_offsets, strict=True):
             size = struct.calcsize(f"<{count}{kind}")
             out[name] = struct.unpack(f"<{count}{kind}", b.read(self._out + off, size))
         return out, n
