@@ -3,7 +3,7 @@
  * abs_core_step() once per 1 ms tick (docs/porting.md section 6).
  *
  * Memory: the calibration is const (flash, generated from the Python ControllerParams into
- * board_params.h); state, inputs and outputs are statically allocated once here, by the application,
+ * abs_core_params.h by python -m controller.core.gen_params); state, inputs and outputs are statically allocated once here, by the application,
  * never inside the core. The tick ISR reads nothing but board_core_inputs, which the CAN shell filled
  * (decode + E2E + supervisor validity flags) before the tick, and leaves board_core_outputs for the
  * shell to encode into ABS_PiezoCmd and to write to the amplifier DAC.
@@ -17,14 +17,14 @@
 
 #include "abs_core.h"
 #include "board.h"
-#include "board_params.h"
+#include "abs_core_params.h"
 
 abs_core_state_t board_core_state;
 abs_core_inputs_t board_core_inputs;
 abs_core_outputs_t board_core_outputs;
 /* Emulator metadata, kept by the linker script (section .board_meta) although no code reads it. */
 #define BOARD_META __attribute__((section(".board_meta"), used))
-BOARD_META const abs_core_params_t *const board_core_params = &BOARD_CORE_PARAMS;
+BOARD_META const abs_core_params_t *const board_core_params = &ABS_CORE_PARAMS;
 
 /* Field offsets and sizes the emulator needs to fill the structs (order: tools/board/record.py
  * INPUT_FIELDS and OUTPUT_FIELDS); the last entries are sizeof of the struct and of real_t. */
@@ -66,7 +66,7 @@ void board_main(void)
 
 void board_tick_isr(void)
 {
-    abs_core_step(&BOARD_CORE_PARAMS, &board_core_state, &board_core_inputs, &board_core_outputs);
+    abs_core_step(&ABS_CORE_PARAMS, &board_core_state, &board_core_inputs, &board_core_outputs);
     /* here the board writes board_core_outputs.voltage_v to the amplifier DAC, the valve modes to their
      * outputs, and queues ABS_PiezoCmd (counter + CRC: abs_e2e_p11_protect) */
 }
