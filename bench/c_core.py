@@ -18,6 +18,8 @@ Board (Cortex-M4F, ``arm-none-eabi-gcc -O2``, ``real_t`` = float; :mod:`tools.bo
 * ``m4f_instructions_per_step_median`` / ``_max``: instructions executed by ``abs_core_step`` (4 wheels)
   in the Unicorn emulator, over every period of recorded stops (realistic sensing, the Python core in the
   loop) replayed into the board build (goal <= 3000: under 2 % of a 1 ms period at 168 MHz);
+* ``m4f_fp_divides_per_step_max``: how many of those instructions were ``vdiv.f32``/``vsqrt.f32`` (14
+  cycles each on the M4, where most others take 1), the part of the cycle count the instructions hide;
 * ``m4f_double_helpers``: software double-precision helpers in the linked image (must be empty);
 * ``m4f_host_f32_identical_periods`` of ``m4f_periods``: periods in which the emulated board and the host
   float32 extension produce the same output bits on the same inputs.
@@ -104,6 +106,7 @@ def board(roads: tuple[str, ...], speed_mps: float, max_periods: int | None) -> 
 
     f32 = backend.core("c_f32") if backend.available("c_f32") else None
     counts: list[int] = []
+    divides: list[int] = []
     per_stop = []
     identical = periods = 0
     image = None
@@ -118,6 +121,7 @@ def board(roads: tuple[str, ...], speed_mps: float, max_periods: int | None) -> 
             for snap in stop.inputs:
                 arm, n = emu.step(snap)
                 stop_counts.append(n)
+                divides.append(emu.divides)
                 if f32 is not None:
                     apply(snap, inp)
                     f32.step(p, st, inp, out)
@@ -138,6 +142,7 @@ def board(roads: tuple[str, ...], speed_mps: float, max_periods: int | None) -> 
             "m4f_instructions_per_step_median": percentile(counts, 50),
             "m4f_instructions_per_step_max": max(counts),
             "m4f_instructions_per_step_min": min(counts),
+            "m4f_fp_divides_per_step_max": max(divides),
             "m4f_double_helpers": image.double_helpers(),
             "m4f_forbidden_symbols": image.forbidden_symbols(),
             "m4f_periods": periods,

@@ -128,19 +128,49 @@ def test_emulated_e2e_check_matches_python(e2e_build) -> None:  # type: ignore[n
             e2e.E2EStatus.WRONG_SEQUENCE} <= seen  # fmt: skip
 
 
+class _HookRecorder:
+    """Block and per-instruction hook events of one emulated call, in execution order."""
+
+    def __init__(self, board) -> None:  # type: ignore[no-untyped-def]
+        import unicorn
+
+        self.board = board
+        self.events: list[tuple[str, int, int]] = []
+        board.uc.hook_add(unicorn.UC_HOOK_BLOCK, lambda _uc, a, s, _u: self.events.append(("block", a, s)))
+        board.uc.hook_add(unicorn.UC_HOOK_CODE, lambda _uc, a, _s, _u: self.events.append(("insn", a, 0)))
+
+    def check(self, counted: int) -> int:
+        """Assert ``counted`` == instructions of the executed blocks == hooked instructions + failed IT
+        conditions; returns how many of the latter there were.  Clears the events."""
+        from tools.board.emulator import thumb_instructions
+
+        ev = self.events
+        hooks = sum(1 for e in ev if e[0] == "insn")
+        starts = [i for i, e in enumerate(ev) if e[0] == "block"]
+        in_blocks = skipped = 0
+        for j, i in enumerate(starts):
+            _, addr, size = ev[i]
+            stop = starts[j + 1] if j + 1 < len(starts) else len(ev)
+            hooked = {a for kind, a, _ in ev[i + 1 : stop] if kind == "insn"}
+            for off, in_it in thumb_instructions(self.board.read(addr, size)):
+                in_blocks += 1
+                if addr + off not in hooked:
+                    assert in_it, f"0x{addr + off:08x} counted but not hooked, and not in an IT block"
+                    skipped += 1
+        assert counted == in_blocks == hooks + skipped
+        ev.clear()
+        return skipped
+
+
 def test_block_count_equals_instruction_hooks_plus_skipped_it(e2e_build) -> None:  # type: ignore[no-untyped-def]
     """Block counting (the fast mode) counts every instruction the per-instruction hook sees, plus
     exactly the IT-block instructions whose condition failed (Unicorn gives those no hook call)."""
     _need(toolchain.check_unicorn)
-    import unicorn
-
-    from tools.board.emulator import Board, thumb_instructions
+    from tools.board.emulator import Board
 
     board = Board(e2e_build.elf, {n: s.address for n, s in e2e_build.symbols.items()}, mode="block")
     board.reset()
-    events: list[tuple[str, int, int]] = []  # in execution order: ("block", addr, size) / ("insn", addr, 0)
-    board.uc.hook_add(unicorn.UC_HOOK_BLOCK, lambda _uc, a, s, _u: events.append(("block", a, s)))
-    board.uc.hook_add(unicorn.UC_HOOK_CODE, lambda _uc, a, _s, _u: events.append(("insn", a, 0)))
+    rec = _HookRecorder(board)
     rx, frame = e2e_build.address("board_e2e_rx"), e2e_build.address("board_e2e_frame")
     skipped_it = 0
     for k in range(40):
@@ -148,24 +178,9 @@ def test_block_count_equals_instruction_hooks_plus_skipped_it(e2e_build) -> None
         buf[2] = k
         e2e.p11_protect(buf, 8, 0x010, (k * 2) % 15)  # every other counter lost: the OK_SOME_LOST path
         board.write(frame, bytes(buf))
-        events.clear()
+        rec.events.clear()
         _, n = board.call("abs_e2e_p11_check", rx, frame, 8)
-        hooks = sum(1 for e in events if e[0] == "insn")
-        blocks = [i for i, e in enumerate(events) if e[0] == "block"]
-        in_blocks = 0
-        skipped_here = 0
-        for j, i in enumerate(blocks):
-            _, addr, size = events[i]
-            stop = blocks[j + 1] if j + 1 < len(blocks) else len(events)
-            hooked = {a for kind, a, _ in events[i + 1 : stop] if kind == "insn"}
-            for off, in_it in thumb_instructions(board.read(addr, size)):
-                in_blocks += 1
-                if addr + off not in hooked:
-                    assert in_it, f"0x{addr + off:08x} counted but not hooked, and not in an IT block"
-                    skipped_here += 1
-        assert n == in_blocks
-        assert hooks + skipped_here == n
-        skipped_it += skipped_here
+        skipped_it += rec.check(n)
     assert skipped_it > 0  # the comparison saw the case it is about
 
 
@@ -257,6 +272,28 @@ def test_core_instructions_per_step_on_a_recorded_stop(stop, core_replay) -> Non
     idle = [n for n, o in pairs if not any(o["modulate"])]
     assert len(active) > len(stop.inputs) // 2 and idle
     assert min(active) > max(idle)
+    # the long FPU operations (vdiv/vsqrt, 14 cycles) are counted apart: some in every active period
+    assert all(0 <= d < n for d, n in zip(core_replay.divides, core_replay.instructions, strict=True))
+    assert min(d for d, (_, o) in zip(core_replay.divides, pairs, strict=True) if any(o["modulate"])) > 0
+
+
+def test_core_counts_agree_between_block_and_instruction_hooks(stop, core_image) -> None:  # type: ignore[no-untyped-def]
+    """On the core too: the block count is exact (hooked instructions + failed IT conditions), and the
+    per-instruction mode gives the same outputs and divides."""
+    _need(toolchain.check_unicorn)
+    from tools.board.core import CoreBoard
+
+    fast, slow = CoreBoard(core_image, mode="block"), CoreBoard(core_image, mode="code")
+    rec = _HookRecorder(fast.board)
+    skipped = 0
+    for snap in stop.inputs[200:1400:20]:
+        rec.events.clear()
+        out_f, n_f = fast.step(snap)
+        skipped += rec.check(n_f)
+        out_s, n_s = slow.step(snap)
+        assert out_f == out_s and fast.divides == slow.divides > 0
+        assert n_s <= n_f
+    assert skipped > 0  # the law's clamps are IT blocks: some conditions failed
 
 
 def test_core_board_outputs_keep_the_invariant(stop, core_replay) -> None:  # type: ignore[no-untyped-def]

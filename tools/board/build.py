@@ -120,6 +120,16 @@ class BoardBuild:
         """Heap, stdio and errno symbols present in the image (must be empty)."""
         return sorted(n for n in self.symbols if FORBIDDEN.match(n))
 
+    def addresses_of(self, prefixes: tuple[str, ...]) -> frozenset[int]:
+        """Addresses of every instruction in the image whose mnemonic starts with one of ``prefixes``."""
+        out = _run([toolchain.require("arm-none-eabi-objdump"), "-d", "--no-show-raw-insn", str(self.elf)])
+        found = set()
+        for line in out.splitlines():
+            parts = line.split("\t")
+            if len(parts) >= 2 and parts[0].strip().endswith(":") and parts[1].strip().startswith(prefixes):
+                found.add(int(parts[0].strip()[:-1], 16))
+        return frozenset(found)
+
     def mnemonics(self, function: str) -> list[str]:
         """Instruction mnemonics of ``function`` in the linked image (``arm-none-eabi-objdump -d``)."""
         out = _run([toolchain.require("arm-none-eabi-objdump"), "-d", "--no-show-raw-insn",

@@ -25,6 +25,7 @@ CORE_DIR = REPO / "controller" / "core" / "c"
 CORE_SOURCES = (CORE_DIR / "abs_core.c", CORE_DIR / "abs_expf.c")
 BOARD_DEFINES = ("ABS_CORE_REAL_FLOAT",)
 STEP = "abs_core_step"
+FP_LONG_OPS = ("vdiv", "vsqrt")
 
 
 # ----------------------------------------------------------------------------- calibration header
@@ -55,10 +56,13 @@ def build_core(params: ControllerParams, out_dir: Path) -> BoardBuild:
 class CoreBoard:
     """The core image in the emulator: write inputs, step, read outputs."""
 
-    def __init__(self, image: BoardBuild) -> None:
+    def __init__(self, image: BoardBuild, mode: str = "block") -> None:
         self.image = image
-        self.board = Board(image.elf, {n: s.address for n, s in image.symbols.items()})
+        # the FPU's divide and square root take 14 cycles each on the M4 (1 for most others): counted apart
+        self.board = Board(image.elf, {n: s.address for n, s in image.symbols.items()},
+                           mode=mode, watch=image.addresses_of(FP_LONG_OPS))
         self.board.reset()
+        self.divides = 0
         self._in = image.address("board_core_inputs")
         self._out = image.address("board_core_outputs")
         self._args = (
@@ -89,11 +93,15 @@ class CoreBoard:
         self.board.call("abs_core_init", self._args[1])
 
     def step(self, inputs: Snapshot) -> tuple[Snapshot, int]:
-        """One period: returns the outputs and the instructions ``abs_core_step`` executed."""
+        """One period: returns the outputs and the instructions ``abs_core_step`` executed.
+
+        :attr:`divides` is then the number of those that were ``vdiv.f32``/``vsqrt.f32``.
+        """
         b = self.board
         for (name, kind, count), off in zip(INPUT_FIELDS, self.input_offsets, strict=True):
             b.write(self._in + off, struct.pack(f"<{count}{kind}", *inputs[name]))
         _, n = b.call(STEP, *self._args)
+        self.divides = b.watched
         out: Snapshot = {}
         for (name, kind, count), off in zip(OUTPUT_FIELDS, self.output_offsets, strict=True):
             size = struct.calcsize(f"<{count}{kind}")
@@ -107,15 +115,17 @@ class Replay:
 
     outputs: tuple[Snapshot, ...]
     instructions: tuple[int, ...]
+    divides: tuple[int, ...]  # of which vdiv.f32 / vsqrt.f32 (14 cycles each on the M4)
 
 
 def replay(stop: RecordedStop, out_dir: Path, image: BoardBuild | None = None) -> Replay:
     """Feed every recorded period's inputs into the board build (fresh state), open loop."""
     image = image or build_core(stop.params, out_dir)
     board = CoreBoard(image)
-    outs, counts = [], []
+    outs, counts, divides = [], [], []
     for snap in stop.inputs:
         o, n = board.step(snap)
         outs.append(o)
         counts.append(n)
-    return Replay(tuple(outs), tuple(counts))
+        divides.append(board.divides)
+    return Replay(tuple(outs), tuple(counts), tuple(divides))

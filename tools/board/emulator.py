@@ -100,7 +100,9 @@ def bits_f32(b: int) -> float:
 class Board:
     """One emulated Cortex-M4F with ``elf`` loaded; symbol addresses from ``symbols`` (name -> address)."""
 
-    def __init__(self, elf: Path, symbols: dict[str, int], mode: str = "block") -> None:
+    def __init__(self, elf: Path, symbols: dict[str, int], mode: str = "block",
+                 watch: frozenset[int] = frozenset()) -> None:
+        """``watch``: instruction addresses counted separately in :attr:`watched` (e.g. the ``vdiv.f32``)."""
         toolchain.check_unicorn()
         import unicorn
         from unicorn import arm_const
@@ -119,7 +121,9 @@ class Board:
             uc.mem_write(addr, data)
         self.uc = uc
         self.instructions = 0
-        self._block_counts: dict[tuple[int, int], int] = {}
+        self.watched = 0
+        self._watch = watch
+        self._block_counts: dict[tuple[int, int], tuple[int, int]] = {}
         if mode == "block":
             uc.hook_add(unicorn.UC_HOOK_BLOCK, self._on_block)
         else:
@@ -129,18 +133,22 @@ class Board:
     # --- hooks
     def _on_block(self, uc: Any, address: int, size: int, _user: object) -> None:
         key = (address, size)
-        n = self._block_counts.get(key)
-        if n is None:
-            n = thumb_instruction_count(bytes(uc.mem_read(address, size)))
-            self._block_counts[key] = n
-        self.instructions += n
+        counts = self._block_counts.get(key)
+        if counts is None:
+            offsets = [off for off, _ in thumb_instructions(bytes(uc.mem_read(address, size)))]
+            counts = (len(offsets), sum(1 for off in offsets if address + off in self._watch))
+            self._block_counts[key] = counts
+        self.instructions += counts[0]
+        self.watched += counts[1]
 
-    def _on_code(self, _uc: Any, _address: int, _size: int, _user: object) -> None:
+    def _on_code(self, _uc: Any, address: int, _size: int, _user: object) -> None:
         self.instructions += 1
+        self.watched += address in self._watch
 
     # --- running
     def _start(self, begin: int, until: int) -> int:
         self.instructions = 0
+        self.watched = 0
         try:
             self.uc.emu_start(begin | 1, until, count=MAX_INSTRUCTIONS)
         except self._uc_mod.UcError as exc:
