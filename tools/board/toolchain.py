@@ -23,6 +23,7 @@ WARN_FLAGS: tuple[str, ...] = (
     "-Wextra",
     "-Wconversion",
     "-Wdouble-promotion",
+    "-Wpedantic",
     "-Werror",
     "-ffp-contract=off",
 )
