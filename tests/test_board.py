@@ -18,6 +18,10 @@ import pytest
 
 from dbc import e2e
 from tools.board import misra, toolchain
+from tools.board.build import BoardBuild
+from tools.board.core import Replay
+from tools.board.emulator import Board
+from tools.board.record import RecordedStop
 from tools.board.stack import CallGraph, StackError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,7 +35,7 @@ def _need(*checks: Callable[[], object]) -> None:
             check()
         except toolchain.ToolMissingError as exc:
             if toolchain.in_ci():
-                pytest.fail(f"{exc} -- CI=true: the board tools must be installed (see .ci/run)")
+                pytest.fail(f"{exc} -- CI=true: the board tools must be installed (see .ci/board-tools)")
             pytest.skip(str(exc))
 
 
@@ -84,14 +88,14 @@ def test_stack_worst_chain_and_refusals(tmp_path: Path) -> None:
 
 # ----------------------------------------------------------------------------- E2E image
 @pytest.fixture(scope="module")
-def e2e_build(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+def e2e_build(tmp_path_factory: pytest.TempPathFactory) -> BoardBuild:
     _need(toolchain.check_board_tools)
     from tools.board.build import E2E_FIRMWARE, build
 
     return build(E2E_FIRMWARE, tmp_path_factory.mktemp("board-e2e"))
 
 
-def test_e2e_image_links_clean_with_bounded_stack(e2e_build) -> None:  # type: ignore[no-untyped-def]
+def test_e2e_image_links_clean_with_bounded_stack(e2e_build: BoardBuild) -> None:
     assert e2e_build.double_helpers() == []
     assert e2e_build.forbidden_symbols() == []
     assert e2e_build.library_ram_bytes() == 0
@@ -101,7 +105,7 @@ def test_e2e_image_links_clean_with_bounded_stack(e2e_build) -> None:  # type: i
     assert 0 < e2e_build.library_text_bytes() < e2e_build.image_text_bytes()
 
 
-def test_emulated_e2e_check_matches_python(e2e_build) -> None:  # type: ignore[no-untyped-def]
+def test_emulated_e2e_check_matches_python(e2e_build: BoardBuild) -> None:
     """The ARM build of abs_e2e_p11_check, run in Unicorn, gives dbc.e2e's status for every frame."""
     _need(toolchain.check_unicorn)
     from tools.board.emulator import Board
@@ -131,7 +135,7 @@ def test_emulated_e2e_check_matches_python(e2e_build) -> None:  # type: ignore[n
 class _HookRecorder:
     """Block and per-instruction hook events of one emulated call, in execution order."""
 
-    def __init__(self, board) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, board: Board) -> None:
         import unicorn
 
         self.board = board
@@ -162,7 +166,7 @@ class _HookRecorder:
         return skipped
 
 
-def test_block_count_equals_instruction_hooks_plus_skipped_it(e2e_build) -> None:  # type: ignore[no-untyped-def]
+def test_block_count_equals_instruction_hooks_plus_skipped_it(e2e_build: BoardBuild) -> None:
     """Block counting (the fast mode) counts every instruction the per-instruction hook sees, plus
     exactly the IT-block instructions whose condition failed (Unicorn gives those no hook call)."""
     _need(toolchain.check_unicorn)
@@ -189,7 +193,7 @@ INSTRUCTIONS_LIMIT = 3000  # per 4-wheel step: under 2 % of a 1 ms period at 168
 
 
 @pytest.fixture(scope="module")
-def stop():  # type: ignore[no-untyped-def]
+def stop() -> RecordedStop:
     """One recorded stop: dry asphalt from 20 m/s, realistic sensing (sim.offline's loop, Python core)."""
     from tools.board.record import record_stop
 
@@ -197,7 +201,7 @@ def stop():  # type: ignore[no-untyped-def]
 
 
 @pytest.fixture(scope="module")
-def core_image(stop, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+def core_image(stop: RecordedStop, tmp_path_factory: pytest.TempPathFactory) -> BoardBuild:
     _need(toolchain.check_board_tools)
     from tools.board.core import build_core
 
@@ -205,14 +209,14 @@ def core_image(stop, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[
 
 
 @pytest.fixture(scope="module")
-def core_replay(stop, core_image):  # type: ignore[no-untyped-def]
+def core_replay(stop: RecordedStop, core_image: BoardBuild) -> Replay:
     _need(toolchain.check_unicorn)
     from tools.board.core import replay
 
     return replay(stop, core_image.elf.parent, core_image)
 
 
-def test_core_image_has_no_double_helper_heap_or_stdio(core_image) -> None:  # type: ignore[no-untyped-def]
+def test_core_image_has_no_double_helper_heap_or_stdio(core_image: BoardBuild) -> None:
     """The float build links no software double (__aeabi_d*), no malloc/free/printf, no errno (libm)."""
     assert core_image.double_helpers() == []
     assert core_image.forbidden_symbols() == []
@@ -221,7 +225,7 @@ def test_core_image_has_no_double_helper_heap_or_stdio(core_image) -> None:  # t
     assert 1000 < core_image.library_text_bytes() < 8192
 
 
-def test_core_code_has_no_fused_multiply_add(core_image) -> None:  # type: ignore[no-untyped-def]
+def test_core_code_has_no_fused_multiply_add(core_image: BoardBuild) -> None:
     """-ffp-contract=off holds in the image: no vfma/vfms/vfnma/vfnms, whose single rounding would make the
     board compute other bits than the host float build (and than the reference's operation order)."""
     for func in ("abs_core_step", "abs_core_expf"):
@@ -231,7 +235,7 @@ def test_core_code_has_no_fused_multiply_add(core_image) -> None:  # type: ignor
         assert fused == [], f"{func}: {fused}"
 
 
-def test_core_worst_stack_is_bounded_and_non_recursive(core_image) -> None:  # type: ignore[no-untyped-def]
+def test_core_worst_stack_is_bounded_and_non_recursive(core_image: BoardBuild) -> None:
     stack, chain = core_image.worst_stack()  # raises on recursion, function pointers, unknown frames
     assert chain[0] == "abs_core_step"
     assert 0 < stack <= STACK_LIMIT_BYTES, chain
@@ -259,7 +263,7 @@ def test_board_checks_catch_double_and_heap(tmp_path: Path) -> None:
     assert image.library_ram_bytes() >= 8 + 4  # board_x (.data) and board_p (.bss)
 
 
-def test_core_instructions_per_step_on_a_recorded_stop(stop, core_replay) -> None:  # type: ignore[no-untyped-def]
+def test_core_instructions_per_step_on_a_recorded_stop(stop: RecordedStop, core_replay: Replay) -> None:
     """Executed instructions of abs_core_step (4 wheels) in Unicorn over every period of the stop."""
     counts = sorted(core_replay.instructions)
     assert len(counts) == len(stop.inputs) > 1000
@@ -277,7 +281,7 @@ def test_core_instructions_per_step_on_a_recorded_stop(stop, core_replay) -> Non
     assert min(d for d, (_, o) in zip(core_replay.divides, pairs, strict=True) if any(o["modulate"])) > 0
 
 
-def test_core_counts_agree_between_block_and_instruction_hooks(stop, core_image) -> None:  # type: ignore[no-untyped-def]
+def test_core_block_count_is_exact(stop: RecordedStop, core_image: BoardBuild) -> None:
     """On the core too: the block count is exact (hooked instructions + failed IT conditions), and the
     per-instruction mode gives the same outputs and divides."""
     _need(toolchain.check_unicorn)
@@ -296,7 +300,7 @@ def test_core_counts_agree_between_block_and_instruction_hooks(stop, core_image)
     assert skipped > 0  # the law's clamps are IT blocks: some conditions failed
 
 
-def test_core_board_outputs_keep_the_invariant(stop, core_replay) -> None:  # type: ignore[no-untyped-def]
+def test_core_board_outputs_keep_the_invariant(stop: RecordedStop, core_replay: Replay) -> None:
     """The float32 board build, open loop on the stop's inputs: the output invariant holds every period
     and the valve modes equal the Python reference's (voltages differ by float rounding, docs/porting.md)."""
     p = stop.params
@@ -311,7 +315,7 @@ def test_core_board_outputs_keep_the_invariant(stop, core_replay) -> None:  # ty
         assert abs(out["speed_estimate_mps"][0] - ref["speed_estimate_mps"][0]) < 1e-3
 
 
-def test_stack_high_water_in_the_emulator_within_the_static_bound(stop, core_image) -> None:  # type: ignore[no-untyped-def]
+def test_emulated_stack_high_water_within_static_bound(stop: RecordedStop, core_image: BoardBuild) -> None:
     _need(toolchain.check_unicorn)
     from tools.board.core import CoreBoard
 
@@ -374,7 +378,7 @@ def _need_host_f32() -> None:
         pytest.skip(reason)
 
 
-def test_board_and_host_float32_builds_compute_the_same_bits(stop, core_replay) -> None:  # type: ignore[no-untyped-def]
+def test_board_and_host_float32_builds_compute_the_same_bits(stop: RecordedStop, core_replay: Replay) -> None:
     """The emulated Cortex-M4F image and the host float32 extension (same C, real_t = float, the project's
     expf) give the same output bits for every period of the recorded stop."""
     _need_host_f32()
@@ -395,7 +399,7 @@ def test_board_and_host_float32_builds_compute_the_same_bits(stop, core_replay) 
         assert bits(arm) == bits(snapshot(out, OUTPUT_FIELDS)), f"period {k}"
 
 
-def test_board_struct_layout_equals_host_float32_layout(core_image) -> None:  # type: ignore[no-untyped-def]
+def test_board_struct_layout_equals_host_float32_layout(core_image: BoardBuild) -> None:
     """The emulator fills every input field the C struct has, at the offsets the host float build uses
     (a field added to abs_core_inputs_t without the emulator knowing it would fail here)."""
     _need_host_f32()
