@@ -132,6 +132,16 @@ def test_emulated_e2e_check_matches_python(e2e_build: BoardBuild) -> None:
             e2e.E2EStatus.WRONG_SEQUENCE} <= seen  # fmt: skip
 
 
+def test_emulator_reports_a_fault_with_its_address(e2e_build: BoardBuild) -> None:
+    _need(toolchain.check_unicorn)
+    from tools.board.emulator import EmulationError
+
+    board = Board(e2e_build.elf, {n: s.address for n, s in e2e_build.symbols.items()})
+    board.reset()
+    with pytest.raises(EmulationError, match=r"UC_ERR_READ_UNMAPPED.* at pc=0x0800"):
+        board.call("abs_e2e_p11_check", 0x4000_0000, e2e_build.address("board_e2e_frame"), 8)  # rx unmapped
+
+
 class _HookRecorder:
     """Block and per-instruction hook events of one emulated call, in execution order."""
 
