@@ -374,7 +374,7 @@ def test_misra_clean_except_listed_deviations() -> None:
     deviation in the list that no longer occurs (cppcheck reports those as unmatchedSuppression)."""
     _need_cppcheck()
     findings = misra.run(misra.SOURCES, misra.INCLUDES, misra.DEFINES)
-    assert findings == [], "\n".join(map(str, findings))
+    assert findings == [], f"{misra.version()}:\n" + "\n".join(map(str, findings))
 
 
 # ----------------------------------------------------------------------------- bench.c_core and host parity

@@ -56,7 +56,7 @@ def _misra(_args: argparse.Namespace) -> int:
     for f in findings:
         print(f)
     listed = misra.read_deviations()
-    print(f"{len(findings)} finding(s) outside the {len(listed)} listed deviations "
+    print(f"{misra.version()}: {len(findings)} finding(s) outside the {len(listed)} listed deviations "
           f"({misra.SUPPRESSIONS.name})")
     return 1 if findings else 0
 

@@ -55,6 +55,14 @@ class Deviation:
     path: str  # glob as written in the file ("*" for all files)
 
 
+def version() -> str:
+    """``Cppcheck 2.10``: the list of deviations was made with Debian bookworm's cppcheck 2.10; another
+    version may report other findings (its MISRA addon changes from release to release)."""
+    res = subprocess.run([toolchain.require("cppcheck"), "--version"], capture_output=True, text=True,
+                         check=False)
+    return res.stdout.strip()
+
+
 def read_deviations(path: Path = SUPPRESSIONS) -> list[Deviation]:
     """Parse the suppressions file (``#`` comments and blank lines ignored)."""
     out = []
