@@ -21,14 +21,11 @@ from typing import Any
 from cantools.database.can import Database
 
 from dbc import load_database
+from dbc.bus import bitrate, frame_bits_worst_case
 
-DEFAULT_BITRATE = 1_000_000  # bit/s, see docs/can.md "Bitrate"
+# bit/s: the DBC's Baudrate attribute (docs/can.md "Bitrate"); 1 Mbit/s if a DBC had none
+DEFAULT_BITRATE = bitrate(load_database()) or 1_000_000
 LOAD_BUDGET_PERCENT = 50.0  # design target for the default schedule
-
-
-def frame_bits_worst_case(dlc: int, extended: bool = False) -> int:
-    """Worst-case bits on the wire incl. stuffing and IFS (can-utils canframelen.h: 55+10n / 80+10n)."""
-    return (80 if extended else 55) + 10 * dlc
 
 
 def is_ideal_only(msg: Any) -> bool:
