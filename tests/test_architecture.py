@@ -19,6 +19,12 @@ FORBIDDEN = {
     "dbc": {"controller", "plant_sim", "sim", "bench"},
     # neutral ground every process may use (CLI and output-file conventions)
     "common": {"controller", "plant_sim", "sim", "bench", "dbc", "tools"},
+    # the bus checker judges any node from the DBC alone: the contract, the CLI conventions, cantools and
+    # python-can (allow-list below), never the ECU's or the plant's own code
+    "buscheck": {"controller", "plant_sim", "sim", "bench", "tools"},
+}
+ALLOWED = {
+    "buscheck": {"buscheck", "dbc", "common", "cantools", "can"},
 }
 
 
@@ -37,4 +43,17 @@ def test_import_boundaries(package: str) -> None:
     files = sorted((ROOT / package).rglob("*.py"))
     assert files
     bad = {str(f.relative_to(ROOT)): sorted(_imports(f) & FORBIDDEN[package]) for f in files}
+    assert not {k: v for k, v in bad.items() if v}
+
+
+@pytest.mark.parametrize("package", sorted(ALLOWED))
+def test_import_allow_list(package: str) -> None:
+    """Packages with an allow-list import nothing else of the project or of PyPI (stdlib is free)."""
+    import sys
+
+    files = sorted((ROOT / package).rglob("*.py"))
+    assert files
+    bad = {str(f.relative_to(ROOT)): sorted(r for r in _imports(f) - ALLOWED[package]
+                                            if r not in sys.stdlib_module_names and r != "__future__")
+           for f in files}
     assert not {k: v for k, v in bad.items() if v}
