@@ -126,8 +126,9 @@ def _message_entry(st: MessageStats, opts: Options, present: set[str]) -> dict[s
         worst = hi_v if s.maximum is not None and hi_v > s.maximum else lo_v
         violations.append(f"{n} x {name} out of range ({worst:g} {s.unit}, DBC {s.minimum:g}..{s.maximum:g}; "
                           f"first: frame {st.first[f'range:{name}'].frame})")
-    for name, n in st.sna.items():
-        text = f"{n} x {name} SNA (first: frame {st.first[f'sna:{name}'].frame})"
+    if st.sna:
+        first = min(st.first[f"sna:{name}"].frame for name in st.sna)
+        text = "SNA " + ", ".join(f"{name} {n} x" for name, n in st.sna.items()) + f" (first: frame {first})"
         (violations if opts.strict_sna else notes).append(text)
     if violations:
         verdict = "absent" if verdict == "absent" else "FAIL"
