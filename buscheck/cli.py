@@ -88,7 +88,7 @@ def build_parser() -> ArgumentParser:
     judge.add_argument("--tolerance", type=_percent, default=10.0, metavar="PCT",
                        help="allowed deviation of the median period from GenMsgCycleTime, in %% (default 10)")
     judge.add_argument("--jitter", action="store_true",
-                       help="also require p1/p99 of the period within the tolerance and no gap of 2 cycles")
+                       help="also require p1/p99 of the period within the tolerance and no gap of 1.5 cycles")
     judge.add_argument("--strict-sna", action="store_true",
                        help="count SNA values as violations (default: reported only)")
     out = ap.add_argument_group("output")

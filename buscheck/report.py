@@ -9,8 +9,8 @@ violation                  a frame of an ID the DBC does not define; an error or
                            signal outside its DBC range; a ``Cyclic`` message never seen although
                            its sender is on the bus (``absent``); with timing checks, a median
                            period outside ``GenMsgCycleTime`` +- tolerance (e.g. half the rate)
-violation with ``--jitter``  p1 or p99 of the period outside the tolerance, or a gap of two cycles or
-                           more (a missing frame)
+violation with ``--jitter``  p1 or p99 of the period outside the tolerance, or a gap of 1.5 cycles or
+                           more (nearer two cycles than one: a frame missing)
 violation with             an SNA value
 ``--strict-sna``
 reported only              SNA values (by default: SNA is a value the DBC defines, "not available",
@@ -103,8 +103,10 @@ def _message_entry(st: MessageStats, opts: Options, present: set[str]) -> dict[s
                 if period["p1_ms"] < lo or period["p99_ms"] > hi:
                     violations.append(f"period p1/p99 {period['p1_ms']:.3f}/{period['p99_ms']:.3f} ms "
                                       f"outside {lo:g}..{hi:g} ms")
-                if period["max_gap_ms"] >= 2 * r.cycle_ms:
-                    violations.append(f"max gap {period['max_gap_ms']:.3f} ms >= 2 cycles (a frame missing)")
+                # a gap nearer two cycles than one is a frame missing
+                if period["max_gap_ms"] >= 1.5 * r.cycle_ms:
+                    violations.append(f"max gap {period['max_gap_ms']:.3f} ms >= 1.5 cycles "
+                                      "(a frame missing)")
     counts = {"dlc_mismatch": st.dlc_mismatch, "crc_error": st.crc_error, "wrong_data_id": st.wrong_data_id,
               "invalid_counter": st.invalid_counter, "repeated": st.repeated, "skipped": st.skipped,
               "wrong_sequence": st.wrong_sequence}

@@ -335,7 +335,8 @@ def test_jitter_option_flags_late_frames_and_a_missing_one() -> None:
     assert check(frames)["conforms"]
     bad = violating(check(frames, jitter=True))
     assert list(bad) == ["ABS_Diag"] and bad["ABS_Diag"] == [
-        "period p1/p99 20.000/40.000 ms outside 18..22 ms", "max gap 40.000 ms >= 2 cycles (a frame missing)"]
+        "period p1/p99 20.000/40.000 ms outside 18..22 ms",
+        "max gap 40.000 ms >= 1.5 cycles (a frame missing)"]
 
 
 # ------------------------------------------------------------------------------------------- plant faults
