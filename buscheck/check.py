@@ -174,6 +174,7 @@ class Checker:
         self.bits = 0  # worst-case bits of the data and remote frames
         self.t_first: float | None = None
         self.t_last: float | None = None
+        self.bus_error = ""  # live: why receiving stopped early (the adapter failed), else ""
 
     def feed(self, msg: can.Message) -> None:
         """Check one frame (in the order seen on the bus)."""

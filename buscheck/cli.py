@@ -197,7 +197,11 @@ def _live(ns: argparse.Namespace, chk: Checker, opts: Options) -> str:
             now = time.monotonic()
             if ns.duration is not None and now - t0 >= ns.duration:
                 break
-            msg = bus.recv(min(0.1, max(0.0, next_draw - now)))
+            try:
+                msg = bus.recv(min(0.1, max(0.0, next_draw - now)))
+            except can.CanError as exc:  # adapter unplugged, interface down: report what was seen
+                chk.bus_error = f"{type(exc).__name__}: {exc}"
+                break
             if msg is not None:
                 chk.feed(msg)
             now = time.monotonic()

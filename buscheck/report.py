@@ -87,7 +87,8 @@ def _message_entry(st: MessageStats, opts: Options, present: set[str]) -> dict[s
             violations.append(f"never seen although {'/'.join(r.senders)} is on the bus")
         else:
             verdict = "inactive" if any(s in present for s in r.senders) else "not sent"
-            notes.append("sender not on the bus" if verdict == "not sent" else f"{r.send_type}: not active")
+            if verdict == "inactive":
+                notes.append(f"{r.send_type}: not active")
     else:
         verdict = "ok"
     if opts.timing and r.timed and st.count:
@@ -155,6 +156,8 @@ def build_report(chk: Checker, opts: Options) -> dict[str, Any]:
     bus_violations: list[str] = []
     if chk.frames == 0:
         bus_violations.append("no frames received")
+    if chk.bus_error:
+        bus_violations.append(f"receiving stopped: {chk.bus_error}")
     if chk.error_frames:
         bus_violations.append(f"{chk.error_frames} error frame(s)")
     if chk.remote_frames:
@@ -177,6 +180,7 @@ def build_report(chk: Checker, opts: Options) -> dict[str, Any]:
         "jitter_checked": opts.jitter,
         "sna_is_violation": opts.strict_sna, "frames": chk.frames, "other_node_frames": chk.other_node_frames,
         "error_frames": chk.error_frames, "remote_frames": chk.remote_frames,
+        "senders_not_on_bus": sorted({s for st in chk.stats.values() for s in st.rule.senders} - present),
         "messages": messages, "unknown": unknown, "bus_load": load, "bus_violations": bus_violations,
         "violations": n_viol, "conforms": n_viol == 0,
     }
@@ -222,6 +226,8 @@ def format_report(rep: dict[str, Any]) -> str:
     if findings:
         lines += ["violations:", *findings]
     notes = [f"  {m['name']}: {n}" for m in rep["messages"] for n in m["notes"]]
+    if rep["senders_not_on_bus"]:
+        notes.append(f"  not on the bus (their messages: 'not sent'): {', '.join(rep['senders_not_on_bus'])}")
     if notes:
         lines += ["observations (not violations):", *notes]
     load = rep["bus_load"]

@@ -477,6 +477,34 @@ def test_live_mode_on_a_virtual_bus(tty: bool, tmp_path: Path, capsys: pytest.Ca
         assert sum(1 for line in out.splitlines() if line.startswith("[") and "CONFORMS" in line) >= 1
 
 
+def test_live_adapter_failure_ends_the_run_with_the_report(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    frames = synthetic_bus(0.2)
+
+    class Unplugged:
+        channel_info = "fake adapter"
+
+        def __init__(self) -> None:
+            self.frames = iter(frames)
+
+        def recv(self, timeout: float | None = None) -> can.Message:
+            try:
+                return next(self.frames)
+            except StopIteration:
+                raise can.CanOperationError("adapter gone") from None
+
+        def shutdown(self) -> None:
+            pass
+
+    monkeypatch.setattr(can.cli, "create_bus_from_namespace", lambda ns: Unplugged())
+    args = ["-i", "virtual", "-c", "x", "--duration", "30", "--json", str(tmp_path / "r.json")]
+    rc, out, err = run_cli(args, capsys)
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rc == 1 and err == "" and rep["frames"] == len(frames) and "receiving stopped" in out
+    assert rep["bus_violations"] == ["receiving stopped: CanOperationError: adapter gone"]
+    assert findings(rep) == {} and violating(rep) == {}
+
+
 # ---------------------------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("args, message", [
     (["--log", "/nonexistent/x.log"], "no such file"),
