@@ -124,7 +124,7 @@ def _check_inputs(ns: argparse.Namespace) -> tuple[Database, Path | None]:
             raise UsageError(f"--log {ns.log}: unsupported log type '{ns.log.suffix}' "
                              f"(use {', '.join(LOG_SUFFIXES)})")
         if not ns.log.is_file():
-            raise UsageError(f"--log {ns.log}: no such file")
+            raise UsageError(f"--log {ns.log}: " + ("not a file" if ns.log.exists() else "no such file"))
     if getattr(ns, "interface", None) == "udp_multicast":
         raise UsageError("udp_multicast is not supported: it joins a multicast group on the network "
                          "(use socketcan, virtual or a python-can-remote hub)")
