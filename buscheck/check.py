@@ -23,6 +23,7 @@ remote frames are counted for the whole bus; every data frame adds its worst-cas
 
 from __future__ import annotations
 
+import heapq
 from array import array
 from dataclasses import dataclass, field
 
@@ -33,9 +34,11 @@ from buscheck.expect import MessageRule, message_rules
 from dbc import e2e
 from dbc.bus import frame_bits_worst_case
 
-__all__ = ["Checker", "First", "MessageStats", "UnknownStats"]
+__all__ = ["REORDER_WINDOW_S", "Checker", "First", "MessageStats", "UnknownStats"]
 
 _COUNTER_MODULO = e2e.COUNTER_MAX + 1
+#: Frames are checked in timestamp order within this window (s), see :meth:`Checker.feed`.
+REORDER_WINDOW_S = 1.0
 
 
 @dataclass(slots=True)
@@ -175,14 +178,41 @@ class Checker:
         self.t_first: float | None = None
         self.t_last: float | None = None
         self.bus_error = ""  # live: why receiving stopped early (the adapter failed), else ""
+        self._pending: list[tuple[float, int, can.Message]] = []  # heap: (timestamp, frame number, frame)
 
     def feed(self, msg: can.Message) -> None:
-        """Check one frame (in the order seen on the bus)."""
+        """Take one frame as read; it is checked once no earlier-stamped frame can still arrive.
+
+        Frames are checked in timestamp order, not read order: the timestamp is taken when the frame
+        enters the host's CAN stack (the bus order), while two sockets may read frames in different
+        orders (on an SMP kernel vcan delivers through the sending CPU's backlog; seen in the QEMU guest:
+        two ``ABS_Status`` frames 48 ms apart read swapped under load, see tests/test_vcan_e2e.py
+        ``bus_order``).  A frame is held until a frame stamped :data:`REORDER_WINDOW_S` later has been
+        read (:meth:`flush` releases the rest); frames with equal stamps keep their read order.
+        """
         self.frames += 1
         t = float(msg.timestamp)
-        if self.t_first is None:
-            self.t_first = t
-        self.t_last = t
+        self.t_first = t if self.t_first is None else min(self.t_first, t)
+        self.t_last = t if self.t_last is None else max(self.t_last, t)
+        heapq.heappush(self._pending, (t, self.frames, msg))
+        horizon = self.t_last - REORDER_WINDOW_S
+        while self._pending and self._pending[0][0] < horizon:
+            _, n, m = heapq.heappop(self._pending)
+            self._check(m, n)
+
+    def flush(self) -> None:
+        """Check every frame still held (end of the input)."""
+        while self._pending:
+            _, n, m = heapq.heappop(self._pending)
+            self._check(m, n)
+
+    @property
+    def pending(self) -> int:
+        """Frames read but not yet checked (at most :data:`REORDER_WINDOW_S` of traffic)."""
+        return len(self._pending)
+
+    def _check(self, msg: can.Message, frame: int) -> None:
+        t = float(msg.timestamp)
         if msg.is_error_frame:
             self.error_frames += 1
             return
@@ -195,7 +225,7 @@ class Checker:
         if rule is None:
             u = self.unknown.get(key)
             if u is None:
-                u = self.unknown[key] = UnknownStats(*key, first=First(self.frames, t))
+                u = self.unknown[key] = UnknownStats(*key, first=First(frame, t))
             u.count += 1
             u.dlc_seen.add(msg.dlc)
             return
@@ -203,4 +233,4 @@ class Checker:
         if st is None:
             self.other_node_frames += 1
             return
-        st.observe(msg, self.frames)
+        st.observe(msg, frame)

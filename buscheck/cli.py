@@ -207,7 +207,7 @@ def _live(ns: argparse.Namespace, chk: Checker, opts: Options) -> str:
             now = time.monotonic()
             if now >= next_draw:
                 next_draw = now + ns.refresh
-                rep = build_report(chk, opts)
+                rep = build_report(chk, opts, final=False)
                 if tty:
                     sys.stdout.write(_CLEAR + format_report(rep) + f"\n[{now - t0:.0f} s, Ctrl-C ends]\n")
                 else:

@@ -145,8 +145,14 @@ def _message_entry(st: MessageStats, opts: Options, present: set[str]) -> dict[s
     }
 
 
-def build_report(chk: Checker, opts: Options) -> dict[str, Any]:
-    """The whole result as a JSON-ready dict (``conforms``: no violation anywhere)."""
+def build_report(chk: Checker, opts: Options, final: bool = True) -> dict[str, Any]:
+    """The whole result as a JSON-ready dict (``conforms``: no violation anywhere).
+
+    ``final``: the input has ended, check the frames still held for reordering first (a live refresh
+    passes False and shows the traffic up to :data:`buscheck.check.REORDER_WINDOW_S` ago).
+    """
+    if final:
+        chk.flush()
     present = _present_senders(chk)
     messages = [_message_entry(st, opts, present) for st in chk.stats.values()]
     unknown = [{"frame_id": u.frame_id, "extended": u.extended, "count": u.count,

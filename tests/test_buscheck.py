@@ -339,6 +339,21 @@ def test_jitter_option_flags_late_frames_and_a_missing_one() -> None:
         "max gap 40.000 ms >= 1.5 cycles (a frame missing)"]
 
 
+def test_frames_are_checked_in_timestamp_order() -> None:
+    """Two ABS_Status frames read swapped but stamped in bus order (vcan on SMP): no finding; the same
+    frames really sent in the wrong order (stamps swapped too): counters n-1, n+1, n, n+2 seen, i.e. a
+    skip of one, a step back, a skip of one."""
+    frames = synthetic_bus(1.0)
+    fid = DB.get_message_by_name("ABS_Status").frame_id
+    a, b = [i for i, f in enumerate(frames) if f.arbitration_id == fid][40:42]
+    frames[a], frames[b] = frames[b], frames[a]
+    assert check(frames, jitter=True)["conforms"]
+    ta, tb = frames[a].timestamp, frames[b].timestamp
+    frames[a].timestamp, frames[b].timestamp = tb, ta
+    assert findings(check(frames, timing=False)) == {"ABS_Status": {"skipped": 2, "lost": 2,
+                                                                    "wrong_sequence": 1}}
+
+
 # ------------------------------------------------------------------------------------------- plant faults
 PLANT_FAULTS = (
     "frame_loss,message=WSS_WhlSpdFront,start_s=0.0995,end_s=0.1005",  # one frame lost

@@ -88,5 +88,11 @@ def test_candump_capture_gives_the_same_findings(session: tuple[Path, dict[str, 
     assert rc == 0
     live = json.loads((out / "live.json").read_text())
     logged = json.loads((tmp_path / "c.json").read_text())
-    for key in ("messages", "unknown", "frames", "violations"):
+    # the "first: frame N" texts may differ: two sockets can read frames in different orders (the
+    # timestamps, by which both check, are the kernel's and the same)
+    keys = ("name", "count", "verdict", "dlc_mismatch", "crc_error", "wrong_data_id", "invalid_counter",
+            "repeated", "skipped", "wrong_sequence", "lost", "out_of_range", "sna")
+    assert [{k: m[k] for k in keys} for m in logged["messages"]] == [{k: m[k] for k in keys} for m in
+                                                                      live["messages"]]
+    for key in ("unknown", "frames", "violations"):
         assert logged[key] == live[key], key
