@@ -1,24 +1,19 @@
 """Verdicts from a :class:`buscheck.check.Checker`, as a table (one row per message) and as JSON.
 
-What is a violation (the row's verdict ``FAIL``, exit status 1) and what is only reported:
+What is a violation (the row's verdict ``FAIL`` or ``absent``, exit status 1) and what is only reported:
 
-=========================  ====================================================================
-violation                  a frame of an ID the DBC does not define; an error or remote frame; a
-                           DLC other than the DBC's; an E2E CRC error, wrong Data-ID nibble,
-                           invalid counter (0xF), repeated, skipped or out-of-sequence counter; a
-                           signal outside its DBC range; a ``Cyclic`` message never seen although
-                           its sender is on the bus (``absent``); with timing checks, a median
-                           period outside ``GenMsgCycleTime`` +- tolerance (e.g. half the rate)
-violation with ``--jitter``  p1 or p99 of the period outside the tolerance, or a gap of 1.5 cycles or
-                           more (nearer two cycles than one: a frame missing)
-violation with             an SNA value
-``--strict-sna``
-reported only              SNA values (by default: SNA is a value the DBC defines, "not available",
-                           which a conforming sender sends legitimately, e.g. the ECU's ``ABS_Diag``
-                           before its estimate is valid, or a sensor that reports its own failure);
-                           p1/p99/max gap; messages of senders that are not on the bus (``not
-                           sent``), ``CyclicIfActive`` messages never sent (``inactive``)
-=========================  ====================================================================
+* violations: a frame of an ID the DBC does not define; an error or remote frame; a DLC other than the
+  DBC's; an E2E CRC error, wrong Data-ID nibble, invalid counter (0xF), repeated, skipped or
+  out-of-sequence counter; a signal outside its DBC range; a ``Cyclic`` message never seen although its
+  sender is on the bus (``absent``); with timing checks, a median period outside ``GenMsgCycleTime``
+  +- tolerance (e.g. a message at half its rate);
+* violations with ``--jitter`` only: p1 or p99 of the period outside the tolerance, a gap of 1.5 cycles
+  or more (nearer two cycles than one: a frame missing);
+* violations with ``--strict-sna`` only: SNA values;
+* reported only: SNA values (by default: SNA is a value the DBC defines, "not available", which a
+  conforming sender sends legitimately, e.g. the ECU's ``ABS_Diag`` before its estimate is valid, or a
+  sensor that reports its own failure); the period percentiles; messages of senders that are not on the
+  bus (``not sent``); ``CyclicIfActive`` messages never sent (``inactive``).
 
 A sender is *on the bus* when at least one frame of a message it sends (per the DBC) was seen, or it
 is the ``--node`` under test.  Period statistics need three frames of a message; timing is not checked
