@@ -139,7 +139,10 @@ def _check_inputs(ns: argparse.Namespace) -> tuple[Database, Path | None]:
 def _read_log(path: Path, duration_s: float | None) -> Iterator[can.Message]:
     n = 0
     t0: float | None = None
-    reader = can.LogReader(str(path))
+    try:
+        reader = can.LogReader(str(path))
+    except Exception as exc:  # e.g. a BLF reader refusing the file header
+        raise UsageError(f"--log {path}: unreadable: {type(exc).__name__}: {exc}") from None
     try:
         it = iter(reader)
         while True:

@@ -534,6 +534,7 @@ def test_live_adapter_failure_ends_the_run_with_the_report(tmp_path: Path, capsy
     (["--dbc", "/nonexistent.dbc", "--log", "{log}"], "no such file"),
     (["--dbc", "{garbage}", "--log", "{log}"], "cannot load"),
     (["--log", "{garbage_log}"], "unreadable"),
+    (["--log", "{garbage_blf}"], "unreadable"),
     (["-i", "udp_multicast"], "udp_multicast"),
     (["-i", "no_such_interface", "-c", "x"], "invalid choice"),
     (["-i", "socketcan", "-c", "nosuchcan9"], "cannot open the CAN bus"),
@@ -546,7 +547,10 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], message: str, tmp_pat
     garbage.write_text("this is not a DBC\n")
     garbage_log = tmp_path / "garbage.log"
     garbage_log.write_text("(1.0) vcan0 010#00\nnot a frame line at all\n")
-    args = [a.format(log=log, garbage=garbage, garbage_log=garbage_log) for a in args]
+    garbage_blf = tmp_path / "garbage.blf"
+    garbage_blf.write_bytes(b"not a BLF file\n")
+    files = {"log": log, "garbage": garbage, "garbage_log": garbage_log, "garbage_blf": garbage_blf}
+    args = [a.format(**files) for a in args]
     rc, out, err = run_cli(args, capsys)
     assert rc == 2, out + err
     assert len(err.strip().splitlines()) == 1 and err.startswith("abs-buscheck: error: ") and message in err
