@@ -1,0 +1,7 @@
+"""``python -m sim.sweep``: same as ``abs-sweep``."""
+
+import sys
+
+from sim.sweep.cli import entry
+
+sys.exit(entry())

@@ -1,0 +1,167 @@
+"""Running a sweep: in this process (default), on a Dask ``LocalCluster`` or on an existing cluster.
+
+The work is the list of chunks (:func:`sim.sweep.chunk.tasks`) minus those already in the chunk store.
+In-process they run one after the other with the progress bar fed per stopped vehicle; on Dask each
+chunk is one task (``compute_chunk``), results come back to this process as they finish and are stored at
+once.  A worker lost mid-task is handled by Dask (the task is rerun on another worker, from the same seed:
+same result); an interrupt (Ctrl-C) cancels the remaining tasks and leaves every finished chunk stored.
+
+``LocalCluster`` here binds its scheduler, workers, nannies and dashboard to 127.0.0.1 only and runs one
+single-threaded worker process per requested worker (the batch is numpy-bound: threads would contend).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+from urllib.parse import urlsplit
+
+from tqdm import tqdm
+
+from common.cli import UsageError
+from sim.sweep.chunk import ChunkTask, compute_chunk, tasks
+from sim.sweep.spec import SweepSpec
+from sim.sweep.store import ChunkStore, code_digest
+
+
+@dataclass(slots=True)
+class RunStats:
+    """What one invocation did: chunks computed now vs found stored, and the wall time of computing."""
+
+    chunks_total: int
+    chunks_computed: int
+    chunks_resumed: int
+    stops_computed: int
+    compute_wall_s: float
+    where: str
+
+    @property
+    def stops_per_s(self) -> float:
+        return self.stops_computed / self.compute_wall_s if self.compute_wall_s > 0 else float("nan")
+
+
+def check_scheduler_address(address: str) -> str:
+    """``tcp://HOST:PORT`` (or tls://) or UsageError."""
+    parts = urlsplit(address)
+    ok = parts.scheme in ("tcp", "tls") and parts.hostname and parts.port
+    if not ok or parts.path not in ("", "/"):
+        raise UsageError(f"--scheduler {address!r}: expected tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786)")
+    return address
+
+
+@contextlib.contextmanager
+def local_cluster(workers: int) -> Iterator[Any]:
+    """A Dask client on a new ``LocalCluster`` of ``workers`` single-threaded processes, all on 127.0.0.1."""
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           scheduler_port=0, dashboard_address="127.0.0.1:0",
+                           worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+    try:
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+@contextlib.contextmanager
+def remote_client(address: str, timeout_s: float = 10.0) -> Iterator[Any]:
+    """A Dask client on the existing cluster at ``address``; its workers must run this simulator version."""
+    from distributed import Client
+
+    try:
+        client = Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError) as exc:
+        raise UsageError(f"--scheduler {address}: cannot connect ({exc})") from None
+    try:
+        check_workers(client)
+        yield client
+    finally:
+        client.close()
+
+
+def check_workers(client: Any) -> None:
+    """UsageError unless every worker can import this package and runs the same simulator sources."""
+    local = code_digest()
+    try:
+        seen = client.run(code_digest)
+    except Exception as exc:
+        raise UsageError(f"the cluster's workers cannot run the sweep ({type(exc).__name__}: {exc}); "
+                         f"install this piezo-abs on them") from None
+    if not seen:
+        raise UsageError("the cluster has no workers")
+    other = sorted(w for w, d in seen.items() if d != local)
+    if other:
+        raise UsageError(f"worker {other[0]} runs another version of the simulator than this client "
+                         f"({len(other)} of {len(seen)} workers); install the same piezo-abs on them")
+
+
+def execute(spec: SweepSpec, store: ChunkStore, client: Any | None = None, progress: bool = True,
+            on_chunk: Callable[[int], None] | None = None) -> RunStats:
+    """Compute the chunks missing from ``store`` (in-process, or on ``client``) and store each one.
+
+    ``on_chunk(index)`` is called after each chunk is stored (tests use it to interrupt or kill).
+    """
+    store.open()
+    all_tasks = tasks(spec)
+    done = store.done()
+    todo = [t for t in all_tasks if t.index not in done]
+    stored_stops = sum(t.size for t in all_tasks if t.index in done)
+    where = "in-process" if client is None else f"dask {client.scheduler.address}"
+    bar = tqdm(total=spec.total_stops, initial=stored_stops, unit="stop", desc=spec.name,
+               disable=not progress, dynamic_ncols=True)
+    t0 = time.perf_counter()
+    finished: list[ChunkTask] = []
+    try:
+        if client is None:
+            for t in todo:
+                _run_here(t, store, bar)
+                finished.append(t)
+                if on_chunk is not None:
+                    on_chunk(t.index)
+        else:
+            _run_dask(client, todo, store, bar, on_chunk, spec.digest()[:12], finished)
+    finally:
+        wall = time.perf_counter() - t0
+        bar.close()
+    return RunStats(len(all_tasks), len(finished), len(done), sum(t.size for t in finished), wall, where)
+
+
+def _run_here(t: ChunkTask, store: ChunkStore, bar: tqdm) -> None:
+    seen = [0]
+
+    def tick(k: int) -> None:
+        seen[0] += k
+        bar.update(k)
+
+    cols = compute_chunk(t, progress=tick)
+    store.put(t.index, cols)
+    bar.update(t.size - seen[0])  # stops that ran out of time are not reported by run_batch's callback
+
+
+def _run_dask(client: Any, todo: list[ChunkTask], store: ChunkStore, bar: tqdm,
+              on_chunk: Callable[[int], None] | None, tag: str, finished: list[ChunkTask]) -> None:
+    from distributed import as_completed
+
+    futures = {client.submit(compute_chunk, t, key=f"abs-sweep-{tag}-chunk-{t.index:06d}",
+                             priority=-t.index): t for t in todo}
+    try:
+        for fut in as_completed(list(futures)):
+            t = futures.pop(fut)
+            cols = fut.result()
+            store.put(t.index, cols)
+            fut.release()
+            bar.update(t.size)
+            finished.append(t)
+            if on_chunk is not None:
+                on_chunk(t.index)
+    finally:
+        if futures:
+            client.cancel(list(futures))
