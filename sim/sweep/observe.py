@@ -46,6 +46,7 @@ class _ObservedPlant(BatchPlant):
         self._run = np.zeros((4, n))
         self._longest = np.zeros((4, n))
         self._prev_stopped = np.zeros(n, dtype=bool)
+        self._running = False  # some lock run is in progress
         self.peak_voltage_v = np.zeros(n)
         self.longest_lock_periods = np.zeros(n)
         if _ObservedPlant.recorders is not None:
@@ -59,10 +60,12 @@ class _ObservedPlant(BatchPlant):
         self._prev_stopped = self.stopped.copy()
         newly = super().step(voltage_v, modulate)
         locked = self.wheel_speed_radps <= 0.0
-        locked &= self.speed_mps > SLIP_RMS_MIN_SPEED_MPS
-        self._run += 1.0
-        self._run *= locked
-        np.maximum(self._longest, self._run, out=self._longest)
+        if self._running or locked.any():  # locks are rare under the ABS: skip the bookkeeping without one
+            locked &= self.speed_mps > SLIP_RMS_MIN_SPEED_MPS
+            self._run += 1.0
+            self._run *= locked
+            np.maximum(self._longest, self._run, out=self._longest)
+            self._running = bool(locked.any())
         return newly
 
     def _flush(self, index: np.ndarray) -> None:
