@@ -130,6 +130,10 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
         rows = [("stops, workers, wall", f"{r['stops_total']}, {r['workers']}, {f(r['wall_s'])} s"),
                 ("stops per second",
                  f"{f(r['stops_per_s'], 0)} ({f(r['stops_per_s_per_worker'], 0)} per worker)")]
+        if "workers_2_stops_per_s" in r:
+            rows.append(("2-worker LocalCluster, same sweep",
+                         f"{f(r['workers_2_stops_per_s'], 0)} stops/s, scaling {f(r['scaling_2'], 2)}, "
+                         f"tables identical: {r['identical_across_workers']}"))
         for road, s in r["per_road"].items():
             d, a, e = s["distance_m"], s["decel_mps2"], s["slip_rms_worst_wheel"]
             rows.append((f"{road}: distance p5 / p50 / p95",
