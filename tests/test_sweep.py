@@ -312,3 +312,37 @@ def test_dask_interrupted_then_resumed_in_process(client: Any, spec_path: Path, 
     table, _, stats = sweep(spec, tmp_path)
     assert stats.chunks_resumed == 3 and stats.chunks_computed == 5
     assert rows_equal(table, reference)
+
+
+def test_readme_example_spec_is_valid(tmp_path: Path) -> None:
+    """The spec in the README's sweep section loads (documentation stays true to the code)."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("```toml\n# sweep.toml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "sweep.toml").write_text(block)
+    spec = load_spec(tmp_path / "sweep.toml")
+    assert len(spec.cases()) == 9 and spec.total_stops == 9000
+
+
+@pytest.mark.slow
+def test_cli_on_an_existing_scheduler(client: Any, spec_path: Path, tmp_path: Path,
+                                      reference: dict[str, np.ndarray],
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """--scheduler ADDR uses the running cluster as it is (workers checked first), same table."""
+    out = tmp_path / "remote"
+    argv = [str(spec_path), "--out", str(out), "--no-progress", "--no-plots",
+            "--scheduler", client.scheduler.address]
+    assert run(lambda: main(argv), PROG) == 0
+    assert f"8 chunk(s) computed (dask {client.scheduler.address}" in capsys.readouterr().out
+    assert rows_equal(read_table(str(next(out.glob("results.*")))), reference)
+    assert len(client.scheduler_info()["workers"]) == 2  # the cluster is left running, unchanged
+
+
+def test_unreachable_scheduler_is_one_line(spec_path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("distributed")
+    monkeypatch.setattr("sim.sweep.execute.CONNECT_TIMEOUT_S", 0.5)
+    argv = [str(spec_path), "--out", str(tmp_path / "o"), "--no-progress", "--scheduler", "tcp://127.0.0.1:9"]
+    assert run(lambda: main(argv), PROG) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot connect" in err, err
+    assert not (tmp_path / "o").exists()

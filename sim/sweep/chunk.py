@@ -49,6 +49,30 @@ def tasks(spec: SweepSpec) -> list[ChunkTask]:
     return out
 
 
+def _mean(d: Distribution) -> float:
+    if d.kind == "uniform":
+        return 0.5 * (d.arg("low") + d.arg("high"))
+    if d.kind == "triangular":
+        return (d.arg("low") + d.arg("mode") + d.arg("high")) / 3.0
+    if d.kind == "choice":
+        vals = np.asarray(d.arg("values"))
+        w = d.arg("weights")
+        return float(np.mean(vals) if w is None else np.dot(vals, w))
+    return float(d.arg("mean"))
+
+
+def estimated_cost(task: ChunkTask) -> float:
+    """Relative cost of a chunk: stops x expected stop time (start speed over the surface's grip).
+
+    A batch runs until its slowest stop ends, so chunks on slippery roads or from high speeds cost more;
+    the cluster starts the costly ones first (longest-processing-time first), which shortens the tail.
+    """
+    dists, values = dict(task.dists), dict(task.values)
+    v0 = _mean(dists["start_speed"]) if "start_speed" in dists else float(values["start_speed"])
+    grip = task.surface.mu_peak * float(values["mu_scale"])
+    return task.size * v0 / max(grip, 1e-3)
+
+
 def draw(d: Distribution, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     """Samples of ``d`` (SI)."""
     if d.kind == "uniform":

@@ -23,9 +23,11 @@ from urllib.parse import urlsplit
 from tqdm import tqdm
 
 from common.cli import UsageError
-from sim.sweep.chunk import ChunkTask, compute_chunk, tasks
+from sim.sweep.chunk import ChunkTask, compute_chunk, estimated_cost, tasks
 from sim.sweep.spec import SweepSpec
 from sim.sweep.store import ChunkStore, code_digest
+
+CONNECT_TIMEOUT_S = 10.0  # to reach an existing scheduler
 
 
 @dataclass(slots=True)
@@ -72,12 +74,12 @@ def local_cluster(workers: int) -> Iterator[Any]:
 
 
 @contextlib.contextmanager
-def remote_client(address: str, timeout_s: float = 10.0) -> Iterator[Any]:
+def remote_client(address: str) -> Iterator[Any]:
     """A Dask client on the existing cluster at ``address``; its workers must run this simulator version."""
     from distributed import Client
 
     try:
-        client = Client(address, timeout=timeout_s)
+        client = Client(address, timeout=CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError) as exc:
         raise UsageError(f"--scheduler {address}: cannot connect ({exc})") from None
     try:
@@ -150,8 +152,12 @@ def _run_dask(client: Any, todo: list[ChunkTask], store: ChunkStore, bar: tqdm,
               on_chunk: Callable[[int], None] | None, tag: str, finished: list[ChunkTask]) -> None:
     from distributed import as_completed
 
+    # costly chunks first (priority: higher runs earlier), so no long chunk is left for the end alone
+    cost = {t.index: estimated_cost(t) for t in todo}
+    order = sorted(todo, key=lambda t: -cost[t.index])
+    rank = {t.index: len(order) - i for i, t in enumerate(order)}
     futures = {client.submit(compute_chunk, t, key=f"abs-sweep-{tag}-chunk-{t.index:06d}",
-                             priority=-t.index): t for t in todo}
+                             priority=rank[t.index]): t for t in order}
     try:
         for fut in as_completed(list(futures)):
             t = futures.pop(fut)
