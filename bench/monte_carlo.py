@@ -44,7 +44,7 @@ from common.cli import ArgumentParser, UsageError, run
 from common.outputs import atomic_path, check_output_file
 from sim.sweep import ChunkStore, SweepSpec, parse_spec
 from sim.sweep.chunk import compute_chunk, tasks
-from sim.sweep.execute import execute, local_cluster
+from sim.sweep.execute import local_cluster, run_chunks
 from sim.sweep.results import Table, assemble, rows_equal
 from sim.sweep.summary import PERCENTILES
 
@@ -141,7 +141,7 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
     spec = make_spec(stops, chunk, seed, v_min, v_max, noise_max)
     with tempfile.TemporaryDirectory(prefix="bench-mc-") as tmp:
         store1 = ChunkStore(Path(tmp) / "one", spec)
-        s1 = execute(spec, store1, progress=progress)
+        s1 = run_chunks(spec, store1, progress=progress)
         table = assemble(spec, store1)
         result: dict[str, Any] = {
             "stops": spec.total_stops, "stops_total": spec.total_stops, "stops_per_road": stops,
@@ -154,7 +154,7 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
                 client.run(tasks, make_spec(1, 1, seed, v_min, v_max, noise_max))  # imports sim.sweep
                 started = time.perf_counter() - t0
                 store2 = ChunkStore(Path(tmp) / "many", spec)
-                s2 = execute(spec, store2, client, progress=progress)
+                s2 = run_chunks(spec, store2, client, progress=progress)
             table2 = assemble(spec, store2)
             key = f"workers_{workers}"
             result[f"{key}_stops_per_s"] = s2.stops_per_s

@@ -27,7 +27,7 @@ from sim.offline import RunConfig
 from sim.offline import run as run_offline
 from sim.sweep import ChunkStore, load_spec, parse_spec, sweep
 from sim.sweep.cli import PROG, examples, main
-from sim.sweep.execute import execute
+from sim.sweep.execute import run_chunks
 from sim.sweep.observe import observed
 from sim.sweep.results import assemble, have_pyarrow, read_table, rows_equal
 from sim.sweep.summary import spearman
@@ -287,7 +287,7 @@ def test_worker_killed_mid_sweep(client: Any, spec_path: Path, tmp_path: Path,
 
     spec = load_spec(spec_path)
     store = ChunkStore(tmp_path, spec)
-    stats = execute(spec, store, client, progress=False, on_chunk=kill_busy_worker)
+    stats = run_chunks(spec, store, client, progress=False, on_chunk=kill_busy_worker)
     assert killed and stats.chunks_computed == 8
     assert store.writes == 8  # every chunk stored once: nothing computed twice into the table
     assert rows_equal(assemble(spec, store), reference)
@@ -308,7 +308,7 @@ def test_dask_interrupted_then_resumed_in_process(client: Any, spec_path: Path, 
 
     spec = load_spec(spec_path)
     with pytest.raises(KeyboardInterrupt):
-        execute(spec, ChunkStore(tmp_path, spec), client, progress=False, on_chunk=stop_after_three)
+        run_chunks(spec, ChunkStore(tmp_path, spec), client, progress=False, on_chunk=stop_after_three)
     table, _, stats = sweep(spec, tmp_path)
     assert stats.chunks_resumed == 3 and stats.chunks_computed == 5
     assert rows_equal(table, reference)

@@ -19,7 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from sim.sweep.execute import RunStats, execute
+from sim.sweep.execute import RunStats, run_chunks
 from sim.sweep.results import Table, assemble
 from sim.sweep.spec import SpecError, SweepSpec, load_spec, parse_spec
 from sim.sweep.store import ChunkStore
@@ -35,6 +35,6 @@ def sweep(spec: SweepSpec, out: str | Path, client: Any | None = None, progress:
     ``client``: a ``distributed.Client`` to run the chunks on; None runs them in this process.
     """
     store = ChunkStore(Path(out), spec)
-    stats = execute(spec, store, client, progress=progress)
+    stats = run_chunks(spec, store, client, progress=progress)
     table = assemble(spec, store)
     return table, summarise(spec, table), stats

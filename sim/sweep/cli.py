@@ -19,7 +19,7 @@ from pathlib import Path
 
 from common.cli import ArgumentParser, UsageError, run
 from common.outputs import atomic_write_text, check_output_dir
-from sim.sweep.execute import check_scheduler_address, execute, local_cluster, remote_client
+from sim.sweep.execute import check_scheduler_address, local_cluster, remote_client, run_chunks
 from sim.sweep.plots import plot_all
 from sim.sweep.results import assemble, have_pyarrow, write_table
 from sim.sweep.spec import SpecError, load_spec
@@ -88,12 +88,12 @@ def main(argv: list[str] | None = None) -> int:
         with local_cluster(args.workers) as client:
             print(f"{PROG}: LocalCluster of {args.workers} workers, dashboard {client.dashboard_link}",
                   file=sys.stderr, flush=True)
-            stats = execute(spec, store, client, progress=progress)
+            stats = run_chunks(spec, store, client, progress=progress)
     elif args.scheduler is not None:
         with remote_client(args.scheduler) as client:
-            stats = execute(spec, store, client, progress=progress)
+            stats = run_chunks(spec, store, client, progress=progress)
     else:
-        stats = execute(spec, store, progress=progress)
+        stats = run_chunks(spec, store, progress=progress)
 
     table = assemble(spec, store)
     path = write_table(table, str(out / "results"), args.format)

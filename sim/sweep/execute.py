@@ -105,7 +105,7 @@ def check_workers(client: Any) -> None:
                          f"({len(other)} of {len(seen)} workers); install the same piezo-abs on them")
 
 
-def execute(spec: SweepSpec, store: ChunkStore, client: Any | None = None, progress: bool = True,
+def run_chunks(spec: SweepSpec, store: ChunkStore, client: Any | None = None, progress: bool = True,
             on_chunk: Callable[[int], None] | None = None) -> RunStats:
     """Compute the chunks missing from ``store`` (in-process, or on ``client``) and store each one.
 
