@@ -259,12 +259,22 @@ def test_interrupted_and_restarted_sweep_is_complete_and_identical(spec_path: Pa
     assert rows_equal(read_table(str(next(out.glob("results.*")))), reference)
 
 
+def _listening_ips() -> tuple[str, ...]:
+    import psutil
+
+    return tuple(sorted({c.laddr.ip for c in psutil.Process().net_connections("inet")
+                         if c.status == psutil.CONN_LISTEN}))
+
+
 @pytest.mark.slow
 def test_two_workers_equal_in_process_row_for_row(client: Any, spec_path: Path, tmp_path: Path,
                                                   reference: dict[str, np.ndarray]) -> None:
     addresses = [client.scheduler.address, *client.scheduler_info()["workers"]]
     assert len(addresses) == 3 and all(a.startswith("tcp://127.0.0.1:") for a in addresses)
     assert client.dashboard_link.startswith("http://127.0.0.1:")
+    # every listening socket of the workers and of this process (scheduler, nannies, dashboard): loopback
+    assert set(client.run(_listening_ips).values()) == {("127.0.0.1",)}
+    assert set(_listening_ips()) <= {"127.0.0.1"}
     table, _, stats = sweep(load_spec(spec_path), tmp_path, client=client)
     assert stats.chunks_computed == 8 and stats.where.startswith("dask tcp://127.0.0.1:")
     assert rows_equal(table, reference)
