@@ -15,7 +15,10 @@ every stop with its own
 The same sweep runs twice: in this process (one worker: ``stops_per_s``), then on a Dask ``LocalCluster``
 of ``--workers`` single-threaded processes on 127.0.0.1 (``workers_2_stops_per_s`` for the default 2;
 timed from the first submitted chunk to the last stored, the cluster already started and its workers
-warmed up; ``cluster_start_s`` says what starting cost).  ``scaling_2`` is their ratio and
+warmed up; ``cluster_start_s`` says what starting cost).  On a shared machine the wall-clock rates depend
+on what else runs: ``stops_per_cpu_s`` (stops per CPU second of the chunks) and ``cpu_share`` (CPU over
+wall time of the chunks, per worker: 1 = a whole core) say how much of the cores the runs got, and
+``load_average_start`` / ``_end`` the 1-minute load average around them.  ``scaling_2`` is their ratio and
 ``identical_across_workers`` is true when both result tables are equal row for row.  ``--workers 1``
 skips the cluster run.  ``--profile`` adds the share of one chunk's time per layer (cProfile).
 
@@ -29,6 +32,7 @@ from __future__ import annotations
 
 import cProfile
 import math
+import os
 import pstats
 import sys
 import tempfile
@@ -147,6 +151,8 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
             "stops": spec.total_stops, "stops_total": spec.total_stops, "stops_per_road": stops,
             "chunk": spec.chunk, "chunks": s1.chunks_total, "workers": 1, "wall_s": s1.compute_wall_s,
             "stops_per_s": s1.stops_per_s, "stops_per_s_per_worker": s1.stops_per_s,
+            "stops_per_cpu_s": s1.stops_computed / s1.chunk_cpu_s,
+            "cpu_share": s1.chunk_cpu_s / s1.chunk_wall_s, "load_average_start": os.getloadavg()[0],
         }
         if workers >= 2:
             t0 = time.perf_counter()
@@ -162,6 +168,9 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
             result["cluster_start_s"] = started
             result[f"scaling_{workers}"] = s2.stops_per_s / s1.stops_per_s
             result["identical_across_workers"] = rows_equal(table, table2)
+            result[f"{key}_stops_per_cpu_s"] = s2.stops_computed / s2.chunk_cpu_s
+            result[f"{key}_cpu_share"] = s2.chunk_cpu_s / s2.chunk_wall_s  # per worker, 1 = a whole core
+        result["load_average_end"] = os.getloadavg()[0]
     result["sweep"] = {"v0_mps": [v_min, v_max], "gamma": [-1.0, 1.0], "noise_scale": [0.0, noise_max],
                        "noise_std": {"wheel_radps": 0.05, "pressure_bar": 0.2, "accel_mps2": 0.05},
                        "sensing": "ideal + white measurement noise", "seed": seed,
@@ -180,13 +189,18 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
 def format_table(r: dict[str, Any]) -> str:
     """Readable per-road table."""
     lines = [f"Monte Carlo: {r['stops']} stops ({r['stops_per_road']} per road, {r['chunks']} chunks of "
-             f"<= {r['chunk']}); in-process {r['wall_s']:.1f} s, {r['stops_per_s']:.0f} stops/s"]
+             f"<= {r['chunk']}); in-process {r['wall_s']:.1f} s, {r['stops_per_s']:.0f} stops/s "
+             f"({r['stops_per_cpu_s']:.0f} per CPU second, {100 * r['cpu_share']:.0f} % of a core; load "
+             f"average {r['load_average_start']:.1f})"]
     if "identical_across_workers" in r:
         n = next(k for k in r if k.startswith("workers_") and k.endswith("_stops_per_s"))
         w = n.split("_")[1]
         lines.append(f"LocalCluster of {w} workers (started in {r['cluster_start_s']:.1f} s): "
                      f"{r[n]:.0f} stops/s, scaling {r[f'scaling_{w}']:.2f}, tables identical: "
-                     f"{r['identical_across_workers']}")
+                     f"{r['identical_across_workers']} "
+                     f"({r[f'workers_{w}_stops_per_cpu_s']:.0f} stops per CPU second, "
+                     f"{100 * r[f'workers_{w}_cpu_share']:.0f} % of a core per worker; load average "
+                     f"{r['load_average_end']:.1f})")
     if "profile" in r:
         p = r["profile"]
         lines.append(f"profile of one {p['chunk_stops']}-stop chunk ({p['wall_s']:.1f} s): "

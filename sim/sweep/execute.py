@@ -32,7 +32,12 @@ CONNECT_TIMEOUT_S = 10.0  # to reach an existing scheduler
 
 @dataclass(slots=True)
 class RunStats:
-    """What one invocation did: chunks computed now vs found stored, and the wall time of computing."""
+    """What one invocation did: chunks computed now vs found stored, and the time computing took.
+
+    ``compute_wall_s``: from the first chunk started to the last one stored (this process's clock);
+    ``chunk_cpu_s`` / ``chunk_wall_s``: CPU and wall seconds summed over the chunks where they ran (their
+    ratio is the share of a core the workers got: below 1 when other processes compete for the cores).
+    """
 
     chunks_total: int
     chunks_computed: int
@@ -40,6 +45,8 @@ class RunStats:
     stops_computed: int
     compute_wall_s: float
     where: str
+    chunk_cpu_s: float = 0.0
+    chunk_wall_s: float = 0.0
 
     @property
     def stops_per_s(self) -> float:
@@ -105,8 +112,16 @@ def check_workers(client: Any) -> None:
                          f"({len(other)} of {len(seen)} workers); install the same piezo-abs on them")
 
 
+def timed_chunk(task: ChunkTask, progress: Callable[[int], None] | None = None
+                ) -> tuple[dict[str, Any], float, float]:
+    """:func:`compute_chunk` with its CPU time (this thread) and wall time, s: what a worker runs."""
+    c0, t0 = time.thread_time(), time.perf_counter()
+    cols = compute_chunk(task, progress)
+    return cols, time.thread_time() - c0, time.perf_counter() - t0
+
+
 def run_chunks(spec: SweepSpec, store: ChunkStore, client: Any | None = None, progress: bool = True,
-            on_chunk: Callable[[int], None] | None = None) -> RunStats:
+               on_chunk: Callable[[int], None] | None = None) -> RunStats:
     """Compute the chunks missing from ``store`` (in-process, or on ``client``) and store each one.
 
     ``on_chunk(index)`` is called after each chunk is stored (tests use it to interrupt or kill).
@@ -120,12 +135,11 @@ def run_chunks(spec: SweepSpec, store: ChunkStore, client: Any | None = None, pr
     bar = tqdm(total=spec.total_stops, initial=stored_stops, unit="stop", desc=spec.name,
                disable=not progress, dynamic_ncols=True)
     t0 = time.perf_counter()
-    finished: list[ChunkTask] = []
+    finished: list[tuple[ChunkTask, float, float]] = []
     try:
         if client is None:
             for t in todo:
-                _run_here(t, store, bar)
-                finished.append(t)
+                finished.append((t, *_run_here(t, store, bar)))
                 if on_chunk is not None:
                     on_chunk(t.index)
         else:
@@ -133,39 +147,42 @@ def run_chunks(spec: SweepSpec, store: ChunkStore, client: Any | None = None, pr
     finally:
         wall = time.perf_counter() - t0
         bar.close()
-    return RunStats(len(all_tasks), len(finished), len(done), sum(t.size for t in finished), wall, where)
+    return RunStats(len(all_tasks), len(finished), len(done), sum(t.size for t, _, _ in finished), wall,
+                    where, sum(c for _, c, _ in finished), sum(w for _, _, w in finished))
 
 
-def _run_here(t: ChunkTask, store: ChunkStore, bar: tqdm) -> None:
+def _run_here(t: ChunkTask, store: ChunkStore, bar: tqdm) -> tuple[float, float]:
     seen = [0]
 
     def tick(k: int) -> None:
         seen[0] += k
         bar.update(k)
 
-    cols = compute_chunk(t, progress=tick)
+    cols, cpu_s, wall_s = timed_chunk(t, progress=tick)
     store.put(t.index, cols)
     bar.update(t.size - seen[0])  # stops that ran out of time are not reported by run_batch's callback
+    return cpu_s, wall_s
 
 
 def _run_dask(client: Any, todo: list[ChunkTask], store: ChunkStore, bar: tqdm,
-              on_chunk: Callable[[int], None] | None, tag: str, finished: list[ChunkTask]) -> None:
+              on_chunk: Callable[[int], None] | None, tag: str,
+              finished: list[tuple[ChunkTask, float, float]]) -> None:
     from distributed import as_completed
 
     # costly chunks first (priority: higher runs earlier), so no long chunk is left for the end alone
     cost = {t.index: estimated_cost(t) for t in todo}
     order = sorted(todo, key=lambda t: -cost[t.index])
     rank = {t.index: len(order) - i for i, t in enumerate(order)}
-    futures = {client.submit(compute_chunk, t, key=f"abs-sweep-{tag}-chunk-{t.index:06d}",
+    futures = {client.submit(timed_chunk, t, key=f"abs-sweep-{tag}-chunk-{t.index:06d}",
                              priority=rank[t.index]): t for t in order}
     try:
         for fut in as_completed(list(futures)):
             t = futures.pop(fut)
-            cols = fut.result()
+            cols, cpu_s, wall_s = fut.result()
             store.put(t.index, cols)
             fut.release()
             bar.update(t.size)
-            finished.append(t)
+            finished.append((t, cpu_s, wall_s))
             if on_chunk is not None:
                 on_chunk(t.index)
     finally:
