@@ -170,6 +170,8 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
             result["identical_across_workers"] = rows_equal(table, table2)
             result[f"{key}_stops_per_cpu_s"] = s2.stops_computed / s2.chunk_cpu_s
             result[f"{key}_cpu_share"] = s2.chunk_cpu_s / s2.chunk_wall_s  # per worker, 1 = a whole core
+            # time the workers spent inside chunks over workers x wall: the rest is Dask overhead + idle tail
+            result[f"{key}_busy_percent"] = 100.0 * s2.chunk_wall_s / (workers * s2.compute_wall_s)
         result["load_average_end"] = os.getloadavg()[0]
     result["sweep"] = {"v0_mps": [v_min, v_max], "gamma": [-1.0, 1.0], "noise_scale": [0.0, noise_max],
                        "noise_std": {"wheel_radps": 0.05, "pressure_bar": 0.2, "accel_mps2": 0.05},
@@ -199,7 +201,8 @@ def format_table(r: dict[str, Any]) -> str:
                      f"{r[n]:.0f} stops/s, scaling {r[f'scaling_{w}']:.2f}, tables identical: "
                      f"{r['identical_across_workers']} "
                      f"({r[f'workers_{w}_stops_per_cpu_s']:.0f} stops per CPU second, "
-                     f"{100 * r[f'workers_{w}_cpu_share']:.0f} % of a core per worker; load average "
+                     f"{100 * r[f'workers_{w}_cpu_share']:.0f} % of a core per worker, busy "
+                     f"{r[f'workers_{w}_busy_percent']:.0f} % of the time; load average "
                      f"{r['load_average_end']:.1f})")
     if "profile" in r:
         p = r["profile"]
