@@ -37,7 +37,9 @@ def examples() -> dict[str, str]:
 
 
 def build_parser() -> ArgumentParser:
-    ap = ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap = ArgumentParser(prog=PROG, description="Robustness sweep of the ABS over tolerances (one row per "
+                        "stop, summary, plots), in this process or on a Dask cluster. Rerun the same command "
+                        "to resume an interrupted sweep.")
     ap.add_argument("spec", nargs="?", help="sweep spec (TOML); see sim/sweep/spec.py or --example")
     ap.add_argument("--out", type=Path, help="output folder (default ./<sweep name>-sweep)")
     where = ap.add_mutually_exclusive_group()
@@ -102,8 +104,7 @@ def main(argv: list[str] | None = None) -> int:
                       "resumed": stats.chunks_resumed, "wall_s": stats.compute_wall_s,
                       "stops_per_s": stats.stops_per_s}
     text = format_summary(summary)
-    atomic_write_json = json.dumps(summary, indent=1, default=float, allow_nan=True) + "\n"
-    atomic_write_text(out / "summary.json", atomic_write_json)
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, default=float) + "\n")
     atomic_write_text(out / "summary.txt", text + "\n")
     figs = [] if args.no_plots else plot_all(spec, table, summary, out)
     print(text)

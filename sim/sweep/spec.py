@@ -44,7 +44,7 @@ import itertools
 import json
 import math
 import tomllib
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -95,7 +95,8 @@ class ParamDef:
         if bad:
             lo = "(" if self.lo_open else "["
             si = next(iter(UNITS[self.quantity]), "")
-            raise SpecError(f"{where}: {x:g} {si} is outside {lo}{self.lo:g}, {self.hi:g}] {si} "
+            si = "" if si == "1" else f" {si}"
+            raise SpecError(f"{where}: {x:g}{si} is outside {lo}{self.lo:g}, {self.hi:g}]{si} "
                             f"for {self.name}")
 
 
@@ -506,9 +507,3 @@ def load_spec(path: str | Path) -> SweepSpec:
         raise SpecError(f"{p}: not valid TOML ({exc})") from None
     return parse_spec(data, origin=str(p), base_dir=p.parent)
 
-
-def iter_columns(spec: SweepSpec) -> Iterator[tuple[str, ParamDef]]:
-    """The parameter columns of the result table, in table order."""
-    for p in PARAMETERS.values():
-        for c in p.columns():
-            yield c, p
