@@ -75,9 +75,17 @@ def local_cluster(workers: int) -> Iterator[Any]:
         try:
             yield client
         finally:
+            # the workers' heartbeats race the scheduler's shutdown and log it as an error: not one
+            with contextlib.suppress(Exception):
+                client.run(_quiet_shutdown)
             client.close()
     finally:
         cluster.close()
+
+
+def _quiet_shutdown() -> None:
+    """In a LocalCluster worker before teardown: only critical log records from here on."""
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 @contextlib.contextmanager
