@@ -21,14 +21,12 @@ from typing import Any
 from cantools.database.can import Database
 
 from dbc import load_database
+from dbc.bus import bitrate_bps, frame_bits_worst_case
 
-DEFAULT_BITRATE = 1_000_000  # bit/s, see docs/can.md "Bitrate"
+__all__ = ["DEFAULT_BITRATE", "LOAD_BUDGET_PERCENT", "frame_bits_worst_case", "schedule"]
+
+DEFAULT_BITRATE = bitrate_bps()  # bit/s: the DBC's Baudrate attribute, see docs/can.md "Bitrate"
 LOAD_BUDGET_PERCENT = 50.0  # design target for the default schedule
-
-
-def frame_bits_worst_case(dlc: int, extended: bool = False) -> int:
-    """Worst-case bits on the wire incl. stuffing and IFS (can-utils canframelen.h: 55+10n / 80+10n)."""
-    return (80 if extended else 55) + 10 * dlc
 
 
 def is_ideal_only(msg: Any) -> bool:
@@ -69,7 +67,8 @@ def format_table(result: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point; exit code 1 if the default schedule exceeds the 50 % budget."""
     p = argparse.ArgumentParser(prog="python -m bench.busload", description=__doc__.splitlines()[0])
-    p.add_argument("--bitrate", type=int, default=DEFAULT_BITRATE, help="bit/s (default 1000000)")
+    p.add_argument("--bitrate", type=int, default=DEFAULT_BITRATE,
+                   help=f"bit/s (default {DEFAULT_BITRATE}, the DBC's Baudrate)")
     p.add_argument("--json", type=Path, help="write the result as JSON")
     p.add_argument("--include-sim", action="store_true",
                    help="headline figure includes the IDEAL-run truth frames")

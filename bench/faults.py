@@ -48,7 +48,10 @@ CASES: list[tuple[str, tuple[FaultSpec, ...]]] = [
     ("amplifier open FL", (FaultSpec("amp_open", FAULT_AT_S, wheel=0),)),
     ("amplifier short FR", (FaultSpec("amp_short", FAULT_AT_S, wheel=1),)),
     ("amplifier saturation 50 V RL", (FaultSpec("amp_saturation", FAULT_AT_S, wheel=2, value=50.0),)),
-    ("bus flood ID 0x001, 3 frames/ms", (FaultSpec("bus_flood", FAULT_AT_S, value=3),)),
+    # 1 Mbit/s (DBC): 3 x 135 bits/ms of flood leave the plant's frames room (delayed, never lost); 5 leave
+    # 1000 - 5 x 135 - 135 (ABS_PiezoCmd) = 190 bits/ms, below the plant's 299 bits/ms: its higher IDs starve.
+    ("bus flood ID 0x001, 3 frames/ms (bus not saturated)", (FaultSpec("bus_flood", FAULT_AT_S, value=3),)),
+    ("bus flood ID 0x001, 5 frames/ms (bus saturated)", (FaultSpec("bus_flood", FAULT_AT_S, value=5),)),
     ("replay of frames 0.2 s old", (FaultSpec("replay", FAULT_AT_S, value=0.2),)),
     ("ECU silent (plant side)", (FaultSpec("ecu_silent", FAULT_AT_S),)),
 ]

@@ -21,9 +21,8 @@ Kinds (``FaultSpec.kind``) and what ``value`` / ``rate`` mean:
                    the amplifier reports OPEN_LOAD
 ``amp_short``      channel ``wheel`` shorted: stack voltage 0, amplifier reports SHORT
 ``amp_saturation`` channel ``wheel`` output limited to +-``value`` V, SATURATION reported while clipping
-``bus_flood``      ``value`` frames per period of ID ``flood_id`` (default 0x001, wins arbitration):
-                   of the bus capacity (``BUS_FRAMES_PER_S``) what the flood leaves is shared by the
-                   plant frames in ID order, the rest is lost
+``bus_flood``      ``value`` 8-byte frames per period of ID ``flood_id`` (default 0x001, wins arbitration):
+                   see :class:`BusArbiter` (the DBC's bitrate, worst-case frame lengths, ID order)
 ``replay``         frames recorded ``value`` s earlier are sent again in addition (replay attack)
 ``ecu_silent``     nothing the ECU sends reaches the plant (the plant's ECU timeout applies)
 =================  ===============================================================================
@@ -41,6 +40,7 @@ from dataclasses import MISSING, dataclass, fields
 from typing import Any, Final
 
 from dbc import e2e, load_database
+from dbc.bus import bitrate_bps, frame_bits_worst_case
 from dbc.codec import Codec
 
 FAULT_KINDS: Final = ("frame_loss", "delay", "corrupt_crc", "frozen_counter", "sensor_dropout",
@@ -48,8 +48,7 @@ FAULT_KINDS: Final = ("frame_loss", "delay", "corrupt_crc", "frozen_counter", "s
                       "amp_saturation", "bus_flood", "replay", "ecu_silent")
 SENSOR_KINDS: Final = ("sensor_dropout", "sensor_stuck", "sensor_jump", "sensor_noise")
 AMP_KINDS: Final = ("amp_open", "amp_short", "amp_saturation")
-# 500 kbit/s, 8-byte standard frames with worst-case stuffing: ~135 bits (notes-reliability 4.3)
-BUS_FRAMES_PER_S: Final = 500_000 / 135.0
+FLOOD_DLC: Final = 8  # a flood frame: 8 data bytes (135 bits on the wire, the longest standard frame)
 # amplifier fault codes (PIEZO_AmpFault value table)
 AMP_OK: Final = 0
 AMP_OPEN_LOAD: Final = 1
@@ -214,6 +213,77 @@ def format_fault(spec: FaultSpec) -> str:
     return ",".join(parts)
 
 
+class BusArbiter:
+    """Which frames get onto the bus in a period when a flood competes for it (the ``bus_flood`` fault).
+
+    The bus carries ``bitrate_bps(db) * period_s`` bits per period (the DBC's ``Baudrate``); a frame takes
+    :func:`dbc.bus.frame_bits_worst_case` of its DLC (worst-case stuffing, as ``bench.busload`` counts).
+    Frames go in arbitration order, lower ID first: the flood's, the plant's, and the ECU's own cyclic
+    frames (DBC senders ``ABS_ECU``) as their average bits per period, since they take the same bus. A frame
+    starts if the bus is still free in this period; one that runs past the period end delays the next
+    period's frames by its overrun (a deficit carried over); idle time is not saved up.
+
+    A plant frame that does not get the bus waits in its transmit mailbox (one per frame ID) and competes
+    again in the next period; a newer frame of the same ID overwrites it (the older one is lost). Flood frames
+    that do not get the bus are dropped (the babbling node just keeps sending).
+    """
+
+    def __init__(self, period_s: float) -> None:
+        db = load_database()
+        self.bitrate_bps = bitrate_bps(db)
+        self.bits_per_period = self.bitrate_bps * period_s
+        self.flood_bits = frame_bits_worst_case(FLOOD_DLC)
+        #: (frame id, average bits per period) of the ECU's cyclic frames
+        self.ecu_load: tuple[tuple[int, float], ...] = tuple(
+            (m.frame_id, frame_bits_worst_case(m.length, m.is_extended_frame) * period_s * 1e3 / m.cycle_time)
+            for m in db.messages if "ABS_ECU" in m.senders and m.cycle_time)
+        self.pending: dict[int, Frame] = {}  # frame id -> frame waiting in its mailbox
+        self._budget = 0.0
+
+    def arbitrate(self, frames: list[Frame], flood_id: int, n_flood: int) -> tuple[list[Frame], int, int]:
+        """This period's plant ``frames`` plus ``n_flood`` flood frames -> (plant frames on the bus this
+        period, waiting ones first, then in their original order; flood frames sent; plant frames lost)."""
+        lost = 0
+        waiting = self.pending
+        for f in frames:
+            if f[0] in waiting:
+                lost += 1  # overwritten in its mailbox before it got the bus
+            waiting[f[0]] = f
+        cands = list(waiting.values())
+        budget = (self._budget if self._budget < 0.0 else 0.0) + self.bits_per_period
+        # (id, kind, index): kind 0 flood, 1 plant frame, 2 ECU load; equal IDs keep this order
+        queue = sorted([(flood_id, 0, j) for j in range(n_flood)]
+                       + [(f[0], 1, i) for i, f in enumerate(cands)]
+                       + [(fid, 2, j) for j, (fid, _) in enumerate(self.ecu_load)])
+        sent = [False] * len(cands)
+        n_sent_flood = 0
+        for fid, kind, i in queue:
+            if budget <= 0.0:
+                break
+            if kind == 0:
+                budget -= self.flood_bits
+                n_sent_flood += 1
+            elif kind == 1:
+                budget -= frame_bits_worst_case(cands[i][2], fid > 0x7FF)
+                sent[i] = True
+            else:
+                budget -= self.ecu_load[i][1]
+        self._budget = budget
+        out = []
+        for i, f in enumerate(cands):
+            if sent[i]:
+                out.append(f)
+                del waiting[f[0]]
+        return out, n_sent_flood, lost
+
+    def flush(self) -> list[Frame]:
+        """The frames still waiting (when the flood ends they go out at once)."""
+        out = list(self.pending.values())
+        self.pending.clear()
+        self._budget = 0.0
+        return out
+
+
 class FaultInjector:
     """Applies :class:`FaultSpec` s to the plant's samples, amplifier and outgoing frames."""
 
@@ -229,7 +299,7 @@ class FaultInjector:
         self._frozen: dict[int, int] = {}  # frame id -> frozen counter
         self._delayed: list[tuple[float, Frame]] = []
         self._history: deque[tuple[float, Frame]] = deque()
-        self._budget = 0.0
+        self._arbiter: BusArbiter | None = None  # created by the first bus_flood period
         self.amp_fault = [AMP_OK] * 4  # fault state applied to the amplifier this period
         self.amp_limit_v = [math.inf] * 4
         self.frames_lost = 0
@@ -333,23 +403,20 @@ class FaultInjector:
                         self.frames_injected += 1
             elif s.kind == "bus_flood":
                 out = self._flood(s, out)
+        if self._arbiter is not None and self._arbiter.pending and not any(
+                s.kind == "bus_flood" and s.active(t_s) for s in self.specs):
+            out = self._arbiter.flush() + out
         keep_s = max([s.value for s in self.specs if s.kind == "replay"], default=0.0) + 2 * self.period_s
         while self._history and self._history[0][0] < t_s - keep_s:
             self._history.popleft()
         return out
 
     def _flood(self, s: FaultSpec, frames: list[Frame]) -> list[Frame]:
-        n_flood = int(s.value)
-        cap = BUS_FRAMES_PER_S * self.period_s
-        self._budget = min(self._budget + cap - n_flood, cap)
-        flood = [(s.flood_id, bytes(self.rng.getrandbits(8) for _ in range(8)), 8) for _ in range(n_flood)]
+        if self._arbiter is None:
+            self._arbiter = BusArbiter(self.period_s)
+        kept, n_flood, lost = self._arbiter.arbitrate(frames, s.flood_id, int(s.value))
+        flood = [(s.flood_id, bytes(self.rng.getrandbits(8) for _ in range(FLOOD_DLC)), FLOOD_DLC)
+                 for _ in range(n_flood)]
         self.frames_injected += n_flood
-        winners = sorted(frames, key=lambda f: f[0])  # arbitration: lower ID first
-        room = int(self._budget) if self._budget > 0 else 0
-        kept = winners[:room]
-        self.frames_lost += len(winners) - len(kept)
-        self._budget -= len(kept)
-        if self._budget < 0:
-            self._budget = 0.0
-        ids = {id(f) for f in kept}
-        return flood + [f for f in frames if id(f) in ids]
+        self.frames_lost += lost
+        return flood + kept
