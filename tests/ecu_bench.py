@@ -49,9 +49,9 @@ BRAKING: dict[str, dict[str, float]] = {
     "WSS_WhlSpdRear": {"WhlSpd_RL": 60.0, "WhlSpd_RR": 60.0},
     "VEH_Sensors": {"VehAccLong": -8.0, "MstCylPrs": 100.0, "BrkPedalSw": 1.0},
 }
-#: physical values that encode to the DBC's SNA raw codes (raw * factor + offset)
-SNA = {"WhlSpd": 65535 * 0.005, "BrkPrs": 4095 * 0.1, "MstCylPrs": 4095 * 0.1, "VehAccLong": -2048 * 0.01,
-       "PzMeasVolt": -1024 * 0.5, "PzFault": 15.0}
+#: what makes the codec send a signal's SNA raw code: NaN (finite values are clamped to the DBC range)
+SNA = {"WhlSpd": float("nan"), "BrkPrs": float("nan"), "MstCylPrs": float("nan"), "VehAccLong": float("nan"),
+       "PzMeasVolt": float("nan"), "PzFault": 15.0}
 
 
 def decode(name: str, buf: bytes | bytearray) -> dict[str, float]:
@@ -74,7 +74,8 @@ class EcuBench:
         #: per wheel: added to the pressure the hydraulics produce (bar), or a fixed reading (bar) if not None
         self.pressure_offset_bar = [0.0] * 4
         self.pressure_fixed_bar: list[float | None] = [None] * 4
-        self._p_bar = [self.get("PIEZO_BrakePressure", f"BrkPrs_{w}") for w in WHEELS]
+        #: per wheel: a fixed measured stack voltage (V) instead of the echoed command, or None
+        self.meas_fixed_v: list[float | None] = [None] * 4
         self.cmd: dict[str, float] = {}
         self.status: dict[str, float] = {}
         self.dtc: dict[str, float] = {}
@@ -83,6 +84,9 @@ class EcuBench:
         self.last_sent_ns: dict[str, int] = {}
         for name, sig in (scene or ROLLING).items():
             self.set(name, **sig)
+        self._p_bar = [self.get("PIEZO_BrakePressure", f"BrkPrs_{w}") for w in WHEELS]
+        #: the driver's master-cylinder pressure the hydraulics see (bar), whatever its sensor reports
+        self.master_bar = self.get("VEH_Sensors", "MstCylPrs")
 
     # ------------------------------------------------------------------ plant side
     def set(self, name: str, **signals: float) -> None:
@@ -108,7 +112,7 @@ class EcuBench:
         p_mc (the nominal valve of docs/model.md with the ECU's nominal parameters; a fault-free sensor)."""
         n = self.node.params.plant
         dt = self.node.params.period_s
-        pmc = self.get("VEH_Sensors", "MstCylPrs") * 1e5
+        pmc = self.master_bar * 1e5
         for i, w in enumerate(WHEELS):
             if self.cmd[f"VlvMode_{w}"]:
                 target, tau = n.valve_gain_pa_per_v * self.cmd[f"PzCmdVolt_{w}"] + n.valve_offset_pa \
@@ -119,8 +123,8 @@ class EcuBench:
             p_pa += dt / (tau + dt) * (max(target, 0.0) - p_pa)
             self._p_bar[i] = p_pa / 1e5
             fixed = self.pressure_fixed_bar[i]
-            shown = fixed if fixed is not None else self._p_bar[i] + self.pressure_offset_bar[i]
-            self.set("PIEZO_BrakePressure", **{f"BrkPrs_{w}": min(max(shown, 0.0), 409.5)})
+            shown = fixed if fixed is not None else max(self._p_bar[i] + self.pressure_offset_bar[i], 0.0)
+            self.set("PIEZO_BrakePressure", **{f"BrkPrs_{w}": shown})
 
     def due(self, k: int) -> list[str]:
         out = [n for n in RX_MESSAGES if k % self.cycles[n] == 0 and n != "PIEZO_BrakePressure"]
@@ -128,12 +132,17 @@ class EcuBench:
 
     # ------------------------------------------------------------------ running
     def run(self, periods: int, mutate: Mutator | None = None, drop: tuple[str, ...] = (),
-            until: Callable[[EcuBench], bool] | None = None) -> int:
-        """Advance ``periods`` periods (or until ``until(self)``); returns the periods run."""
+            until: Callable[[EcuBench], bool] | None = None,
+            before_cycle: Callable[[EcuBench], None] | None = None) -> int:
+        """Advance ``periods`` periods (or until ``until(self)`` after a period); ``before_cycle(self)`` is
+        called after the frames, before the node's cycle. Returns the periods run."""
         for j in range(periods):
             now = self.k * MS
             if self.echo and self.cmd:
-                self.set("PIEZO_AmpStatus", **{f"PzMeasVolt_{w}": self.cmd[f"PzCmdVolt_{w}"] for w in WHEELS})
+                for i, w in enumerate(WHEELS):
+                    fixed_v = self.meas_fixed_v[i]
+                    self.set("PIEZO_AmpStatus", **{
+                        f"PzMeasVolt_{w}": self.cmd[f"PzCmdVolt_{w}"] if fixed_v is None else fixed_v})
             if self.hydraulics and self.cmd:
                 self._valves()
             for name in self.due(self.k):
@@ -147,6 +156,8 @@ class EcuBench:
                     f = self.make_frame(name)
                 self.node.on_frame(*f, now)
                 self.last_sent_ns[name] = now
+            if before_cycle is not None:
+                before_cycle(self)
             n = self.node.cycle(now)
             sh = self.node.shell
             self.cmd = decode("ABS_PiezoCmd", sh.cmd.buf)

@@ -2,8 +2,7 @@
 
 The supervisor's own tables (``COM_SLOTS``, ``FAULT_TABLE``, ``timeout_for_cycle_s``) are what these pin: a
 test that derived its expectation from them would follow any change of the code. Used by
-test_supervision_spec.py,
-test_fault_kinds.py and test_safety.py.
+test_supervision_spec.py, test_fault_kinds.py and test_safety.py.
 """
 
 from __future__ import annotations

@@ -8,13 +8,14 @@ from pathlib import Path
 from typing import ClassVar
 
 import pytest
+from expectations import SUPERVISED as EXPECTED_SUPERVISED
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bench.fuzz import Fuzzer
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
-from controller.io.supervisor import COM_SLOTS, FaultKind, dtc_number, dtc_text, timeout_for_cycle_s
+from controller.io.supervisor import FaultKind, dtc_number, dtc_text, timeout_for_cycle_s
 from controller.runtime import EcuConfig, EcuNode
 from dbc import e2e, load_database
 from dbc.codec import Codec
@@ -26,7 +27,7 @@ DB = load_database()
 MS = 1_000_000
 ROOT = Path(__file__).resolve().parents[1]
 WHEELS = ("FL", "FR", "RL", "RR")
-SUPERVISED = tuple(RX_MESSAGES[s] for s in COM_SLOTS)
+SUPERVISED = tuple(EXPECTED_SUPERVISED)  # written by hand (tests/expectations.py), not the code's COM_SLOTS
 
 
 class Traffic:

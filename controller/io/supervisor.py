@@ -468,21 +468,19 @@ class Supervisor:
 
     def amp_sample(self, wheel: int, meas_v: float) -> None:
         """A new measured stack voltage (PIEZO_AmpStatus): compare with the recent commands."""
-        if meas_v != meas_v:  # SNA
-            self._track_bad[wheel] = AMP_TRACK_FRAMES
-        else:
-            best = 1.0e9
+        best = 1.0e9  # SNA (NaN): a bad frame, debounced like a far reading (3 frames, docs/reliability.md)
+        if meas_v == meas_v:
             for k in range(CMD_HISTORY):
                 d = meas_v - self._cmd_hist[4 * k + wheel]
                 if d < 0.0:
                     d = -d
                 if d < best:
                     best = d
-            if best > AMP_TRACK_V:
-                if self._track_bad[wheel] < AMP_TRACK_FRAMES:
-                    self._track_bad[wheel] += 1
-            else:
-                self._track_bad[wheel] = 0
+        if best > AMP_TRACK_V:
+            if self._track_bad[wheel] < AMP_TRACK_FRAMES:
+                self._track_bad[wheel] += 1
+        else:
+            self._track_bad[wheel] = 0
         self._track_fail[wheel] = 1 if self._track_bad[wheel] >= AMP_TRACK_FRAMES else 0
 
     def command_sent(self, voltage_v: array, modulate: array) -> None:
