@@ -129,6 +129,21 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+def render(rows: list[dict[str, Any]]) -> str:
+    """The markdown between the ``bench.faults`` markers of docs/reliability.md for rows of :data:`CASES`."""
+    return ("Dry asphalt, 25 m/s, realistic sensing, seed 1, fault from 0.5 s; in-process codec loop "
+            "(`python -m bench.faults`).\n\n" + table(rows))
+
+
+def doc_block(path: Path = DOC) -> str:
+    """The markdown currently between the ``bench.faults`` markers of ``path``."""
+    pattern = r"<!-- BEGIN bench.faults -->\n(.*?)\n<!-- END bench.faults -->"
+    m = re.search(pattern, path.read_text(), flags=re.S)
+    if m is None:
+        raise ValueError(f"{path} has no bench.faults markers")
+    return m.group(1)
+
+
 def write_doc(md: str, path: Path = DOC) -> None:
     text = path.read_text()
     new = re.sub(r"(<!-- BEGIN bench.faults -->\n).*?(\n<!-- END bench.faults -->)",
@@ -142,8 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/reliability.md")
     ns = ap.parse_args(argv)
     rows = [run_case(name, f) for name, f in CASES]
-    md = ("Dry asphalt, 25 m/s, realistic sensing, seed 1, fault from 0.5 s; in-process codec loop "
-          "(`python -m bench.faults`).\n\n" + table(rows))
+    md = render(rows)
     print(md)
     if ns.json is not None:
         ns.json.parent.mkdir(parents=True, exist_ok=True)

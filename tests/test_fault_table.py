@@ -1,0 +1,85 @@
+"""The plant-side fault injection end to end: every ``plant_sim.faults`` kind through the codec loop, and the
+fault table of docs/reliability.md regenerated and compared (as docs/can.md is by test_dbc).
+
+One run of all :data:`bench.faults.CASES` (dry asphalt, 25 m/s, realistic sensing, seed 1) serves every test.
+The expected outcome of each case is written by hand from the fault table's detection and reaction columns.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import pytest
+
+from bench import faults as bench_faults
+from plant_sim.faults import FAULT_KINDS
+
+#: case -> (mode reached, regular expression every one of its first DTCs matches; None: no DTC)
+EXPECTED: dict[str, tuple[str, str | None]] = {
+    "none (reference)": ("ACTIVE", None),
+    "frame loss 100 % WSS_WhlSpdFront": ("PASSIVE", r"U1101-87"),
+    "frame loss 30 % all frames": ("PASSIVE", r"U110[0-5]-87"),
+    "delay 3 ms + jitter 2 ms": ("ACTIVE", None),  # 5 ms late at most: inside every timeout
+    "corrupt CRC 70 % PIEZO_BrakePressure": ("PASSIVE", r"U1100-83"),
+    "frozen counter VEH_Sensors": ("PASSIVE", r"U1103-8[23]"),  # E2E window without an OK, or the bucket
+    "WSS dropout FL": ("DEGRADED", r"C0035-(0F|18)"),  # the drop to 0 is a jump beyond the physical bound
+    "WSS stuck RL": ("DEGRADED", r"C0045-64"),
+    "WSS jump +40 rad/s FR": ("DEGRADED", r"C0040-0F"),
+    "WSS noise burst 15 rad/s RR 0.2 s": ("DEGRADED", r"C0050-0F"),
+    "pressure dropout FL": ("DEGRADED", r"C0131-64"),
+    # not caught by its own plausibility check: the FR wheel goes erratic 1.6 s later (a finding, reported)
+    "pressure stuck FR": ("DEGRADED", r"C0040-0F|C0132-64"),
+    "amplifier open FL": ("DEGRADED", r"C1001-13"),
+    "amplifier short FR": ("FAILSAFE", r"C1002-11"),
+    "amplifier saturation 50 V RL": ("DEGRADED", r"C1003-1C"),
+    "bus flood ID 0x001, 3 frames/ms (bus not saturated)": ("ACTIVE", None),
+    "bus flood ID 0x001, 5 frames/ms (bus saturated)": ("PASSIVE", r"U110[0-5]-87"),
+    "replay of frames 0.2 s old": ("PASSIVE", r"U110[0-5]-8[23]"),
+    "ECU silent (plant side)": ("PASSIVE", r"C100[1-4]-92"),  # the plant discharges: measured V != command
+}
+FAULT_AT_MS = 1000.0 * bench_faults.FAULT_AT_S
+MESSAGE_TIMEOUT_MS = 40.0  # the longest supervised timeout (10 ms messages, tests/expectations.py)
+
+
+@pytest.fixture(scope="module")
+def rows() -> list[dict[str, Any]]:
+    return [bench_faults.run_case(name, f) for name, f in bench_faults.CASES]
+
+
+def test_every_plant_fault_kind_is_a_case() -> None:
+    kinds = {s.kind for _, specs in bench_faults.CASES for s in specs}
+    assert kinds == set(FAULT_KINDS)
+    assert [name for name, _ in bench_faults.CASES] == list(EXPECTED)
+
+
+@pytest.mark.slow
+def test_each_case_is_detected_with_its_dtc_and_mode(rows: list[dict[str, Any]]) -> None:
+    for r in rows:
+        mode, dtc = EXPECTED[r["fault"]]
+        assert not r["crash"] and r["stopped"], r
+        assert r["max_abs_voltage_v"] <= 350.0, r
+        assert r["mode_reached"] == mode, (r["fault"], r["mode_reached"], r["modes"])
+        if dtc is None:
+            assert r["detection_ms"] is None and not r["dtcs"], r
+            continue
+        assert r["dtcs"] and all(re.fullmatch(dtc, d) for d in r["dtcs"]), (r["fault"], r["dtcs"])
+        assert r["safe_after_detection_ms"] is not None and r["safe_after_detection_ms"] <= 10.0, r
+        if dtc.startswith("U"):  # communication faults: within 3 cycles of the message timeout (issue 6)
+            assert r["detection_ms"] <= MESSAGE_TIMEOUT_MS + 3 * 10.0, r
+
+
+@pytest.mark.slow
+def test_faults_cost_distance_and_the_fault_free_runs_do_not(rows: list[dict[str, Any]]) -> None:
+    ref = rows[0]["stop_distance_m"]
+    for r in rows:
+        if EXPECTED[r["fault"]][1] is None:
+            assert r["stop_distance_m"] == pytest.approx(ref, rel=0.005), r["fault"]
+        elif r["mode_reached"] in ("PASSIVE", "FAILSAFE"):
+            assert r["stop_distance_m"] > ref * 1.05, r["fault"]  # conventional braking for part of the stop
+
+
+@pytest.mark.slow
+def test_docs_reliability_fault_table_is_current(rows: list[dict[str, Any]]) -> None:
+    assert bench_faults.doc_block() == bench_faults.render(rows), \
+        "docs/reliability.md's fault table is stale: run python -m bench.faults"
