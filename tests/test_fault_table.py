@@ -83,3 +83,49 @@ def test_faults_cost_distance_and_the_fault_free_runs_do_not(rows: list[dict[str
 def test_docs_reliability_fault_table_is_current(rows: list[dict[str, Any]]) -> None:
     assert bench_faults.doc_block() == bench_faults.render(rows), \
         "docs/reliability.md's fault table is stale: run python -m bench.faults"
+
+
+# ---------------------------------------------------------------------------------- the bus-flood model
+def test_bus_capacity_is_the_dbcs_bitrate_with_worst_case_frame_lengths() -> None:
+    from plant_sim.faults import BusArbiter
+
+    a = BusArbiter(1e-3)
+    assert a.bitrate_bps == 1_000_000  # BA_ "Baudrate" 1000000 (by hand from dbc/abs_piezo.dbc)
+    assert a.bits_per_period == pytest.approx(1000.0)
+    assert a.flood_bits == 135  # 55 + 10 x 8 bytes (can-utils canframelen.h worst case)
+    # ECU frames (by hand): ABS_PiezoCmd 8 B / 1 ms, ABS_Status 8 B / 10 ms, ABS_StatusDtc 8 B / 10 ms,
+    # ABS_Diag 8 B / 20 ms -> 135 + 13.5 + 13.5 + 6.75 bits per ms
+    assert dict(a.ecu_load) == pytest.approx({0x010: 135.0, 0x100: 13.5, 0x101: 13.5, 0x300: 6.75})
+
+
+def _plant_period(k: int) -> list[tuple[int, bytes, int]]:
+    """The plant's frames of period k (IDs, DLCs and cycles by hand from the DBC; payload irrelevant)."""
+    out = [(0x020, bytes(8), 8)]
+    out.append((0x030, bytes(6), 6) if k % 2 == 0 else (0x031, bytes(6), 6))
+    if k % 5 == 0:
+        out.append((0x040, bytes(6), 6))
+    if k % 10 == 0:
+        out += [(0x080, bytes(8), 8), (0x081, bytes(6), 6)]
+    return out
+
+
+@pytest.mark.parametrize(("n_flood", "starved"), [(4, False), (5, True)])
+def test_a_flood_starves_the_plant_only_beyond_the_bus_capacity(n_flood: int, starved: bool) -> None:
+    """Plant frames need 135 + 115 + 115/5 + (135 + 115)/10 = 298 bits/ms, the ECU's command 135: a flood of
+    4 x 135 bits/ms leaves 325 (frames wait, none is lost), one of 5 leaves 190 and the highest IDs starve."""
+    from plant_sim.faults import BusArbiter
+
+    a = BusArbiter(1e-3)
+    sent: dict[int, int] = {}
+    lost = 0
+    for k in range(1000):
+        out, n_sent, n_lost = a.arbitrate(_plant_period(k), 0x001, n_flood)
+        assert n_sent == n_flood  # the lowest ID always wins
+        lost += n_lost
+        for f in out:
+            sent[f[0]] = sent.get(f[0], 0) + 1
+    if starved:
+        assert lost > 0 and sent.get(0x081, 0) < 10 and sent.get(0x040, 0) < 100
+        assert sent[0x020] >= 990  # the highest-priority plant frame still gets through
+    else:
+        assert lost == 0 and sent == {0x020: 1000, 0x030: 500, 0x031: 500, 0x040: 200, 0x080: 100, 0x081: 100}
