@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from bench.fuzz import Fuzzer
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
-from controller.io.supervisor import FaultKind, dtc_number, dtc_text, timeout_for_cycle_s
+from controller.io.supervisor import FaultKind, dtc_number, dtc_text
 from controller.runtime import EcuConfig, EcuNode
 from dbc import e2e, load_database
 from dbc.codec import Codec
@@ -193,7 +193,8 @@ class SafetyTest:
         slot = RX_MESSAGES.index(self.MESSAGE)
         sup = self.node.shell.supervisor
         last_ok = sup.last_ok_ns[slot]
-        timeout_ns = round(timeout_for_cycle_s((self.msg.cycle_time or 0) / 1000.0) * 1e9)
+        # the hand-written timeout (tests/expectations.py); unsupervised messages have none
+        timeout_ns = EXPECTED_SUPERVISED[self.MESSAGE][2] * MS if self.supervised else 0
         cycle_ns = max(1, int(self.msg.cycle_time or 1)) * MS
         self.run(200, drop=True)
         mon = self.node.shell.monitor
