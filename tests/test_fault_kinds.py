@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import pytest
-from ecu_bench import BRAKING, DB, SNA, WHEELS, EcuBench, dtc_code
+from ecu_bench import BRAKING, DB, MS, SNA, WHEELS, EcuBench, dtc_code
 from expectations import AMP_CODES, FAULTS, MODE, dtc_text
 
 import controller.runtime as runtime
@@ -157,13 +157,25 @@ def test_pressure_sna_is_prs_signal_on_that_wheel(wheel: int) -> None:
 
 
 # ---------------------------------------------------------------------------------- wheel-speed plausibility
-def _wheel_frames(b: EcuBench, wheel: int, values: list[float]) -> None:
-    """Send ``values`` as consecutive frames of ``wheel``'s wheel speed (one per frame, 2 ms)."""
+def _wheel_frames(b: EcuBench, wheel: int, values: list[float]) -> list[int]:
+    """Send ``values`` as consecutive frames of ``wheel``'s wheel speed (one per frame, 2 ms); returns the
+    period of each frame."""
     name = "WSS_WhlSpdFront" if wheel < 2 else "WSS_WhlSpdRear"
+    ks = []
     for v in values:
         b.run(2, until=lambda x: x.k % 2 == 0)
         b.set(name, **{f"WhlSpd_{WHEELS[wheel]}": v})
+        ks.append(b.k)  # sent in the next period
     b.run(1)
+    return ks
+
+
+def first_failed_k(b: EcuBench, kind: str, index: int = 0) -> int:
+    """The period in which ``kind``'s DTC first failed."""
+    mon = b.node.shell.monitor
+    e = next(i for i, x in enumerate(mon.entries) if x.text == dtc_text(kind, index))
+    assert mon.first_failed_ns[e] >= 0, kind
+    return mon.first_failed_ns[e] // MS
 
 
 def test_wheel_speed_beyond_max_speed_is_wss_signal() -> None:
@@ -220,10 +232,11 @@ def test_dropout_one_wheel_at_zero_for_0_2_s_while_the_others_move() -> None:
     """WSS_DROPOUT: FL falls to 0 at 5 rad/s per sample (below the erratic limit), RL/RR/FR stay at 60 rad/s
     (18 m/s, above 8 km/h and within 11 km/h of each other): failed after 0.2 s at zero, not before."""
     b = started(WhlSpd_FL=60.0, WhlSpd_FR=60.0)
-    _wheel_frames(b, 0, _ramp(60.0, 0.0, 5.0))
+    ramp = _ramp(60.0, 0.0, 5.0)
+    k_zero = _wheel_frames(b, 0, ramp)[ramp.index(0.0)]
     assert not b.ever_failed()  # no erratic on the way down
-    n = periods_until(b, "WSS_DROPOUT", 0, 400)
-    assert 198 <= n + 1 <= 201, n  # 0.2 s after the zero sample (one period of the ramp's tail counted)
+    periods_until(b, "WSS_DROPOUT", 0, 400)
+    assert first_failed_k(b, "WSS_DROPOUT", 0) == k_zero + 200  # 0.2 s at zero: not one period earlier
     to_status(b)
     assert_reaction(b, "WSS_DROPOUT", 0)
     _wheel_frames(b, 0, _ramp(0.0, 60.0, 5.0))
@@ -245,9 +258,9 @@ def test_spread_one_wheel_faster_than_all_others_for_0_3_s() -> None:
     _wheel_frames(b, 3, _ramp(60.0, 84.0, 4.0))  # 84 rad/s: 7.2 m/s ahead, below the threshold
     b.run(400)
     assert not b.ever_failed()
-    _wheel_frames(b, 3, [88.0, 90.0])
-    n = periods_until(b, "WSS_SPREAD", 3, 600)
-    assert 297 <= n + 3 <= 301, n
+    k_fast = _wheel_frames(b, 3, [88.0, 90.0])[0]
+    periods_until(b, "WSS_SPREAD", 3, 600)
+    assert first_failed_k(b, "WSS_SPREAD", 3) == k_fast + 300  # 0.3 s beyond the spread: not one earlier
     to_status(b)
     assert_reaction(b, "WSS_SPREAD", 3)
     _wheel_frames(b, 3, _ramp(90.0, 60.0, 4.0))
@@ -262,8 +275,9 @@ def test_pressure_sensor_reading_zero_is_prs_plausibility_after_0_1_s(wheel: int
     b = started(WhlSpd_FL=60.0, WhlSpd_FR=60.0)  # no wheel slips: every channel applies, 129 bar expected
     assert min(b.get("PIEZO_BrakePressure", f"BrkPrs_{w}") for w in WHEELS) > 120.0
     b.pressure_fixed_bar[wheel] = 0.0
-    n = periods_until(b, "PRS_PLAUSIBILITY", wheel, 300)
-    assert 99 <= n <= 102, n  # 0.1 s of continuous disagreement (the reading reaches the ECU one period late)
+    k_zero = b.k  # the next pressure frame (1 ms) carries the reading
+    periods_until(b, "PRS_PLAUSIBILITY", wheel, 300)
+    assert first_failed_k(b, "PRS_PLAUSIBILITY", wheel) == k_zero + 100  # 0.1 s: not one period earlier
     to_status(b)
     assert_reaction(b, "PRS_PLAUSIBILITY", wheel)
     b.pressure_fixed_bar[wheel] = None
