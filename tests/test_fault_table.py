@@ -28,7 +28,7 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "WSS jump +40 rad/s FR": ("DEGRADED", r"C0040-0F"),
     "WSS noise burst 15 rad/s RR 0.2 s": ("DEGRADED", r"C0050-0F"),
     "pressure dropout FL": ("DEGRADED", r"C0131-64"),
-    # not caught by its own plausibility check: the FR wheel goes erratic 1.6 s later (a finding, reported)
+    # not caught by its own plausibility check: the FR wheel goes erratic 1.6 s later (xfail test below)
     "pressure stuck FR": ("DEGRADED", r"C0040-0F|C0132-64"),
     "amplifier open FL": ("DEGRADED", r"C1001-13"),
     "amplifier short FR": ("FAILSAFE", r"C1002-11"),
@@ -77,6 +77,19 @@ def test_faults_cost_distance_and_the_fault_free_runs_do_not(rows: list[dict[str
             assert r["stop_distance_m"] == pytest.approx(ref, rel=0.005), r["fault"]
         elif r["mode_reached"] in ("PASSIVE", "FAILSAFE"):
             assert r["stop_distance_m"] > ref * 1.05, r["fault"]  # conventional braking for part of the stop
+
+
+STUCK_PRESSURE_BUG = ("a pressure sensor stuck from 0.5 s raises no pressure DTC; it is found 1.6 s later as "
+                      "the FR wheel speed going erratic (C0040-0F), which blames the wheel-speed sensor "
+                      "(controller/io/supervisor.py has no stuck-signal monitor)")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=STUCK_PRESSURE_BUG)
+def test_a_stuck_pressure_sensor_is_found_as_a_pressure_fault(rows: list[dict[str, Any]]) -> None:
+    r = next(x for x in rows if x["fault"] == "pressure stuck FR")
+    assert r["dtcs"] and r["dtcs"][0].startswith("C0132-"), r["dtcs"]
+    assert r["detection_ms"] is not None and r["detection_ms"] <= 500.0, r
 
 
 @pytest.mark.slow
