@@ -3,7 +3,7 @@
 Neither package is used by the product; they are second implementations written by other people (the
 ``test`` extras install them). ``autosar-e2e`` (module ``e2e``) implements AUTOSAR E2E P11 in C; its
 ``E2E_P11_DATAID_NIBBLE`` mode is our 11C layout (CRC over DataID low byte, 0x00, bytes 1..; DataID bits 8..11
-in byte 1's high nibble). ``canmatrix`` parses the DBC with its own grammar.
+in byte 1's high nibble). ``canmatrix`` parses the DBC with its own grammar (the product uses cantools).
 """
 
 from __future__ import annotations
@@ -165,6 +165,10 @@ def test_canmatrix_reads_the_same_signals(matrix: canmatrix.CanMatrix) -> None:
             assert set(t.receivers) == set(s.receivers), where
             ours = {int(k): str(v) for k, v in (s.choices or {}).items()}
             assert {int(k): str(v) for k, v in t.values.items()} == ours, where
+            initial = (s.raw_initial or 0) * s.scale + s.offset  # GenSigStartValue (raw) as a physical value
+            assert math.isclose(float(t.initial_value), initial, abs_tol=1e-9), where
+            assert (t.comment or "") == (s.comment or ""), where
+        assert (f.comment or "") == (m.comment or ""), m.name
 
 
 def test_canmatrix_reads_the_bus_attributes(matrix: canmatrix.CanMatrix) -> None:
