@@ -19,7 +19,7 @@ from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
 from controller.runtime import EcuConfig, EcuNode
 from dbc import load_database
-from dbc.codec import Codec
+from dbc.codec import Codec, MessageCodec
 
 DB = load_database()
 MS = 1_000_000
@@ -52,6 +52,15 @@ BRAKING: dict[str, dict[str, float]] = {
 #: what makes the codec send a signal's SNA raw code: NaN (finite values are clamped to the DBC range)
 SNA = {"WhlSpd": float("nan"), "BrkPrs": float("nan"), "MstCylPrs": float("nan"), "VehAccLong": float("nan"),
        "PzMeasVolt": float("nan"), "PzFault": 15.0}
+
+
+def pack_frame(m: MessageCodec) -> Frame:
+    """Pack codec message ``m`` with its current ``values`` (protected ones with the next E2E counter)."""
+    if m.pack_protected is not None:
+        m.pack_protected(m.values, m.buf)
+    else:
+        m.pack(m.values, m.buf)
+    return m.frame_id, bytes(m.buf), m.length
 
 
 def decode(name: str, buf: bytes | bytearray) -> dict[str, float]:
@@ -100,12 +109,7 @@ class EcuBench:
 
     def make_frame(self, name: str) -> Frame:
         """Pack ``name`` with its current values (the E2E counter advances)."""
-        m = self.codec.message(name)
-        if m.pack_protected is not None:
-            m.pack_protected(m.values, m.buf)
-        else:
-            m.pack(m.values, m.buf)
-        return m.frame_id, bytes(m.buf), m.length
+        return pack_frame(self.codec.message(name))
 
     def _valves(self) -> None:
         """First-order wheel pressure per period: modulating -> K_v V + offset + eta_B p_mc, pass-through ->

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import ClassVar
 
 import pytest
+from ecu_bench import pack_frame
 from expectations import SUPERVISED as EXPECTED_SUPERVISED
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -53,12 +54,7 @@ class Traffic:
                 m.values[m.index(k)] = v
 
     def frame(self, name: str) -> tuple[int, bytes, int]:
-        m = self.codec.message(name)
-        if m.pack_protected is not None:
-            m.pack_protected(m.values, m.buf)
-        else:
-            m.pack(m.values, m.buf)
-        return m.frame_id, bytes(m.buf), m.length
+        return pack_frame(self.codec.message(name))
 
     def due(self, k: int) -> list[str]:
         out = []
