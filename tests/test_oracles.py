@@ -27,6 +27,7 @@ DB = load_database()
 PROTECTED = {m.name: (m.frame_id, m.length, int(m.dbc.attributes["E2E_DataID"].value)) for m in DB.messages
              if "E2E_Profile" in m.dbc.attributes and m.dbc.attributes["E2E_Profile"].value}
 BACKENDS = ["python", *(["c"] if codec_mod.c_backend_available() else [])]
+CODECS = {b: Codec(DB, backend=b) for b in BACKENDS}  # built once: a receiver is reset per example
 NIBBLE = oracle.E2E_P11_DATAID_NIBBLE
 
 
@@ -106,9 +107,9 @@ def test_generated_frames_agree_with_the_oracle(
     buf = bytearray(payload[:length])
     e2e.p11_protect(buf, length, data_id, counter)
     assert bytes(buf) == want
-    m = Codec(DB, backend=backend).message(name)
-    rx = m.rx
+    rx = CODECS[backend].message(name).rx
     assert rx is not None
+    rx.reset()
     assert rx.check(want, length) in (int(e2e.E2EStatus.INITIAL), int(e2e.E2EStatus.OK))
     bit = (counter * 7 + length) % (8 * length)
     bad = bytearray(want)
