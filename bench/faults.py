@@ -48,7 +48,10 @@ CASES: list[tuple[str, tuple[FaultSpec, ...]]] = [
     ("amplifier open FL", (FaultSpec("amp_open", FAULT_AT_S, wheel=0),)),
     ("amplifier short FR", (FaultSpec("amp_short", FAULT_AT_S, wheel=1),)),
     ("amplifier saturation 50 V RL", (FaultSpec("amp_saturation", FAULT_AT_S, wheel=2, value=50.0),)),
-    ("bus flood ID 0x001, 3 frames/ms", (FaultSpec("bus_flood", FAULT_AT_S, value=3),)),
+    # 1 Mbit/s (DBC): 3 x 135 bits/ms of flood leave the plant's frames room (delayed, never lost); 5 leave
+    # 1000 - 5 x 135 - 135 (ABS_PiezoCmd) = 190 bits/ms, below the plant's 299 bits/ms: its higher IDs starve.
+    ("bus flood ID 0x001, 3 frames/ms (bus not saturated)", (FaultSpec("bus_flood", FAULT_AT_S, value=3),)),
+    ("bus flood ID 0x001, 5 frames/ms (bus saturated)", (FaultSpec("bus_flood", FAULT_AT_S, value=5),)),
     ("replay of frames 0.2 s old", (FaultSpec("replay", FAULT_AT_S, value=0.2),)),
     ("ECU silent (plant side)", (FaultSpec("ecu_silent", FAULT_AT_S),)),
 ]
@@ -126,6 +129,21 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+def render(rows: list[dict[str, Any]]) -> str:
+    """The markdown between the ``bench.faults`` markers of docs/reliability.md for rows of :data:`CASES`."""
+    return ("Dry asphalt, 25 m/s, realistic sensing, seed 1, fault from 0.5 s; in-process codec loop "
+            "(`python -m bench.faults`).\n\n" + table(rows))
+
+
+def doc_block(path: Path = DOC) -> str:
+    """The markdown currently between the ``bench.faults`` markers of ``path``."""
+    pattern = r"<!-- BEGIN bench.faults -->\n(.*?)\n<!-- END bench.faults -->"
+    m = re.search(pattern, path.read_text(), flags=re.S)
+    if m is None:
+        raise ValueError(f"{path} has no bench.faults markers")
+    return m.group(1)
+
+
 def write_doc(md: str, path: Path = DOC) -> None:
     text = path.read_text()
     new = re.sub(r"(<!-- BEGIN bench.faults -->\n).*?(\n<!-- END bench.faults -->)",
@@ -139,8 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/reliability.md")
     ns = ap.parse_args(argv)
     rows = [run_case(name, f) for name, f in CASES]
-    md = ("Dry asphalt, 25 m/s, realistic sensing, seed 1, fault from 0.5 s; in-process codec loop "
-          "(`python -m bench.faults`).\n\n" + table(rows))
+    md = render(rows)
     print(md)
     if ns.json is not None:
         ns.json.parent.mkdir(parents=True, exist_ok=True)

@@ -8,13 +8,15 @@ from pathlib import Path
 from typing import ClassVar
 
 import pytest
+from ecu_bench import pack_frame
+from expectations import SUPERVISED as EXPECTED_SUPERVISED
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bench.fuzz import Fuzzer
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
-from controller.io.supervisor import COM_SLOTS, FaultKind, dtc_number, dtc_text, timeout_for_cycle_s
+from controller.io.supervisor import FaultKind, dtc_number, dtc_text
 from controller.runtime import EcuConfig, EcuNode
 from dbc import e2e, load_database
 from dbc.codec import Codec
@@ -26,7 +28,7 @@ DB = load_database()
 MS = 1_000_000
 ROOT = Path(__file__).resolve().parents[1]
 WHEELS = ("FL", "FR", "RL", "RR")
-SUPERVISED = tuple(RX_MESSAGES[s] for s in COM_SLOTS)
+SUPERVISED = tuple(EXPECTED_SUPERVISED)  # written by hand (tests/expectations.py), not the code's COM_SLOTS
 
 
 class Traffic:
@@ -52,12 +54,7 @@ class Traffic:
                 m.values[m.index(k)] = v
 
     def frame(self, name: str) -> tuple[int, bytes, int]:
-        m = self.codec.message(name)
-        if m.pack_protected is not None:
-            m.pack_protected(m.values, m.buf)
-        else:
-            m.pack(m.values, m.buf)
-        return m.frame_id, bytes(m.buf), m.length
+        return pack_frame(self.codec.message(name))
 
     def due(self, k: int) -> list[str]:
         out = []
@@ -192,7 +189,8 @@ class SafetyTest:
         slot = RX_MESSAGES.index(self.MESSAGE)
         sup = self.node.shell.supervisor
         last_ok = sup.last_ok_ns[slot]
-        timeout_ns = round(timeout_for_cycle_s((self.msg.cycle_time or 0) / 1000.0) * 1e9)
+        # the hand-written timeout (tests/expectations.py); unsupervised messages have none
+        timeout_ns = EXPECTED_SUPERVISED[self.MESSAGE][2] * MS if self.supervised else 0
         cycle_ns = max(1, int(self.msg.cycle_time or 1)) * MS
         self.run(200, drop=True)
         mon = self.node.shell.monitor
