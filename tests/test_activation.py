@@ -1,7 +1,7 @@
 """ABS activation, hand-back and the under-braking watchdog at their thresholds, from both sides.
 
-Core-level tests call the controller core through :func:`core_step` only, so that they can be parametrised
-over a C backend of the core once it exists (the panda pattern: one set of tests, both backends). The speed is
+Core-level tests run once per built core backend (the ``core`` fixture of tests/conftest.py: the Python
+reference and the board's C; the panda pattern: one set of tests, both backends). The speed is
 set exactly through the ideal-sensing truth input (``ideal_sensing=True``: the reference speed is the truth).
 Thresholds (docs/model.md section 7, ``ControllerParams``): ABS arms on the braking edge above
 ``abs_on_speed_mps`` (3 m/s), hands back below ``abs_off_speed_mps`` (1 m/s) or on brake release; a wheel held
@@ -16,9 +16,8 @@ from dataclasses import replace
 
 import pytest
 
+from controller.core import backend
 from controller.core.params import ControllerParams
-from controller.core.step import step
-from controller.core.types import Inputs, Outputs, State
 from plant_sim.tyre import get_surface
 from sim.offline import RunConfig, run
 
@@ -29,16 +28,12 @@ UNDERBRAKE_S = 0.25
 EPS = 0.01  # m/s either side of a speed threshold
 
 
-def core_step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
-    """The core under test (one place to switch to another backend)."""
-    step(p, s, inp, out)
-
-
 class Core:
     """Core state and inputs of a braking car at a set speed (slip ``slip``, pressure ``pressure_pa``)."""
 
-    def __init__(self, p: ControllerParams = P) -> None:
-        self.p, self.s, self.inp, self.out = p, State(), Inputs(), Outputs()
+    def __init__(self, core: backend.Core, p: ControllerParams = P) -> None:
+        self.step = core.step
+        self.p, self.s, self.inp, self.out = core.params(p), core.State(), core.Inputs(), core.Outputs()
         for i in range(4):
             self.inp.wheel_speed_valid[i] = 1
             self.inp.pressure_valid[i] = 1
@@ -57,7 +52,7 @@ class Core:
             inp.wheel_speed_radps[i] = speed_mps * (1.0 - slip) / R
             inp.brake_pressure_pa[i] = pressure_pa
         for _ in range(n):
-            core_step(self.p, self.s, inp, self.out)
+            self.step(self.p, self.s, inp, self.out)
 
     def modulating(self) -> list[int]:
         return [int(self.out.modulate[i]) for i in range(4)]
@@ -70,8 +65,9 @@ def test_the_thresholds_are_the_documented_ones() -> None:
 
 
 @pytest.mark.parametrize(("v0", "armed"), [(ABS_ON - EPS, False), (ABS_ON + EPS, True)])
-def test_abs_arms_only_when_braking_starts_above_abs_on_speed(v0: float, armed: bool) -> None:
-    c = Core()
+def test_abs_arms_only_when_braking_starts_above_abs_on_speed(core: backend.Core, v0: float,
+                                                             armed: bool) -> None:
+    c = Core(core)
     c.tick(v0, pedal=False, slip=0.0, n=20)  # rolling
     assert c.modulating() == [0, 0, 0, 0]
     c.tick(v0)  # the braking edge
@@ -80,9 +76,9 @@ def test_abs_arms_only_when_braking_starts_above_abs_on_speed(v0: float, armed: 
     assert c.modulating() == ([1, 1, 1, 1] if armed else [0, 0, 0, 0])
 
 
-def test_braking_that_started_below_abs_on_does_not_arm_later() -> None:
+def test_braking_that_started_below_abs_on_does_not_arm_later(core: backend.Core) -> None:
     """Only the braking edge arms: a car braking at 2.99 m/s that is pushed above 3 m/s stays conventional."""
-    c = Core()
+    c = Core(core)
     c.tick(ABS_ON - EPS, pedal=False, slip=0.0, n=20)
     c.tick(ABS_ON - EPS, n=5)
     c.tick(ABS_ON + 1.0, n=20)
@@ -93,8 +89,8 @@ def test_braking_that_started_below_abs_on_does_not_arm_later() -> None:
 
 
 @pytest.mark.parametrize(("v_end", "armed"), [(ABS_OFF + EPS, True), (ABS_OFF - EPS, False)])
-def test_abs_hands_back_below_abs_off_speed(v_end: float, armed: bool) -> None:
-    c = Core()
+def test_abs_hands_back_below_abs_off_speed(core: backend.Core, v_end: float, armed: bool) -> None:
+    c = Core(core)
     c.tick(5.0, pedal=False, slip=0.0, n=20)
     c.tick(5.0, n=10)
     assert c.modulating() == [1, 1, 1, 1]
@@ -105,8 +101,8 @@ def test_abs_hands_back_below_abs_off_speed(v_end: float, armed: bool) -> None:
     assert c.modulating() == ([1, 1, 1, 1] if armed else [0, 0, 0, 0])
 
 
-def test_releasing_the_brake_hands_back_at_once() -> None:
-    c = Core()
+def test_releasing_the_brake_hands_back_at_once(core: backend.Core) -> None:
+    c = Core(core)
     c.tick(10.0, pedal=False, slip=0.0, n=20)
     c.tick(10.0, n=10)
     assert c.modulating() == [1, 1, 1, 1]
@@ -119,16 +115,16 @@ def _underbraked(c: Core, n: int, pressure_pa: float = 20e5) -> None:
     c.tick(10.0, slip=0.0, pressure_pa=pressure_pa, n=n)
 
 
-def _armed_core() -> Core:
-    c = Core()
+def _armed_core(core: backend.Core) -> Core:
+    c = Core(core)
     c.tick(10.0, pedal=False, slip=0.0, n=20)
     c.tick(10.0, slip=0.1, n=10)  # armed, wheels slipping: no under-braking yet
     assert c.modulating() == [1, 1, 1, 1]
     return c
 
 
-def test_underbrake_watchdog_hands_a_wheel_back_after_0_25_s() -> None:
-    c = _armed_core()
+def test_underbrake_watchdog_hands_a_wheel_back_after_0_25_s(core: backend.Core) -> None:
+    c = _armed_core(core)
     _underbraked(c, round(UNDERBRAKE_S / P.period_s) - 2)  # 0.248 s
     assert c.modulating() == [1, 1, 1, 1]
     _underbraked(c, 4)  # 0.252 s
@@ -136,22 +132,22 @@ def test_underbrake_watchdog_hands_a_wheel_back_after_0_25_s() -> None:
     assert [c.s.handed_back[i] for i in range(4)] == [1, 1, 1, 1]
 
 
-def test_underbrake_timer_restarts_when_the_condition_breaks() -> None:
-    c = _armed_core()
+def test_underbrake_timer_restarts_when_the_condition_breaks(core: backend.Core) -> None:
+    c = _armed_core(core)
     _underbraked(c, 200)
     c.tick(10.0, slip=0.0, pressure_pa=60e5)  # one period above the driver's share (50 bar)
     _underbraked(c, 200)
     assert c.modulating() == [1, 1, 1, 1]
 
 
-def test_no_hand_back_while_the_pressure_is_above_the_drivers_share() -> None:
-    c = _armed_core()
+def test_no_hand_back_while_the_pressure_is_above_the_drivers_share(core: backend.Core) -> None:
+    c = _armed_core(core)
     _underbraked(c, 600, pressure_pa=55e5)  # 55 bar > 50 bar: the valve is not holding the brake off
     assert c.modulating() == [1, 1, 1, 1]
 
 
-def test_a_handed_back_wheel_resumes_abs_when_it_slips_beyond_target() -> None:
-    c = _armed_core()
+def test_a_handed_back_wheel_resumes_abs_when_it_slips_beyond_target(core: backend.Core) -> None:
+    c = _armed_core(core)
     _underbraked(c, 260)
     assert c.modulating() == [0, 0, 0, 0]
     target = P.road.target_slip
