@@ -113,7 +113,7 @@ def per_road(table: Table) -> dict[str, Any]:
     return out
 
 
-LAYERS = (("sim/sweep/", "sweep layer (sampling, observer, columns)"),
+LAYERS = (("sim/sweep/", "sweep layer (sampling, columns)"),
           ("plant_sim/batch.py", "batch plant (plant_sim.batch)"),
           ("sim/batch.py", "batch closed loop + control law (sim.batch)"),
           ("controller/", "control-law formulas (controller.core)"),

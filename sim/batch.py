@@ -45,7 +45,7 @@ from plant_sim.batch import BatchPlant, FloatArray
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver
 from plant_sim.tyre import Surface
-from sim.offline import MAX_SIM_TIME_S, road_calibration, slip_rms_window
+from sim.offline import MAX_SIM_TIME_S, SLIP_RMS_MIN_SPEED_MPS, road_calibration, slip_rms_window
 
 _KIND_DTYPES = {"B": np.uint8, "I": np.uint32}
 # Input flags the batch never clears: every sensor of the batch plant is valid, ground truth included.
@@ -170,6 +170,8 @@ class BatchResult:
     stopped: np.ndarray
     slip_rms: FloatArray  # (4, N), true slip vs the target
     robust_margin_per_s2: FloatArray  # min over the stop of K_eff - eq. 33 bound (NaN: never modulated)
+    peak_voltage_v: FloatArray  # largest |stack command| up to and including the period the vehicle stops, V
+    longest_lock_s: FloatArray  # longest time a wheel stood still above SLIP_RMS_MIN_SPEED_MPS, s (1 period)
     periods: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -230,6 +232,12 @@ def run_batch(
     out_count = np.zeros(n_all)
     out_margin = np.full(n_all, math.inf)
     out_mod = np.zeros(n_all, dtype=bool)
+    peak_v = np.zeros(n_all)
+    lock_run = np.zeros((4, n_all))  # periods each wheel has stood still so far (0: turning)
+    lock_max = np.zeros((4, n_all))
+    locking = False  # some wheel is standing still: locks are rare under the ABS, skip the bookkeeping
+    out_peak = np.zeros(n_all)
+    out_lock = np.zeros(n_all)
     sc = noise
 
     # eq. 33 terms that depend only on the vehicle's stack errors
@@ -257,6 +265,8 @@ def run_batch(
         out_count[ids[index]] = count[index]
         out_margin[ids[index]] = margin[index]
         out_mod[ids[index]] = modulated[index]
+        out_peak[ids[index]] = peak_v[index]
+        out_lock[ids[index]] = lock_max[:, index].max(axis=0) * p.period_s
 
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         while k < n_max and pending < bp.size:
@@ -298,8 +308,19 @@ def run_batch(
                     bound[~check] = math.inf
                     np.minimum(margin, bound.min(axis=0), out=margin)
                     modulated |= check.any(axis=0)
+            # as sim.offline: every command up to and including the period in which the vehicle stops
+            cmd = np.abs(volts).max(axis=0)
+            cmd[bp.stopped] = 0.0
+            np.maximum(peak_v, cmd, out=peak_v)
             newly = bp.step(volts, mod)
             k += 1
+            locked = bp.wheel_speed_radps <= 0.0
+            if locking or locked.any():
+                locked &= bp.speed_mps > SLIP_RMS_MIN_SPEED_MPS
+                lock_run += 1.0
+                lock_run *= locked
+                np.maximum(lock_max, lock_run, out=lock_max)
+                locking = bool(locked.any())
             if newly.any():
                 done = ids[newly]
                 out_dist[done] = bp.stop_distance_m[newly]
@@ -316,6 +337,7 @@ def run_batch(
                     ids = ids[keep]
                     sq_err, count = sq_err[:, keep], count[keep]
                     margin, modulated = margin[keep], modulated[keep]
+                    peak_v, lock_run, lock_max = peak_v[keep], lock_run[:, keep], lock_max[:, keep]
                     dg, df_v, inv_1_dg = dg[:, keep], df_v[:, keep], inv_1_dg[:, keep]
                     sc = None if sc is None else sc[keep]
                     pending = 0
@@ -327,7 +349,7 @@ def run_batch(
     with np.errstate(invalid="ignore", divide="ignore"):
         slip_rms = np.sqrt(out_sq / out_count)
     margin = np.where(out_mod, out_margin, math.nan)
-    return BatchResult(out_dist, out_time, out_stopped, slip_rms, margin, periods=k)
+    return BatchResult(out_dist, out_time, out_stopped, slip_rms, margin, out_peak, out_lock, periods=k)
 
 
 def calibration_for(surface: Surface) -> RoadCalibration:

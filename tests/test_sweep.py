@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,7 @@ import numpy as np
 import pytest
 
 from common.cli import run
+from controller.core.params import ControllerParams
 from plant_sim.params import PlantParams, StackUncertainty
 from plant_sim.tyre import get_surface
 from sim import batch
@@ -28,7 +30,6 @@ from sim.offline import run as run_offline
 from sim.sweep import ChunkStore, load_spec, parse_spec, sweep
 from sim.sweep.cli import PROG, examples, main
 from sim.sweep.execute import run_chunks
-from sim.sweep.observe import observed
 from sim.sweep.results import assemble, have_pyarrow, read_table, rows_equal
 from sim.sweep.summary import spearman
 
@@ -168,23 +169,28 @@ def test_store_of_another_spec_is_refused(spec_path: Path, tmp_path: Path) -> No
 
 # ---------------------------------------------------------------------------------------------- figures
 
-def test_observed_peak_voltage_matches_the_scalar_run() -> None:
-    """The observer's peak command voltage is sim.offline's, and it does not change run_batch's result."""
+def test_batch_peak_voltage_and_lock_match_the_scalar_run() -> None:
+    """run_batch's peak command voltage is sim.offline's, vehicle by vehicle; no wheel locks under ABS."""
     surface = get_surface("wet_asphalt")
     v0 = np.array([7.0, 11.0])
     g1 = np.array([[0.5, -1.0], [0.2, 0.3], [-0.7, 1.0], [0.0, -0.4]])
     g2 = np.array([[-0.3, 1.0], [0.9, -1.0], [0.1, 0.2], [-1.0, 0.5]])
-    plain = batch.run_batch(surface, v0, g1, g2)
-    with observed() as plants:
-        res = batch.run_batch(surface, v0, g1, g2)
-    assert len(plants) == 1 and batch.BatchPlant is not type(plants[0])  # restored after the block
-    np.testing.assert_array_equal(res.stop_distance_m, plain.stop_distance_m)
-    plants[0].finish()
+    res = batch.run_batch(surface, v0, g1, g2)
     for j in range(2):
         unc = StackUncertainty(tuple(g1[:, j]), tuple(g2[:, j]))  # type: ignore[arg-type]
         ref = run_offline(RunConfig(surface, float(v0[j]), plant=PlantParams(uncertainty=unc)))
-        assert plants[0].peak_voltage_v[j] == pytest.approx(ref.peak_voltage_v, rel=1e-9)
-    assert np.all(plants[0].longest_lock_periods == 0)  # the ABS keeps the wheels turning
+        assert res.peak_voltage_v[j] == pytest.approx(ref.peak_voltage_v, rel=1e-9)
+    assert np.all(res.longest_lock_s == 0.0)
+
+
+def test_batch_longest_lock_of_an_unbraked_controller_is_seen() -> None:
+    """A stack offset that the law cannot overcome at -350 V locks the wheels: the lock time is reported."""
+    surface = get_surface("wet_jennite")
+    v0 = np.array([20.0])
+    g = np.full((4, 1), -1.0)
+    res = batch.run_batch(surface, v0, g, g, ecu=replace(ControllerParams(), voltage_min_v=-1.0,
+                                                             voltage_max_v=1.0))
+    assert res.longest_lock_s[0] > 0.1 and res.stopped[0]
 
 
 def test_spearman_ranks_ties_and_signs() -> None:

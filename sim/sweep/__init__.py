@@ -2,7 +2,6 @@
 
 * :mod:`sim.sweep.spec`: the TOML spec (parameters with units, distributions, grids), checked on load;
 * :mod:`sim.sweep.chunk`: one chunk = one :func:`sim.batch.run_batch` call, seeded from (seed, chunk);
-* :mod:`sim.sweep.observe`: peak voltage and wheel lock, which ``run_batch`` does not return;
 * :mod:`sim.sweep.store`: completed chunks on disk (resume, nothing computed twice);
 * :mod:`sim.sweep.execute`: in-process, Dask ``LocalCluster`` (127.0.0.1) or an existing cluster;
 * :mod:`sim.sweep.results`, :mod:`sim.sweep.summary`, :mod:`sim.sweep.plots`: table, summary, figures;

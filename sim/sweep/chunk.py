@@ -17,7 +17,6 @@ from controller.core.params import ControllerParams
 from plant_sim.params import PlantParams
 from plant_sim.tyre import Burckhardt, Surface
 from sim.batch import calibration_for, run_batch
-from sim.sweep.observe import observed
 from sim.sweep.spec import PARAMETERS, WHEELS, Distribution, SweepSpec
 
 Columns = dict[str, np.ndarray]
@@ -138,22 +137,16 @@ def compute_chunk(task: ChunkTask, progress: Callable[[int], None] | None = None
     # the ECU is calibrated for the nominal surface whatever the tyre scaling (a tolerance, not a new road)
     ecu = ControllerParams().for_road(calibration_for(surface))
     noise = par["noise_scale"]
-    with observed() as plants:
-        res = run_batch(
-            scaled_surface(surface, float(values["mu_scale"])),
-            par["start_speed"], par["gamma1"], par["gamma2"],
-            noise_scale=noise if np.any(noise > 0.0) else None,
-            plant=plant_for(values), ecu=ecu, seed=int(noise_ss.generate_state(1)[0]),
-            wheel_noise_radps=float(values["wheel_speed_noise"]),
-            pressure_noise_pa=float(values["pressure_noise"]),
-            accel_noise_mps2=float(values["accel_noise"]),
-            progress=progress,
-        )
-    if len(plants) != 1 or plants[0].ids.shape[0] > task.size:
-        raise RuntimeError("run_batch did not build its plant through sim.batch.BatchPlant: peak voltage "
-                           "and wheel lock cannot be observed (see sim/sweep/observe.py)")
-    plant = plants[0]
-    plant.finish()
+    res = run_batch(
+        scaled_surface(surface, float(values["mu_scale"])),
+        par["start_speed"], par["gamma1"], par["gamma2"],
+        noise_scale=noise if np.any(noise > 0.0) else None,
+        plant=plant_for(values), ecu=ecu, seed=int(noise_ss.generate_state(1)[0]),
+        wheel_noise_radps=float(values["wheel_speed_noise"]),
+        pressure_noise_pa=float(values["pressure_noise"]),
+        accel_noise_mps2=float(values["accel_noise"]),
+        progress=progress,
+    )
     cols: Columns = {"stop": np.arange(task.first_stop, task.first_stop + task.size, dtype=np.int64),
                      "case": np.full(task.size, task.case, dtype=np.int64),
                      "chunk": np.full(task.size, task.index, dtype=np.int64)}
@@ -174,9 +167,8 @@ def compute_chunk(task: ChunkTask, progress: Callable[[int], None] | None = None
         rms = res.slip_rms
         worst = np.where(np.isnan(rms), -np.inf, rms).max(axis=0)
         cols["slip_rms_max"] = np.where(np.isinf(worst), math.nan, worst)
-    cols["peak_voltage_v"] = plant.peak_voltage_v
-    period_s = ecu.period_s
-    cols["longest_lock_s"] = plant.longest_lock_periods * period_s
+    cols["peak_voltage_v"] = res.peak_voltage_v
+    cols["longest_lock_s"] = res.longest_lock_s
     cols["robust_margin_per_s2"] = res.robust_margin_per_s2
     cols["robust_held"] = np.asarray(res.robust_held, dtype=bool)
     cols["stopped"] = np.asarray(res.stopped, dtype=bool)

@@ -30,7 +30,7 @@ from sim.sweep.spec import SweepSpec
 
 #: what computes a chunk: the plant and the ECU packages whole, and these modules of ``sim``
 _CODE_PACKAGES = ("plant_sim", "controller")
-_CODE_MODULES = ("sim/batch.py", "sim/offline.py", "sim/sweep/chunk.py", "sim/sweep/observe.py",
+_CODE_MODULES = ("sim/batch.py", "sim/offline.py", "sim/sweep/chunk.py",
                  "sim/sweep/spec.py")
 _CODE_SUFFIXES = (".py", ".c", ".h", ".toml")
 
