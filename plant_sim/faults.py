@@ -40,12 +40,14 @@ from collections import deque
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, Final
 
-from dbc import e2e, load_database
+from dbc import e2e
 from dbc.codec import Codec
+from plant_sim import inputs
+from plant_sim.inputs import FAULT_KINDS, WHEEL_NAMES
 
-FAULT_KINDS: Final = ("frame_loss", "delay", "corrupt_crc", "frozen_counter", "sensor_dropout",
-                      "sensor_stuck", "sensor_jump", "sensor_noise", "amp_open", "amp_short",
-                      "amp_saturation", "bus_flood", "replay", "ecu_silent")
+__all__ = ["FAULT_KINDS", "WHEEL_NAMES", "FaultInjector", "FaultSpec", "fault_from_dict", "format_fault",
+           "parse_fault"]
+
 SENSOR_KINDS: Final = ("sensor_dropout", "sensor_stuck", "sensor_jump", "sensor_noise")
 AMP_KINDS: Final = ("amp_open", "amp_short", "amp_saturation")
 # 500 kbit/s, 8-byte standard frames with worst-case stuffing: ~135 bits (notes-reliability 4.3)
@@ -75,30 +77,17 @@ class FaultSpec:
     flood_id: int = 0x001
 
     def validate(self) -> None:
-        """Raise ``ValueError`` on an unusable spec."""
-        if self.kind not in FAULT_KINDS:
-            raise ValueError(f"unknown fault kind '{self.kind}' (known: {', '.join(FAULT_KINDS)})")
-        if not 0 <= self.wheel <= 3:
-            raise ValueError("fault wheel must be 0..3 (FL, FR, RL, RR)")
-        if self.signal not in ("wheel_speed", "pressure"):
-            raise ValueError("fault signal must be 'wheel_speed' or 'pressure'")
-        if not 0.0 <= self.rate <= 1.0:
-            raise ValueError("fault rate must be within 0..1")
-        if not self.end_s > self.start_s >= 0.0:
-            raise ValueError("fault window needs 0 <= start_s < end_s")
-        if not 0 <= self.flood_id <= 0x7FF:
-            raise ValueError("flood_id must be an 11-bit ID")
-        if self.message:
-            names = [m.name for m in load_database().messages]
-            if self.message not in names:
-                raise ValueError(f"fault message '{self.message}' is not in the DBC "
-                                 f"(known: {', '.join(names)})")
+        """Raise ``ValueError`` (an :class:`~plant_sim.inputs.InputError`) on an unusable spec.
+
+        The rules (types, finiteness, ranges per kind, ``message`` in the DBC) are the schema
+        :class:`plant_sim.inputs.FaultModel`, shared with the TOML loader and :func:`parse_fault`.
+        """
+        inputs.validate(inputs.FaultModel, {f.name: getattr(self, f.name) for f in fields(self)}, "")
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s < self.end_s
 
 
-WHEEL_NAMES: Final = ("FL", "FR", "RL", "RR")  # FaultSpec.wheel 0..3
 #: Keys of a command-line fault spec (every FaultSpec field but ``kind``, which comes first).
 FAULT_KEYS: Final = tuple(f.name for f in fields(FaultSpec) if f.name != "kind")
 #: ``--help`` text of the ``--fault`` options (abs-plant, abs-launch, abs-sim).
@@ -187,6 +176,15 @@ def parse_fault(text: str) -> FaultSpec:
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
     return spec
+
+
+def fault_from_dict(table: Any, where: str = "fault") -> FaultSpec:
+    """A validated :class:`FaultSpec` from a ``[[faults]]`` TOML table (``wheel`` may be FL..RR).
+
+    Raises :class:`~plant_sim.inputs.InputError` naming ``where`` and the key.
+    """
+    model = inputs.validate(inputs.FaultModel, table, where)
+    return FaultSpec(**model.model_dump())
 
 
 def format_fault(spec: FaultSpec) -> str:

@@ -29,7 +29,6 @@ import json
 import math
 import struct
 import time
-import tomllib
 from array import array
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -38,8 +37,11 @@ from typing import Any, Final
 import can
 import numpy as np
 
+from common.outputs import atomic_write_text
 from dbc.codec import Codec, MessageCodec
-from plant_sim.faults import FaultInjector, FaultSpec
+from plant_sim import inputs
+from plant_sim.faults import FaultInjector, FaultSpec, fault_from_dict
+from plant_sim.inputs import InputError
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
 from plant_sim.tyre import Surface, get_surface
@@ -75,13 +77,13 @@ TX_ORDER: Final = (
 TRUTH_MESSAGES: Final = ("SIM_TruthSpeed", "SIM_TruthSlipRate")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario file or option is invalid (the CLI turns it into exit status 2)."""
 
 
 @dataclass(frozen=True, slots=True)
 class Scenario:
-    """One braking run as the plant executes it (all SI)."""
+    """One braking run as the plant executes it (all SI; keys, units and ranges: docs/inputs.md)."""
 
     road: str = "dry_asphalt"  # built-in name or a .toml surface file
     initial_speed_mps: float = 20.0
@@ -94,21 +96,20 @@ class Scenario:
     rise_time_s: float = 0.0
     faults: tuple[FaultSpec, ...] = ()  # injected faults (plant_sim.faults), seeded with ``seed``
 
-    def validate(self) -> None:
-        """Raise :class:`ScenarioError` on an unusable scenario."""
-        if not (math.isfinite(self.initial_speed_mps) and 0.0 < self.initial_speed_mps <= 650.0):
-            raise ScenarioError(f"initial speed must be within (0, 650] m/s, got {self.initial_speed_mps}")
-        if self.sensing not in ("ideal", "realistic"):
-            raise ScenarioError(f"sensing must be 'ideal' or 'realistic', got '{self.sensing}'")
-        if not 1.0e-4 <= self.period_s <= 0.02:
-            raise ScenarioError(f"period must be within 0.1 .. 20 ms, got {self.period_s} s")
-        if not 0.0 <= self.master_pressure_bar <= 400.0:
-            raise ScenarioError("master_pressure_bar must be within 0..400 bar")
-        for f in self.faults:
+    def validate(self, where: str = "scenario") -> None:
+        """Raise :class:`ScenarioError` on an unusable scenario (the schema of :mod:`plant_sim.inputs`)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "faults"}
+        try:
+            inputs.validate(inputs.ScenarioModel, values, where)
+        except InputError as exc:
+            raise ScenarioError(str(exc)) from None
+        for i, f in enumerate(self.faults):
+            if not isinstance(f, FaultSpec):
+                raise ScenarioError(f"{inputs.fault_where(where, i)}: expected a FaultSpec, got {f!r}")
             try:
                 f.validate()
             except ValueError as exc:
-                raise ScenarioError(str(exc)) from None
+                raise ScenarioError(f"{inputs.fault_where(where, i)}: {exc}") from None
 
     def surface(self) -> Surface:
         try:
@@ -121,28 +122,30 @@ class Scenario:
 
 
 def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
-    """Read a scenario TOML (keys = :class:`Scenario` fields, optionally under ``[scenario]``)."""
+    """Read a scenario TOML and check it whole, surface included (keys: docs/inputs.md).
+
+    The keys are :class:`Scenario` fields, at the top level or under ``[scenario]``; ``[[faults]]``
+    tables are honoured in both layouts (:func:`plant_sim.inputs.scenario_tables`).  ``overrides``
+    (command-line flags; ``None`` = not given) replace file values before the check.  A surface file
+    named relative to the scenario file is found beside it.  Raises :class:`ScenarioError`.
+    """
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(f"cannot read scenario {path}: {exc}") from None
-    data = data.get("scenario", data)
-    known = {f.name for f in fields(Scenario)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ScenarioError(f"{path}: unknown scenario keys {unknown} (known: {sorted(known)})")
-    road = data.get("road")
+        data = inputs.read_toml(path, "scenario")
+        values, tables = inputs.scenario_tables(data, str(path))
+    except InputError as exc:
+        raise ScenarioError(str(exc)) from None
+    where = f"{path}: [scenario]" if "scenario" in data else str(path)
+    road = values.get("road")
     if isinstance(road, str) and road.endswith(".toml") and not Path(road).is_absolute():
-        data["road"] = str(Path(path).parent / road)  # surface files relative to the scenario
-    data.update({k: v for k, v in overrides.items() if v is not None})
+        values["road"] = str(Path(path).parent / road)  # surface files relative to the scenario
+    values.update({k: v for k, v in overrides.items() if v is not None})
     try:
-        if "faults" in data:
-            data["faults"] = tuple(FaultSpec(**f) for f in data["faults"])
-        sc = Scenario(**data)
-    except TypeError as exc:
-        raise ScenarioError(f"{path}: {exc}") from None
-    sc.validate()
+        model = inputs.validate(inputs.ScenarioModel, values, where)
+        faults = tuple(fault_from_dict(t, inputs.fault_where(str(path), i)) for i, t in enumerate(tables))
+    except InputError as exc:
+        raise ScenarioError(str(exc)) from None
+    sc = Scenario(**model.model_dump(), faults=faults)
+    sc.surface()  # a missing or bad surface file is a bad scenario, found now
     return sc
 
 
@@ -583,5 +586,5 @@ class PlantRuntime:
 
 
 def write_results(result: PlantResult, path: str | Path) -> None:
-    """JSON results file (floats as JSON numbers; NaN as the JSON extension ``NaN``)."""
-    Path(path).write_text(result.to_json() + "\n")
+    """JSON results file, written atomically (floats as JSON numbers; NaN as the JSON extension ``NaN``)."""
+    atomic_write_text(path, result.to_json() + "\n")

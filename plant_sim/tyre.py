@@ -23,8 +23,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Protocol
 
+from plant_sim import inputs
 
-class SurfaceError(ValueError):
+
+class SurfaceError(inputs.InputError):
     """A surface definition is missing, unreadable or physically inconsistent."""
 
 
@@ -200,61 +202,85 @@ def _peak_of(curve: MuCurve) -> float:
 
 
 def surface_from_dict(data: dict[str, object], origin: str = "<dict>") -> Surface:
-    """Build a :class:`Surface` from a parsed TOML table (see ``plant_sim/surfaces/*.toml``)."""
+    """Build a :class:`Surface` from a parsed TOML table (see ``plant_sim/surfaces/*.toml``).
+
+    The keys are checked by the schema in :mod:`plant_sim.inputs` (types, finiteness, ranges, unknown
+    keys), the built curve by :func:`check_surface`; both raise :class:`SurfaceError` naming ``origin``.
+    """
     try:
-        name = str(data["name"])
-        model = str(data.get("model", "burckhardt"))
-    except KeyError as exc:
-        raise SurfaceError(f"{origin}: missing key {exc}") from None
-
-    def num(key: str) -> float:
-        if key not in data:
-            raise SurfaceError(f"{origin}: model '{model}' needs key '{key}'")
-        value = data[key]
-        if not isinstance(value, int | float) or isinstance(value, bool):
-            raise SurfaceError(f"{origin}: '{key}' must be a number, got {value!r}")
-        return float(value)
-
+        spec, extra = inputs.surface_spec(data, origin)
+    except inputs.InputError as exc:
+        raise SurfaceError(str(exc)) from None
     curve: MuCurve
-    if model == "burckhardt":
-        if all(k in data for k in ("c1", "c2", "c3")):
-            curve = Burckhardt(num("c1"), num("c2"), num("c3"))
+    if isinstance(spec, inputs.BurckhardtSurface):
+        if spec.c1 is not None and spec.c2 is not None and spec.c3 is not None:
+            curve = Burckhardt(spec.c1, spec.c2, spec.c3)
         else:
-            curve = Burckhardt.through(num("slip_peak"), num("mu_peak"), num("mu_lock"))
-    elif model == "magic_formula":
-        curve = MagicFormula(num("B"), num("C"), num("D"), float(data.get("E", 0.0)))  # type: ignore[arg-type]
-    elif model == "table":
-        slip, mu = data.get("slip"), data.get("mu")
-        if not isinstance(slip, list) or not isinstance(mu, list):
-            raise SurfaceError(f"{origin}: a table surface needs lists 'slip' and 'mu'")
-        curve = LookupTable(tuple(float(s) for s in slip), tuple(float(m) for m in mu))
+            assert spec.slip_peak is not None and spec.mu_peak is not None and spec.mu_lock is not None
+            try:
+                curve = Burckhardt.through(spec.slip_peak, spec.mu_peak, spec.mu_lock)
+            except SurfaceError as exc:
+                raise SurfaceError(f"{origin}: {exc}") from None
+    elif isinstance(spec, inputs.MagicFormulaSurface):
+        curve = MagicFormula(spec.B, spec.C, spec.D, spec.E)
     else:
-        raise SurfaceError(f"{origin}: unknown model '{model}' (burckhardt, magic_formula, table)")
+        assert isinstance(spec, inputs.TableSurface)
+        curve = LookupTable(tuple(spec.slip), tuple(spec.mu))
+    slip_peak = spec.slip_peak if spec.slip_peak is not None else _peak_of(curve)
+    surface = Surface(name=spec.name, curve=curve, slip_peak=slip_peak, description=spec.description,
+                      source=spec.source, extra=extra)
+    check_surface(surface, origin)
+    return surface
 
-    slip_peak = float(data["slip_peak"]) if "slip_peak" in data else _peak_of(curve)  # type: ignore[arg-type]
-    if curve.mu(1.0) <= 0.0 or curve.mu(slip_peak) <= 0.0:
-        raise SurfaceError(f"{origin}: friction must be positive on (0, 1]")
-    return Surface(
-        name=name,
-        curve=curve,
-        slip_peak=slip_peak,
-        description=str(data.get("description", "")),
-        source=str(data.get("source", "")),
-        extra={k: v for k, v in data.items() if k.startswith("x_")},
-    )
+
+def check_surface(surface: Surface, origin: str = "<surface>") -> None:
+    """Refuse a curve the plant or the ECU cannot use; :class:`SurfaceError` names ``origin``.
+
+    On ``CHECK_POINTS + 1`` slips over [0, 1]: mu and its slope finite, ``0 <= mu <= MU_MAX`` (a negative
+    friction would push the car forward while it brakes), mu(1) > 0 (a locked wheel still brakes).  The
+    target slip lies inside (0, 1) with ``mu_lock < mu_peak`` there, so that the ECU's nominal Burckhardt
+    curve exists (:meth:`Burckhardt.through`).
+    """
+    curve = surface.curve
+    n = inputs.CHECK_POINTS
+    for i in range(n + 1):
+        s = i / n
+        mu, slope = curve.mu(s), curve.dmu_dslip(s)
+        if not (math.isfinite(mu) and math.isfinite(slope)):
+            raise SurfaceError(f"{origin}: friction is not finite at slip {s:g} (mu = {mu!r}, "
+                               f"dmu/dslip = {slope!r}): expected a finite curve on [0, 1]")
+        if mu < 0.0:
+            raise SurfaceError(f"{origin}: friction mu({s:g}) = {mu:.4g} is negative: the tyre would push "
+                               f"the car forward while braking (expected 0 <= mu <= {inputs.MU_MAX:g} "
+                               "on [0, 1])")
+        if mu > inputs.MU_MAX:
+            raise SurfaceError(f"{origin}: friction mu({s:g}) = {mu:.4g} is above {inputs.MU_MAX:g} "
+                               f"(expected 0 <= mu <= {inputs.MU_MAX:g} on [0, 1])")
+    if not curve.mu(1.0) > 0.0:
+        raise SurfaceError(f"{origin}: friction must be positive on (0, 1] (mu(1) = {curve.mu(1.0):.4g}, "
+                           "a locked wheel still brakes)")
+    peak = surface.slip_peak
+    if not 0.0 < peak < 0.999:
+        raise SurfaceError(f"{origin}: the friction peak is at slip {peak:.4g}: expected a curve that peaks "
+                           "inside 0 < slip < 1 (the ABS target slip)")
+    mu_peak, mu_lock = surface.mu_peak, surface.mu_lock
+    if not mu_lock < mu_peak:
+        raise SurfaceError(f"{origin}: mu at slip_peak {peak:g} ({mu_peak:.4g}) must be above the "
+                           f"locked-wheel friction mu(1) = {mu_lock:.4g}")
+    if not isinstance(curve, Burckhardt):
+        try:
+            Burckhardt.through(peak, mu_peak, mu_lock)  # the ECU's calibration of this surface
+        except SurfaceError as exc:
+            raise SurfaceError(f"{origin}: no ECU calibration for this curve: {exc}") from None
 
 
 def load_surface_file(path: str | Path) -> Surface:
     """Load one surface from a TOML file; raises :class:`SurfaceError` with a readable message."""
-    p = Path(path)
     try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise SurfaceError(f"surface file not found: {p}") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise SurfaceError(f"cannot read surface file {p}: {exc}") from None
-    return surface_from_dict(data, origin=str(p))
+        data = inputs.read_toml(path, "surface")
+    except inputs.InputError as exc:
+        raise SurfaceError(str(exc)) from None
+    return surface_from_dict(data, origin=str(path))
 
 
 def builtin_surfaces() -> dict[str, Surface]:

@@ -100,11 +100,11 @@ def test_format_fault_writes_only_non_default_fields() -> None:
     ("sensor_stuck,wheel=XL", ["bad value for wheel: 'XL' (expected FL, FR, RL, RR or 0..3)"]),
     ("bus_flood,flood_id=0xZZ", ["bad value for flood_id: '0xZZ' (expected an integer)"]),
     # FaultSpec.validate()
-    ("sensor_stuck,wheel=4", ["fault wheel must be 0..3"]),
-    ("frame_loss,rate=1.5", ["fault rate must be within 0..1"]),
-    ("frame_loss,start_s=0.8,end_s=0.5", ["0 <= start_s < end_s"]),
-    ("sensor_noise,signal=torque", ["fault signal must be 'wheel_speed' or 'pressure'"]),
-    ("bus_flood,flood_id=0x800", ["flood_id must be an 11-bit ID"]),
+    ("sensor_stuck,wheel=4", ["wheel = 4: expected an integer within [0, 3]"]),
+    ("frame_loss,rate=1.5", ["rate = 1.5: expected a finite number within [0, 1]"]),
+    ("frame_loss,start_s=0.8,end_s=0.5", ["needs start_s < end_s (start_s = 0.8, end_s = 0.5)"]),
+    ("sensor_noise,signal=torque", ["signal = 'torque': expected one of 'wheel_speed', 'pressure'"]),
+    ("bus_flood,flood_id=0x800", ["flood_id = 2048: expected an integer within [0, 2047]"]),
     ("frame_loss,message=WSS_Nope", ["message 'WSS_Nope' is not in the DBC", "WSS_WhlSpdFront"]),
 ])
 def test_parse_fault_errors(text: str, fragments: list[str]) -> None:
@@ -215,7 +215,7 @@ def test_abs_launch_bad_fault_exits_2_before_anything_starts(
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err == ("launch: error: argument --fault: bad fault spec 'frame_loss,rate=2': "
-                   "fault rate must be within 0..1")
+                   "rate = 2.0: expected a finite number within [0, 1]")
     assert no_processes == [] and _NoHub.started == 0 and not out.exists()
 
 

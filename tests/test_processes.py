@@ -348,7 +348,7 @@ def test_scenario_files_load(tmp_path: Path) -> None:
     assert load_scenario(files[0], initial_speed_mps=12.5).initial_speed_mps == 12.5  # flags override
     bad = tmp_path / "bad.toml"
     bad.write_text('[scenario]\nroad = "dry_asphalt"\nspeed = 3\n')
-    with pytest.raises(ScenarioError, match="unknown scenario keys"):
+    with pytest.raises(ScenarioError, match="unknown key 'speed'"):
         load_scenario(bad)
 
 
