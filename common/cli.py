@@ -10,17 +10,22 @@ user (or a script driving them) can rely on it:
 * Ctrl-C ends with exit status 130 and no traceback.
 
 Use :class:`ArgumentParser` instead of :class:`argparse.ArgumentParser`, raise :class:`UsageError` for
-input found bad after parsing, and wrap ``main`` in :func:`run`.
+input found bad after parsing, and wrap ``main`` in :func:`run`.  Option values are best checked while
+parsing, with the ``type=`` factories :func:`number` and :func:`input_file` here and
+:func:`common.outputs.output_file` / :func:`common.outputs.output_dir`: each returned function carries
+``arg_kind`` (and its bounds), so tests can generate bad values for every option of every program.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import tempfile
 import traceback
 from collections.abc import Callable
+from pathlib import Path
 from typing import NoReturn
 
 #: Exit status for bad input (argparse's own convention).
@@ -55,6 +60,80 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         fail(self.prog, f"{message} (see {self.prog} --help)")
+
+
+def range_text(lo: float | None, hi: float | None, lo_open: bool = False, hi_open: bool = False) -> str:
+    """``within (0, 70]``, ``>= 1``, or '' (no bounds)."""
+    def g(x: float) -> str:
+        return f"{x:g}" if isinstance(x, float) else str(x)
+
+    if lo is not None and hi is not None:
+        return f"within {'(' if lo_open else '['}{g(lo)}, {g(hi)}{')' if hi_open else ']'}"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {g(lo)}"
+    if hi is not None:
+        return f"{'<' if hi_open else '<='} {g(hi)}"
+    return ""
+
+
+def number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, hi_open: bool = False,
+           unit: str = "", integer: bool = False, inf: bool = False) -> Callable[[str], float]:
+    """An argparse ``type=`` for a number within bounds: finite (unless ``inf``), never NaN.
+
+    ``integer``: a whole number (decimal, or with a 0x / 0o / 0b prefix).  The message says what is
+    expected, e.g. ``argument --duration: 'abc': expected a finite number (s) > 0``.
+    """
+    what = "an integer" if integer else ("a number" if inf else "a finite number")
+    if unit:
+        what += f" ({unit})"
+    rng = range_text(lo, hi, lo_open, hi_open)
+    if rng:
+        what += f" {rng}"
+
+    def convert(text: str) -> float:
+        try:
+            if integer:
+                try:
+                    value: float = int(text, 10)
+                except ValueError:
+                    value = int(text, 0)
+            else:
+                value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}': expected {what}") from None
+        ok = not math.isnan(value) and (inf or not math.isinf(value))
+        if ok and lo is not None:
+            ok = value > lo if lo_open else value >= lo
+        if ok and hi is not None:
+            ok = value < hi if hi_open else value <= hi
+        if not ok:
+            raise argparse.ArgumentTypeError(f"'{text}': expected {what}")
+        return value
+
+    attrs = {"arg_kind": "number", "lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open,
+             "integer": integer, "inf": inf}
+    for k, v in attrs.items():
+        setattr(convert, k, v)
+    convert.__name__ = "integer" if integer else "number"  # argparse names the type in some messages
+    return convert
+
+
+def input_file(what: str = "file") -> Callable[[str], Path]:
+    """An argparse ``type=`` for an existing, readable file (checked while parsing)."""
+
+    def convert(text: str) -> Path:
+        p = Path(text)
+        if not p.exists():
+            raise argparse.ArgumentTypeError(f"{what} not found: {p}")
+        if not p.is_file():
+            raise argparse.ArgumentTypeError(f"{what} {p}: is not a file")
+        if not os.access(p, os.R_OK):
+            raise argparse.ArgumentTypeError(f"{what} {p}: is not readable")
+        return p
+
+    convert.arg_kind = "input_file"  # type: ignore[attr-defined]
+    convert.__name__ = "input_file"
+    return convert
 
 
 def write_crash_report(prog: str, exc: BaseException) -> str:

@@ -13,10 +13,11 @@ All checks raise :class:`common.cli.UsageError` with a message naming the path a
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from common.cli import UsageError
@@ -121,3 +122,32 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def output_file(suffixes: tuple[str, ...] = ()) -> Callable[[str], Path]:
+    """An argparse ``type=`` running :func:`check_output_file` while parsing (nothing is created)."""
+
+    def convert(text: str) -> Path:
+        try:
+            return check_output_file(text, "file", suffixes)
+        except UsageError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    convert.arg_kind = "output_file"  # type: ignore[attr-defined]
+    convert.suffixes = suffixes  # type: ignore[attr-defined]
+    convert.__name__ = "output_file"
+    return convert
+
+
+def output_dir() -> Callable[[str], Path]:
+    """An argparse ``type=`` running :func:`check_output_dir` while parsing (nothing is created)."""
+
+    def convert(text: str) -> Path:
+        try:
+            return check_output_dir(text, "folder")
+        except UsageError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    convert.arg_kind = "output_dir"  # type: ignore[attr-defined]
+    convert.__name__ = "output_dir"
+    return convert

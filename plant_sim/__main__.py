@@ -21,56 +21,56 @@ import os
 import signal
 import sys
 from dataclasses import replace
-from pathlib import Path
-from typing import NoReturn
 
 import can
 import can.cli
 
+from common import cli
+from common.outputs import output_file
+from plant_sim import inputs
 from plant_sim.faults import FAULT_HELP, parse_fault
-from plant_sim.runtime import PlantRun, PlantRuntime, Scenario, ScenarioError, load_scenario, write_results
+from plant_sim.runtime import PlantRun, PlantRuntime, Scenario, load_scenario, write_results
+
+PROG = "abs-plant"
+#: python-can log writers chosen by file extension.
+LOG_SUFFIXES = (".log", ".asc", ".blf", ".csv", ".txt", ".trc")
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        _fail(f"{self.prog}: error: {message}")
-
-
-def _fail(message: str) -> NoReturn:
-    print(message, file=sys.stderr)
-    raise SystemExit(2)
+def _sc(key: str) -> object:
+    return inputs.option(inputs.ScenarioModel, key)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="abs-plant", description="ABS plant simulator on CAN (python-can bus).")
+    ap = cli.ArgumentParser(prog=PROG, description="ABS plant simulator on CAN (python-can bus).")
     can.cli.add_bus_arguments(ap)
-    ap.add_argument("--scenario", type=Path, help="scenario TOML (see plant_sim/scenarios/)")
+    ap.add_argument("--scenario", type=cli.input_file("scenario file"),
+                    help="scenario TOML (see plant_sim/scenarios/ and docs/inputs.md)")
     ap.add_argument("--road", help="dry_asphalt | wet_asphalt | wet_jennite | path/to/surface.toml")
-    ap.add_argument("--speed", type=float, help="initial speed in m/s")
+    ap.add_argument("--speed", type=_sc("initial_speed_mps"), help="initial speed in m/s")
     ap.add_argument("--controller", dest="controller", action="store_true", default=None,
                     help="apply the ECU's commands (default)")
     ap.add_argument("--no-controller", dest="controller", action="store_false",
                     help="ignore the ECU: conventional braking baseline")
     ap.add_argument("--sensing", choices=("ideal", "realistic"), help="ideal also sends SIM_Truth* frames")
-    ap.add_argument("--seed", type=int, help="sensor-noise seed")
-    ap.add_argument("--period", type=float, help="control period in s (default 0.001)")
+    ap.add_argument("--seed", type=_sc("seed"), help="sensor-noise seed")
+    ap.add_argument("--period", type=_sc("period_s"), help="control period in s (default 0.001)")
     ap.add_argument("--fault", action="append", metavar="SPEC",
                     help=FAULT_HELP + "; added after the scenario file's [[faults]]")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
-    ap.add_argument("--log", type=Path,
+    ap.add_argument("--log", type=output_file(LOG_SUFFIXES),
                     help="log every frame (python-can writer by extension: .log .asc .blf)")
-    ap.add_argument("--results", type=Path, help="write the result as JSON here")
-    ap.add_argument("--ecu-timeout", type=float, default=0.05,
+    ap.add_argument("--results", type=output_file((".json",)), help="write the result as JSON here")
+    ap.add_argument("--ecu-timeout", type=cli.number(0.0, 60.0, lo_open=True, unit="s"), default=0.05,
                     help="real time: ECU silence (s) before falling back to pass-through (default 0.05)")
-    ap.add_argument("--lockstep-timeout", type=float, default=3.0,
+    ap.add_argument("--lockstep-timeout", type=cli.number(0.0, 3600.0, lo_open=True, unit="s"), default=3.0,
                     help="lockstep: wall time (s) to wait for each command (default 3)")
-    ap.add_argument("--wait-ecu", type=float, default=30.0,
+    ap.add_argument("--wait-ecu", type=cli.number(0.0, 3600.0, lo_open=True, unit="s"), default=30.0,
                     help="wall time (s) to wait for the ECU to appear on the bus (default 30)")
-    ap.add_argument("--spin", type=float, default=2.0e-4,
+    ap.add_argument("--spin", type=cli.number(0.0, 1.0e-3, unit="s"), default=2.0e-4,
                     help="spin before each deadline in s (default 2e-4)")
-    ap.add_argument("--grace", type=float, default=5.0e-4,
+    ap.add_argument("--grace", type=cli.number(0.0, 0.01, unit="s"), default=5.0e-4,
                     help="real time: wait up to this long past a step for a late command (default 5e-4 s)")
-    ap.add_argument("--rt-priority", type=int, metavar="N",
+    ap.add_argument("--rt-priority", type=cli.number(1, 99, integer=True), metavar="N",
                     help="run the loop with SCHED_FIFO priority N (1..99; needs CAP_SYS_NICE)")
     return ap
 
@@ -87,8 +87,10 @@ def _set_realtime_priority(priority: int) -> str | None:
 def scenario_from_args(ns: argparse.Namespace) -> Scenario:
     """The scenario of the command line: ``--scenario`` (or the defaults), the flags, then ``--fault``.
 
-    Raises :class:`ScenarioError` on a bad scenario or fault spec.
+    Checked whole, surface file included.  Raises :class:`~plant_sim.runtime.ScenarioError`.
     """
+    from plant_sim.runtime import ScenarioError
+
     try:
         cli_faults = tuple(parse_fault(text) for text in getattr(ns, "fault", None) or ())
     except ValueError as exc:
@@ -101,62 +103,56 @@ def scenario_from_args(ns: argparse.Namespace) -> Scenario:
         sc = replace(Scenario(), **{k: v for k, v in over.items() if v is not None})
     if cli_faults:
         sc = replace(sc, faults=sc.faults + cli_faults)
-    sc.validate()
+    sc.validate("command line" if ns.scenario is None else f"{ns.scenario} with the flags")
+    sc.surface()
     return sc
 
 
-def main(argv: list[str] | None = None) -> int:
+def _main(argv: list[str] | None) -> int:
     ns = build_parser().parse_args(argv)
     try:
         sc = scenario_from_args(ns)
-        run = PlantRun(sc)
-    except ScenarioError as exc:
-        _fail(f"abs-plant: error: {exc}")
-    if ns.rt_priority is not None and not 1 <= ns.rt_priority <= 99:
-        _fail("abs-plant: error: --rt-priority must be within 1..99")
-    if not 0.0 <= ns.grace <= 0.01:
-        _fail("abs-plant: error: --grace must be within 0 .. 0.01 s")
-    if not 0.0 <= ns.spin <= 1.0e-3:
-        _fail("abs-plant: error: --spin must be within 0 .. 0.001 s")
-    for name in ("ecu_timeout", "lockstep_timeout", "wait_ecu"):
-        if not getattr(ns, name) > 0.0:
-            _fail(f"abs-plant: error: --{name.replace('_', '-')} must be positive")
-    if ns.log is not None and ns.log.suffix.lower() not in (".log", ".asc", ".blf", ".csv", ".txt", ".trc"):
-        _fail(f"abs-plant: error: unsupported log format '{ns.log.suffix}' (use .log, .asc or .blf)")
+    except inputs.InputError as exc:
+        raise cli.UsageError(str(exc)) from None
     if ns.interface == "udp_multicast":
         # it joins a multicast group on the default route: frames would leave the machine
-        _fail("abs-plant: error: udp_multicast is not supported (use socketcan, virtual or a remote hub)")
+        raise cli.UsageError("udp_multicast is not supported (use socketcan, virtual or a remote hub)")
+    run = PlantRun(sc)
     try:
         bus = can.cli.create_bus_from_namespace(ns)
     except Exception as exc:  # python-can raises many types for a bad interface/channel
         cause = exc.__cause__ or exc  # python-can wraps the backend error in an ArgumentError
-        _fail(f"abs-plant: error: cannot open the CAN bus "
-              f"(interface {ns.interface}, channel {ns.channel}): {cause}")
+        raise cli.UsageError(f"cannot open the CAN bus (interface {ns.interface}, channel {ns.channel}): "
+                             f"{cause}") from None
     try:
         log = None
         if ns.log is not None:
             ns.log.parent.mkdir(parents=True, exist_ok=True)
             log = can.Logger(str(ns.log))
         if ns.rt_priority is not None:
-            err = _set_realtime_priority(ns.rt_priority)
+            err = _set_realtime_priority(int(ns.rt_priority))
             if err is not None:
-                print(f"abs-plant: warning: SCHED_FIFO not available ({err}); normal priority",
+                print(f"{PROG}: warning: SCHED_FIFO not available ({err}); normal priority",
                       file=sys.stderr)
         rt = PlantRuntime(run, bus, log=log, spin_s=ns.spin, grace_s=ns.grace, ecu_timeout_s=ns.ecu_timeout,
                           lockstep_timeout_s=ns.lockstep_timeout, wait_ecu_s=ns.wait_ecu)
         signal.signal(signal.SIGINT, rt.request_stop)
         signal.signal(signal.SIGTERM, rt.request_stop)
-        print(f"abs-plant: {ns.mode} on {bus.channel_info}: {sc.road} {sc.initial_speed_mps:g} m/s "
+        print(f"{PROG}: {ns.mode} on {bus.channel_info}: {sc.road} {sc.initial_speed_mps:g} m/s "
               f"{sc.sensing}, controller {'on' if sc.controller else 'off'}", flush=True)
-        rt.on_start = lambda: print("abs-plant: running", flush=True)
+        rt.on_start = lambda: print(f"{PROG}: running", flush=True)
         result = rt.execute(ns.mode)
     finally:
         bus.shutdown()
     print(result.line(), flush=True)
     if ns.results is not None:
-        ns.results.parent.mkdir(parents=True, exist_ok=True)
         write_results(result, ns.results)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``abs-plant``: bad input is one line on stderr and exit status 2 (common.cli)."""
+    return cli.run(lambda: _main(argv), PROG)
 
 
 if __name__ == "__main__":

@@ -15,16 +15,26 @@ range, a peak the ABS can target) are done on the built :class:`~plant_sim.tyre.
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import math
 import tomllib
 import types
 import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Final, Literal
 
 import annotated_types as at
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 from pydantic.fields import FieldInfo
 
 #: Fault kinds (plant_sim.faults explains each).
@@ -376,16 +386,39 @@ def validate(model: type[BaseModel], data: Any, where: str) -> Any:
         raise InputError(_message(exc, model, where)) from None
 
 
-def check_value(model: type[BaseModel], key: str, value: Any, option: str) -> Any:
-    """Validate one value of ``model.key`` given on the command line as ``option``; returns it."""
-    from pydantic import TypeAdapter
+def option(model: type[BaseModel], key: str) -> Callable[[str], Any]:
+    """An argparse ``type=`` for a command-line flag that sets ``model.key`` (same rules as the file).
 
-    info = model.model_fields[key]
-    adapter = TypeAdapter(Annotated[info.annotation, info], config=None)  # type: ignore[arg-type]
-    try:
-        return adapter.validate_python(value, strict=True)
-    except ValidationError:
-        raise InputError(f"argument {option}: {_fmt_value(value)}: expected {expected(model, key)}") from None
+    The returned function carries ``arg_kind`` = 'number' and the bounds (see :func:`common.cli.number`)
+    for numeric keys, so the bad-input tests cover the flag.
+    """
+    tp, info = leaf(model, key)
+    what = describe(tp, info)
+    adapter: TypeAdapter[Any] = TypeAdapter(Annotated[tp, info])
+
+    def convert(text: str) -> Any:
+        try:
+            if tp is float:
+                raw: Any = float(text)
+            elif tp is int:
+                try:
+                    raw = int(text, 10)
+                except ValueError:
+                    raw = int(text, 0)
+            else:
+                raw = text
+            return adapter.validate_python(raw, strict=True)
+        except (ValueError, ValidationError):
+            raise argparse.ArgumentTypeError(f"'{text}': expected {what}") from None
+
+    lo, hi, lo_open, hi_open = _constraints(info)
+    if tp in (float, int):
+        attrs = {"arg_kind": "number", "lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open,
+                 "integer": tp is int, "inf": bool(_extra(info).get("inf"))}
+        for k, v in attrs.items():
+            setattr(convert, k, v)
+    convert.__name__ = key
+    return convert
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:

@@ -307,15 +307,32 @@ class PlantResult:
     cmds_accepted: int = 0
     cmds_rejected: int = 0
     wall_time_s: float = 0.0
+    end_speed_mps: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def outcome(self) -> str:
+        """'stopped', 'did not stop' (cut at ``MAX_SIM_TIME_S``) or 'aborted' (a stop request)."""
+        return "stopped" if self.stopped else ("aborted" if self.aborted else "did not stop")
+
     def to_json(self) -> str:
+        """The result as JSON.  A run that did not stop has ``stop_distance_m`` / ``stop_time_s`` null and
+        tells ``distance_m``, ``time_s`` and ``end_speed_mps`` at its end (``cut_off_s`` when cut)."""
         d = asdict(self)
+        d["outcome"] = self.outcome
+        d["distance_m"], d["time_s"] = self.stop_distance_m, self.stop_time_s
+        d["cut_off_s"] = MAX_SIM_TIME_S if self.outcome == "did not stop" else None
+        if not self.stopped:
+            d["stop_distance_m"] = d["stop_time_s"] = None
         return json.dumps(d, indent=2, allow_nan=True)
 
     def line(self) -> str:
         rms = " ".join(f"{w}={x:.4f}" for w, x in zip(WHEELS, self.slip_rms, strict=True))
-        state = "stopped" if self.stopped else ("aborted" if self.aborted else "not stopped")
+        state = self.outcome
+        if state == "did not stop":
+            state += f" within the {MAX_SIM_TIME_S:g} s cut-off (still at {self.end_speed_mps:.2f} m/s)"
+        elif state == "aborted":
+            state += f" (still at {self.end_speed_mps:.2f} m/s)"
         ecu = f", ECU timeout at {self.ecu_timeout_at_s:.3f} s (pass-through)" if self.ecu_timeout else ""
         return (f"plant: {self.road} {self.v0_mps:g} m/s {self.sensing} {self.mode}: {state}, "
                 f"distance {self.stop_distance_m:.4f} m, time {self.stop_time_s:.4f} s, slip RMS {rms}{ecu}")
@@ -416,7 +433,7 @@ class PlantRun:
             stopped=plant.stopped, slip_rms=slip_rms, periods=self.k,
             ecu_timeout=self.ecu_timeout, ecu_timeout_at_s=self.ecu_timeout_at_s, aborted=aborted,
             cmds_accepted=self.io.cmds_accepted, cmds_rejected=self.io.cmds_rejected,
-            wall_time_s=wall_time_s,
+            wall_time_s=wall_time_s, end_speed_mps=0.0 if plant.stopped else plant.speed_mps,
         )
 
 

@@ -9,8 +9,9 @@ interface exists (what a user sees with ``candump vcan0``), otherwise a local py
 127.0.0.1 that this command starts and stops itself (:mod:`sim.hub`).  ``--bus hub`` / ``--bus vcan0``
 force one.  Both processes log (``ecu.log``, ``plant.log``, candump format) into ``--out``; the plant
 writes ``result.json``; ``plant.png`` is drawn from the plant log.  ``--fault`` specs are checked here
-(:func:`plant_sim.faults.parse_fault`) before anything starts and passed on to the plant.  Exit status:
-the plant's, 2 on bad input.
+and passed on to the plant.  Every input (options, scenario and surface files, fault specs, the output
+folder) is checked in this process, exactly as the plant will check it, before the output folder, the hub
+or either process is created.  Exit status: the plant's; 2 on bad input (one line on stderr).
 """
 
 from __future__ import annotations
@@ -24,8 +25,13 @@ import sys
 import time
 from pathlib import Path
 
+from common import cli
+from common.outputs import check_output_dir, output_dir
+from plant_sim import inputs
 from plant_sim.faults import FAULT_HELP, format_fault, parse_fault
 from sim.hub import Hub, HubError
+
+PROG = "abs-launch"
 
 
 def socketcan_available(channel: str = "vcan0") -> bool:
@@ -76,36 +82,34 @@ def run_two_processes(bus_args: list[str], plant_args: list[str], out: Path, mod
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m sim.launch",
-                                 description="ECU + plant as two processes on CAN")
+    ap = cli.ArgumentParser(prog=PROG, description="ECU + plant as two processes on CAN")
     ap.add_argument("--bus", choices=("auto", "vcan0", "hub"), default="auto",
                     help="auto: vcan0 if the kernel has it, else a local python-can-remote hub")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
                     help="realtime: both on the wall clock; lockstep: deterministic, as fast as the bus")
-    ap.add_argument("--out", type=Path, help="output directory (default out/launch-<time>)")
+    ap.add_argument("--out", type=output_dir(), help="output directory (default out/launch-<time>)")
     ap.add_argument("--no-plots", action="store_true", help="do not draw plant.png")
-    ap.add_argument("--scenario", type=Path, help="plant scenario TOML (plant_sim/scenarios/*.toml)")
+    ap.add_argument("--scenario", type=cli.input_file("scenario file"),
+                    help="plant scenario TOML (plant_sim/scenarios/*.toml; keys: docs/inputs.md)")
     ap.add_argument("--road", help="dry_asphalt | wet_asphalt | wet_jennite | surface .toml")
-    ap.add_argument("--speed", type=float, help="initial speed in m/s")
+    ap.add_argument("--speed", type=inputs.option(inputs.ScenarioModel, "initial_speed_mps"),
+                    help="initial speed in m/s")
     ap.add_argument("--sensing", choices=("ideal", "realistic"))
-    ap.add_argument("--seed", type=int, help="sensor-noise seed")
+    ap.add_argument("--seed", type=inputs.option(inputs.ScenarioModel, "seed"), help="sensor-noise seed")
     ap.add_argument("--no-controller", action="store_true", help="plant ignores the ECU (no-ABS baseline)")
     ap.add_argument("--fault", action="append", metavar="SPEC", help=FAULT_HELP + "; passed on to the plant")
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    ns = ap.parse_args(argv)
-    try:  # before the output folder and any process: a bad spec costs nothing
+def _plant_args(ns: argparse.Namespace) -> list[str]:
+    """The plant's command line, checked here as the plant will check it (UsageError if bad)."""
+    from plant_sim.__main__ import build_parser as plant_parser
+    from plant_sim.__main__ import scenario_from_args
+
+    try:
         faults = [parse_fault(text) for text in ns.fault or ()]
     except ValueError as exc:
-        ap.exit(2, f"launch: error: argument --fault: {exc}\n")
-    out = ns.out or Path("out") / time.strftime("launch-%Y%m%d-%H%M%S")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        ap.exit(2, f"launch: error: cannot create the output folder {out}: {exc.strerror}\n")
+        raise cli.UsageError(f"argument --fault: {exc}") from None
     plant_args: list[str] = []
     for flag, value in (("--scenario", ns.scenario), ("--road", ns.road), ("--speed", ns.speed),
                         ("--sensing", ns.sensing), ("--seed", ns.seed)):
@@ -115,10 +119,22 @@ def main(argv: list[str] | None = None) -> int:
         plant_args.append("--no-controller")
     for spec in faults:
         plant_args += ["--fault", format_fault(spec)]
+    try:
+        scenario_from_args(plant_parser().parse_args(plant_args))
+    except inputs.InputError as exc:
+        raise cli.UsageError(str(exc)) from None
+    return plant_args
+
+
+def _main(argv: list[str] | None) -> int:
+    ns = build_parser().parse_args(argv)
+    plant_args = _plant_args(ns)
     use_vcan = ns.bus == "vcan0" or (ns.bus == "auto" and socketcan_available())
     if ns.bus == "vcan0" and not socketcan_available():
-        print("launch: error: vcan0 is not available (no kernel CAN or no vcan0 interface)", file=sys.stderr)
-        return 2
+        raise cli.UsageError("vcan0 is not available (no kernel CAN or no vcan0 interface)")
+    out = ns.out or check_output_dir(Path("out") / time.strftime("launch-%Y%m%d-%H%M%S"), "output folder")
+    # nothing was created up to here: a bad input costs nothing and leaves nothing behind
+    out.mkdir(parents=True, exist_ok=True)
     hub: Hub | None = None
     try:
         if use_vcan:
@@ -128,25 +144,37 @@ def main(argv: list[str] | None = None) -> int:
             hub = Hub(log_path=out / "hub.log").start()
             bus_args = hub.bus_args()
             where = f"python-can-remote hub {hub.channel}"
-        print(f"launch: ECU + plant ({ns.mode}) on {where}", flush=True)
+        print(f"{PROG}: ECU + plant ({ns.mode}) on {where}", flush=True)
         plant_rc, ecu_rc = run_two_processes(bus_args, plant_args, out, ns.mode)
     except HubError as exc:
-        print(f"launch: error: {exc}", file=sys.stderr)
+        print(f"{PROG}: error: {cli.one_line(str(exc))}", file=sys.stderr)
         return 1
     finally:
         if hub is not None:
             hub.stop()
     if plant_rc != 0:
+        print(f"{PROG}: error: the plant ended with exit status {plant_rc} (its output is above; "
+              f"ECU output: {out / 'ecu.out'})", file=sys.stderr)
         return plant_rc
-    print(f"launch: ECU exit status {ecu_rc}; ECU loop: "
-          + ", ".join(f"{k}={v:g}" for k, v in json.loads((out / "ecu_stats.json").read_text()).items()))
-    print(f"launch: result {out / 'result.json'}")
-    print(f"launch: logs   {out / 'ecu.log'}  {out / 'plant.log'}  (candump -L format)")
+    stats_file = out / "ecu_stats.json"
+    if stats_file.is_file():
+        stats = json.loads(stats_file.read_text())
+        loop = ", ".join(f"{k}={v:g}" for k, v in stats.items())
+        print(f"{PROG}: ECU exit status {ecu_rc}; ECU loop: {loop}")
+    else:
+        print(f"{PROG}: ECU exit status {ecu_rc}; no loop statistics (see {out / 'ecu.out'})")
+    print(f"{PROG}: result {out / 'result.json'}")
+    print(f"{PROG}: logs   {out / 'ecu.log'}  {out / 'plant.log'}  (candump -L format)")
     if not ns.no_plots:
         from sim.logplot import plot
 
-        print(f"launch: plot   {plot(out / 'plant.log', out / 'plant.png')}")
+        print(f"{PROG}: plot   {plot(out / 'plant.log', out / 'plant.png')}")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``abs-launch``: bad input is one line on stderr and exit status 2 (common.cli)."""
+    return cli.run(lambda: _main(argv), PROG)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,11 @@ from pathlib import Path
 
 import can
 
+from common import cli
+from common.outputs import atomic_path, check_output_file, output_file
 from dbc import load_database
+
+PROG = "python -m sim.logplot"
 
 WHEELS = ("FL", "FR", "RL", "RR")
 
@@ -82,27 +86,35 @@ def plot(path: str | Path, png: str | Path) -> Path:
     fig.suptitle(str(path))
     fig.tight_layout()
     png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
+    try:
+        with atomic_path(png) as tmp:  # a failed save leaves no partial PNG
+            fig.savefig(tmp, dpi=90, format="png")
+    finally:
+        plt.close(fig)
     return png
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim.logplot", description=__doc__.splitlines()[0])
-    ap.add_argument("log", type=Path)
-    ap.add_argument("-o", "--output", type=Path, help="PNG path (default: LOG with .png)")
-    ns = ap.parse_args(argv)
-    if not ns.log.is_file():
-        print(f"logplot: error: no such log file: {ns.log}", file=sys.stderr)
-        return 2
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument("log", type=cli.input_file("log file"), help="CAN log (.log, .asc, .blf, ...)")
+    ap.add_argument("-o", "--output", type=output_file((".png",)), help="PNG path (default: LOG with .png)")
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    ns = build_parser().parse_args(argv)
+    png = ns.output or check_output_file(ns.log.with_suffix(".png"), "output file", (".png",))
     try:
-        png = plot(ns.log, ns.output or ns.log.with_suffix(".png"))
-    except (ValueError, OSError) as exc:
-        print(f"logplot: error: {exc}", file=sys.stderr)
-        return 2
+        png = plot(ns.log, png)
+    except (ValueError, OSError, EOFError) as exc:  # python-can readers: a file that is not a log
+        raise cli.UsageError(f"cannot plot {ns.log}: {exc}") from None
     print(png)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sim.logplot``: bad input is one line on stderr and exit status 2 (common.cli)."""
+    return cli.run(lambda: _main(argv), PROG)
 
 
 if __name__ == "__main__":

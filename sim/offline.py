@@ -86,7 +86,12 @@ def road_calibration(surface: Surface) -> RoadCalibration:
 
 @dataclass(slots=True)
 class RunResult:
-    """Figures of one run plus its time series (``series[name]`` -> numpy array)."""
+    """Figures of one run plus its time series (``series[name]`` -> numpy array).
+
+    ``stop_distance_m`` / ``stop_time_s`` are the stop's when ``stopped``; otherwise the run was cut at
+    ``MAX_SIM_TIME_S`` and they are the distance and time at the cut-off, with the vehicle still at
+    ``end_speed_mps`` (:meth:`outcome`, :meth:`summary` and the plots say so).
+    """
 
     config: RunConfig
     stop_distance_m: float
@@ -96,21 +101,44 @@ class RunResult:
     peak_voltage_v: float
     peak_pressure_pa: list[float]
     series: dict[str, np.ndarray]
+    end_speed_mps: float = 0.0
+
+    def outcome(self) -> str:
+        """'stopped in 14.32 m and 2.861 s' or 'did not stop: 1398.13 m and 60.000 s at the 60 s
+        cut-off, still at 12.30 m/s'."""
+        return describe_outcome(self.stopped, self.stop_distance_m, self.stop_time_s, self.end_speed_mps)
 
     def summary(self) -> dict[str, object]:
+        """JSON-ready figures; a run that did not stop has no stop distance/time (null), only the
+        distance, time and speed at the cut-off."""
+        stopped = self.stopped
         return {
             "road": self.config.surface.name,
             "v0_mps": self.config.initial_speed_mps,
             "controller": self.config.controller,
             "sensing": self.config.sensing,
             "seed": self.config.seed,
-            "stop_distance_m": self.stop_distance_m,
-            "stop_time_s": self.stop_time_s,
-            "stopped": self.stopped,
+            "outcome": "stopped" if stopped else "did not stop",
+            "stopped": stopped,
+            "stop_distance_m": self.stop_distance_m if stopped else None,
+            "stop_time_s": self.stop_time_s if stopped else None,
+            "distance_m": self.stop_distance_m,
+            "time_s": self.stop_time_s,
+            "end_speed_mps": self.end_speed_mps,
+            "cut_off_s": None if stopped else MAX_SIM_TIME_S,
             "slip_rms": self.slip_rms,
             "peak_voltage_v": self.peak_voltage_v,
             "peak_pressure_bar": [p / 1e5 for p in self.peak_pressure_pa],
         }
+
+
+def describe_outcome(stopped: bool, distance_m: float, time_s: float, end_speed_mps: float,
+                     cut_off_s: float = MAX_SIM_TIME_S) -> str:
+    """The one true sentence about a run's end (used by the printout and the plots)."""
+    if stopped:
+        return f"stopped in {distance_m:.2f} m and {time_s:.3f} s"
+    return (f"did not stop: {distance_m:.2f} m and {time_s:.3f} s at the {cut_off_s:g} s cut-off, "
+            f"still at {end_speed_mps:.2f} m/s")
 
 
 def fill_inputs(sample: PlantSample, inp: Inputs, truth: bool) -> None:
@@ -222,4 +250,5 @@ def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:
         peak_voltage_v=peak_v,
         peak_pressure_pa=peak_p,
         series=series,
+        end_speed_mps=0.0 if plant.stopped else plant.speed_mps,
     )

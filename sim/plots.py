@@ -16,6 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from common.outputs import atomic_path
 from sim.offline import RunResult
 
 WHEEL_LABELS = ("FL", "FR", "RL", "RR")
@@ -29,11 +30,11 @@ def plot_run(result: RunResult, path: Path, uncontrolled: RunResult | None = Non
     target = cfg.surface.slip_peak
     r = cfg.plant.vehicle.wheel_radius_m
     fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
-    title = (
-        f"{cfg.surface.name}, v0 = {cfg.initial_speed_mps:g} m/s, {cfg.sensing} sensing"
-        f" - stop {result.stop_distance_m:.2f} m in {result.stop_time_s:.2f} s"
-    )
-    fig.suptitle(title)
+    title = f"{cfg.surface.name}, v0 = {cfg.initial_speed_mps:g} m/s, {cfg.sensing} sensing - "
+    title += result.outcome()
+    if uncontrolled is not None and not uncontrolled.stopped:
+        title += "\nno controller: " + uncontrolled.outcome()
+    fig.suptitle(title, color="k" if result.stopped else "firebrick")
     ax = axes[0, 0]
     ax.plot(t, s["slip"][:, 0], label="front (FL)")
     ax.plot(t, s["slip"][:, 2], label="rear (RL)")
@@ -78,10 +79,17 @@ def plot_run(result: RunResult, path: Path, uncontrolled: RunResult | None = Non
     for a in axes.flat:
         a.grid(True, lw=0.3)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return path
+
+
+def _save(fig: plt.Figure, path: Path) -> None:
+    """Save atomically (a failed save leaves no partial PNG) and close the figure."""
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format=path.suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
 
 
 def plot_distance_bars(
@@ -91,21 +99,33 @@ def plot_distance_bars(
     with_m: Sequence[float],
     path: Path,
     paper: Sequence[tuple[float, float]] | None = None,
+    *,
+    without_stopped: Sequence[bool] | None = None,
+    with_stopped: Sequence[bool] | None = None,
 ) -> Path:
-    """Bar chart of stopping distances with and without the controller (paper Figs. 9, 11, 13)."""
+    """Bar chart of stopping distances with and without the controller (paper Figs. 9, 11, 13).
+
+    ``without_stopped`` / ``with_stopped``: per bar, False when that run did not stop (its bar is the
+    distance at the cut-off, drawn hatched and labelled "did not stop"); default: all stopped.
+    """
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     x = list(range(len(speeds_mps)))
     w = 0.38
     bars_u = ax.bar([i - w / 2 for i in x], without_m, w, label="without controller")
     bars_c = ax.bar([i + w / 2 for i in x], with_m, w, label="with SMC")
-    for bars in (bars_u, bars_c):
-        for b in bars:
+    for bars, stopped in ((bars_u, without_stopped), (bars_c, with_stopped)):
+        for j, b in enumerate(bars):
+            done = True if stopped is None else bool(stopped[j])
+            if not done:
+                b.set_hatch("//")
+                b.set_edgecolor("firebrick")
             ax.annotate(
-                f"{b.get_height():.1f}",
+                f"{b.get_height():.1f}" + ("" if done else "\ndid not stop"),
                 (b.get_x() + b.get_width() / 2, b.get_height()),
                 ha="center",
                 va="bottom",
                 fontsize=8,
+                color="k" if done else "firebrick",
             )
     if paper is not None:
         ax.plot([i - w / 2 for i in x], [p[0] for p in paper], "kx", label="paper")
@@ -115,8 +135,10 @@ def plot_distance_bars(
     ax.set_title(f"Stopping distance, {road}")
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", lw=0.3)
+    if (without_stopped is not None and not all(without_stopped)) or (
+            with_stopped is not None and not all(with_stopped)):
+        ax.set_title(f"Stopping distance, {road} (hatched: did not stop, distance at the cut-off)",
+                     fontsize=9)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return path

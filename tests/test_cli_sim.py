@@ -66,8 +66,8 @@ def test_npz_and_no_controller(tmp_path: Path) -> None:
     ("args", "message"),
     [
         (["--road", "lava"], "unknown road 'lava'"),
-        (["--speed", "-5"], "positive number"),
-        (["--speed", "abc"], "not a number"),
+        (["--speed", "-5"], "expected a finite number (m/s) within (0, 70]"),
+        (["--speed", "abc"], "'abc': expected a finite number"),
         (["--road", "/nonexistent/surface.toml"], "surface file not found"),
         (["--sensing", "psychic"], "invalid choice"),
     ],

@@ -141,9 +141,7 @@ def test_abs_plant_faults_after_the_scenario_files(tmp_path: Path) -> None:
 
 
 def test_abs_plant_bad_fault_exits_2_with_one_line(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        plant_main.main(["-i", "virtual", "--fault", "sensor_stuck,whele=RL"])
-    assert exc.value.code == 2
+    assert plant_main.main(["-i", "virtual", "--fault", "sensor_stuck,whele=RL"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert err.startswith("abs-plant: error: argument --fault: bad fault spec 'sensor_stuck,whele=RL'")
@@ -154,9 +152,7 @@ def test_abs_plant_unknown_message_in_the_scenario_file_exits_2(tmp_path: Path,
                                                                capsys: pytest.CaptureFixture[str]) -> None:
     toml = tmp_path / "f.toml"
     toml.write_text('[[faults]]\nkind = "frame_loss"\nmessage = "NO_SUCH_MSG"\n')
-    with pytest.raises(SystemExit) as exc:
-        plant_main.main(["-i", "virtual", "--scenario", str(toml)])
-    assert exc.value.code == 2
+    assert plant_main.main(["-i", "virtual", "--scenario", str(toml)]) == 2
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err and "NO_SUCH_MSG" in err and err.startswith("abs-plant: error:")
 
@@ -182,8 +178,9 @@ class _NoHub:
         pass
 
 
-class _LaunchedError(Exception):
-    """Raised by the fake run_two_processes once it has seen the arguments."""
+class _LaunchedError(BaseException):
+    """Raised by the fake run_two_processes once it has seen the arguments (not an Exception: it passes
+    common.cli.run, which turns every Exception into an internal error)."""
 
 
 @pytest.fixture
@@ -209,12 +206,10 @@ def test_abs_launch_bad_fault_exits_2_before_anything_starts(
     no_processes: list[list[str]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "run"
-    with pytest.raises(SystemExit) as exc:
-        sim.launch.main(["--bus", "hub", "--out", str(out), "--fault", "sensor_stuck,wheel=RL",
-                         "--fault", "frame_loss,rate=2"])
-    assert exc.value.code == 2
+    assert sim.launch.main(["--bus", "hub", "--out", str(out), "--fault", "sensor_stuck,wheel=RL",
+                            "--fault", "frame_loss,rate=2"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == ("launch: error: argument --fault: bad fault spec 'frame_loss,rate=2': "
+    assert err == ("abs-launch: error: argument --fault: bad fault spec 'frame_loss,rate=2': "
                    "rate = 2.0: expected a finite number within [0, 1]")
     assert no_processes == [] and _NoHub.started == 0 and not out.exists()
 
@@ -232,19 +227,15 @@ def test_abs_launch_forwards_faults_to_the_plant(no_processes: list[list[str]], 
 
 # ---------------------------------------------------------------------------------- abs-sim
 def test_abs_sim_fault_needs_the_virtual_bus(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        sim.cli.main(["--fault", "sensor_stuck,wheel=RL", "--out", str(tmp_path / "o"), "--no-plots"])
-    assert exc.value.code == 2
+    assert sim.cli.main(["--fault", "sensor_stuck,wheel=RL", "--out", str(tmp_path / "o"), "--no-plots"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("abs-sim: error: --fault needs --bus virtual") and len(err.splitlines()) == 1
     assert not (tmp_path / "o").exists()
 
 
 def test_abs_sim_bad_fault_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        sim.cli.main(["--bus", "virtual", "--fault", "sensor_stuck,wheel=RL,start_s=later",
-                      "--out", str(tmp_path)])
-    assert exc.value.code == 2
+    assert sim.cli.main(["--bus", "virtual", "--fault", "sensor_stuck,wheel=RL,start_s=later",
+                         "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "abs-sim: error: argument --fault: bad fault spec" in err
     assert "bad value for start_s: 'later'" in err
