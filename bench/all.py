@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from bench.common import goal_row, machine
+from common import cli
+from common.outputs import atomic_write_text, check_output_dir, check_output_file, output_dir, output_file
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "bench" / "README.md"
@@ -231,19 +233,30 @@ def render(results: dict[str, Any], quick: bool) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point."""
-    ap = argparse.ArgumentParser(prog="python -m bench.all", description=__doc__.splitlines()[0])
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.all", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="reduced sizes")
-    ap.add_argument("--out", type=Path, default=ROOT / "out" / "bench", help="folder for the JSON files")
-    ap.add_argument("--readme", type=Path, default=README, help="where to write the generated README")
+    ap.add_argument("--out", type=output_dir(), default=ROOT / "out" / "bench",
+                    help="folder for the JSON files")
+    ap.add_argument("--readme", type=output_file((".md",)), default=README,
+                    help="where to write the generated README")
     ap.add_argument("--only", nargs="*", choices=sorted(BENCHES), help="run only these")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    check_output_dir(args.out, "--out")  # the defaults are not parsed, so checked here
+    check_output_file(args.readme, "--readme", (".md",))
     results = run_all(args.out, args.quick, args.only)
-    args.readme.parent.mkdir(parents=True, exist_ok=True)
-    args.readme.write_text(render(results, args.quick))
+    atomic_write_text(args.readme, render(results, args.quick))
     print(f"wrote {args.readme}")
     return 0 if all("error" not in r for r in results.values()) else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.all")
 
 
 if __name__ == "__main__":

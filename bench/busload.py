@@ -13,13 +13,14 @@ only in IDEAL-sensing runs) are added with ``--include-sim``. Both totals are al
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
 from typing import Any
 
 from cantools.database.can import Database
 
+from bench.common import write_json
+from common import cli
+from common.outputs import output_file
 from dbc import load_database
 
 DEFAULT_BITRATE = 1_000_000  # bit/s, see docs/can.md "Bitrate"
@@ -66,14 +67,18 @@ def format_table(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point; exit code 1 if the default schedule exceeds the 50 % budget."""
-    p = argparse.ArgumentParser(prog="python -m bench.busload", description=__doc__.splitlines()[0])
-    p.add_argument("--bitrate", type=int, default=DEFAULT_BITRATE, help="bit/s (default 1000000)")
-    p.add_argument("--json", type=Path, help="write the result as JSON")
+def build_parser() -> argparse.ArgumentParser:
+    p = cli.ArgumentParser(prog="python -m bench.busload", description=__doc__.splitlines()[0])
+    p.add_argument("--bitrate", type=cli.number(10_000, 8_000_000, integer=True, unit="bit/s"),
+                   default=DEFAULT_BITRATE, help="bit/s (default 1000000)")
+    p.add_argument("--json", type=output_file((".json",)), help="write the result as JSON")
     p.add_argument("--include-sim", action="store_true",
                    help="headline figure includes the IDEAL-run truth frames")
-    args = p.parse_args(argv)
+    return p
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     db = load_database()
     default = schedule(db, args.bitrate, include_sim=False)
     with_sim = schedule(db, args.bitrate, include_sim=True)
@@ -88,9 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     result["load_percent_with_sim"] = with_sim["load_percent"]
     result["budget_percent"] = LOAD_BUDGET_PERCENT
     result["formula"] = "bits = 55 + 10*DLC (11-bit ID, worst-case stuffing, 3-bit IFS; canframelen.h)"
-    if args.json:
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+    write_json(args.json, result)
     return 0 if default["load_percent"] <= LOAD_BUDGET_PERCENT else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point; exit code 1 if the default schedule exceeds the 50 % budget, 2 on bad input."""
+    return cli.run(lambda: _main(argv), "python -m bench.busload")
 
 
 if __name__ == "__main__":

@@ -20,9 +20,11 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from importlib import resources
 
 from bench.paper import DISTANCES, ROADS, SPEEDS_MPS
+from common import cli
 from plant_sim.tyre import Burckhardt, Surface, get_surface
 from sim.offline import RunConfig, run
 
@@ -58,11 +60,21 @@ def fit_road(road: str) -> tuple[float, float, list[tuple[float, float]]]:
     return float(sol.x[0]), float(sol.x[1]), distances(surface_for(list(sol.x)))
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.calibrate_surfaces", description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--write", action="store_true", help="update plant_sim/surfaces/*.toml")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     folder = resources.files("plant_sim") / "surfaces"
+    if args.write:
+        from common.outputs import check_output_file
+
+        for road in ROADS:
+            check_output_file(str(folder / f"{road}.toml"), "surface file")
     for road in ROADS:
         mu_peak, mu_lock, d = fit_road(road)
         curve = Burckhardt.through(get_surface(road).slip_peak, mu_peak, mu_lock)
@@ -78,14 +90,20 @@ def main(argv: list[str] | None = None) -> int:
                 f"  reduction {100 * (1 - ctl / unc):5.1f} % (paper {p_red:4.1f} %)"
             )
         if args.write:
+            from common.outputs import atomic_write_text
+
             path = folder / f"{road}.toml"
             text = path.read_text(encoding="utf-8")
             text = re.sub(r"(?m)^mu_peak = .*$", f"mu_peak = {mu_peak:.4f}", text)
             text = re.sub(r"(?m)^mu_lock = .*$", f"mu_lock = {mu_lock:.4f}", text)
-            with open(str(path), "w", encoding="utf-8") as fh:
-                fh.write(text)
+            atomic_write_text(str(path), text)
     return 0
 
 
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.calibrate_surfaces")
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -15,14 +15,15 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import sys
 import time
 from array import array
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
+from bench.common import write_json
+from common import cli
+from common.outputs import output_file
 from dbc import codec as codec_mod
 from dbc import e2e, load_database
 from dbc.codec import Codec, MessageCodec
@@ -148,30 +149,37 @@ def format_table(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point."""
-    p = argparse.ArgumentParser(prog="python -m bench.codec", description=__doc__.splitlines()[0])
-    p.add_argument("--json", type=Path, help="write the result as JSON")
-    p.add_argument("--frames", type=int, default=15_000, help="frames per timing run and message")
-    p.add_argument("--repeat", type=int, default=3, help="timing runs per measurement (best is kept)")
+def build_parser() -> argparse.ArgumentParser:
+    p = cli.ArgumentParser(prog="python -m bench.codec", description=__doc__.splitlines()[0])
+    p.add_argument("--json", type=output_file((".json",)), help="write the result as JSON")
+    p.add_argument("--frames", type=cli.number(15, 10**8, integer=True), default=15_000,
+                   help="frames per timing run and message (>= 15, one counter cycle)")
+    p.add_argument("--repeat", type=cli.number(1, 1000, integer=True), default=3,
+                   help="timing runs per measurement (best is kept)")
     p.add_argument("--backend", choices=("auto", "c", "python"), default=None,
                    help=f"codec backend to time (default: ${codec_mod.BACKEND_ENV} or auto)")
-    args = p.parse_args(argv)
-    if args.frames < 15 or args.repeat < 1:
-        p.error("--frames must be >= 15 (one counter cycle) and --repeat >= 1")
+    return p
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         codec_mod.resolve_backend(args.backend)  # an unbuilt or unknown backend: one line, exit 2
     except (ValueError, RuntimeError) as exc:
-        p.exit(2, f"{p.prog}: error: {exc}\n")
+        raise cli.UsageError(str(exc)) from None
     gc.disable()  # as in the real-time processes; keeps collector pauses out of the numbers
     try:
         result = run(args.frames, args.repeat, args.backend)
     finally:
         gc.enable()
     print(format_table(result))
-    if args.json:
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+    write_json(args.json, result)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.codec")
 
 
 if __name__ == "__main__":

@@ -16,6 +16,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from common.outputs import atomic_write_text
+
 
 def percentile(samples: Sequence[float], q: float) -> float:
     """The ``q``-th percentile (0..100) of ``samples`` by the nearest-rank method (no interpolation)."""
@@ -62,12 +64,11 @@ def format_goals(goals: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def write_json(path: Path | None, result: dict[str, Any]) -> None:
-    """Write ``result`` as JSON (parent folders created); no-op without a path."""
+def write_json(path: Path | None, result: Any) -> None:
+    """Write ``result`` as JSON, atomically (parent folders created); no-op without a path."""
     if path is None:
         return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result, indent=2, default=float) + "\n")
+    atomic_write_text(path, json.dumps(result, indent=2, default=float) + "\n")
 
 
 def machine() -> dict[str, Any]:

@@ -19,13 +19,14 @@ import gc
 import sys
 import time
 import uuid
-from pathlib import Path
 from typing import Any
 
 import can
 
 from bench.common import format_goals, goal_row, machine, percentile, write_json
 from bench.step import record
+from common import cli
+from common.outputs import output_file
 from controller.runtime import EcuConfig, EcuNode, EcuRuntime
 from dbc.codec import Codec
 
@@ -101,17 +102,27 @@ def format_table(r: dict[str, Any]) -> str:
     ])
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point."""
-    ap = argparse.ArgumentParser(prog="python -m bench.ecu_cycle", description=__doc__.splitlines()[0])
-    ap.add_argument("--json", type=Path, help="write the result as JSON")
-    ap.add_argument("--repeat", type=int, default=3, help="replays of the recorded stop")
-    ap.add_argument("--max-periods", type=int, default=None, help="record at most this many periods")
-    args = ap.parse_args(argv)
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.ecu_cycle", description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=output_file((".json",)), help="write the result as JSON")
+    ap.add_argument("--repeat", type=cli.number(1, 1000, integer=True), default=3,
+                    help="replays of the recorded stop")
+    ap.add_argument("--max-periods", type=cli.number(1, 10**7, integer=True), default=None,
+                    help="record at most this many periods")
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     res = run(args.repeat, args.max_periods)
     print(format_table(res))
     write_json(args.json, res)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.ecu_cycle")
 
 
 if __name__ == "__main__":

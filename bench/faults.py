@@ -15,13 +15,16 @@ timeout for communication faults, fail-safe within 10 ms of detection, no crash,
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import re
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from bench.common import write_json
+from common import cli
+from common.outputs import check_output_file, output_file
 from controller.core.types import Mode
 from controller.runtime import EcuNode
 from plant_sim.faults import FaultSpec
@@ -133,23 +136,32 @@ def write_doc(md: str, path: Path = DOC) -> None:
     path.write_text(new)
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.faults", description=__doc__.split("\n")[0])
-    ap.add_argument("--json", type=Path, default=None)
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.faults", description=__doc__.split("\n")[0])
+    ap.add_argument("--json", type=output_file((".json",)), default=None, help="write the rows as JSON")
     ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/reliability.md")
-    ns = ap.parse_args(argv)
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    ns = build_parser().parse_args(argv)
+    if not ns.no_doc:
+        check_output_file(DOC, "document")
     rows = [run_case(name, f) for name, f in CASES]
     md = ("Dry asphalt, 25 m/s, realistic sensing, seed 1, fault from 0.5 s; in-process codec loop "
           "(`python -m bench.faults`).\n\n" + table(rows))
     print(md)
-    if ns.json is not None:
-        ns.json.parent.mkdir(parents=True, exist_ok=True)
-        ns.json.write_text(json.dumps(rows, indent=2) + "\n")
+    write_json(ns.json, rows)
     if not ns.no_doc:
         write_doc(md)
     bad = [r for r in rows if r["crash"] or r["max_abs_voltage_v"] > 350.0]
     return 1 if bad else 0
 
 
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.faults")
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

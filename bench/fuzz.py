@@ -19,10 +19,13 @@ import argparse
 import json
 import math
 import random
+import sys
 import time
-from pathlib import Path
 from typing import Any
 
+from bench.common import write_json
+from common import cli
+from common.outputs import output_file
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
 from controller.runtime import EcuConfig, EcuNode
@@ -157,12 +160,16 @@ class Fuzzer:
                 "cycles": self.cycles, "crash_examples": self.crash_examples}
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.fuzz", description=__doc__.split("\n")[0])
-    ap.add_argument("--frames", type=int, default=1_000_000)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", type=Path, default=None)
-    ns = ap.parse_args(argv)
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.fuzz", description=__doc__.split("\n")[0])
+    ap.add_argument("--frames", type=cli.number(1, 10**9, integer=True), default=1_000_000)
+    ap.add_argument("--seed", type=cli.number(0, 2**63 - 1, integer=True), default=0)
+    ap.add_argument("--json", type=output_file((".json",)), default=None, help="write the result as JSON")
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    ns = build_parser().parse_args(argv)
     fz = Fuzzer(ns.seed)
     t0 = time.perf_counter()
     fz.run(ns.frames)
@@ -172,11 +179,14 @@ def main(argv: list[str] | None = None) -> int:
     res["wall_s"] = round(dt, 2)
     res["frames_per_s"] = round(fz.frames / dt) if dt > 0 else 0
     print(json.dumps(res))
-    if ns.json is not None:
-        ns.json.parent.mkdir(parents=True, exist_ok=True)
-        ns.json.write_text(json.dumps(res, indent=2) + "\n")
+    write_json(ns.json, res)
     return 0 if res["crashes"] == 0 and res["violations"] == 0 else 1
 
 
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.fuzz")
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -14,9 +14,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from bench.paper import DISTANCES, ROADS, SPEEDS_MPS, TIME_REDUCTION_PERCENT
+from common import cli
+from common.outputs import atomic_write_text, output_dir, output_file
 from plant_sim.tyre import get_surface
 from sim.offline import RunConfig, RunResult, run
 
@@ -94,21 +95,25 @@ def print_table(sensing: str, cases: list[dict[str, object]], roads: dict[str, d
         )
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.paper_table2", description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sensing", choices=("ideal", "realistic"), default="ideal")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", type=Path, help="write the results as JSON")
-    ap.add_argument("--plots", type=Path, help="write distance bars and 20 m/s time series into this folder")
-    args = ap.parse_args(argv)
+    ap.add_argument("--seed", type=cli.number(0, 2**32 - 1, integer=True), default=0)
+    ap.add_argument("--json", type=output_file((".json",)), help="write the results as JSON")
+    ap.add_argument("--plots", type=output_dir(),
+                    help="write distance bars and 20 m/s time series into this folder")
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     cases, keep = run_table(args.sensing, args.seed)
     roads = per_road(cases)
     print_table(args.sensing, cases, roads)
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(
-            json.dumps({"sensing": args.sensing, "cases": cases, "per_road": roads}, indent=2)
-        )
+        atomic_write_text(args.json, json.dumps({"sensing": args.sensing, "cases": cases, "per_road": roads},
+                                                indent=2))
         print(f"wrote {args.json}")
     if args.plots:
         from sim.plots import plot_distance_bars, plot_run
@@ -130,6 +135,11 @@ def main(argv: list[str] | None = None) -> int:
             )
         print(f"wrote plots to {args.plots}")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.paper_table2")
 
 
 if __name__ == "__main__":

@@ -24,12 +24,13 @@ import subprocess
 import sys
 import time
 import uuid
-from pathlib import Path
 from typing import Any
 
 import can
 
 from bench.common import format_goals, goal_row, machine, percentile, write_json
+from common import cli
+from common.outputs import output_file
 from controller.runtime import EcuConfig, EcuNode, EcuRuntime, set_realtime_priority
 from sim.hub import Hub
 
@@ -159,19 +160,27 @@ def format_table(r: dict[str, Any]) -> str:
     ])
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point."""
-    ap = argparse.ArgumentParser(prog="python -m bench.realtime", description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=10.0, help="runtime loop duration in s")
-    ap.add_argument("--naive-duration", type=float, default=3.0, help="naive loop duration in s")
-    ap.add_argument("--json", type=Path, help="write the result as JSON")
-    args = ap.parse_args(argv)
-    if args.duration <= 0 or args.naive_duration <= 0:
-        ap.error("durations must be positive")
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.realtime", description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=cli.number(0.0, 3600.0, lo_open=True, unit="s"), default=10.0,
+                    help="runtime loop duration in s")
+    ap.add_argument("--naive-duration", type=cli.number(0.0, 3600.0, lo_open=True, unit="s"), default=3.0,
+                    help="naive loop duration in s")
+    ap.add_argument("--json", type=output_file((".json",)), help="write the result as JSON")
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     res = run(args.duration, args.naive_duration)
     print(format_table(res))
     write_json(args.json, res)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.realtime")
 
 
 if __name__ == "__main__":

@@ -25,7 +25,6 @@ import math
 import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,6 +32,8 @@ from scipy.integrate import solve_ivp
 
 from bench.common import format_goals, goal_row, machine, write_json
 from bench.paper import ROADS, SPEEDS_MPS
+from common import cli
+from common.outputs import output_file
 from controller.core.params import ControllerParams
 from controller.core.step import step as core_step
 from controller.core.types import Inputs, Outputs, State
@@ -204,26 +205,47 @@ def format_table(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point."""
-    ap = argparse.ArgumentParser(prog="python -m bench.sim_speed", description=__doc__.splitlines()[0])
-    ap.add_argument("--json", type=Path, help="write the result as JSON")
-    ap.add_argument("--ivp-cases", type=int, default=6, help="cases integrated with solve_ivp (0..18)")
-    ap.add_argument("--runs", type=int, default=18, help="fixed-step runs (18 = all; fewer for smoke tests)")
-    ap.add_argument("--methods", default="LSODA:1e-5,Radau:1e-4",
+def _methods(text: str) -> tuple[tuple[str, float], ...]:
+    """``METHOD:RTOL,...`` (argparse type): methods LSODA, Radau, BDF; rtol a number in (0, 0.1]."""
+    out = []
+    for spec in text.split(","):
+        name, _, rtol_text = spec.strip().partition(":")
+        if name not in ("LSODA", "Radau", "BDF"):
+            raise argparse.ArgumentTypeError(f"unknown method '{name}' in '{text}' (LSODA, Radau, BDF)")
+        try:
+            rtol = float(rtol_text) if rtol_text else 1e-5
+        except ValueError:
+            rtol = math.nan
+        if not 0.0 < rtol <= 0.1:
+            raise argparse.ArgumentTypeError(f"rtol '{rtol_text}' of {name}: expected a number within "
+                                             "(0, 0.1]")
+        out.append((name, rtol))
+    return tuple(out)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.sim_speed", description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=output_file((".json",)), help="write the result as JSON")
+    ap.add_argument("--ivp-cases", type=cli.number(0, 18, integer=True), default=6,
+                    help="cases integrated with solve_ivp (0..18)")
+    ap.add_argument("--runs", type=cli.number(1, 18, integer=True), default=18,
+                    help="fixed-step runs (18 = all; fewer for smoke tests)")
+    ap.add_argument("--methods", type=_methods, default="LSODA:1e-5,Radau:1e-4",
                     help="comma-separated METHOD:RTOL, methods LSODA, Radau, BDF")
-    args = ap.parse_args(argv)
-    methods = []
-    for spec in args.methods.split(","):
-        name, _, rtol = spec.strip().partition(":")
-        methods.append((name, float(rtol) if rtol else 1e-5))
-    bad = [m for m, _ in methods if m not in ("LSODA", "Radau", "BDF")]
-    if bad:
-        ap.error(f"unknown method(s): {', '.join(bad)}")
-    res = run_bench(max(0, min(18, args.ivp_cases)), tuple(methods), max(1, args.runs))
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    res = run_bench(args.ivp_cases, args.methods, args.runs)
     print(format_table(res))
     write_json(args.json, res)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.sim_speed")
 
 
 if __name__ == "__main__":

@@ -51,9 +51,7 @@ def test_codec_unknown_backend_is_one_line_exit_2(monkeypatch: pytest.MonkeyPatc
     from bench import codec
 
     monkeypatch.setenv("ABS_CODEC_BACKEND", "fortran")
-    with pytest.raises(SystemExit) as exc:
-        codec.main(["--frames", "30"])
-    assert exc.value.code == 2
+    assert codec.main(["--frames", "30"]) == 2
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err and "fortran" in err and len(err.splitlines()) == 1
 

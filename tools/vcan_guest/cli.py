@@ -10,6 +10,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from common import cli
 from tools.vcan_guest import EXIT_UNAVAILABLE
 from tools.vcan_guest.hostcan import probe
 from tools.vcan_guest.prepare import GuestUnavailableError, cache_root, prepare
@@ -103,7 +104,7 @@ def _add_run_opts(p: argparse.ArgumentParser, *, need_out: bool = True) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser with its four subcommands."""
-    ap = argparse.ArgumentParser(
+    ap = cli.ArgumentParser(  # one-line errors; the subcommand parsers inherit the class
         prog="python -m tools.vcan_guest",
         description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
