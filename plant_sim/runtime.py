@@ -308,6 +308,7 @@ class PlantResult:
     cmds_rejected: int = 0
     wall_time_s: float = 0.0
     end_speed_mps: float = 0.0
+    cut_off_s: float = MAX_SIM_TIME_S  # simulated time after which an unfinished run is cut
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -321,7 +322,7 @@ class PlantResult:
         d = asdict(self)
         d["outcome"] = self.outcome
         d["distance_m"], d["time_s"] = self.stop_distance_m, self.stop_time_s
-        d["cut_off_s"] = MAX_SIM_TIME_S if self.outcome == "did not stop" else None
+        d["cut_off_s"] = self.cut_off_s if self.outcome == "did not stop" else None
         if not self.stopped:
             d["stop_distance_m"] = d["stop_time_s"] = None
         return json.dumps(d, indent=2, allow_nan=True)
@@ -330,7 +331,7 @@ class PlantResult:
         rms = " ".join(f"{w}={x:.4f}" for w, x in zip(WHEELS, self.slip_rms, strict=True))
         state = self.outcome
         if state == "did not stop":
-            state += f" within the {MAX_SIM_TIME_S:g} s cut-off (still at {self.end_speed_mps:.2f} m/s)"
+            state += f" within the {self.cut_off_s:g} s cut-off (still at {self.end_speed_mps:.2f} m/s)"
         elif state == "aborted":
             state += f" (still at {self.end_speed_mps:.2f} m/s)"
         ecu = f", ECU timeout at {self.ecu_timeout_at_s:.3f} s (pass-through)" if self.ecu_timeout else ""
@@ -434,6 +435,7 @@ class PlantRun:
             ecu_timeout=self.ecu_timeout, ecu_timeout_at_s=self.ecu_timeout_at_s, aborted=aborted,
             cmds_accepted=self.io.cmds_accepted, cmds_rejected=self.io.cmds_rejected,
             wall_time_s=wall_time_s, end_speed_mps=0.0 if plant.stopped else plant.speed_mps,
+            cut_off_s=self.n_max * sc.period_s,
         )
 
 

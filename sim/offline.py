@@ -102,11 +102,13 @@ class RunResult:
     peak_pressure_pa: list[float]
     series: dict[str, np.ndarray]
     end_speed_mps: float = 0.0
+    cut_off_s: float = math.nan  # simulated time after which an unfinished run is cut
 
     def outcome(self) -> str:
         """'stopped in 14.32 m and 2.861 s' or 'did not stop: 1398.13 m and 60.000 s at the 60 s
         cut-off, still at 12.30 m/s'."""
-        return describe_outcome(self.stopped, self.stop_distance_m, self.stop_time_s, self.end_speed_mps)
+        return describe_outcome(self.stopped, self.stop_distance_m, self.stop_time_s, self.end_speed_mps,
+                                self.cut_off_s)
 
     def summary(self) -> dict[str, object]:
         """JSON-ready figures; a run that did not stop has no stop distance/time (null), only the
@@ -125,7 +127,7 @@ class RunResult:
             "distance_m": self.stop_distance_m,
             "time_s": self.stop_time_s,
             "end_speed_mps": self.end_speed_mps,
-            "cut_off_s": None if stopped else MAX_SIM_TIME_S,
+            "cut_off_s": None if stopped else self.cut_off_s,
             "slip_rms": self.slip_rms,
             "peak_voltage_v": self.peak_voltage_v,
             "peak_pressure_bar": [p / 1e5 for p in self.peak_pressure_pa],
@@ -133,7 +135,7 @@ class RunResult:
 
 
 def describe_outcome(stopped: bool, distance_m: float, time_s: float, end_speed_mps: float,
-                     cut_off_s: float = MAX_SIM_TIME_S) -> str:
+                     cut_off_s: float) -> str:
     """The one true sentence about a run's end (used by the printout and the plots)."""
     if stopped:
         return f"stopped in {distance_m:.2f} m and {time_s:.3f} s"
@@ -203,7 +205,7 @@ def run(cfg: RunConfig) -> RunResult:
         if plant.stopped:
             break
         plant.step(cmd)
-    return _result(cfg, plant, rec)
+    return _result(cfg, plant, rec, n_max * ecu.period_s)
 
 
 def _record(rec: dict[str, list], s: PlantSample, cmd: PlantCommand, out: Outputs, ctl: bool) -> None:
@@ -223,7 +225,7 @@ def _record(rec: dict[str, list], s: PlantSample, cmd: PlantCommand, out: Output
     rec["master_pressure_pa"].append(s.master_pressure_pa)
 
 
-def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:
+def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list], cut_off_s: float) -> RunResult:
     series = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
     target = cfg.surface.slip_peak
     slip_rms = [math.nan] * 4
@@ -251,4 +253,5 @@ def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list]) -> RunResult:
         peak_pressure_pa=peak_p,
         series=series,
         end_speed_mps=0.0 if plant.stopped else plant.speed_mps,
+        cut_off_s=cut_off_s,
     )
