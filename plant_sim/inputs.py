@@ -81,7 +81,8 @@ class _Strict(BaseModel):
 # ----------------------------------------------------------------------------------------- surfaces
 class _SurfaceCommon(_Strict):
     name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
-                               **_unit("", "surface name (letters, digits, _ . -)"))]
+                               description="surface name (also in output file names)",
+                               json_schema_extra={"unit": "", "expect": "a name of letters, digits, _ . -"})]
     description: Annotated[str, Field(**_unit("", "free text"))] = ""
     source: Annotated[str, Field(**_unit("", "where the numbers come from (free text)"))] = ""
     slip_peak: _num(0.0, 1.0, lo_open=True, hi_open=True,
@@ -158,6 +159,23 @@ SURFACE_MODELS: Final[dict[str, type[_SurfaceCommon]]] = {
 
 
 # ----------------------------------------------------------------------------------------- faults
+#: Per fault kind, the range of ``value``: (low, high, low excluded, unit, whole numbers only).
+VALUE_RANGES: Final[dict[str, tuple[float, float, bool, str, bool]]] = {
+    "delay": (0.0, 10.0, False, "s", False),
+    "replay": (0.0, 10.0, True, "s", False),
+    "sensor_noise": (0.0, 1.0e7, False, "rad/s or Pa; a standard deviation", False),
+    "amp_saturation": (0.0, 400.0, False, "V", False),
+    "bus_flood": (0.0, 1000.0, False, "frames per period", True),
+}
+
+
+def value_range_text(kind: str) -> str:
+    """'a time in s within [0, 10]'-style text for ``value`` of fault ``kind``."""
+    lo, hi, lo_open, unit, whole = VALUE_RANGES[kind]
+    what = "a whole number" if whole else "a number"
+    return f"{what} ({unit}) within {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+
+
 class FaultModel(_Strict):
     """One injected fault (``[[faults]]`` table or ``--fault KIND[,key=value]...``)."""
 
@@ -201,14 +219,10 @@ class FaultModel(_Strict):
             raise ValueError(f"the fault window needs start_s < end_s (start_s = {self.start_s:g}, "
                              f"end_s = {self.end_s:g})")
         k, v = self.kind, self.value
-        if k in ("delay", "replay") and not (0.0 <= v <= 10.0 and (k == "delay" or v > 0.0)):
-            raise ValueError(f"{k} value = {v!r}: expected a time in s within "
-                             f"{'[0' if k == 'delay' else '(0'}, 10]")
-        if k in ("sensor_noise", "amp_saturation") and v < 0.0:
-            raise ValueError(f"{k} value = {v!r}: expected a number >= 0")
-        if k == "bus_flood" and not (0.0 <= v <= 1000.0 and v == int(v)):
-            raise ValueError(f"bus_flood value = {v!r}: expected a whole number of frames per period within "
-                             "[0, 1000]")
+        if k in VALUE_RANGES:
+            lo, hi, lo_open, _, whole = VALUE_RANGES[k]
+            if not ((v > lo if lo_open else v >= lo) and v <= hi and (not whole or v == int(v))):
+                raise ValueError(f"{k} value = {v!r}: expected {value_range_text(k)}")
         return self
 
 
@@ -321,6 +335,8 @@ def leaf(model: type[BaseModel], key: str) -> tuple[Any, FieldInfo]:
 
 def describe(tp: Any, info: FieldInfo) -> str:
     """What a value must be, e.g. 'a finite number (m/s) within (0, 70]'."""
+    if "expect" in _extra(info):
+        return str(_extra(info)["expect"])
     kind = type_text(tp, info)
     rng = range_text(info) if kind in ("number", "integer") else ""
     unit = unit_of(info)
