@@ -63,12 +63,12 @@ class ArgumentParser(argparse.ArgumentParser):
 
 
 def range_text(lo: float | None, hi: float | None, lo_open: bool = False, hi_open: bool = False) -> str:
-    """``within (0, 70]``, ``>= 1``, or '' (no bounds)."""
+    """``(0, 70]``, ``>= 1``, or '' (no bounds)."""
     def g(x: float) -> str:
         return f"{x:g}" if isinstance(x, float) else str(x)
 
     if lo is not None and hi is not None:
-        return f"within {'(' if lo_open else '['}{g(lo)}, {g(hi)}{')' if hi_open else ']'}"
+        return f"{'(' if lo_open else '['}{g(lo)}, {g(hi)}{')' if hi_open else ']'}"
     if lo is not None:
         return f"{'>' if lo_open else '>='} {g(lo)}"
     if hi is not None:
@@ -88,7 +88,7 @@ def number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = 
         what += f" ({unit})"
     rng = range_text(lo, hi, lo_open, hi_open)
     if rng:
-        what += f" {rng}"
+        what += f" within {rng}" if rng[0] in "[(" else f" {rng}"
 
     def convert(text: str) -> float:
         try:

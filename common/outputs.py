@@ -22,6 +22,9 @@ from pathlib import Path
 
 from common.cli import UsageError
 
+#: python-can's log writers, chosen by file extension (``can.Logger``).
+CAN_LOG_SUFFIXES = (".log", ".asc", ".blf", ".csv", ".txt", ".trc")
+
 
 def _nearest_existing(path: Path) -> Path:
     p = path

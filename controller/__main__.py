@@ -22,14 +22,12 @@ import can
 import can.cli
 
 from common import cli
-from common.outputs import atomic_write_text, output_file
+from common.outputs import CAN_LOG_SUFFIXES, atomic_write_text, output_file
 from controller.core.params import Road
 from controller.runtime import EcuConfig, EcuNode, EcuRuntime, replay, set_realtime_priority
 
 PROG = "abs-ecu"
 ROADS = {r.name.lower(): r for r in Road if r is not Road.CUSTOM}
-#: python-can log writers chosen by file extension.
-LOG_SUFFIXES = (".log", ".asc", ".blf", ".csv", ".txt", ".trc")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="control period in s (default 0.001)")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
                     help="realtime: own 1 kHz timer; lockstep: one step per received sensor set")
-    ap.add_argument("--log", type=output_file(LOG_SUFFIXES),
+    ap.add_argument("--log", type=output_file(CAN_LOG_SUFFIXES),
                     help="log every frame (python-can writer by extension: .log .asc .blf)")
     ap.add_argument("--duration", type=cli.number(0.0, lo_open=True, unit="s"),
                     help="stop after this many seconds (default: until a signal)")

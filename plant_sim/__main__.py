@@ -26,14 +26,12 @@ import can
 import can.cli
 
 from common import cli
-from common.outputs import output_file
+from common.outputs import CAN_LOG_SUFFIXES, output_file
 from plant_sim import inputs
 from plant_sim.faults import FAULT_HELP, parse_fault
 from plant_sim.runtime import PlantRun, PlantRuntime, Scenario, load_scenario, write_results
 
 PROG = "abs-plant"
-#: python-can log writers chosen by file extension.
-LOG_SUFFIXES = (".log", ".asc", ".blf", ".csv", ".txt", ".trc")
 
 
 def _sc(key: str) -> object:
@@ -57,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--fault", action="append", metavar="SPEC",
                     help=FAULT_HELP + "; added after the scenario file's [[faults]]")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
-    ap.add_argument("--log", type=output_file(LOG_SUFFIXES),
+    ap.add_argument("--log", type=output_file(CAN_LOG_SUFFIXES),
                     help="log every frame (python-can writer by extension: .log .asc .blf)")
     ap.add_argument("--results", type=output_file((".json",)), help="write the result as JSON here")
     ap.add_argument("--ecu-timeout", type=cli.number(0.0, 60.0, lo_open=True, unit="s"), default=0.05,

@@ -82,7 +82,9 @@ class FaultSpec:
         The rules (types, finiteness, ranges per kind, ``message`` in the DBC) are the schema
         :class:`plant_sim.inputs.FaultModel`, shared with the TOML loader and :func:`parse_fault`.
         """
-        inputs.validate(inputs.FaultModel, {f.name: getattr(self, f.name) for f in fields(self)}, "")
+        given = {f.name: getattr(self, f.name) for f in fields(self)
+                 if f.name == "kind" or getattr(self, f.name) != _DEFAULTS[f.name]}
+        inputs.validate(inputs.FaultModel, given, "")
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s < self.end_s
@@ -170,12 +172,10 @@ def parse_fault(text: str) -> FaultSpec:
             values[key] = _convert(key, raw)
         except ValueError as exc:
             raise ValueError(f"{where}: {exc}") from None
-    spec = FaultSpec(kind, **values)
-    try:
-        spec.validate()
+    try:  # the keys as given (a key the kind does not use is refused even at its default value)
+        return fault_from_dict({"kind": kind, **values}, "")
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
-    return spec
 
 
 def fault_from_dict(table: Any, where: str = "fault") -> FaultSpec:

@@ -170,6 +170,14 @@ def render() -> str:
         "|---|---|",
         *(f"| `{k}` | {inputs.value_range_text(k)} |" for k in inputs.VALUE_RANGES),
         "",
+        "Keys a kind does not use are refused (they would have no effect; "
+        "`plant_sim.inputs.FAULT_KEYS_USED`):",
+        "",
+        "| kind | keys besides `kind`, `start_s`, `end_s` |",
+        "|---|---|",
+        *(f"| `{k}` | {', '.join(f'`{x}`' for x in keys) or '-'} |"
+          for k, keys in inputs.FAULT_KEYS_USED.items()),
+        "",
         "Kinds (from `plant_sim/faults.py`):",
         "",
         "```text",

@@ -37,6 +37,8 @@ from pydantic import (
 )
 from pydantic.fields import FieldInfo
 
+from common import cli
+
 #: Fault kinds (plant_sim.faults explains each).
 FAULT_KINDS: Final = ("frame_loss", "delay", "corrupt_crc", "frozen_counter", "sensor_dropout",
                       "sensor_stuck", "sensor_jump", "sensor_noise", "amp_open", "amp_short",
@@ -169,6 +171,26 @@ VALUE_RANGES: Final[dict[str, tuple[float, float, bool, str, bool]]] = {
 }
 
 
+#: Per fault kind, the keys it uses besides ``kind``, ``start_s`` and ``end_s``; giving any other key is
+#: refused (it would have no effect).  ``bus_flood`` is left permissive while its model is being reworked.
+FAULT_KEYS_USED: Final[dict[str, tuple[str, ...]]] = {
+    "frame_loss": ("message", "rate"),
+    "delay": ("message", "value", "jitter_s"),
+    "corrupt_crc": ("message", "rate"),
+    "frozen_counter": ("message",),
+    "sensor_dropout": ("wheel", "signal"),
+    "sensor_stuck": ("wheel", "signal"),
+    "sensor_jump": ("wheel", "signal", "value"),
+    "sensor_noise": ("wheel", "signal", "value"),
+    "amp_open": ("wheel",),
+    "amp_short": ("wheel",),
+    "amp_saturation": ("wheel", "value"),
+    "bus_flood": ("value", "flood_id", "rate", "message"),
+    "replay": ("message", "value"),
+    "ecu_silent": (),
+}
+
+
 def value_range_text(kind: str) -> str:
     """'a time in s within [0, 10]'-style text for ``value`` of fault ``kind``."""
     lo, hi, lo_open, unit, whole = VALUE_RANGES[kind]
@@ -219,6 +241,11 @@ class FaultModel(_Strict):
             raise ValueError(f"the fault window needs start_s < end_s (start_s = {self.start_s:g}, "
                              f"end_s = {self.end_s:g})")
         k, v = self.kind, self.value
+        unused = sorted(self.model_fields_set - {"kind", "start_s", "end_s", *FAULT_KEYS_USED[k]})
+        if unused:
+            uses = ", ".join(("start_s", "end_s", *FAULT_KEYS_USED[k]))
+            raise ValueError(f"{k} faults do not use key '{unused[0]}' (it would have no effect; they use: "
+                             f"{uses})")
         if k in VALUE_RANGES:
             lo, hi, lo_open, _, whole = VALUE_RANGES[k]
             if not ((v > lo if lo_open else v >= lo) and v <= hi and (not whole or v == int(v))):
@@ -279,20 +306,9 @@ def _field_info(tp: Any) -> tuple[Any, FieldInfo | None]:
     return tp, None
 
 
-def _g(x: float) -> str:
-    return "inf" if x == math.inf else f"{x:g}" if isinstance(x, float) else f"{x}"
-
-
 def range_text(info: FieldInfo) -> str:
-    """``(0, 70]``, ``>= 0``, ``0 .. 3``, or '' for an unbounded field."""
-    lo, hi, lo_open, hi_open = _constraints(info)
-    if lo is not None and hi is not None:
-        return f"{'(' if lo_open else '['}{_g(lo)}, {_g(hi)}{')' if hi_open else ']'}"
-    if lo is not None:
-        return f"{'>' if lo_open else '>='} {_g(lo)}"
-    if hi is not None:
-        return f"{'<' if hi_open else '<='} {_g(hi)}"
-    return ""
+    """``(0, 70]``, ``>= 0``, or '' for an unbounded field (:func:`common.cli.range_text`)."""
+    return cli.range_text(*_constraints(info))
 
 
 def type_text(tp: Any, info: FieldInfo | None) -> str:

@@ -272,8 +272,14 @@ def out_of_range(model: type, key: str) -> list[Any]:
 GOOD_SCENARIO = {"road": "dry_asphalt", "initial_speed_mps": 10.0, "controller": True, "sensing": "ideal",
                  "seed": 0, "period_s": 0.001, "master_pressure_bar": 160.0, "onset_s": 0.0,
                  "rise_time_s": 0.0}
-GOOD_FAULT = {"kind": "sensor_stuck", "start_s": 0.5, "end_s": 1.0, "wheel": 2, "signal": "wheel_speed",
-              "rate": 1.0, "value": 0.0, "jitter_s": 0.0, "flood_id": 1}
+GOOD_FAULT = {"kind": "sensor_stuck", "start_s": 0.5, "end_s": 1.0, "wheel": 2, "signal": "wheel_speed"}
+GOOD_FAULTS = [
+    GOOD_FAULT,
+    {"kind": "delay", "start_s": 0.1, "message": "VEH_Sensors", "value": 0.003, "jitter_s": 0.001},
+    {"kind": "frame_loss", "message": "WSS_WhlSpdFront", "rate": 0.5},
+    {"kind": "sensor_noise", "wheel": "FR", "signal": "pressure", "value": 2.0e4},
+    {"kind": "bus_flood", "value": 3.0, "flood_id": 16},
+]
 GOOD_SURFACES = [
     {"name": "s", "model": "burckhardt", "slip_peak": 0.2, "mu_peak": 0.9, "mu_lock": 0.7},
     {"name": "s", "model": "burckhardt", "c1": 1.0, "c2": 23.0, "c3": 0.26},
@@ -294,6 +300,18 @@ BAD_PHYSICS = [
     {"name": "s", "model": "burckhardt", "c1": 1.0, "c2": 23.0, "c3": 0.26, "mu_peak": 1.0},  # two forms
     {"name": "s", "model": "spline"},
     {"model": "burckhardt", "slip_peak": 0.2, "mu_peak": 0.9, "mu_lock": 0.7},  # no name
+]
+
+
+#: faults with every key in range that are still wrong
+BAD_FAULTS = [
+    {"kind": "sensor_stuck", "start_s": 1.0, "end_s": 0.5},  # window ends before it starts
+    {"kind": "sensor_stuck", "rate": 0.5},  # a key the kind does not use
+    {"kind": "ecu_silent", "wheel": 1},
+    {"kind": "delay", "value": 20.0},  # beyond the kind's range
+    {"kind": "bus_flood", "value": 2.5},  # not a whole number of frames
+    {"kind": "frame_loss", "message": "NO_SUCH_MESSAGE"},
+    {"kind": "sensor_stuck", "wheel": "XL"},
 ]
 
 
@@ -342,7 +360,9 @@ def test_bad_scenario_files_are_refused(name: str, data: st.DataObject) -> None:
     if where == "scenario":
         text = toml_text(data.draw(bad_mapping(GOOD_SCENARIO, inputs.ScenarioModel)), table, [GOOD_FAULT])
     else:
-        bad_fault = data.draw(bad_mapping(GOOD_FAULT, inputs.FaultModel))
+        good_fault = data.draw(st.sampled_from(GOOD_FAULTS), label="fault")
+        bad_fault = data.draw(st.one_of(bad_mapping(good_fault, inputs.FaultModel),
+                                        st.sampled_from(BAD_FAULTS)), label="bad fault")
         text = toml_text(GOOD_SCENARIO, table, [GOOD_FAULT, bad_fault])
     with sandbox() as folder:
         f = folder / "bad_scenario.toml"
@@ -374,8 +394,8 @@ def test_the_good_files_of_these_tests_are_accepted(tmp_path: Path) -> None:
         (tmp_path / f"s{i}.toml").write_text(toml_text(s))
         get_surface(str(tmp_path / f"s{i}.toml"))
     for table in (None, "scenario"):
-        (tmp_path / "sc.toml").write_text(toml_text(GOOD_SCENARIO, table, [GOOD_FAULT]))
-        assert len(load_scenario(tmp_path / "sc.toml").faults) == 1
+        (tmp_path / "sc.toml").write_text(toml_text(GOOD_SCENARIO, table, GOOD_FAULTS))
+        assert len(load_scenario(tmp_path / "sc.toml").faults) == len(GOOD_FAULTS)
 
 
 # ------------------------------------------------------------------------ the installed scripts

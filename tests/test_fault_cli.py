@@ -43,7 +43,7 @@ EXAMPLES: list[tuple[str, FaultSpec]] = [
     ("amp_open,wheel=Rr", FaultSpec("amp_open", wheel=3)),
     ("amp_short,wheel=FR,start_s=0.4", FaultSpec("amp_short", 0.4, wheel=1)),
     ("amp_saturation,wheel=RL,value=50", FaultSpec("amp_saturation", wheel=2, value=50.0)),
-    ("bus_flood,flood_id=0x001,rate=0.75", FaultSpec("bus_flood", flood_id=1, rate=0.75)),
+    ("bus_flood,flood_id=0x010,value=3", FaultSpec("bus_flood", flood_id=0x10, value=3.0)),
     ("replay,value=0.2,start_s=0.5,end_s=inf", FaultSpec("replay", 0.5, value=0.2)),
     ("ecu_silent,start_s=0.4", FaultSpec("ecu_silent", 0.4)),
 ]

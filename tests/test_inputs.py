@@ -112,3 +112,17 @@ def test_scenario_surface_file_is_checked_at_load(tmp_path: Path) -> None:
         load_scenario(tmp_path / "s.toml")
     (tmp_path / "mine.toml").write_text('name = "mine"\nc1 = 1.0\nc2 = 23.0\nc3 = 0.26\n')
     assert load_scenario(tmp_path / "s.toml").road == str(tmp_path / "mine.toml")
+
+
+def test_a_key_the_fault_kind_does_not_use_is_refused() -> None:
+    """Nothing given is dropped silently: ``rate`` on a stuck sensor would have no effect."""
+    msg = ("sensor_stuck faults do not use key 'rate' (it would have no effect; they use: start_s, end_s, "
+           "wheel")
+    with pytest.raises(inputs.InputError, match=msg.replace("(", r"\(").replace(")", r"\)")):
+        fault_from_dict({"kind": "sensor_stuck", "rate": 0.5}, "f")
+    with pytest.raises(ValueError, match="sensor_stuck faults do not use key 'rate'"):
+        parse_fault("sensor_stuck,rate=1.0")  # even at its default value: it was given
+    with pytest.raises(ValueError, match="ecu_silent faults do not use key 'wheel'"):
+        FaultSpec("ecu_silent", wheel=2).validate()
+    for kind, keys in inputs.FAULT_KEYS_USED.items():
+        assert set(keys) <= set(inputs.FaultModel.model_fields), kind
