@@ -16,10 +16,12 @@ from __future__ import annotations
 import argparse
 import json
 import signal
+import struct
 import sys
 
 import can
 import can.cli
+from can.io.blf import BLFParseError
 
 from common import cli
 from common.outputs import CAN_LOG_SUFFIXES, atomic_write_text, output_file
@@ -67,8 +69,11 @@ def _config(ns: argparse.Namespace) -> EcuConfig:
 def _replay(ns: argparse.Namespace) -> int:
     try:
         produced, logged = replay(str(ns.replay), _config(ns))
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, EOFError, struct.error, BLFParseError) as exc:  # not a readable log
         raise cli.UsageError(f"cannot replay {ns.replay}: {exc}") from None
+    if not logged:
+        raise cli.UsageError(f"cannot replay {ns.replay}: it holds no ABS_PiezoCmd to compare with "
+                             "(a lockstep log of a run is needed)")
     n = min(len(produced), len(logged))
     first_diff = next((i for i in range(n) if produced[i] != logged[i]), None)
     same = first_diff is None and len(produced) == len(logged)

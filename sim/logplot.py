@@ -12,11 +12,13 @@ files as well: ``python -m cantools plot dbc/abs_piezo.dbc '*WhlSpd*' < out/plan
 from __future__ import annotations
 
 import argparse
+import struct
 import sys
 from collections import defaultdict
 from pathlib import Path
 
 import can
+from can.io.blf import BLFParseError
 
 from common import cli
 from common.outputs import atomic_path, check_output_file, output_file
@@ -106,7 +108,7 @@ def _main(argv: list[str] | None) -> int:
     png = ns.output or check_output_file(ns.log.with_suffix(".png"), "output file", (".png",))
     try:
         png = plot(ns.log, png)
-    except (ValueError, OSError, EOFError) as exc:  # python-can readers: a file that is not a log
+    except (ValueError, OSError, EOFError, struct.error, BLFParseError) as exc:  # not a readable log
         raise cli.UsageError(f"cannot plot {ns.log}: {exc}") from None
     print(png)
     return 0

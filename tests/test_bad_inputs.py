@@ -618,3 +618,17 @@ def test_issue15_failed_run_leaves_no_output_folder(tmp_path: Path, capsys: pyte
     assert code == 1 and not out.exists()
     assert err.count("\n") == 1 and "internal error: RuntimeError: integrator blew up (full report: " in err
     Path(err.rsplit("full report: ", 1)[1].rstrip(")\n")).unlink()
+
+
+BAD_LOGS = [("g.blf", b"\x00garbage" * 40), ("g.log", b"not a candump line\n"), ("g.xyz", b"x")]
+
+
+@pytest.mark.parametrize(("name", "file", "content"), [
+    *(("abs-ecu", f, c) for f, c in BAD_LOGS), ("abs-ecu", "empty.asc", b""),  # nothing to compare with
+    *(("python -m sim.logplot", f, c) for f, c in BAD_LOGS),
+])
+def test_logs_that_cannot_be_read_are_refused(name: str, file: str, content: bytes) -> None:
+    with sandbox() as folder:
+        (folder / file).write_bytes(content)
+        argv = ["--replay", file] if name == "abs-ecu" else [file, "-o", "p.png"]
+        assert file in refuse(name, argv, folder)
