@@ -20,10 +20,12 @@ Exit status: 0 on success, 2 on bad input (one line on stderr, no traceback).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import io
 import json
 import sys
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
@@ -101,10 +103,10 @@ def _run_on_virtual_bus(args: argparse.Namespace, plant: PlantParams,
         PlantRun(sc, params=plant)  # everything the plant checks, before the ECU thread starts
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
-    args.out.mkdir(parents=True, exist_ok=True)
     ecu_log, plant_log = args.out / "ecu.log", args.out / "plant.log"
     # each log appears under its name only once its run has finished (no half-written files)
-    with atomic_path(ecu_log) as ecu_tmp, atomic_path(plant_log) as plant_tmp:
+    with (_folder_kept_only_if_used(args.out), atomic_path(ecu_log) as ecu_tmp,
+          atomic_path(plant_log) as plant_tmp):
         result = run_virtual(sc, args.mode, ecu_log=ecu_tmp, plant_log=plant_tmp, plant_params=plant)
     print(result.line())
     write_results(result, args.out / "result.json")
@@ -116,6 +118,19 @@ def _run_on_virtual_bus(args: argparse.Namespace, plant: PlantParams,
         files.append(args.json)
     print("wrote: " + ", ".join(str(f) for f in files))
     return 0
+
+
+@contextlib.contextmanager
+def _folder_kept_only_if_used(folder: Path) -> Iterator[None]:
+    """Create ``folder``; if the block fails and leaves it empty, remove it again (no empty husks)."""
+    created = not folder.exists()
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        yield
+    except BaseException:
+        if created and not any(folder.iterdir()):
+            folder.rmdir()
+        raise
 
 
 def write_series(result: RunResult, path: Path, fmt: str) -> Path:
