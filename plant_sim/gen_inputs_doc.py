@@ -46,11 +46,11 @@ def _row(model: type[BaseModel], key: str) -> str:
     kind = inputs.type_text(tp, info)
     unit = inputs.unit_of(info)
     rng = inputs.range_text(info) if kind in ("number", "integer") else ""
-    rng = str(inputs._extra(info).get("expect", rng))
+    rng = str(inputs.extra_of(info).get("expect", rng))
     if kind == "number":
-        kind = "number (inf allowed)" if inputs._extra(info).get("inf") else "finite number"
+        kind = "number (inf allowed)" if inputs.extra_of(info).get("inf") else "finite number"
     if kind.startswith("list of"):
-        base, item = inputs._field_info(tp.__args__[0])
+        base, item = inputs.annotated_info(tp.__args__[0])
         rng = inputs.range_text(item) if item else ""
         kind = f"list of {inputs.type_text(base, item)}s"
         bounds = [m for m in info.metadata if hasattr(m, "min_length")]
@@ -84,7 +84,7 @@ def _kinds_table() -> str:
 
 def render() -> str:
     """The whole of docs/inputs.md."""
-    common_keys = tuple(inputs._SurfaceCommon.model_fields)
+    common_keys = tuple(inputs.SurfaceCommon.model_fields)
     lines = [
         "# Input files: every key, its type, unit and allowed range",
         "",

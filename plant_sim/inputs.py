@@ -81,7 +81,7 @@ class _Strict(BaseModel):
 
 
 # ----------------------------------------------------------------------------------------- surfaces
-class _SurfaceCommon(_Strict):
+class SurfaceCommon(_Strict):
     name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
                                description="surface name (also in output file names)",
                                json_schema_extra={"unit": "", "expect": "a name of letters, digits, _ . -"})]
@@ -92,7 +92,7 @@ class _SurfaceCommon(_Strict):
                     ) | None = None
 
 
-class BurckhardtSurface(_SurfaceCommon):
+class BurckhardtSurface(SurfaceCommon):
     """``mu = c1*(1 - exp(-c2*slip)) - c3*slip``; give either c1, c2, c3 or slip_peak, mu_peak, mu_lock."""
 
     model: Literal["burckhardt"] = "burckhardt"
@@ -119,7 +119,7 @@ class BurckhardtSurface(_SurfaceCommon):
         return self
 
 
-class MagicFormulaSurface(_SurfaceCommon):
+class MagicFormulaSurface(SurfaceCommon):
     """Pacejka ``mu = D*sin(C*atan(B*s - E*(B*s - atan(B*s))))``."""
 
     model: Literal["magic_formula"]
@@ -129,7 +129,7 @@ class MagicFormulaSurface(_SurfaceCommon):
     E: _num(-10.0, 1.0, doc="curvature factor") = 0.0
 
 
-class TableSurface(_SurfaceCommon):
+class TableSurface(SurfaceCommon):
     """Piecewise-linear mu(slip) through measured points."""
 
     model: Literal["table"]
@@ -156,7 +156,7 @@ class TableSurface(_SurfaceCommon):
         return self
 
 
-SURFACE_MODELS: Final[dict[str, type[_SurfaceCommon]]] = {
+SURFACE_MODELS: Final[dict[str, type[SurfaceCommon]]] = {
     "burckhardt": BurckhardtSurface, "magic_formula": MagicFormulaSurface, "table": TableSurface}
 
 
@@ -273,7 +273,8 @@ class ScenarioModel(_Strict):
 
 
 # ----------------------------------------------------------------------------------------- messages
-def _constraints(info: FieldInfo) -> tuple[Any, Any, bool, bool]:
+def constraints(info: FieldInfo) -> tuple[Any, Any, bool, bool]:
+    """``(low, high, low excluded, high excluded)`` of a field's bounds (None where unbounded)."""
     lo = hi = None
     lo_open = hi_open = False
     for m in info.metadata:
@@ -296,7 +297,7 @@ def _strip_optional(tp: Any) -> Any:
     return tp
 
 
-def _field_info(tp: Any) -> tuple[Any, FieldInfo | None]:
+def annotated_info(tp: Any) -> tuple[Any, FieldInfo | None]:
     """The base type and the FieldInfo of an ``Annotated[T, Field(...)]`` (else None)."""
     tp = _strip_optional(tp)
     if typing.get_origin(tp) is Annotated:
@@ -308,21 +309,21 @@ def _field_info(tp: Any) -> tuple[Any, FieldInfo | None]:
 
 def range_text(info: FieldInfo) -> str:
     """``(0, 70]``, ``>= 0``, or '' for an unbounded field (:func:`common.cli.range_text`)."""
-    return cli.range_text(*_constraints(info))
+    return cli.range_text(*constraints(info))
 
 
 def type_text(tp: Any, info: FieldInfo | None) -> str:
     """Readable type: 'number', 'integer', 'boolean', 'string', "one of 'a', 'b'", 'list of ...'."""
     tp = _strip_optional(tp)
     if typing.get_origin(tp) is Annotated:
-        tp, info2 = _field_info(tp)
+        tp, info2 = annotated_info(tp)
         info = info2 or info
     origin = typing.get_origin(tp)
     if origin is Literal:
         return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
     if origin is list:
         (item,) = typing.get_args(tp)
-        base, item_info = _field_info(item)
+        base, item_info = annotated_info(item)
         inner = type_text(base, item_info)
         rng = range_text(item_info) if item_info else ""
         return f"list of {inner}s" + (f" within {rng}" if rng else "")
@@ -330,20 +331,21 @@ def type_text(tp: Any, info: FieldInfo | None) -> str:
     return names.get(tp, getattr(tp, "__name__", "?"))
 
 
-def _extra(info: FieldInfo) -> dict[str, Any]:
+def extra_of(info: FieldInfo) -> dict[str, Any]:
+    """The project's own annotations of a field: ``unit``, ``inf`` (allowed), ``expect`` (message text)."""
     extra = info.json_schema_extra
     return extra if isinstance(extra, dict) else {}
 
 
 def unit_of(info: FieldInfo) -> str:
     """The unit of a field ('-' for a dimensionless number, '' for text)."""
-    return str(_extra(info).get("unit", ""))
+    return str(extra_of(info).get("unit", ""))
 
 
 def leaf(model: type[BaseModel], key: str) -> tuple[Any, FieldInfo]:
     """The value type and the constraints of ``model.key`` (an optional field unwrapped)."""
     info = model.model_fields[key]
-    base, inner = _field_info(info.annotation)
+    base, inner = annotated_info(info.annotation)
     if inner is not None and not info.metadata:
         return base, inner
     return _strip_optional(info.annotation), info
@@ -351,13 +353,13 @@ def leaf(model: type[BaseModel], key: str) -> tuple[Any, FieldInfo]:
 
 def describe(tp: Any, info: FieldInfo) -> str:
     """What a value must be, e.g. 'a finite number (m/s) within (0, 70]'."""
-    if "expect" in _extra(info):
-        return str(_extra(info)["expect"])
+    if "expect" in extra_of(info):
+        return str(extra_of(info)["expect"])
     kind = type_text(tp, info)
     rng = range_text(info) if kind in ("number", "integer") else ""
     unit = unit_of(info)
     if kind == "number":
-        text = "a number" if _extra(info).get("inf") else "a finite number"
+        text = "a number" if extra_of(info).get("inf") else "a finite number"
     elif kind in ("integer", "boolean", "string"):
         text = f"{'an' if kind == 'integer' else 'a'} {kind}"
     else:
@@ -366,7 +368,7 @@ def describe(tp: Any, info: FieldInfo) -> str:
         text += f" ({unit})"
     if rng:
         text += f" within {rng}" if rng[0] in "[(" else f" {rng}"
-    if kind == "number" and _extra(info).get("inf"):
+    if kind == "number" and extra_of(info).get("inf"):
         text += ", inf allowed"
     return text
 
@@ -375,7 +377,7 @@ def expected(model: type[BaseModel], key: str, item: bool = False) -> str:
     """What a value of ``model.key`` (``item``: one element of that list) must be."""
     tp, info = leaf(model, key)
     if item and typing.get_origin(tp) is list:
-        base, item_info = _field_info(typing.get_args(tp)[0])
+        base, item_info = annotated_info(typing.get_args(tp)[0])
         return describe(base, item_info or FieldInfo())
     return describe(tp, info)
 
@@ -443,10 +445,10 @@ def option(model: type[BaseModel], key: str) -> Callable[[str], Any]:
         except (ValueError, ValidationError):
             raise argparse.ArgumentTypeError(f"'{text}': expected {what}") from None
 
-    lo, hi, lo_open, hi_open = _constraints(info)
+    lo, hi, lo_open, hi_open = constraints(info)
     if tp in (float, int):
         attrs = {"arg_kind": "number", "lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open,
-                 "integer": tp is int, "inf": bool(_extra(info).get("inf"))}
+                 "integer": tp is int, "inf": bool(extra_of(info).get("inf"))}
         for k, v in attrs.items():
             setattr(convert, k, v)
     convert.__name__ = key
@@ -468,7 +470,7 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------------------- loaders
-def surface_spec(data: dict[str, Any], origin: str) -> tuple[_SurfaceCommon, dict[str, object]]:
+def surface_spec(data: dict[str, Any], origin: str) -> tuple[SurfaceCommon, dict[str, object]]:
     """The validated surface table and its ``x_*`` extension keys (kept, not checked)."""
     if not isinstance(data, dict):
         raise InputError(f"{origin}: expected a table of keys")

@@ -258,10 +258,10 @@ def out_of_range(model: type, key: str) -> list[Any]:
     tp, info = inputs.leaf(model, key)
     if tp not in (float, int):
         return []
-    lo, hi, lo_open, hi_open = inputs._constraints(info)
+    lo, hi, lo_open, hi_open = inputs.constraints(info)
     vals: list[Any] = []
     if tp is float:
-        vals += [math.nan] + ([] if inputs._extra(info).get("inf") else [math.inf, -math.inf])
+        vals += [math.nan] + ([] if inputs.extra_of(info).get("inf") else [math.inf, -math.inf])
     if lo is not None:
         vals += ([tp(lo)] if lo_open else []) + [tp(lo) - (1 if tp is int else max(1.0, abs(lo)))]
     if hi is not None:
