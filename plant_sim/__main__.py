@@ -29,7 +29,7 @@ from common import cli
 from common.outputs import CAN_LOG_SUFFIXES, output_file
 from plant_sim import inputs
 from plant_sim.faults import FAULT_HELP, parse_fault
-from plant_sim.runtime import PlantRun, PlantRuntime, Scenario, load_scenario, write_results
+from plant_sim.runtime import PlantRun, PlantRuntime, Scenario, ScenarioError, load_scenario, write_results
 
 PROG = "abs-plant"
 
@@ -87,8 +87,6 @@ def scenario_from_args(ns: argparse.Namespace) -> Scenario:
 
     Checked whole, surface file included.  Raises :class:`~plant_sim.runtime.ScenarioError`.
     """
-    from plant_sim.runtime import ScenarioError
-
     try:
         cli_faults = tuple(parse_fault(text) for text in getattr(ns, "fault", None) or ())
     except ValueError as exc:

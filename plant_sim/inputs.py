@@ -77,7 +77,8 @@ def _int(lo: int, hi: int, unit: str = "-", doc: str = "") -> Any:
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False, frozen=True)
+    # defer_build: a validator is built on its first use (programs start faster)
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False, frozen=True, defer_build=True)
 
 
 # ----------------------------------------------------------------------------------------- surfaces
