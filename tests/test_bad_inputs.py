@@ -170,13 +170,18 @@ def bad_values(action: argparse.Action, folder: Path) -> list[str]:
         vals += [str(folder / "a_file"), str(folder / "a_file" / "sub"), "/proc/piezo-abs-out"]
     elif kind == "input_file":
         vals += [str(folder / "missing.toml"), str(folder)]
+    elif t is int:  # a plain argparse int (a program added later): at least the type is checked
+        vals += ["fast", "", "1.5"]
+    elif t is float:  # a plain float lets NaN and inf through: this makes such an option fail here
+        vals += ["fast", "", "nan", "inf"]
     return vals
 
 
 def attackable(name: str) -> list[tuple[str, argparse.Action]]:
     out = []
     for a in parser_of(name)._actions:
-        if a.option_strings and (a.choices is not None or getattr(a.type, "arg_kind", None)):
+        if a.option_strings and (a.choices is not None or getattr(a.type, "arg_kind", None)
+                                 or a.type in (int, float)):
             out.append((a.option_strings[-1], a))
     return out
 
@@ -188,7 +193,9 @@ def test_every_program_uses_the_shared_conventions(name: str) -> None:
 
     ap = parser_of(name)
     assert isinstance(ap, ArgumentParser), f"{name}: build its parser with common.cli.ArgumentParser"
-    assert attackable(name) or name.endswith("calibrate_surfaces"), f"{name}: no typed option"
+    assert attackable(name) or name.endswith("calibrate_surfaces"), (
+        f"{name}: no typed option (use common.cli.number, common.cli.input_file, common.outputs.output_file "
+        "or output_dir as type=)")
 
 
 @pytest.mark.parametrize("name", sorted(ENTRIES))
