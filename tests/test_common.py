@@ -80,3 +80,40 @@ def test_atomic_write_leaves_no_partial_file(tmp_path: Path) -> None:
         raise RuntimeError("writer failed")
     assert target.read_text() == "one\n"
     assert sorted(os.listdir(target.parent)) == ["r.json"]
+
+
+def test_number_type_refuses_nan_inf_and_out_of_range() -> None:
+    import argparse
+
+    dur = cli.number(0.0, lo_open=True, unit="s")
+    assert dur("0.5") == 0.5 and dur("1e3") == 1000.0
+    for bad in ("nan", "inf", "-inf", "0", "-1", "x", ""):
+        with pytest.raises(argparse.ArgumentTypeError, match=r"expected a finite number \(s\) > 0"):
+            dur(bad)
+    n = cli.number(1, 99, integer=True)
+    assert n("7") == 7 and n("0x10") == 16 and n("010") == 10
+    for bad in ("1.5", "0", "100", "nan"):
+        with pytest.raises(argparse.ArgumentTypeError, match=r"expected an integer within \[1, 99\]"):
+            n(bad)
+    assert cli.number(0.0, inf=True)("inf") == float("inf")
+    assert (dur.arg_kind, dur.lo, dur.lo_open, dur.hi) == ("number", 0.0, True, None)  # type: ignore[attr-defined]
+
+
+def test_path_types_check_while_parsing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    ap = cli.ArgumentParser(prog="abs-x")
+    ap.add_argument("--scenario", type=cli.input_file("scenario file"))
+    ap.add_argument("--json", type=outputs.output_file((".json",)))
+    ap.add_argument("--out", type=outputs.output_dir())
+    (tmp_path / "s.toml").write_text("")
+    ns = ap.parse_args(["--scenario", str(tmp_path / "s.toml"), "--json", str(tmp_path / "a" / "r.json"),
+                        "--out", str(tmp_path / "o")])
+    assert ns.json == tmp_path / "a" / "r.json" and ns.out == tmp_path / "o"
+    assert sorted(os.listdir(tmp_path)) == ["s.toml"]  # nothing created by the checks
+    for argv, message in ((["--scenario", str(tmp_path / "no.toml")], "scenario file not found"),
+                          (["--scenario", str(tmp_path)], "is not a file"),
+                          (["--json", str(tmp_path / "r.txt")], "unsupported file type '.txt'"),
+                          (["--out", str(tmp_path / "s.toml")], "exists and is not a folder")):
+        with pytest.raises(SystemExit):
+            ap.parse_args(argv)
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, err
