@@ -16,7 +16,9 @@ Python float functions: no numpy on scalars, so the offline loop stays fast.
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -284,14 +286,32 @@ def load_surface_file(path: str | Path) -> Surface:
 
 
 def builtin_surfaces() -> dict[str, Surface]:
-    """The surfaces shipped with the package (dry_asphalt, wet_asphalt, wet_jennite)."""
+    """The surfaces shipped with the package (dry_asphalt, wet_asphalt, wet_jennite).
+
+    Parsed and checked once per version of the files (they are re-read when one changes, e.g. after
+    ``python -m bench.calibrate_surfaces --write``); the returned dict is the caller's own.
+    """
+    folder = resources.files("plant_sim") / "surfaces"
+    entries = sorted((e for e in folder.iterdir() if e.name.endswith(".toml")), key=lambda e: e.name)
+    stamp = tuple((e.name, _mtime_ns(e)) for e in entries)
+    return dict(_load_builtin(stamp))
+
+
+def _mtime_ns(entry: object) -> int:
+    try:
+        return os.stat(str(entry)).st_mtime_ns
+    except OSError:  # not a plain file (a zipped package, which cannot change)
+        return -1
+
+
+@functools.lru_cache(maxsize=4)
+def _load_builtin(stamp: tuple[tuple[str, int], ...]) -> dict[str, Surface]:
     out: dict[str, Surface] = {}
     folder = resources.files("plant_sim") / "surfaces"
-    for entry in sorted(folder.iterdir(), key=lambda e: e.name):
-        if entry.name.endswith(".toml"):
-            data = tomllib.loads(entry.read_text(encoding="utf-8"))
-            surface = surface_from_dict(data, origin=f"plant_sim/surfaces/{entry.name}")
-            out[surface.name] = surface
+    for name, _ in stamp:
+        data = tomllib.loads((folder / name).read_text(encoding="utf-8"))
+        surface = surface_from_dict(data, origin=f"plant_sim/surfaces/{name}")
+        out[surface.name] = surface
     return out
 
 
