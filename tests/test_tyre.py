@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from plant_sim.tyre import (
@@ -39,6 +39,7 @@ def test_friction_ordering_matches_paper() -> None:
     assert s["dry_asphalt"].mu_lock > s["wet_asphalt"].mu_lock > s["wet_jennite"].mu_lock
 
 
+@settings(deadline=None)  # a pure function, but a loaded 2-core machine stalls it past the 200 ms default
 @given(st.floats(0.02, 0.5), st.floats(0.2, 1.3), st.floats(0.5, 0.95))
 def test_burckhardt_through_hits_all_three_constraints(
     slip_peak: float, mu_peak: float, ratio: float
