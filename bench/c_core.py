@@ -39,6 +39,8 @@ from typing import Any
 
 from bench.common import format_goals, goal_row, machine, percentile, write_json
 from bench.paper import ROADS, SPEEDS_MPS
+from common import cli
+from common.outputs import output_file
 from controller.core import backend
 from plant_sim.tyre import get_surface
 from sim.offline import SERIES, RunConfig, RunResult, run
@@ -152,21 +154,28 @@ def board(roads: tuple[str, ...], speed_mps: float, max_periods: int | None) -> 
     return res
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point (see the module docstring)."""
-    p = argparse.ArgumentParser(prog="python -m bench.c_core", description=__doc__.splitlines()[0])
-    p.add_argument("--json", type=Path, help="write the result as JSON")
+def build_parser() -> argparse.ArgumentParser:
+    p = cli.ArgumentParser(prog="python -m bench.c_core", description=__doc__.splitlines()[0])
+    p.add_argument("--json", type=output_file((".json",)), help="write the result as JSON")
     p.add_argument("--quick", action="store_true",
                    help="2 host runs (dry asphalt, 10 m/s) and one 1500-period board replay")  # fmt: skip
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (see the module docstring); a missing toolchain or bad input: one line, exit 2."""
+    return cli.run(lambda: _main(argv), "python -m bench.c_core")
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     roads, speeds = (("dry_asphalt",), (10.0,)) if args.quick else (ROADS, SPEEDS_MPS)
     t0 = time.perf_counter()
     try:
         host = host_parity(roads, speeds)
         brd = board(roads, BOARD_SPEED_MPS, 1500 if args.quick else None)
     except (RuntimeError, toolchain.ToolMissingError) as exc:
-        print(f"bench.c_core: {exc}", file=sys.stderr)
-        return 2
+        raise cli.UsageError(str(exc)) from None
     result: dict[str, Any] = {
         "benchmark": "c_core",
         "machine": machine(),
