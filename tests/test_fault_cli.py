@@ -43,7 +43,7 @@ EXAMPLES: list[tuple[str, FaultSpec]] = [
     ("amp_open,wheel=Rr", FaultSpec("amp_open", wheel=3)),
     ("amp_short,wheel=FR,start_s=0.4", FaultSpec("amp_short", 0.4, wheel=1)),
     ("amp_saturation,wheel=RL,value=50", FaultSpec("amp_saturation", wheel=2, value=50.0)),
-    ("bus_flood,flood_id=0x001,rate=0.75", FaultSpec("bus_flood", flood_id=1, rate=0.75)),
+    ("bus_flood,flood_id=0x010,value=3", FaultSpec("bus_flood", flood_id=0x10, value=3.0)),
     ("replay,value=0.2,start_s=0.5,end_s=inf", FaultSpec("replay", 0.5, value=0.2)),
     ("ecu_silent,start_s=0.4", FaultSpec("ecu_silent", 0.4)),
 ]
@@ -100,11 +100,11 @@ def test_format_fault_writes_only_non_default_fields() -> None:
     ("sensor_stuck,wheel=XL", ["bad value for wheel: 'XL' (expected FL, FR, RL, RR or 0..3)"]),
     ("bus_flood,flood_id=0xZZ", ["bad value for flood_id: '0xZZ' (expected an integer)"]),
     # FaultSpec.validate()
-    ("sensor_stuck,wheel=4", ["fault wheel must be 0..3"]),
-    ("frame_loss,rate=1.5", ["fault rate must be within 0..1"]),
-    ("frame_loss,start_s=0.8,end_s=0.5", ["0 <= start_s < end_s"]),
-    ("sensor_noise,signal=torque", ["fault signal must be 'wheel_speed' or 'pressure'"]),
-    ("bus_flood,flood_id=0x800", ["flood_id must be an 11-bit ID"]),
+    ("sensor_stuck,wheel=4", ["wheel = 4: expected an integer within [0, 3]"]),
+    ("frame_loss,rate=1.5", ["rate = 1.5: expected a finite number within [0, 1]"]),
+    ("frame_loss,start_s=0.8,end_s=0.5", ["needs start_s < end_s (start_s = 0.8, end_s = 0.5)"]),
+    ("sensor_noise,signal=torque", ["signal = 'torque': expected one of 'wheel_speed', 'pressure'"]),
+    ("bus_flood,flood_id=0x800", ["flood_id = 2048: expected an integer within [0, 2047]"]),
     ("frame_loss,message=WSS_Nope", ["message 'WSS_Nope' is not in the DBC", "WSS_WhlSpdFront"]),
 ])
 def test_parse_fault_errors(text: str, fragments: list[str]) -> None:
@@ -141,9 +141,7 @@ def test_abs_plant_faults_after_the_scenario_files(tmp_path: Path) -> None:
 
 
 def test_abs_plant_bad_fault_exits_2_with_one_line(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        plant_main.main(["-i", "virtual", "--fault", "sensor_stuck,whele=RL"])
-    assert exc.value.code == 2
+    assert plant_main.main(["-i", "virtual", "--fault", "sensor_stuck,whele=RL"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert err.startswith("abs-plant: error: argument --fault: bad fault spec 'sensor_stuck,whele=RL'")
@@ -154,9 +152,7 @@ def test_abs_plant_unknown_message_in_the_scenario_file_exits_2(tmp_path: Path,
                                                                capsys: pytest.CaptureFixture[str]) -> None:
     toml = tmp_path / "f.toml"
     toml.write_text('[[faults]]\nkind = "frame_loss"\nmessage = "NO_SUCH_MSG"\n')
-    with pytest.raises(SystemExit) as exc:
-        plant_main.main(["-i", "virtual", "--scenario", str(toml)])
-    assert exc.value.code == 2
+    assert plant_main.main(["-i", "virtual", "--scenario", str(toml)]) == 2
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err and "NO_SUCH_MSG" in err and err.startswith("abs-plant: error:")
 
@@ -182,8 +178,9 @@ class _NoHub:
         pass
 
 
-class _LaunchedError(Exception):
-    """Raised by the fake run_two_processes once it has seen the arguments."""
+class _LaunchedError(BaseException):
+    """Raised by the fake run_two_processes once it has seen the arguments (not an Exception: it passes
+    common.cli.run, which turns every Exception into an internal error)."""
 
 
 @pytest.fixture
@@ -209,13 +206,11 @@ def test_abs_launch_bad_fault_exits_2_before_anything_starts(
     no_processes: list[list[str]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "run"
-    with pytest.raises(SystemExit) as exc:
-        sim.launch.main(["--bus", "hub", "--out", str(out), "--fault", "sensor_stuck,wheel=RL",
-                         "--fault", "frame_loss,rate=2"])
-    assert exc.value.code == 2
+    assert sim.launch.main(["--bus", "hub", "--out", str(out), "--fault", "sensor_stuck,wheel=RL",
+                            "--fault", "frame_loss,rate=2"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == ("launch: error: argument --fault: bad fault spec 'frame_loss,rate=2': "
-                   "fault rate must be within 0..1")
+    assert err == ("abs-launch: error: argument --fault: bad fault spec 'frame_loss,rate=2': "
+                   "rate = 2.0: expected a finite number within [0, 1]")
     assert no_processes == [] and _NoHub.started == 0 and not out.exists()
 
 
@@ -232,19 +227,15 @@ def test_abs_launch_forwards_faults_to_the_plant(no_processes: list[list[str]], 
 
 # ---------------------------------------------------------------------------------- abs-sim
 def test_abs_sim_fault_needs_the_virtual_bus(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        sim.cli.main(["--fault", "sensor_stuck,wheel=RL", "--out", str(tmp_path / "o"), "--no-plots"])
-    assert exc.value.code == 2
+    assert sim.cli.main(["--fault", "sensor_stuck,wheel=RL", "--out", str(tmp_path / "o"), "--no-plots"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("abs-sim: error: --fault needs --bus virtual") and len(err.splitlines()) == 1
     assert not (tmp_path / "o").exists()
 
 
 def test_abs_sim_bad_fault_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        sim.cli.main(["--bus", "virtual", "--fault", "sensor_stuck,wheel=RL,start_s=later",
-                      "--out", str(tmp_path)])
-    assert exc.value.code == 2
+    assert sim.cli.main(["--bus", "virtual", "--fault", "sensor_stuck,wheel=RL,start_s=later",
+                         "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "abs-sim: error: argument --fault: bad fault spec" in err
     assert "bad value for start_s: 'later'" in err
