@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-from common.cli import run
 from controller.core.params import ControllerParams
 from plant_sim.params import PlantParams, StackUncertainty
 from plant_sim.tyre import get_surface
@@ -130,7 +129,7 @@ def test_bad_spec_refused_before_anything_runs(case: str, tmp_path: Path,
     spec = tmp_path / "bad.toml"
     spec.write_text(text)
     out = tmp_path / "out"
-    assert run(lambda: main([str(spec), "--out", str(out), "--no-progress"]), PROG) == 2
+    assert main([str(spec), "--out", str(out), "--no-progress"]) == 2
     cap = capsys.readouterr()
     assert cap.err.count("\n") == 1 and cap.err.startswith(f"{PROG}: error: "), cap.err
     assert message in cap.err, cap.err
@@ -153,7 +152,7 @@ def test_bad_options_one_line_exit_2(argv: list[str], message: str, spec_path: P
     a_file.write_text("x")
     args = [a.format(spec=spec_path, file=a_file) for a in argv]
     with pytest.raises(SystemExit) as exc:
-        raise SystemExit(run(lambda: main(args), PROG))
+        raise SystemExit(main(args))
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
@@ -219,8 +218,7 @@ def test_cli_writes_table_summary_plots(spec_path: Path, tmp_path: Path, referen
     """On a copy of the reference's chunk store: nothing recomputed, table, summary and figures written."""
     out = tmp_path / "cli"
     shutil.copytree(reference_dir, out)
-    assert run(lambda: main([str(spec_path), "--out", str(out), "--no-progress", "--format", "csv"]),
-               PROG) == 0
+    assert main([str(spec_path), "--out", str(out), "--no-progress", "--format", "csv"]) == 0
     assert "0 chunk(s) computed (in-process), 8 resumed" in capsys.readouterr().out
     table = read_table(str(out / "results.csv"))
     assert rows_equal(table, reference)  # CSV keeps every digit (repr of the floats)
@@ -236,7 +234,7 @@ def test_cli_writes_table_summary_plots(spec_path: Path, tmp_path: Path, referen
     assert worst == sorted(worst) and worst[0] == pytest.approx(np.min(reference["decel_mps2"][:80]))
     if have_pyarrow():
         argv = [str(spec_path), "--out", str(out), "--no-progress", "--no-plots"]
-        assert run(lambda: main(argv), PROG) == 0
+        assert main(argv) == 0
         assert rows_equal(read_table(str(out / "results.parquet")), reference)
 
 
@@ -347,7 +345,7 @@ def test_cli_on_an_existing_scheduler(client: Any, spec_path: Path, tmp_path: Pa
     out = tmp_path / "remote"
     argv = [str(spec_path), "--out", str(out), "--no-progress", "--no-plots",
             "--scheduler", client.scheduler.address]
-    assert run(lambda: main(argv), PROG) == 0
+    assert main(argv) == 0
     assert f"8 chunk(s) computed (dask {client.scheduler.address}" in capsys.readouterr().out
     assert rows_equal(read_table(str(next(out.glob("results.*")))), reference)
     assert len(client.scheduler_info()["workers"]) == 2  # the cluster is left running, unchanged
@@ -358,7 +356,7 @@ def test_unreachable_scheduler_is_one_line(spec_path: Path, tmp_path: Path, monk
     pytest.importorskip("distributed")
     monkeypatch.setattr("sim.sweep.execute.CONNECT_TIMEOUT_S", 0.5)
     argv = [str(spec_path), "--out", str(tmp_path / "o"), "--no-progress", "--scheduler", "tcp://127.0.0.1:9"]
-    assert run(lambda: main(argv), PROG) == 2
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "cannot connect" in err, err
     assert not (tmp_path / "o").exists()

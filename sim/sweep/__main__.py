@@ -2,6 +2,6 @@
 
 import sys
 
-from sim.sweep.cli import entry
+from sim.sweep.cli import main
 
-sys.exit(entry())
+sys.exit(main())

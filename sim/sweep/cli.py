@@ -55,7 +55,7 @@ def build_parser() -> ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
+def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if args.example is not None:
         ex = examples()
@@ -114,10 +114,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def entry() -> int:
-    """Console-script entry point (``abs-sweep``)."""
-    return run(main, PROG)
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point (``abs-sweep``): bad input is one line on stderr and exit status 2 (common.cli)."""
+    return run(lambda: _main(argv), PROG)
 
 
 if __name__ == "__main__":
-    sys.exit(entry())
+    sys.exit(main())

@@ -4,7 +4,8 @@
     python -m tools.board emulate [--road R] [--speed V] [--sensing S]   # instructions per step of a stop
     python -m tools.board misra                                          # cppcheck + MISRA C:2012
 
-Exit status: 0 when every check holds, 1 when one fails (the reason is printed), 2 when a tool is missing.
+Exit status: 0 when every check holds, 1 when one fails (the reason is printed), 2 for bad input or a
+missing tool (one line on stderr, as every command of the project: :mod:`common.cli`).
 """
 
 from __future__ import annotations
@@ -14,18 +15,21 @@ import sys
 import tempfile
 from pathlib import Path
 
+from common import cli
+from common.outputs import output_dir
 from tools.board import misra, toolchain
+
+PROG = "python -m tools.board"
 
 STACK_LIMIT_BYTES = 256
 INSTRUCTIONS_LIMIT = 3000
 
 
 def _build(args: argparse.Namespace) -> int:
-    from plant_sim.tyre import get_surface
     from sim.offline import RunConfig
     from tools.board.core import build_core
 
-    params = RunConfig(get_surface(args.road), 20.0, sensing="realistic").controller_params()
+    params = RunConfig(_surface(args.road), 20.0, sensing="realistic").controller_params()
     image = build_core(params, args.out)
     stack, chain = image.worst_stack()
     print(f"image        {image.elf}")
@@ -41,6 +45,7 @@ def _emulate(args: argparse.Namespace) -> int:
     from tools.board.core import replay
     from tools.board.record import record_stop
 
+    _surface(args.road)  # refused before the recording starts
     stop = record_stop(args.road, args.speed, sensing=args.sensing, seed=args.seed)
     with tempfile.TemporaryDirectory(prefix="board-") as tmp:
         res = replay(stop, Path(tmp))
@@ -61,24 +66,41 @@ def _misra(_args: argparse.Namespace) -> int:
     return 1 if findings else 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tools.board", description=__doc__.splitlines()[0])
+def _surface(road: str) -> object:
+    from plant_sim.tyre import SurfaceError, get_surface
+
+    try:
+        return get_surface(road)
+    except SurfaceError as exc:
+        raise cli.UsageError(f"--road: {exc}") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     b = sub.add_parser("build", help="build the Cortex-M4F image of the core and check it")
     b.add_argument("--road", default="dry_asphalt", help="calibration (built-in road name or .toml)")
-    b.add_argument("--out", type=Path, default=Path("out/board"), help="build directory")
+    b.add_argument("--out", type=output_dir(), default=Path("out/board"), help="build directory")
     e = sub.add_parser("emulate", help="replay a recorded stop into the image in Unicorn")
     e.add_argument("--road", default="dry_asphalt")
-    e.add_argument("--speed", type=float, default=20.0, help="initial speed, m/s")
+    e.add_argument("--speed", type=cli.number(0.0, 70.0, lo_open=True, unit="m/s"), default=20.0,
+                   help="initial speed, m/s")
     e.add_argument("--sensing", choices=("ideal", "realistic"), default="realistic")
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--seed", type=cli.number(0, 2**32 - 1, integer=True), default=0)
     sub.add_parser("misra", help="cppcheck + MISRA C:2012 against the deviations list")
-    args = p.parse_args(argv)
+    return p
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         return {"build": _build, "emulate": _emulate, "misra": _misra}[args.cmd](args)
     except toolchain.ToolMissingError as exc:
-        print(f"python -m tools.board: {exc}", file=sys.stderr)
-        return 2
+        raise cli.UsageError(str(exc)) from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli.run(lambda: _main(argv), PROG)
 
 
 if __name__ == "__main__":
