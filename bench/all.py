@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from bench.common import goal_row, machine
+from common import cli
+from common.outputs import atomic_write_text, check_output_dir, check_output_file, output_dir, output_file
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "bench" / "README.md"
@@ -34,6 +36,7 @@ BENCHES: dict[str, tuple[list[str], list[str]]] = {
     "monte_carlo": (["--no-progress"], ["--stops", "8000", "--chunk", "4000", "--no-progress"]),
     "codec": (["--frames", "3000"], []),
     "busload": ([], []),
+    "c_core": (["--quick"], []),
 }
 
 
@@ -132,6 +135,10 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
         rows = [("stops, workers, wall", f"{r['stops_total']}, {r['workers']}, {f(r['wall_s'])} s"),
                 ("stops per second",
                  f"{f(r['stops_per_s'], 0)} ({f(r['stops_per_s_per_worker'], 0)} per worker)")]
+        if "workers_2_stops_per_s" in r:
+            rows.append(("2-worker LocalCluster, same sweep",
+                         f"{f(r['workers_2_stops_per_s'], 0)} stops/s, scaling {f(r['scaling_2'], 2)}, "
+                         f"tables identical: {r['identical_across_workers']}"))
         for road, s in r["per_road"].items():
             d, a, e = s["distance_m"], s["decel_mps2"], s["slip_rms_worst_wheel"]
             rows.append((f"{road}: distance p5 / p50 / p95",
@@ -161,6 +168,20 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
             rows.append(("pure-Python fallback (no compiler at install), same run",
                          f"pack {f(py['pack_us'], 2)} us ({f(py['pack_ratio'])}x), unpack "
                          f"{f(py['unpack_us'], 2)} us ({f(py['unpack_ratio'])}x)"))
+    elif name == "c_core":
+        rows = [("host: double build bit-identical to Python",
+                 f"{r['double_bit_identical_runs']} of {r['runs']} runs, every recorded series"),
+                ("host: float32 build vs Python, worst",
+                 f"distance {f(100 * r['float32_max_distance_rel'], 4)} %, slip RMS "
+                 f"{r['float32_max_slip_rms_abs']:.2e}"),
+                ("Cortex-M4F: core flash / worst stack",
+                 f"{r['m4f_text_bytes']} B / {r['m4f_stack_bytes']} B ({' -> '.join(r['m4f_stack_chain'])})"),
+                ("Cortex-M4F: instructions per step median / max (Unicorn)",
+                 f"{f(r['m4f_instructions_per_step_median'], 0)} / {r['m4f_instructions_per_step_max']} over "
+                 f"{r['m4f_periods']} periods of recorded stops"),
+                ("Cortex-M4F: double helpers in the image", ", ".join(r["m4f_double_helpers"]) or "none"),
+                ("board == host float32 build",
+                 f"{r['m4f_host_f32_identical_periods']} of {r['m4f_periods']} periods, same output bits")]
     elif name == "busload":
         rows = [("default schedule", f"{f(r['load_percent_default'], 2)} % at {r['bitrate'] // 1000} kbit/s"),
                 ("with IDEAL-run truth frames", f"{f(r['load_percent_with_sim'], 2)} %")]
@@ -185,6 +206,9 @@ DESCRIPTIONS = {
     "codec": "Codec vs cantools per frame, E2E included (issue 3): the compiled backend dbc._ccodec, and "
              "the generated pure-Python fallback in the same run.",
     "busload": "Worst-case CAN bus load of the DBC schedule (issue 3).",
+    "c_core": "The controller core in C (issue 11): the host builds against the Python reference on the 18 "
+              "paper runs, and the Cortex-M4F build (arm-none-eabi-gcc -O2, float) run in Unicorn on "
+              "recorded stops.",
 }
 
 
@@ -233,19 +257,30 @@ def render(results: dict[str, Any], quick: bool) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI entry point."""
-    ap = argparse.ArgumentParser(prog="python -m bench.all", description=__doc__.splitlines()[0])
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.all", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="reduced sizes")
-    ap.add_argument("--out", type=Path, default=ROOT / "out" / "bench", help="folder for the JSON files")
-    ap.add_argument("--readme", type=Path, default=README, help="where to write the generated README")
+    ap.add_argument("--out", type=output_dir(), default=ROOT / "out" / "bench",
+                    help="folder for the JSON files")
+    ap.add_argument("--readme", type=output_file((".md",)), default=README,
+                    help="where to write the generated README")
     ap.add_argument("--only", nargs="*", choices=sorted(BENCHES), help="run only these")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    check_output_dir(args.out, "--out")  # the defaults are not parsed, so checked here
+    check_output_file(args.readme, "--readme", (".md",))
     results = run_all(args.out, args.quick, args.only)
-    args.readme.parent.mkdir(parents=True, exist_ok=True)
-    args.readme.write_text(render(results, args.quick))
+    atomic_write_text(args.readme, render(results, args.quick))
     print(f"wrote {args.readme}")
     return 0 if all("error" not in r for r in results.values()) else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.all")
 
 
 if __name__ == "__main__":

@@ -15,13 +15,16 @@ timeout for communication faults, fail-safe within 10 ms of detection, no crash,
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import re
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from bench.common import write_json
+from common import cli
+from common.outputs import check_output_file, output_file
 from controller.core.types import Mode
 from controller.runtime import EcuNode
 from plant_sim.faults import FaultSpec
@@ -48,7 +51,10 @@ CASES: list[tuple[str, tuple[FaultSpec, ...]]] = [
     ("amplifier open FL", (FaultSpec("amp_open", FAULT_AT_S, wheel=0),)),
     ("amplifier short FR", (FaultSpec("amp_short", FAULT_AT_S, wheel=1),)),
     ("amplifier saturation 50 V RL", (FaultSpec("amp_saturation", FAULT_AT_S, wheel=2, value=50.0),)),
-    ("bus flood ID 0x001, 3 frames/ms", (FaultSpec("bus_flood", FAULT_AT_S, value=3),)),
+    # 1 Mbit/s (DBC): 3 x 135 bits/ms of flood leave the plant's frames room (delayed, never lost); 5 leave
+    # 1000 - 5 x 135 - 135 (ABS_PiezoCmd) = 190 bits/ms, below the plant's 299 bits/ms: its higher IDs starve.
+    ("bus flood ID 0x001, 3 frames/ms (bus not saturated)", (FaultSpec("bus_flood", FAULT_AT_S, value=3),)),
+    ("bus flood ID 0x001, 5 frames/ms (bus saturated)", (FaultSpec("bus_flood", FAULT_AT_S, value=5),)),
     ("replay of frames 0.2 s old", (FaultSpec("replay", FAULT_AT_S, value=0.2),)),
     ("ECU silent (plant side)", (FaultSpec("ecu_silent", FAULT_AT_S),)),
 ]
@@ -126,6 +132,21 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+def render(rows: list[dict[str, Any]]) -> str:
+    """The markdown between the ``bench.faults`` markers of docs/reliability.md for rows of :data:`CASES`."""
+    return ("Dry asphalt, 25 m/s, realistic sensing, seed 1, fault from 0.5 s; in-process codec loop "
+            "(`python -m bench.faults`).\n\n" + table(rows))
+
+
+def doc_block(path: Path = DOC) -> str:
+    """The markdown currently between the ``bench.faults`` markers of ``path``."""
+    pattern = r"<!-- BEGIN bench.faults -->\n(.*?)\n<!-- END bench.faults -->"
+    m = re.search(pattern, path.read_text(), flags=re.S)
+    if m is None:
+        raise ValueError(f"{path} has no bench.faults markers")
+    return m.group(1)
+
+
 def write_doc(md: str, path: Path = DOC) -> None:
     text = path.read_text()
     new = re.sub(r"(<!-- BEGIN bench.faults -->\n).*?(\n<!-- END bench.faults -->)",
@@ -133,23 +154,31 @@ def write_doc(md: str, path: Path = DOC) -> None:
     path.write_text(new)
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.faults", description=__doc__.split("\n")[0])
-    ap.add_argument("--json", type=Path, default=None)
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog="python -m bench.faults", description=__doc__.split("\n")[0])
+    ap.add_argument("--json", type=output_file((".json",)), default=None, help="write the rows as JSON")
     ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/reliability.md")
-    ns = ap.parse_args(argv)
+    return ap
+
+
+def _main(argv: list[str] | None) -> int:
+    ns = build_parser().parse_args(argv)
+    if not ns.no_doc:
+        check_output_file(DOC, "document")
     rows = [run_case(name, f) for name, f in CASES]
-    md = ("Dry asphalt, 25 m/s, realistic sensing, seed 1, fault from 0.5 s; in-process codec loop "
-          "(`python -m bench.faults`).\n\n" + table(rows))
+    md = render(rows)
     print(md)
-    if ns.json is not None:
-        ns.json.parent.mkdir(parents=True, exist_ok=True)
-        ns.json.write_text(json.dumps(rows, indent=2) + "\n")
+    write_json(ns.json, rows)
     if not ns.no_doc:
         write_doc(md)
     bad = [r for r in rows if r["crash"] or r["max_abs_voltage_v"] > 350.0]
     return 1 if bad else 0
 
 
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry point (exit 2 on bad input)."""
+    return cli.run(lambda: _main(argv), "python -m bench.faults")
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -123,27 +123,31 @@ class RoadProfile:
         return tuple(out)
 
 
+class _RoadSyntaxError(SurfaceError):
+    """A mistake in the text form itself (not in a surface it names)."""
+
+
 def _parse_side(text: str, cache: dict[str, Surface]) -> tuple[Segment, ...]:
     segments: list[Segment] = []
     for k, part in enumerate(text.split(",")):
         part = part.strip()
         if not part:
-            raise SurfaceError(f"empty surface in road '{text}'")
+            raise _RoadSyntaxError("empty surface (two commas, or a comma at an end)")
         if "@" in part:
             name, _, at = part.rpartition("@")
             try:
                 start = float(at)
             except ValueError:
-                raise SurfaceError(f"'{at}' in '{part}' is not a distance in m") from None
+                raise _RoadSyntaxError(f"'{at}' in '{part}' is not a distance in m") from None
         else:
             if k > 0:
-                raise SurfaceError(f"'{part}': every surface after the first needs @START_M, "
-                                   f"e.g. '{part}@10'")
+                raise _RoadSyntaxError(f"'{part}': every surface after the first needs @START_M, "
+                                       f"e.g. '{part}@10'")
             name, start = part, 0.0
         if k == 0 and start != 0.0:
-            raise SurfaceError(f"'{part}': the first surface of a side starts at 0 m (give it without @)")
+            raise _RoadSyntaxError(f"'{part}': the first surface of a side starts at 0 m (give it without @)")
         if start < 0.0 or not math.isfinite(start):
-            raise SurfaceError(f"'{part}': the start must be a finite distance >= 0 m")
+            raise _RoadSyntaxError(f"'{part}': the start must be a finite distance >= 0 m")
         name = name.strip()
         if name not in cache:
             cache[name] = get_surface(name)
@@ -154,11 +158,14 @@ def _parse_side(text: str, cache: dict[str, Surface]) -> tuple[Segment, ...]:
 def parse_road(text: str) -> RoadProfile:
     """A :class:`RoadProfile` from its text form; raises :class:`SurfaceError` with a readable message."""
     sides = text.split("|")
-    if len(sides) > 2:
-        raise SurfaceError(f"road '{text}': at most two sides, LEFT|RIGHT")
-    cache: dict[str, Surface] = {}
-    left = _parse_side(sides[0], cache)
-    right = _parse_side(sides[1], cache) if len(sides) == 2 else left
+    try:
+        if len(sides) > 2:
+            raise _RoadSyntaxError("at most two sides, LEFT|RIGHT")
+        cache: dict[str, Surface] = {}
+        left = _parse_side(sides[0], cache)
+        right = _parse_side(sides[1], cache) if len(sides) == 2 else left
+    except _RoadSyntaxError as exc:  # a surface's own error names its file or the built-ins already
+        raise SurfaceError(f"road '{text}': {exc}") from None
     return RoadProfile(left, right)
 
 

@@ -29,7 +29,6 @@ import json
 import math
 import struct
 import time
-import tomllib
 from array import array
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -38,8 +37,11 @@ from typing import Any, Final
 import can
 import numpy as np
 
+from common.outputs import atomic_write_text
 from dbc.codec import Codec, MessageCodec
-from plant_sim.faults import FaultInjector, FaultSpec
+from plant_sim import inputs
+from plant_sim.faults import FaultInjector, FaultSpec, fault_from_dict
+from plant_sim.inputs import InputError
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
 from plant_sim.road import RoadProfile, map_surface_names, parse_road
@@ -76,13 +78,13 @@ TX_ORDER: Final = (
 TRUTH_MESSAGES: Final = ("SIM_TruthSpeed", "SIM_TruthSlipRate")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario file or option is invalid (the CLI turns it into exit status 2)."""
 
 
 @dataclass(frozen=True, slots=True)
 class Scenario:
-    """One braking run as the plant executes it (all SI)."""
+    """One braking run as the plant executes it (all SI; keys, units and ranges: docs/inputs.md)."""
 
     # built-in name or a .toml surface file, or segments per side (plant_sim.road:
     # "wet_jennite,dry_asphalt@12"; "dry_asphalt|wet_jennite" for split-mu)
@@ -97,27 +99,28 @@ class Scenario:
     rise_time_s: float = 0.0
     faults: tuple[FaultSpec, ...] = ()  # injected faults (plant_sim.faults), seeded with ``seed``
 
-    def validate(self) -> None:
-        """Raise :class:`ScenarioError` on an unusable scenario."""
-        if not (math.isfinite(self.initial_speed_mps) and 0.0 < self.initial_speed_mps <= 650.0):
-            raise ScenarioError(f"initial speed must be within (0, 650] m/s, got {self.initial_speed_mps}")
-        if self.sensing not in ("ideal", "realistic"):
-            raise ScenarioError(f"sensing must be 'ideal' or 'realistic', got '{self.sensing}'")
-        if not 1.0e-4 <= self.period_s <= 0.02:
-            raise ScenarioError(f"period must be within 0.1 .. 20 ms, got {self.period_s} s")
-        if not 0.0 <= self.master_pressure_bar <= 400.0:
-            raise ScenarioError("master_pressure_bar must be within 0..400 bar")
-        for f in self.faults:
+    def validate(self, where: str = "scenario") -> None:
+        """Raise :class:`ScenarioError` on an unusable scenario (the schema of :mod:`plant_sim.inputs`)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "faults"}
+        try:
+            inputs.validate(inputs.ScenarioModel, values, where)
+        except InputError as exc:
+            raise ScenarioError(str(exc)) from None
+        for i, f in enumerate(self.faults):
+            if not isinstance(f, FaultSpec):
+                raise ScenarioError(f"{inputs.fault_where(where, i)}: expected a FaultSpec, got {f!r}")
             try:
                 f.validate()
             except ValueError as exc:
-                raise ScenarioError(str(exc)) from None
+                raise ScenarioError(f"{inputs.fault_where(where, i)}: {exc}") from None
 
     def surface(self) -> Surface:
         """The surface under the front-left wheel at brake onset (the whole road when it is uniform)."""
         return self.road_profile().initial
 
     def road_profile(self) -> RoadProfile:
+        """The road (:func:`plant_sim.road.parse_road`): every surface it names is checked like a surface
+        file (:mod:`plant_sim.inputs`, :func:`plant_sim.tyre.check_surface`)."""
         try:
             return parse_road(self.road)
         except (OSError, ValueError) as exc:
@@ -128,18 +131,20 @@ class Scenario:
 
 
 def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
-    """Read a scenario TOML (keys = :class:`Scenario` fields, optionally under ``[scenario]``)."""
+    """Read a scenario TOML and check it whole, surface included (keys: docs/inputs.md).
+
+    The keys are :class:`Scenario` fields, at the top level or under ``[scenario]``; ``[[faults]]``
+    tables are honoured in both layouts (:func:`plant_sim.inputs.scenario_tables`).  ``overrides``
+    (command-line flags; ``None`` = not given) replace file values before the check.  A surface file
+    named relative to the scenario file is found beside it.  Raises :class:`ScenarioError`.
+    """
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(f"cannot read scenario {path}: {exc}") from None
-    data = data.get("scenario", data)
-    known = {f.name for f in fields(Scenario)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ScenarioError(f"{path}: unknown scenario keys {unknown} (known: {sorted(known)})")
-    road = data.get("road")
+        data = inputs.read_toml(path, "scenario")
+        values, tables = inputs.scenario_tables(data, str(path))
+    except InputError as exc:
+        raise ScenarioError(str(exc)) from None
+    where = f"{path}: [scenario]" if "scenario" in data else str(path)
+    road = values.get("road")
     if isinstance(road, str):
 
         def relative(name: str) -> str:  # surface files relative to the scenario
@@ -147,15 +152,15 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
                 return str(Path(path).parent / name)
             return name
 
-        data["road"] = map_surface_names(road, relative)
-    data.update({k: v for k, v in overrides.items() if v is not None})
+        values["road"] = map_surface_names(road, relative)
+    values.update({k: v for k, v in overrides.items() if v is not None})
     try:
-        if "faults" in data:
-            data["faults"] = tuple(FaultSpec(**f) for f in data["faults"])
-        sc = Scenario(**data)
-    except TypeError as exc:
-        raise ScenarioError(f"{path}: {exc}") from None
-    sc.validate()
+        model = inputs.validate(inputs.ScenarioModel, values, where)
+        faults = tuple(fault_from_dict(t, inputs.fault_where(str(path), i)) for i, t in enumerate(tables))
+    except InputError as exc:
+        raise ScenarioError(str(exc)) from None
+    sc = Scenario(**model.model_dump(), faults=faults)
+    sc.surface()  # a missing or bad surface file is a bad scenario, found now
     return sc
 
 
@@ -318,15 +323,33 @@ class PlantResult:
     cmds_rejected: int = 0
     wall_time_s: float = 0.0
     peak_yaw_moment_nm: float = 0.0  # max |M_z| of the longitudinal tyre forces (split-mu)
+    end_speed_mps: float = 0.0
+    cut_off_s: float = MAX_SIM_TIME_S  # simulated time after which an unfinished run is cut
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def outcome(self) -> str:
+        """'stopped', 'did not stop' (cut at ``MAX_SIM_TIME_S``) or 'aborted' (a stop request)."""
+        return "stopped" if self.stopped else ("aborted" if self.aborted else "did not stop")
+
     def to_json(self) -> str:
+        """The result as JSON.  A run that did not stop has ``stop_distance_m`` / ``stop_time_s`` null and
+        tells ``distance_m``, ``time_s`` and ``end_speed_mps`` at its end (``cut_off_s`` when cut)."""
         d = asdict(self)
+        d["outcome"] = self.outcome
+        d["distance_m"], d["time_s"] = self.stop_distance_m, self.stop_time_s
+        d["cut_off_s"] = self.cut_off_s if self.outcome == "did not stop" else None
+        if not self.stopped:
+            d["stop_distance_m"] = d["stop_time_s"] = None
         return json.dumps(d, indent=2, allow_nan=True)
 
     def line(self) -> str:
         rms = " ".join(f"{w}={x:.4f}" for w, x in zip(WHEELS, self.slip_rms, strict=True))
-        state = "stopped" if self.stopped else ("aborted" if self.aborted else "not stopped")
+        state = self.outcome
+        if state == "did not stop":
+            state += f" within the {self.cut_off_s:g} s cut-off (still at {self.end_speed_mps:.2f} m/s)"
+        elif state == "aborted":
+            state += f" (still at {self.end_speed_mps:.2f} m/s)"
         ecu = f", ECU timeout at {self.ecu_timeout_at_s:.3f} s (pass-through)" if self.ecu_timeout else ""
         return (f"plant: {self.road} {self.v0_mps:g} m/s {self.sensing} {self.mode}: {state}, "
                 f"distance {self.stop_distance_m:.4f} m, time {self.stop_time_s:.4f} s, slip RMS {rms}{ecu}")
@@ -434,6 +457,7 @@ class PlantRun:
             ecu_timeout=self.ecu_timeout, ecu_timeout_at_s=self.ecu_timeout_at_s, aborted=aborted,
             cmds_accepted=self.io.cmds_accepted, cmds_rejected=self.io.cmds_rejected,
             wall_time_s=wall_time_s, peak_yaw_moment_nm=self.peak_yaw_moment_nm,
+            end_speed_mps=0.0 if plant.stopped else plant.speed_mps, cut_off_s=self.n_max * sc.period_s,
         )
 
 
@@ -603,5 +627,5 @@ class PlantRuntime:
 
 
 def write_results(result: PlantResult, path: str | Path) -> None:
-    """JSON results file (floats as JSON numbers; NaN as the JSON extension ``NaN``)."""
-    Path(path).write_text(result.to_json() + "\n")
+    """JSON results file, written atomically (floats as JSON numbers; NaN as the JSON extension ``NaN``)."""
+    atomic_write_text(path, result.to_json() + "\n")
