@@ -23,7 +23,7 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Protocol
+from typing import Final, Protocol
 
 from plant_sim import inputs
 
@@ -235,13 +235,18 @@ def surface_from_dict(data: dict[str, object], origin: str = "<dict>") -> Surfac
     return surface
 
 
+#: A saturating curve's target slip must reach this fraction of the saturated friction (check_surface).
+SATURATED_TARGET_FRACTION: Final = 0.99
+
+
 def check_surface(surface: Surface, origin: str = "<surface>") -> None:
     """Refuse a curve the plant or the ECU cannot use; :class:`SurfaceError` names ``origin``.
 
     On ``CHECK_POINTS + 1`` slips over [0, 1]: mu and its slope finite, ``0 <= mu <= MU_MAX`` (a negative
     friction would push the car forward while it brakes), mu(1) > 0 (a locked wheel still brakes).  The
     target slip lies inside (0, 1) with ``mu_lock < mu_peak`` there, so that the ECU's nominal Burckhardt
-    curve exists (:meth:`Burckhardt.through`).
+    curve exists (:meth:`Burckhardt.through`); a saturating Burckhardt curve (``c3 = 0``, no peak) needs
+    instead ``mu(slip_peak) >= SATURATED_TARGET_FRACTION * mu(1)`` (its target on the plateau).
     """
     curve = surface.curve
     n = inputs.CHECK_POINTS
@@ -266,7 +271,15 @@ def check_surface(surface: Surface, origin: str = "<surface>") -> None:
         raise SurfaceError(f"{origin}: the friction peak is at slip {peak:.4g}: expected a curve that peaks "
                            "inside 0 < slip < 1 (the ABS target slip)")
     mu_peak, mu_lock = surface.mu_peak, surface.mu_lock
-    if not mu_lock < mu_peak:
+    if isinstance(curve, Burckhardt) and curve.c3 == 0.0:
+        # Saturating curve (Burckhardt's ice): friction rises to c1 and stays, there is no peak above the
+        # locked wheel.  The ECU calibrates from the coefficients themselves, so the only requirement is
+        # that the chosen target slip sits on the plateau, not on the rising flank (braking force lost).
+        if not mu_peak >= SATURATED_TARGET_FRACTION * mu_lock:
+            raise SurfaceError(f"{origin}: the curve saturates (c3 = 0) and mu at slip_peak {peak:g} "
+                               f"({mu_peak:.4g}) is below {SATURATED_TARGET_FRACTION:g} of the saturated "
+                               f"friction {mu_lock:.4g}: give a slip_peak on the plateau")
+    elif not mu_lock < mu_peak:
         raise SurfaceError(f"{origin}: mu at slip_peak {peak:g} ({mu_peak:.4g}) must be above the "
                            f"locked-wheel friction mu(1) = {mu_lock:.4g}")
     if not isinstance(curve, Burckhardt):
