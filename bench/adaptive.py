@@ -37,6 +37,8 @@ import numpy as np
 
 from bench.common import format_goals, goal_row, machine, write_json
 from bench.paper import DISTANCES
+from common import cli
+from common.outputs import atomic_path, output_file
 from controller.core.params import ControllerParams
 from plant_sim.road import parse_road
 from sim.offline import RunConfig, RunResult, run
@@ -166,21 +168,34 @@ def figure(rows: list[dict[str, Any]], path: Path) -> Path:
     ax2.grid(True, axis="y", lw=0.3)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.adaptive", description=__doc__.splitlines()[0])
-    ap.add_argument("--json", type=Path, help="write the results as JSON")
-    ap.add_argument("--figure", type=Path, default=Path("bench/figures/adaptive.png"),
+PROG = "python -m bench.adaptive"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=output_file((".json",)), help="write the results as JSON")
+    ap.add_argument("--figure", type=output_file((".png",)), default=Path("bench/figures/adaptive.png"),
                     help="figure path (default bench/figures/adaptive.png)")
-    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--workers", type=cli.number(1, 64, integer=True), default=2,
+                    help="processes (default 2)")
     ap.add_argument("--only", help="run only the cases whose name contains this text")
-    args = ap.parse_args(argv)
-    if args.workers < 1:
-        ap.exit(2, "bench.adaptive: error: --workers must be >= 1\n")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m bench.adaptive``: bad input is one line on stderr and exit status 2 (common.cli)."""
+    return cli.run(lambda: _main(argv), PROG)
+
+
+def _main(argv: list[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    args.workers = int(args.workers)
     todo = [c for c in cases() if args.only is None or args.only in c.name]
     from tqdm import tqdm
 

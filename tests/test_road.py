@@ -172,7 +172,6 @@ def test_abs_sim_split_mu_and_bad_road(tmp_path: Path, capsys: pytest.CaptureFix
     run0 = json.loads(out.read_text())["runs"][0]
     assert run0["road"] == "dry_asphalt|wet_jennite" and run0["peak_yaw_moment_nm"] > 1000.0
     assert "peak yaw moment" in capsys.readouterr().out
-    with pytest.raises(SystemExit) as exc:
-        cli.main(["--road", "dry_asphalt,snow", "--out", str(tmp_path)])
-    assert exc.value.code == 2
-    assert "needs @START_M" in capsys.readouterr().err
+    assert cli.main(["--road", "dry_asphalt,snow", "--out", str(tmp_path)]) == 2  # common.cli.run
+    err = capsys.readouterr().err
+    assert err.startswith("abs-sim: error: road 'dry_asphalt,snow': ") and "needs @START_M" in err

@@ -114,7 +114,7 @@ BAD_SPECS = {
     "negative mass": ('[sweep]\nstops = 10\n[fixed]\nmass = { value = -3, unit = "kg" }', "outside (0"),
     "zero stops": ("[sweep]\nstops = 0", "expected an integer >= 1"),
     "unknown key": ("[sweep]\nstops = 10\nworkers = 4", "unknown key 'workers'"),
-    "unknown surface": ('[sweep]\nstops = 10\n[fixed]\nsurface = "ice"', "unknown road"),
+    "unknown surface": ('[sweep]\nstops = 10\n[fixed]\nsurface = "lava"', "unknown road"),
     "unknown metric": ('[sweep]\nstops = 10\nmetrics = ["fun"]', "unknown outcome 'fun'"),
     "not TOML": ("[sweep\nstops = ", "not valid TOML"),
     "fixed and varied": ('[sweep]\nstops = 10\n[fixed]\nmass = { value = 1, unit = "t" }\n'

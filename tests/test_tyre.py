@@ -115,3 +115,12 @@ def test_curves_are_odd_for_negative_slip() -> None:
     c = get_surface("dry_asphalt").curve
     assert c.mu(-0.1) == pytest.approx(-c.mu(0.1))
     assert math.isfinite(c.dmu_dslip(-0.1))
+
+
+def test_saturating_curve_needs_its_target_on_the_plateau(tmp_path: Path) -> None:
+    """c3 = 0 (Burckhardt's ice) has no peak above mu(1): accepted with a target on the plateau only."""
+    assert get_surface("ice").mu_peak >= 0.99 * get_surface("ice").mu_lock
+    p = tmp_path / "flank.toml"
+    p.write_text('name = "x"\nmodel = "burckhardt"\nc1 = 0.05\nc2 = 306.39\nc3 = 0.0\nslip_peak = 0.005\n')
+    with pytest.raises(SurfaceError, match="saturates"):
+        get_surface(str(p))
