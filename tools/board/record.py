@@ -42,6 +42,9 @@ OUTPUT_FIELDS: tuple[tuple[str, str, int], ...] = (
     ("slip", "f", 4),
     ("slip_rate_per_s", "f", 4),
     ("sliding_surface", "f", 4),
+    ("mu_estimate", "f", 4),
+    ("peak_slip_estimate", "f", 4),
+    ("target_slip", "f", 4),
     ("modulate", "B", 4),
     ("abs_active", "B", 4),
 )
