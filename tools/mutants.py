@@ -93,8 +93,8 @@ MUTANTS: Final[tuple[Mutant, ...]] = (
            "    else:\n        pass\n    return True",
            ("tests/test_activation.py",)),
     Mutant("smc-surface-sign", "core", "sliding surface s = C e1 - e2 (sign of the slip-rate term)",
-           "controller/core/smc.py", "return p.c_lambda_per_s * (slip - p.road.target_slip) + slip_rate",
-           "return p.c_lambda_per_s * (slip - p.road.target_slip) - slip_rate",
+           "controller/core/smc.py", "return p.c_lambda_per_s * (slip - target_slip) + slip_rate",
+           "return p.c_lambda_per_s * (slip - target_slip) - slip_rate",
            ("tests/test_smc.py", "tests/test_paper_table2.py")),
     # --- codec
     Mutant("codec-nan-not-sna", "codec", "NaN packs the initial value instead of the SNA code",
