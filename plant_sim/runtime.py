@@ -160,7 +160,10 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
     except InputError as exc:
         raise ScenarioError(str(exc)) from None
     sc = Scenario(**model.model_dump(), faults=faults)
-    sc.surface()  # a missing or bad surface file is a bad scenario, found now
+    try:
+        sc.surface()  # a missing or bad surface file is a bad scenario, found now
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
     return sc
 
 
