@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING, Final
 import cantools
 from cantools.database.can import Database, Message
 
+from common.extensions import import_checked
 from dbc import e2e
 
 if TYPE_CHECKING:
@@ -73,21 +74,8 @@ def c_sources_hash(root: Path) -> str:
 
 def _import_ccodec() -> tuple[ModuleType | None, str]:
     """The extension, or ``None`` and why not: not built, or built from other sources than those here."""
-    try:
-        from dbc import _ccodec as mod
-    except ImportError as exc:  # not built: no compiler or Python headers at install time
-        return None, f"dbc._ccodec is not built ({exc}); reinstall with a C compiler for the fast backend"
     here = Path(__file__).resolve().parent
-    try:
-        current = c_sources_hash(here)
-    except OSError:  # sources not shipped next to the package: nothing to compare against
-        return mod, ""
-    if getattr(mod, "SOURCE_HASH", "") != current:
-        # An edited _ccodec.c / abs_e2e.c with an old build (e.g. `pip install -e .` failed quietly):
-        # running it would test and ship code that is not in the tree.
-        return None, (f"dbc._ccodec ({mod.__file__}) is stale: it was built from other C sources than "
-                      f"those in {here}; rebuild with `pip install -e .` (add -v to see compiler errors)")
-    return mod, ""
+    return import_checked("dbc._ccodec", lambda: c_sources_hash(here), "the fast backend")
 
 
 _ccodec, _CCODEC_MISSING = _import_ccodec()

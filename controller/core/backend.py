@@ -30,7 +30,6 @@ from importing it).
 from __future__ import annotations
 
 import hashlib
-import importlib
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,6 +37,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, Final
 
+from common.extensions import import_checked
 from controller.core import step as py_step
 from controller.core import types as py_types
 from controller.core.params import ControllerParams
@@ -97,23 +97,12 @@ def c_sources_hash(root: Path | None = None) -> str:
 
 
 def _import(name: str) -> tuple[ModuleType | None, str]:
-    """The extension, or ``None`` and why not: not built, or built from other sources than those here."""
+    """The extension, or ``None`` and why not: not built, stale, or with other parameter fields."""
     modname = _MODULES[name]
-    try:
-        mod = importlib.import_module(modname)
-    except ImportError as exc:  # not built: no compiler or Python headers at install time
-        return None, f"{modname} is not built ({exc}); reinstall with a C compiler for the compiled core"
-    here = Path(__file__).resolve().parent
-    try:
-        current = c_sources_hash(here)
-    except OSError:  # sources not shipped next to the package: nothing to compare against
-        return mod, ""
-    if getattr(mod, "SOURCE_HASH", "") != current:
-        return None, (f"{modname} ({mod.__file__}) is stale: it was built from other C sources than those in "
-                      f"{here}; rebuild with `pip install -e .` (add -v to see compiler errors)")
-    if tuple(getattr(mod, "PARAM_FIELDS", ())) != PARAM_FIELDS:
+    mod, why = import_checked(modname, c_sources_hash, "the compiled core")
+    if mod is not None and tuple(getattr(mod, "PARAM_FIELDS", ())) != PARAM_FIELDS:
         return None, f"{modname}: its abs_core_params_t fields differ from backend.PARAM_FIELDS"
-    return mod, ""
+    return mod, why
 
 
 _EXT: Final = {name: _import(name) for name in _MODULES}
