@@ -4,6 +4,9 @@
 * ``controller.core._ccore`` and ``controller.core._ccore_f32``: the controller core's board C
   (controller/core/c/abs_core.c) for the host, built with ``real_t`` = double (bit-identical to the Python
   reference, the default core where built) and = float with the project's own expf (the board's arithmetic).
+* ``sim._cbatch``: the Monte Carlo batch loop (sim/c/abs_batch_loop.c, the port of sim.batch's period) with
+  the batch plant (plant_sim/c/abs_batch_plant.c, the port of plant_sim/batch.py) and the same board C core
+  (real_t = double), for ``sim.batch`` / ``abs-sweep`` / ``bench.monte_carlo``.
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -25,6 +28,10 @@ ROOT = Path(__file__).resolve().parent
 C_SOURCES = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
 # Same as controller.core.backend.C_SOURCES (tests/test_core_backends.py checks the built hash).
 CORE_C_SOURCES = ("_ccore.c", "c/abs_core.c", "c/abs_core.h", "c/abs_expf.c", "c/abs_expf.h")
+# Same as sim.batch.C_SOURCES (paths from the repository root; tests/test_batch.py checks the built hash).
+BATCH_C_SOURCES = ("sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
+                   "plant_sim/c/abs_batch_plant.c", "plant_sim/c/abs_batch_plant.h",
+                   "controller/core/c/abs_core.c", "controller/core/c/abs_core.h")
 WARNINGS = ["-Wall", "-Wextra"]
 CORE_WARNINGS = [*WARNINGS, "-Wconversion", "-Wdouble-promotion"]
 
@@ -73,5 +80,21 @@ setup(
         ),
         core_extension("controller.core._ccore", real_float=False),
         core_extension("controller.core._ccore_f32", real_float=True),
+        Extension(
+            "sim._cbatch",
+            sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "plant_sim/c/abs_batch_plant.c",
+                     "controller/core/c/abs_core.c"],
+            include_dirs=["."],
+            depends=["sim/c/abs_batch_loop.h", "plant_sim/c/abs_batch_plant.h",
+                     "controller/core/c/abs_core.h"],
+            define_macros=[("ABS_CBATCH_SOURCE_HASH", f'"{sources_hash(ROOT, BATCH_C_SOURCES)}"')],
+            # bit-identical to plant_sim.batch / sim.batch and to the scalar core: no FMA, libm exp().
+            # -O3 and no semantic interposition (the loop's calls into the plant and the curve are direct,
+            # inlinable): about 5 % off the period (min of 5 runs each); neither changes a rounding.
+            extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden",
+                                "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+            libraries=["m"],
+            optional=True,
+        ),
     ]
 )

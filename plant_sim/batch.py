@@ -16,11 +16,20 @@ Scope: the first-order valve model (the paper's and our default), Burckhardt cur
 roads) and ideal sensors; measurement noise is added by the caller (:mod:`sim.batch`).  The tone-ring
 edge model is not vectorised.  No per-vehicle Python loop: one period costs about 150 numpy operations
 on ``(4, N)`` arrays whatever N.
+
+C port: plant_sim/c/abs_batch_plant.c is this module for one vehicle, operation for operation (used by the
+C batch loop of :mod:`sim.batch`, where it is built); this module stays the readable reference and the
+fallback, and tests/test_batch.py runs the same checks against both.  Every change to the model is made
+in both, in the same commit.  :data:`EXP` is the one transcendental function of the step: numpy's
+``np.exp`` (its own SIMD routine on AVX-512 machines, which differs from libm's ``exp``, the one the C and
+``math.exp`` use, in the last bit for a few per cent of the arguments); the parity tests set it to libm's
+to compare the port bit for bit.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -33,6 +42,9 @@ from plant_sim.tyre import Burckhardt, Surface
 
 FloatArray = np.ndarray[Any, np.dtype[np.float64]]
 
+#: ``EXP(x, out=x)``: the exponential of the tyre curve (np.exp; see the module docstring).
+EXP: Callable[..., FloatArray] = np.exp
+
 
 def burckhardt_mu_and_slope(curve: Burckhardt, slip: FloatArray, c1c2: float | None = None
                             ) -> tuple[FloatArray, FloatArray]:
@@ -43,7 +55,7 @@ def burckhardt_mu_and_slope(curve: Burckhardt, slip: FloatArray, c1c2: float | N
     """
     a = np.abs(slip)
     e = a * -curve.c2
-    np.exp(e, out=e)
+    EXP(e, out=e)
     m = 1.0 - e
     m *= curve.c1
     a *= curve.c3
@@ -106,7 +118,7 @@ class BatchPlant:
         stack_offset = valve.stack_offset_m + g2 * valve.stack_offset_bound_m
         self.valve_gain_pa_per_v = valve.gain_pa_per_v(stack_gain)  # K_v per wheel and vehicle (eq. 12)
         # stack part of P_off (eq. 12): valve.offset_pa(p_mc, b) = eta_B*p_mc + this
-        self._offset_pa = valve.offset_pa(0.0, stack_offset)
+        self.stack_offset_pa = valve.offset_pa(0.0, stack_offset)
         self.time_s = 0.0
         self.speed_mps = v0.copy()
         self.distance_m = np.zeros(n)
@@ -119,7 +131,12 @@ class BatchPlant:
         self.stop_time_s = np.full(n, math.nan)
         self.stop_distance_m = np.full(n, math.nan)
         amp = params.amplifier
-        self._alpha = 1.0 - math.exp(-self.h_s / amp.lag_tau_s)
+        self.lag_alpha = 1.0 - math.exp(-self.h_s / amp.lag_tau_s)
+        # constants of the sub-step (the C port reads the same attributes): slew per sub-step and the
+        # eq. 12 decay factors of the first-order valve (modulating) and of the pass-through
+        self.max_dv_v = amp.slew_rate_vps * self.h_s
+        self.decay_modulate = math.exp(-self.h_s / valve.tau_s)
+        self.decay_pass_through = math.exp(-self.h_s / valve.pass_through_tau_s)
         self._fn = np.empty((4, n))
 
     @property
@@ -132,7 +149,7 @@ class BatchPlant:
         for name in ("speed_mps", "distance_m", "ax_mps2", "stopped", "stop_time_s", "stop_distance_m"):
             setattr(self, name, getattr(self, name)[index])
         for name in ("wheel_speed_radps", "brake_pressure_pa", "stack_voltage_v", "wheel_accel_radps2",
-                     "valve_gain_pa_per_v", "_offset_pa"):
+                     "valve_gain_pa_per_v", "stack_offset_pa"):
             setattr(self, name, getattr(self, name)[:, index])
         self._fn = np.empty((4, index.shape[0]))
 
@@ -145,10 +162,10 @@ class BatchPlant:
         p = self.params
         vp, valve, amp, curve = p.vehicle, p.valve, p.amplifier, self.curve
         r, inertia, k_b, h = vp.wheel_radius_m, vp.wheel_inertia_kgm2, p.brake.torque_gain_nm_per_pa, self.h_s
-        max_dv = amp.slew_rate_vps * h
+        max_dv = self.max_dv_v
         cmd = np.clip(voltage_v, amp.voltage_min_v, amp.voltage_max_v)
         # held over the period: pick the time constant per wheel once (first_order_step's factor)
-        decay = np.where(modulate, math.exp(-h / valve.tau_s), math.exp(-h / valve.pass_through_tau_s))
+        decay = np.where(modulate, self.decay_modulate, self.decay_pass_through)
         newly = np.zeros(self.size, dtype=bool)
         fn = self._fn
         c1c2 = curve.c1 * curve.c2
@@ -158,7 +175,7 @@ class BatchPlant:
             # --- amplifier: lag towards the clamped command, slew-limited (plant_sim.amplifier)
             volts = self.stack_voltage_v
             dv = cmd - volts
-            dv *= self._alpha
+            dv *= self.lag_alpha
             dv += volts
             dv -= volts
             np.minimum(dv, max_dv, out=dv)
@@ -169,7 +186,7 @@ class BatchPlant:
             # --- pressures, eq. 12 (exact update for the held target) or pass-through
             pres0 = self.brake_pressure_pa
             target = self.valve_gain_pa_per_v * volts
-            target += valve.eta_b * p_mc + self._offset_pa  # valve.offset_pa(p_mc, b), b-part precomputed
+            target += valve.eta_b * p_mc + self.stack_offset_pa  # valve.offset_pa(p_mc, b), b precomputed
             np.maximum(target, 0.0, out=target)
             target = np.where(modulate, target, p_mc)
             pres = pres0 - target

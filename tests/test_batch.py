@@ -1,25 +1,51 @@
-"""The vectorised Monte Carlo simulator (plant_sim.batch, sim.batch) against the scalar model, run by run."""
+"""The Monte Carlo batch (plant_sim.batch, sim.batch) against the scalar model run by run, on both backends.
+
+The batch exists twice: the numpy reference (plant_sim.batch, sim.batch._period) and its C port
+(plant_sim/c/abs_batch_plant.c, sim/c/abs_batch_loop.c, run by sim._cbatch). The tests parametrised with
+``batch_backend`` run the same checks on both; the parity tests compare them word for word with libm's exp
+in the reference (the one difference between them: numpy's np.exp, see plant_sim.batch.EXP).
+"""
 
 from __future__ import annotations
 
 import math
+import shutil
+import subprocess
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from controller.core import backend
 from controller.core.params import ControllerParams, Road
+from plant_sim import batch as plant_batch
 from plant_sim.batch import BatchPlant, burckhardt_mu_and_slope
 from plant_sim.params import PlantParams, StackUncertainty
 from plant_sim.plant import Plant, PlantCommand
 from plant_sim.tyre import get_surface
 from sim import batch
-from sim.offline import RunConfig, run
+from sim.offline import RunConfig, road_calibration, run
+
+ROOT = Path(__file__).resolve().parents[1]
+NEED_C = pytest.mark.skipif(not batch.available(), reason=batch.unavailable_reason())
+BACKENDS = [pytest.param("numpy"), pytest.param("c", marks=NEED_C)]
+
+
+@pytest.fixture(params=BACKENDS)
+def batch_backend(request: pytest.FixtureRequest) -> str:
+    """Each backend of the batch: the numpy reference and the C port."""
+    return str(request.param)
+
+
+def _libm_exp(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """libm's exp (math.exp, what the C port calls) elementwise, in place of np.exp."""
+    out[...] = np.reshape([math.exp(v) for v in x.ravel().tolist()], x.shape)
+    return out
 
 
 @pytest.mark.parametrize("road", ["dry_asphalt", "wet_asphalt", "wet_jennite"])
-def test_batch_equals_scalar_run_by_run(road: str) -> None:
+def test_batch_equals_scalar_run_by_run(road: str, batch_backend: str) -> None:
     """Same gammas, noise-free, ideal sensing: distances within 1e-9 relative, times and slip RMS equal."""
     rng = np.random.default_rng(7)
     n = 3
@@ -29,7 +55,8 @@ def test_batch_equals_scalar_run_by_run(road: str) -> None:
     g1[:, 0] = (1.0, -1.0, 1.0, -1.0)  # one vehicle at the corners of the uncertainty box
     g2[:, 0] = (-1.0, -1.0, 1.0, 1.0)
     surface = get_surface(road)
-    res = batch.run_batch(surface, v0, g1, g2)
+    res = batch.run_batch(surface, v0, g1, g2, backend_name=batch_backend)
+    assert res.backend == batch_backend
     for j in range(n):
         unc = StackUncertainty(tuple(g1[:, j]), tuple(g2[:, j]))  # type: ignore[arg-type]
         ref = run(RunConfig(surface, float(v0[j]), plant=PlantParams(uncertainty=unc)))
@@ -39,14 +66,19 @@ def test_batch_equals_scalar_run_by_run(road: str) -> None:
         np.testing.assert_allclose(res.slip_rms[:, j], ref.slip_rms, rtol=1e-6, atol=1e-9)
 
 
-def test_plant_step_equals_scalar_plant_with_pass_through_and_lock() -> None:
+def _plant(batch_backend: str, *args: object) -> BatchPlant | batch.CPlant:
+    bp = BatchPlant(*args)  # type: ignore[arg-type]
+    return batch.CPlant(bp) if batch_backend == "c" else bp
+
+
+def test_plant_step_equals_scalar_plant_with_pass_through_and_lock(batch_backend: str) -> None:
     """Open loop, mixed commands including pass-through (which locks the wheels): state equal each period."""
     surface = get_surface("wet_asphalt")
     pp = PlantParams(uncertainty=StackUncertainty((0.5, -0.5, 1.0, 0.0), (1.0, 0.0, -1.0, 0.3)))
     scalar = Plant(pp, surface, 12.0)
     g1 = np.array(pp.uncertainty.gamma1)[:, None]
     g2 = np.array(pp.uncertainty.gamma2)[:, None]
-    bp = BatchPlant(pp, surface, np.array([12.0]), g1, g2)
+    bp = _plant(batch_backend, pp, surface, np.array([12.0]), g1, g2)
     cmd = PlantCommand(voltage_v=[300.0, -200.0, 50.0, 0.0], modulate=[True, True, True, False])
     volts = np.array(cmd.voltage_v)[:, None]
     mod = np.array(cmd.modulate)[:, None]
@@ -120,15 +152,109 @@ def test_struct_dtype_is_the_c_layout() -> None:
         assert set(dt.names or ()) == {n for n in dir(cls()) if not n.startswith("_")}
 
 
-def test_noise_and_robustness_figures_are_reproducible_and_finite() -> None:
+def test_noise_and_robustness_figures_are_reproducible_and_finite(batch_backend: str) -> None:
     """With noise the result depends only on the seed; eq. 33 holds for the nominal stack."""
     surface = get_surface("dry_asphalt")
     v0 = np.array([8.0, 10.0, 12.0, 9.0])
     noise = np.array([0.0, 0.5, 1.0, 1.0])
-    a = batch.run_batch(surface, v0, noise_scale=noise, seed=5)
-    b = batch.run_batch(surface, v0, noise_scale=noise, seed=5)
+    a = batch.run_batch(surface, v0, noise_scale=noise, seed=5, backend_name=batch_backend)
+    b = batch.run_batch(surface, v0, noise_scale=noise, seed=5, backend_name=batch_backend)
+    c = batch.run_batch(surface, v0, noise_scale=noise, seed=6, backend_name=batch_backend)
     np.testing.assert_array_equal(a.stop_distance_m, b.stop_distance_m)
+    assert not np.array_equal(a.stop_distance_m[1:], c.stop_distance_m[1:])  # the noise does act
+    assert a.stop_distance_m[0] == c.stop_distance_m[0]  # noise_scale 0: no noise
     assert np.all(np.isfinite(a.stop_distance_m)) and np.all(a.stopped)
     assert np.all(np.isfinite(a.slip_rms))
-    nominal = batch.run_batch(surface, v0[:1])
+    nominal = batch.run_batch(surface, v0[:1], backend_name=batch_backend)
     assert nominal.robust_held[0] and math.isfinite(nominal.robust_margin_per_s2[0])
+
+
+FIELDS = ("stop_distance_m", "stop_time_s", "stopped", "slip_rms", "robust_margin_per_s2", "peak_voltage_v",
+          "longest_lock_s")
+
+
+@NEED_C
+@pytest.mark.parametrize("road", ["dry_asphalt", "wet_jennite"])
+def test_c_loop_equals_numpy_reference_bit_for_bit(road: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The C loop (plant, noise, core, figures) == the numpy reference with libm's exp, every figure of every
+    vehicle, with noise, stack errors at the corners, a locking vehicle and compactions along the way."""
+    rng = np.random.default_rng(21)
+    n = 40
+    v0 = rng.uniform(6.0, 22.0, n)
+    g1, g2 = rng.uniform(-1.0, 1.0, (4, n)), rng.uniform(-1.0, 1.0, (4, n))
+    g1[:, 0], g2[:, 0] = 1.0, -1.0
+    scale = rng.uniform(0.0, 2.0, n)
+    scale[1] = 0.0
+    ecu = ControllerParams().for_road(road_calibration(get_surface(road)))
+    ecu = replace(ecu, voltage_min_v=-60.0) if road == "dry_asphalt" else ecu  # too little release: locks
+    kw = {"noise_scale": scale, "seed": 3, "ecu": ecu}
+    c = batch.run_batch(get_surface(road), v0, g1, g2, backend_name="c", **kw)  # type: ignore[arg-type]
+    monkeypatch.setattr(plant_batch, "EXP", _libm_exp)
+    ref = batch.run_batch(get_surface(road), v0, g1, g2, backend_name="numpy", **kw)  # type: ignore[arg-type]
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(c, name), getattr(ref, name), err_msg=name)
+    assert c.periods == ref.periods
+    assert np.all(c.stopped) and np.isfinite(c.robust_margin_per_s2).sum() > n // 2
+    if road == "dry_asphalt":
+        assert np.any(c.longest_lock_s > 0.0)  # the lock bookkeeping ran
+
+
+@NEED_C
+def test_c_plant_equals_numpy_plant_bit_for_bit(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Open loop, random commands with pass-through, stack errors, locks and stops: every state word equal."""
+    monkeypatch.setattr(plant_batch, "EXP", _libm_exp)
+    rng = np.random.default_rng(5)
+    n = 24
+    args = (PlantParams(), get_surface("wet_jennite"), rng.uniform(0.3, 4.0, n), rng.uniform(-1, 1, (4, n)),
+            rng.uniform(-1, 1, (4, n)))
+    ref, c = BatchPlant(*args), batch.CPlant(BatchPlant(*args))
+    stops = 0
+    for _ in range(300):
+        volts = rng.uniform(-400.0, 400.0, (4, n))
+        mod = rng.random((4, n)) < 0.8
+        running = ~ref.stopped
+        ref.step(volts, mod)
+        c.step(volts, mod)
+        for name in (*batch._PLANT_ARRAYS, "stopped"):  # a stopped vehicle's state no longer counts
+            np.testing.assert_array_equal(getattr(c, name)[..., running], getattr(ref, name)[..., running],
+                                          err_msg=name)
+        stops += int(np.sum(ref.stopped & running))
+    assert c.time_s == ref.time_s
+    assert stops > 3 and np.any(ref.wheel_speed_radps == 0.0)
+
+
+def test_backend_selection_and_report(monkeypatch: pytest.MonkeyPatch) -> None:
+    """ABS_BATCH_BACKEND picks the backend; a bad name is refused; BACKEND says which one and why."""
+    assert batch.BACKEND in ("c", "numpy") and batch.BACKEND_REASON
+    assert batch.resolve_backend("numpy") == "numpy"
+    monkeypatch.setenv(batch.BACKEND_ENV, "numpy")
+    assert batch.resolve_backend() == "numpy"
+    monkeypatch.setenv(batch.BACKEND_ENV, "fortran")
+    with pytest.raises(ValueError, match="batch backend must be one of"):
+        batch.resolve_backend()
+    monkeypatch.setenv(batch.BACKEND_ENV, "auto")
+    monkeypatch.setenv(backend.BACKEND_ENV, "python")  # the Python core forced (tools/mutants.py): numpy loop
+    assert batch.resolve_backend() == "numpy"
+    if not batch.available():
+        with pytest.raises(RuntimeError):
+            batch.resolve_backend("c")
+
+
+@NEED_C
+def test_built_extension_is_from_these_sources() -> None:
+    import sim._cbatch as ext
+
+    assert batch.c_sources_hash() == ext.SOURCE_HASH
+
+
+def test_batch_c_is_warning_free_c99() -> None:
+    """The plant and loop C (not the CPython glue) compile as C99 with the board's warning set as errors."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("no gcc")
+    for src in ("plant_sim/c/abs_batch_plant.c", "sim/c/abs_batch_loop.c"):
+        cmd = [gcc, "-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wconversion",
+               "-Wdouble-promotion", "-Wpedantic", "-Werror", "-I", str(ROOT), "-fsyntax-only",
+               str(ROOT / src)]
+        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        assert done.returncode == 0, done.stderr

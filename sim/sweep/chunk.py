@@ -16,7 +16,8 @@ import numpy as np
 from controller.core.params import ControllerParams
 from plant_sim.params import PlantParams
 from plant_sim.tyre import Burckhardt, Surface
-from sim.batch import calibration_for, run_batch
+from sim.batch import run_batch
+from sim.offline import road_calibration
 from sim.sweep.spec import PARAMETERS, WHEELS, Distribution, SweepSpec
 
 Columns = dict[str, np.ndarray]
@@ -135,7 +136,7 @@ def compute_chunk(task: ChunkTask, progress: Callable[[int], None] | None = None
     values = dict(task.values)
     surface = task.surface
     # the ECU is calibrated for the nominal surface whatever the tyre scaling (a tolerance, not a new road)
-    ecu = ControllerParams().for_road(calibration_for(surface))
+    ecu = ControllerParams().for_road(road_calibration(surface))
     noise = par["noise_scale"]
     res = run_batch(
         scaled_surface(surface, float(values["mu_scale"])),

@@ -1,0 +1,104 @@
+/*
+ * abs_batch_loop.c - C port of sim.batch's period for one vehicle (contract in abs_batch_loop.h).
+ *
+ * The order of the operations is sim/batch.py's (sample, noise, core, figures, plant, locks); numpy's
+ * in-place sequences are written out one operation per statement.
+ */
+#include "sim/c/abs_batch_loop.h"
+
+#include <math.h>
+
+uint32_t abs_batch_loop_run(const abs_batch_loop_params_t *lp, const abs_batch_plant_params_t *pp,
+                            const abs_core_params_t *cp, abs_batch_vehicle_t *v, abs_batch_figures_t *fig,
+                            abs_core_state_t *state, abs_core_inputs_t *in, abs_core_outputs_t *out,
+                            const float *noise, uint32_t periods, double t0_s)
+{
+    const double r = pp->wheel_radius_m;
+    const double w_sd = lp->wheel_noise_radps * fig->noise_scale;
+    const double p_sd = lp->pressure_noise_pa * fig->noise_scale;
+    const double a_sd = lp->accel_noise_mps2 * fig->noise_scale;
+    double t = t0_s;
+    uint32_t k = 0u;
+    while (k < periods) {
+        /* sample: ground truth as Plant.sample, slip (eq. 18) and slip rate from the last sub-step */
+        const double sp = v->speed_mps;
+        const double ax = v->ax_mps2;
+        const double v_den = abs_batch_max(sp, pp->slip_speed_eps_mps);
+        double slip[ABS_BATCH_N_WHEELS];
+        double rate[ABS_BATCH_N_WHEELS];
+        for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
+            slip[i] = (sp - r * v->wheel_speed_radps[i]) / v_den;
+            rate[i] = ((1.0 - slip[i]) * ax - r * v->wheel_accel_radps2[i]) / v_den;
+        }
+        const double p_mc = abs_batch_master_pressure(pp, t);
+        /* sensors: ideal plus white noise */
+        if (noise != NULL) {
+            const float *n = &noise[(size_t)k * ABS_BATCH_NOISE_ROWS];
+            for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
+                in->wheel_speed_radps[i] = v->wheel_speed_radps[i] + w_sd * (double)n[i];
+                in->brake_pressure_pa[i] = v->brake_pressure_pa[i] + p_sd * (double)n[4 + i];
+            }
+            in->accel_mps2 = ax + a_sd * (double)n[8];
+            in->master_pressure_pa = p_mc + p_sd * (double)n[9];
+        } else {
+            for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
+                in->wheel_speed_radps[i] = v->wheel_speed_radps[i];
+                in->brake_pressure_pa[i] = v->brake_pressure_pa[i];
+            }
+            in->accel_mps2 = ax;
+            in->master_pressure_pa = p_mc;
+        }
+        for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
+            in->true_slip_rate_per_s[i] = rate[i];
+        }
+        in->pedal_pressed = (p_mc > lp->pedal_on_pa) ? 1u : 0u;
+        in->true_speed_mps = sp;
+        /* the control law: the board's C */
+        abs_core_step(cp, state, in, out);
+        uint8_t mod[ABS_BATCH_N_WHEELS];
+        double volts[ABS_BATCH_N_WHEELS];
+        for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
+            mod[i] = (out->modulate[i] != 0u) ? 1u : 0u;
+            volts[i] = out->voltage_v[i];
+        }
+        /* figures at t_k: slip error after the reaching phase above the hand-back speed, eq. 33 margin */
+        if (t >= lp->window_start_s && sp >= lp->window_min_speed_mps) {
+            for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
+                double e = slip[i] - lp->target_slip;
+                e = e * e;
+                fig->sq_err[i] = fig->sq_err[i] + e;
+                if (mod[i] != 0u) {
+                    double b = fabs(lp->c_lambda_per_s * rate[i]);
+                    b = b * fig->dg[i];
+                    b = b + fig->df_v[i] / v_den;
+                    b = b + lp->eta_per_s2;
+                    b = b * fig->inv_1_dg[i];
+                    b = lp->k_eff_per_s2 - b;
+                    fig->margin_per_s2 = abs_batch_min(fig->margin_per_s2, b);
+                    fig->modulated = 1u;
+                }
+            }
+            fig->count = fig->count + 1.0;
+        }
+        /* every command up to and including the period in which the vehicle stops */
+        double cmd = fabs(volts[0]);
+        for (int i = 1; i < ABS_BATCH_N_WHEELS; i++) {
+            cmd = abs_batch_max(cmd, fabs(volts[i]));
+        }
+        fig->peak_voltage_v = abs_batch_max(fig->peak_voltage_v, cmd);
+        uint8_t newly = 0u;
+        t = abs_batch_plant_step(pp, v, t, volts, mod, &newly);
+        k++;
+        /* longest lock: a wheel standing still while the vehicle is above the hand-back speed */
+        const int fast = v->speed_mps > lp->window_min_speed_mps;
+        for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
+            const double locked = (v->wheel_speed_radps[i] <= 0.0 && fast) ? 1.0 : 0.0;
+            fig->lock_run[i] = (fig->lock_run[i] + 1.0) * locked;
+            fig->lock_max[i] = abs_batch_max(fig->lock_max[i], fig->lock_run[i]);
+        }
+        if (newly != 0u) {
+            break;
+        }
+    }
+    return k;
+}
