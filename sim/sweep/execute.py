@@ -23,6 +23,7 @@ from urllib.parse import urlsplit
 from tqdm import tqdm
 
 from common.cli import UsageError
+from sim import batch
 from sim.sweep.chunk import ChunkTask, compute_chunk, estimated_cost, tasks
 from sim.sweep.spec import SweepSpec
 from sim.sweep.store import ChunkStore, code_digest
@@ -117,7 +118,8 @@ def check_workers(client: Any) -> None:
     other = sorted(w for w, d in seen.items() if d != local)
     if other:
         raise UsageError(f"worker {other[0]} runs another version of the simulator than this client "
-                         f"({len(other)} of {len(seen)} workers); install the same piezo-abs on them")
+                         f"({len(other)} of {len(seen)} workers; or another batch backend, this client's is "
+                         f"{batch.BACKEND}); install the same piezo-abs on them, with a C compiler")
 
 
 def timed_chunk(task: ChunkTask, progress: Callable[[int], None] | None = None

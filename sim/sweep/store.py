@@ -26,12 +26,15 @@ import numpy as np
 
 from common.cli import UsageError
 from common.outputs import atomic_write_bytes, atomic_write_text
+from sim import batch
 from sim.sweep.spec import SweepSpec
 
-#: what computes a chunk: the plant and the ECU packages whole, and these modules of ``sim``
+#: what computes a chunk: the plant and the ECU packages whole, these files of ``sim`` (the batch loop's C
+#: included) and the batch backend in use (the numpy reference and the C loop differ in the last bits
+#: where numpy's exp is not libm's: a table must not mix them)
 _CODE_PACKAGES = ("plant_sim", "controller")
-_CODE_MODULES = ("sim/batch.py", "sim/offline.py", "sim/sweep/chunk.py",
-                 "sim/sweep/spec.py")
+_CODE_MODULES = ("sim/batch.py", "sim/offline.py", "sim/sweep/chunk.py", "sim/sweep/spec.py",
+                 "sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h")
 _CODE_SUFFIXES = (".py", ".c", ".h", ".toml")
 
 
@@ -48,6 +51,7 @@ def code_digest() -> str:
     for name, f in sorted(files):
         h.update(name.encode())
         h.update(f.read_bytes())
+    h.update(f"batch backend {batch.BACKEND}".encode())
     return h.hexdigest()
 
 
