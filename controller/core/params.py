@@ -13,16 +13,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from enum import IntEnum
 
-
-class Road(IntEnum):
-    """Road surfaces the ECU has a calibration for (value table of the harness ``SIM_Control``)."""
-
-    DRY_ASPHALT = 0
-    WET_ASPHALT = 1
-    WET_JENNITE = 2
-    CUSTOM = 3
+# The surfaces the ECU has a calibration for are the DBC's ``SimSurface`` codes (one enum, dbc/codes.py).
+from dbc.codes import Surface as Road
 
 
 @dataclass(frozen=True, slots=True)

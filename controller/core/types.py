@@ -8,19 +8,13 @@ class maps 1:1 onto a C struct for the board port (docs/porting.md).
 from __future__ import annotations
 
 from array import array
-from enum import IntEnum
+
+# The ECU's operating mode is the DBC's ``EcuMode`` value table (one enum, dbc/codes.py).
+from dbc.codes import EcuMode as Mode
+
+__all__ = ["N_WHEELS", "Inputs", "Mode", "Outputs", "State"]
 
 N_WHEELS = 4
-
-
-class Mode(IntEnum):
-    """ECU operating mode (value table of ``ABS_Status``)."""
-
-    INIT = 0  # lamp on, self-check, conventional braking
-    ACTIVE = 1  # ABS available on all wheels
-    DEGRADED = 2  # one wheel channel faulty: that wheel in pass-through
-    PASSIVE = 3  # ABS off, conventional braking, lamp on (recoverable)
-    FAILSAFE = 4  # latched until restart: valves pass-through, stacks discharged
 
 
 def _zeros() -> array:
