@@ -26,7 +26,6 @@ never imports the controller.
 from __future__ import annotations
 
 import json
-import math
 import struct
 import time
 from array import array
@@ -42,6 +41,7 @@ from dbc.codec import Codec, MessageCodec
 from plant_sim import inputs
 from plant_sim.faults import FaultInjector, FaultSpec, fault_from_dict
 from plant_sim.inputs import InputError
+from plant_sim.metrics import slip_rms, slip_rms_window
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
 from plant_sim.road import RoadProfile, map_surface_names, parse_road
@@ -54,8 +54,6 @@ WHEELS: Final = ("FL", "FR", "RL", "RR")
 GRACE_S: Final = 5.0e-4
 PA_TO_BAR: Final = 1.0e-5
 MAX_SIM_TIME_S: Final = 60.0
-SLIP_RMS_START_S: Final = 0.3  # as sim.offline: after brake onset, excludes the reaching phase
-SLIP_RMS_MIN_SPEED_MPS: Final = 2.0
 ROAD_CODES: Final = {"dry_asphalt": 0, "wet_asphalt": 1, "wet_jennite": 2}  # SIM_Control SimSurface
 ROAD_CUSTOM: Final = 3
 RUN_RUNNING: Final = 2
@@ -442,21 +440,16 @@ class PlantRun:
 
     def result(self, mode: str, aborted: bool = False, wall_time_s: float = 0.0) -> PlantResult:
         sc, plant = self.scenario, self.plant
-        t = np.frombuffer(self._t, dtype=float)
-        v = np.frombuffer(self._v, dtype=float)
-        slip_rms = [math.nan] * 4
-        if len(t):
-            window = (t >= sc.onset_s + SLIP_RMS_START_S) & (v >= SLIP_RMS_MIN_SPEED_MPS)
-            if window.any():
-                slip_rms = [float(np.sqrt(np.mean((np.frombuffer(self._slip[i], dtype=float)[window]
-                                                   - np.frombuffer(self._slip_peak[i], dtype=float)[window])
-                                                  ** 2))) for i in range(4)]
+        window = slip_rms_window(np.frombuffer(self._t, dtype=float), np.frombuffer(self._v, dtype=float),
+                                 sc.onset_s)
+        rms = slip_rms(np.column_stack([np.frombuffer(a, dtype=float) for a in self._slip]),
+                       np.column_stack([np.frombuffer(a, dtype=float) for a in self._slip_peak]), window)
         return PlantResult(
             road=sc.road, v0_mps=sc.initial_speed_mps, controller=sc.controller, sensing=sc.sensing,
             seed=sc.seed, mode=mode,
             stop_distance_m=plant.stop_distance_m if plant.stopped else plant.distance_m,
             stop_time_s=(plant.stop_time_s - sc.onset_s) if plant.stopped else plant.time_s,
-            stopped=plant.stopped, slip_rms=slip_rms, periods=self.k,
+            stopped=plant.stopped, slip_rms=rms, periods=self.k,
             ecu_timeout=self.ecu_timeout, ecu_timeout_at_s=self.ecu_timeout_at_s, aborted=aborted,
             cmds_accepted=self.io.cmds_accepted, cmds_rejected=self.io.cmds_rejected,
             wall_time_s=wall_time_s, peak_yaw_moment_nm=self.peak_yaw_moment_nm,

@@ -24,26 +24,15 @@ import numpy as np
 from controller.core import backend
 from controller.core.params import ControllerParams, RoadCalibration
 from controller.core.types import Inputs, Outputs
+from plant_sim.metrics import SLIP_RMS_MIN_SPEED_MPS, slip_rms, slip_rms_window  # noqa: F401 (sim.batch)
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
 from plant_sim.road import RoadProfile, as_profile
 from plant_sim.tyre import Burckhardt, Surface
 
 MAX_SIM_TIME_S = 60.0
-SLIP_RMS_START_S = 0.3  # after brake onset: excludes the reaching phase
-SLIP_RMS_MIN_SPEED_MPS = 2.0  # below this the ABS is about to hand back to conventional braking
-
-
-def slip_rms_window(time_s: float | np.ndarray, speed_mps: float | np.ndarray, onset_s: float) -> np.ndarray:
-    """Periods that count for the slip RMS error (the one definition, also :mod:`sim.batch`'s).
-
-    From ``SLIP_RMS_START_S`` after brake onset (the reaching phase excluded) while the vehicle is faster
-    than ``SLIP_RMS_MIN_SPEED_MPS`` (below it the ABS hands back to conventional braking). The metric is
-    ``sqrt(mean((slip - slip_peak)**2))`` per wheel over these periods, with the plant's true slip and
-    the road's peak slip.
-    """
-    return np.asarray((np.asarray(time_s) >= onset_s + SLIP_RMS_START_S) & (np.asarray(speed_mps) >=
-                                                                              SLIP_RMS_MIN_SPEED_MPS))
+# The slip RMS metric is plant_sim.metrics' (one definition for the plant process, this loop and the
+# batch); sim.batch still imports SLIP_RMS_MIN_SPEED_MPS and slip_rms_window from here.
 
 SERIES = (
     "time_s",
@@ -283,14 +272,11 @@ def _record(rec: dict[str, list], s: PlantSample, cmd: PlantCommand, out: Output
 
 def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list], cut_off_s: float) -> RunResult:
     series = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
-    slip_rms = [math.nan] * 4
+    rms = [math.nan] * 4
     if cfg.record and len(series["time_s"]):
-        t, v = series["time_s"], series["speed_mps"]
-        window = slip_rms_window(t, v, cfg.maneuver.onset_s)
-        if window.any():
-            # against the peak slip of the road under each wheel at each instant
-            err = series["slip"][window] - series["surface_slip_peak"][window]
-            slip_rms = [float(np.sqrt(np.mean(err[:, i] ** 2))) for i in range(4)]
+        # against the peak slip of the road under each wheel at each instant
+        window = slip_rms_window(series["time_s"], series["speed_mps"], cfg.maneuver.onset_s)
+        rms = slip_rms(series["slip"], series["surface_slip_peak"], window)
     peak_v = float(np.max(np.abs(series["voltage_cmd_v"]))) if cfg.record and len(series["time_s"]) else 0.0
     peak_p = [math.nan] * 4
     if cfg.record and len(series["time_s"]):
@@ -304,7 +290,7 @@ def _result(cfg: RunConfig, plant: Plant, rec: dict[str, list], cut_off_s: float
         stop_distance_m=plant.stop_distance_m if plant.stopped else plant.distance_m,
         stop_time_s=(plant.stop_time_s - cfg.maneuver.onset_s) if plant.stopped else plant.time_s,
         stopped=plant.stopped,
-        slip_rms=slip_rms,
+        slip_rms=rms,
         peak_voltage_v=peak_v,
         peak_pressure_pa=peak_p,
         series=series,
