@@ -38,9 +38,10 @@ realistic sensing (the tone-ring model is not vectorised) and the second-order /
 
 Per vehicle the run also records
 
-* the slip RMS error per wheel, the one metric of :mod:`sim.offline` (:func:`sim.offline.slip_rms_window`):
-  the true slip against the road's peak slip, over the periods from ``SLIP_RMS_START_S`` = 0.3 s after
-  brake onset while the vehicle is at least ``SLIP_RMS_MIN_SPEED_MPS`` = 2 m/s fast;
+* the slip RMS error per wheel, the one metric of :mod:`plant_sim.metrics` (its window and running sums,
+  :func:`~plant_sim.metrics.accumulate_slip_error`; the C loop accumulates the same sums in the same
+  order): the true slip against the road's peak slip, over the periods from ``SLIP_RMS_START_S`` = 0.3 s
+  after brake onset while the vehicle is at least ``SLIP_RMS_MIN_SPEED_MPS`` = 2 m/s fast;
 * the margin of the SMC robustness condition, eq. 33 (docs/model.md section 7):
   ``K_eff - (|Delta f| + |Delta g| |f'| + eta)/(1 - |Delta g|)`` with this vehicle's own stack errors,
   ``|Delta g| = |gamma1| phi1/a_hat``, ``|Delta f| = R K_B |gamma2| (A1/A2)(C2/C1)(l2/l1) phi2/(I V tau)``,
@@ -70,16 +71,17 @@ from controller.core import backend
 from controller.core.params import ControllerParams
 from plant_sim.batch import BatchPlant, FloatArray
 from plant_sim.dynamics import SLIP_SPEED_EPS_MPS
+from plant_sim.metrics import (
+    SLIP_RMS_MIN_SPEED_MPS,
+    SLIP_RMS_START_S,
+    accumulate_slip_error,
+    slip_rms_from_sums,
+    slip_rms_window,
+)
 from plant_sim.params import PlantParams
 from plant_sim.plant import STOP_SPEED_MPS, BrakeManeuver
 from plant_sim.tyre import Surface
-from sim.offline import (
-    MAX_SIM_TIME_S,
-    SLIP_RMS_MIN_SPEED_MPS,
-    SLIP_RMS_START_S,
-    road_calibration,
-    slip_rms_window,
-)
+from sim.offline import MAX_SIM_TIME_S, road_calibration
 
 #: Periods per block: Python runs once per block; the noise is drawn and stopped vehicles dropped per block.
 BLOCK_PERIODS: Final = 64
@@ -405,11 +407,7 @@ def _accumulate_slip_and_margin(fig: _Figures, c: _Constants, t: float, v: Float
     win = slip_rms_window(t, v, c.onset_s)
     if not win.any():
         return
-    e = slip - c.target_slip
-    e *= e
-    e *= win
-    fig.sq_err += e
-    fig.count += win
+    accumulate_slip_error(fig.sq_err, fig.count, slip, c.target_slip, win)  # type: ignore[arg-type]
     check = mod & win
     if check.any():
         bound = np.abs(c.c_lambda_per_s * slip_rate)
@@ -645,8 +643,7 @@ class _Outcome:
         self.longest_lock_s[ids] = fig.lock_max.max(axis=0) * period_s
 
     def result(self, periods: int, backend_name: str) -> BatchResult:
-        with np.errstate(invalid="ignore", divide="ignore"):
-            slip_rms = np.sqrt(self.sq_err / self.count)
+        slip_rms = slip_rms_from_sums(self.sq_err, self.count)
         margin = np.where(self.modulated, self.margin_per_s2, math.nan)
         return BatchResult(self.distance_m, self.time_s, self.stopped, slip_rms, margin, self.peak_voltage_v,
                            self.longest_lock_s, periods=periods, backend=backend_name)

@@ -61,7 +61,7 @@ uint32_t abs_batch_loop_run(const abs_batch_loop_params_t *lp, const abs_batch_p
             mod[i] = (out->modulate[i] != 0u) ? 1u : 0u;
             volts[i] = out->voltage_v[i];
         }
-        /* figures at t_k: slip error after the reaching phase above the hand-back speed, eq. 33 margin */
+        /* figures at t_k: plant_sim.metrics.slip_rms_window / accumulate_slip_error, and the eq. 33 margin */
         if (t >= lp->window_start_s && sp >= lp->window_min_speed_mps) {
             for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
                 double e = slip[i] - lp->target_slip;
