@@ -41,10 +41,9 @@ typedef struct {
 
 static const field_t PLANT_PARAM_FIELDS[] = {
     PP(period_s), PP(h_s), F(abs_batch_plant_params_t, substeps, 'I', 1), PP(voltage_min_v), PP(voltage_max_v),
-    PP(lag_alpha), PP(max_dv_v), PP(eta_b), PP(decay_modulate), PP(decay_pass_through), PP(wheel_radius_m),
-    PP(wheel_inertia_kgm2), PP(brake_gain_nm_per_pa), PP(c1), PP(c2), PP(c3), PP(c1c2), PP(mass_kg),
-    PP(wheelbase_m), PP(g_mps2), PP(l_front_m), PP(l_rear_m), PP(h_cg_m), PP(drag_n_per_mps2),
-    PP(master_pressure_pa), PP(onset_s), PP(rise_time_s), PP(slip_speed_eps_mps), PP(stop_speed_mps),
+    PP(lag_alpha), PP(max_dv_v), PP(eta_b), PP(decay_pass_through), PP(wheel_radius_m), PP(wheel_inertia_kgm2),
+    PP(brake_gain_nm_per_pa), PP(c2), PP(g_mps2), PP(drag_n_per_mps2), PP(master_pressure_pa), PP(onset_s),
+    PP(rise_time_s), PP(slip_speed_eps_mps), PP(stop_speed_mps),
 };
 
 static const field_t LOOP_PARAM_FIELDS[] = {
@@ -54,6 +53,8 @@ static const field_t LOOP_PARAM_FIELDS[] = {
 
 #define VF(name, count) F(abs_batch_vehicle_t, name, 'd', count)
 static const field_t VEHICLE_FIELDS[] = {
+    VF(mass_kg, 1), VF(h_cg_m, 1), VF(l_front_m, 1), VF(l_rear_m, 1), VF(wheelbase_m, 1), VF(c1, 1), VF(c3, 1),
+    VF(c1c2, 1), VF(decay_modulate, 1),
     VF(speed_mps, 1), VF(distance_m, 1), VF(ax_mps2, 1), VF(stop_time_s, 1), VF(stop_distance_m, 1),
     VF(wheel_speed_radps, NW), VF(brake_pressure_pa, NW), VF(stack_voltage_v, NW), VF(wheel_accel_radps2, NW),
     VF(valve_gain_pa_per_v, NW), VF(offset_pa, NW), F(abs_batch_vehicle_t, stopped, 'B', 1),

@@ -69,7 +69,7 @@ import numpy as np
 from common.extensions import import_checked
 from controller.core import backend
 from controller.core.params import ControllerParams
-from plant_sim.batch import BatchPlant, FloatArray
+from plant_sim.batch import BatchPlant, FloatArray, VehicleSpread
 from plant_sim.dynamics import SLIP_SPEED_EPS_MPS
 from plant_sim.metrics import (
     SLIP_RMS_MIN_SPEED_MPS,
@@ -511,21 +511,21 @@ class CPlant:
         self.ext = _EXT
         lay = _EXT.layout()
         pp, vp, amp, curve, man = bp.params, bp.params.vehicle, bp.params.amplifier, bp.curve, bp.maneuver
+        va = bp.vehicle
         self.params = _fill(_record(lay["plant_params"], 1), {
             "period_s": bp.period_s, "h_s": bp.h_s, "substeps": pp.substeps,
             "voltage_min_v": amp.voltage_min_v, "voltage_max_v": amp.voltage_max_v, "lag_alpha": bp.lag_alpha,
-            "max_dv_v": bp.max_dv_v, "eta_b": pp.valve.eta_b, "decay_modulate": bp.decay_modulate,
-            "decay_pass_through": bp.decay_pass_through, "wheel_radius_m": vp.wheel_radius_m,
-            "wheel_inertia_kgm2": vp.wheel_inertia_kgm2,
-            "brake_gain_nm_per_pa": pp.brake.torque_gain_nm_per_pa,
-            "c1": curve.c1, "c2": curve.c2, "c3": curve.c3, "c1c2": curve.c1 * curve.c2,
-            "mass_kg": vp.mass_kg, "wheelbase_m": vp.wheelbase_m, "g_mps2": vp.g_mps2,
-            "l_front_m": vp.l_front_m, "l_rear_m": vp.l_rear_m, "h_cg_m": vp.h_cg_m,
-            "drag_n_per_mps2": vp.drag_n_per_mps2,
+            "max_dv_v": bp.max_dv_v, "eta_b": pp.valve.eta_b, "decay_pass_through": bp.decay_pass_through,
+            "wheel_radius_m": vp.wheel_radius_m, "wheel_inertia_kgm2": vp.wheel_inertia_kgm2,
+            "brake_gain_nm_per_pa": pp.brake.torque_gain_nm_per_pa, "c2": curve.c2, "g_mps2": va.g_mps2,
+            "drag_n_per_mps2": va.drag_n_per_mps2,
             "master_pressure_pa": man.master_pressure_pa, "onset_s": man.onset_s,
             "rise_time_s": man.rise_time_s, "slip_speed_eps_mps": SLIP_SPEED_EPS_MPS,
             "stop_speed_mps": STOP_SPEED_MPS})
         self.vehicles = _fill(_record(lay["vehicle"], bp.size), {
+            "mass_kg": va.mass_kg, "h_cg_m": va.h_cg_m, "l_front_m": va.l_front_m, "l_rear_m": va.l_rear_m,
+            "wheelbase_m": va.wheelbase_m, "c1": curve.c1, "c3": curve.c3, "c1c2": curve.c1 * curve.c2,
+            "decay_modulate": bp.decay_modulate,
             "speed_mps": bp.speed_mps, "distance_m": bp.distance_m, "ax_mps2": bp.ax_mps2,
             "stop_time_s": bp.stop_time_s, "stop_distance_m": bp.stop_distance_m,
             "wheel_speed_radps": bp.wheel_speed_radps.T, "brake_pressure_pa": bp.brake_pressure_pa.T,
@@ -669,6 +669,7 @@ def run_batch(
     accel_noise_mps2: float = 0.05,
     progress: Callable[[int], None] | None = None,
     backend_name: str | None = None,
+    spread: VehicleSpread | None = None,
 ) -> BatchResult:
     """Simulate N controlled stops on ``surface`` at once.
 
@@ -676,7 +677,9 @@ def run_batch(
     ``noise_scale`` (N,) multiplies the white-noise standard deviations ``wheel_noise_radps``,
     ``pressure_noise_pa`` (brake and master cylinder) and ``accel_noise_mps2`` (default 0: noise-free);
     ``progress(k)`` is called with the number of vehicles that stopped in each block of periods;
-    ``backend_name`` as :func:`resolve_backend` (default: :data:`BACKEND`).
+    ``backend_name`` as :func:`resolve_backend` (default: :data:`BACKEND`); ``spread``: per-vehicle
+    mass, CG, supply pressure and tyre scale (:class:`~plant_sim.batch.VehicleSpread`; the ECU keeps its
+    nominal calibration ``ecu``).
     """
     v0 = np.asarray(initial_speed_mps, dtype=float)
     n_all = v0.shape[0]
@@ -684,7 +687,7 @@ def run_batch(
     g2 = np.zeros((4, n_all)) if gamma2 is None else np.asarray(gamma2, dtype=float)
     man = maneuver or BrakeManeuver()
     p = replace(ecu or ControllerParams().for_road(road_calibration(surface)), ideal_sensing=True)
-    bp = BatchPlant(plant or PlantParams(), surface, v0, g1, g2, man, period_s=p.period_s)
+    bp = BatchPlant(plant or PlantParams(), surface, v0, g1, g2, man, period_s=p.period_s, spread=spread)
     scale = np.zeros(n_all) if noise_scale is None else np.asarray(noise_scale, dtype=float)
     rng = np.random.default_rng(seed) if np.any(scale > 0.0) else None
     consts = _Constants(surface.slip_peak, man.onset_s, p.c_lambda_per_s, 0.01 * p.k_lambda_per_s2,

@@ -66,6 +66,44 @@ def test_batch_equals_scalar_run_by_run(road: str, batch_backend: str) -> None:
         np.testing.assert_allclose(res.slip_rms[:, j], ref.slip_rms, rtol=1e-6, atol=1e-9)
 
 
+def test_vehicle_spread_equals_scalar_plants_run_by_run(batch_backend: str) -> None:
+    """Per-vehicle mass, CG height and position, supply pressure and tyre scale in one batch == sim.offline
+    with each vehicle's own PlantParams and scaled road (the ECU nominal in both)."""
+    surface = get_surface("wet_asphalt")
+    mass = np.array([1250.0, 1500.0, 1800.0])
+    h_cg = np.array([0.45, 0.55, 0.70])
+    l_front = np.array([1.0, 1.2, 1.45])
+    supply = np.array([5.0e5, 6.0e5, 7.5e5])
+    mu_scale = np.array([0.85, 1.0, 1.1])
+    v0 = np.array([12.0, 10.0, 14.0])
+    ecu = ControllerParams().for_road(road_calibration(surface))
+    spread = plant_batch.VehicleSpread(mass, h_cg, l_front, supply, mu_scale)
+    res = batch.run_batch(surface, v0, ecu=ecu, spread=spread, backend_name=batch_backend)
+    base = PlantParams()
+    for j in range(3):
+        c = surface.curve
+        road = replace(surface, curve=type(c)(c.c1 * mu_scale[j], c.c2, c.c3 * mu_scale[j]))  # type: ignore[call-arg]
+        vehicle = replace(base.vehicle, mass_kg=mass[j], h_cg_m=h_cg[j], l_front_m=l_front[j],
+                          l_rear_m=base.vehicle.wheelbase_m - l_front[j])
+        pp = replace(base, vehicle=vehicle, valve=replace(base.valve, supply_pressure_pa=supply[j]))
+        ref = run(RunConfig(road, float(v0[j]), plant=pp, ecu=ecu))
+        assert res.stopped[j] and ref.stopped
+        assert res.stop_distance_m[j] == pytest.approx(ref.stop_distance_m, rel=1e-9)
+        assert res.stop_time_s[j] == pytest.approx(ref.stop_time_s, rel=1e-9)
+        np.testing.assert_allclose(res.slip_rms[:, j], ref.slip_rms, rtol=1e-6, atol=1e-9)
+    assert len(set(np.round(res.stop_distance_m, 3))) == 3  # the parameters act
+
+
+def test_vehicle_spread_rejects_bad_arrays() -> None:
+    surface = get_surface("dry_asphalt")
+    with pytest.raises(ValueError, match="mass_kg must have shape"):
+        BatchPlant(PlantParams(), surface, np.ones(3), np.zeros((4, 3)), np.zeros((4, 3)),
+                   spread=plant_batch.VehicleSpread(mass_kg=np.ones(2)))
+    with pytest.raises(ValueError, match="supply_pressure_pa must be finite and positive"):
+        BatchPlant(PlantParams(), surface, np.ones(3), np.zeros((4, 3)), np.zeros((4, 3)),
+                   spread=plant_batch.VehicleSpread(supply_pressure_pa=np.array([1e5, 0.0, 1e5])))
+
+
 def _plant(batch_backend: str, *args: object) -> BatchPlant | batch.CPlant:
     bp = BatchPlant(*args)  # type: ignore[arg-type]
     return batch.CPlant(bp) if batch_backend == "c" else bp
@@ -177,7 +215,8 @@ FIELDS = ("stop_distance_m", "stop_time_s", "stopped", "slip_rms", "robust_margi
 @pytest.mark.parametrize("road", ["dry_asphalt", "wet_jennite"])
 def test_c_loop_equals_numpy_reference_bit_for_bit(road: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """The C loop (plant, noise, core, figures) == the numpy reference with libm's exp, every figure of every
-    vehicle, with noise, stack errors at the corners, a locking vehicle and compactions along the way."""
+    vehicle, with noise, stack errors at the corners, per-vehicle plant parameters, a locking vehicle and
+    compactions along the way."""
     rng = np.random.default_rng(21)
     n = 40
     v0 = rng.uniform(6.0, 22.0, n)
@@ -187,7 +226,10 @@ def test_c_loop_equals_numpy_reference_bit_for_bit(road: str, monkeypatch: pytes
     scale[1] = 0.0
     ecu = ControllerParams().for_road(road_calibration(get_surface(road)))
     ecu = replace(ecu, voltage_min_v=-60.0) if road == "dry_asphalt" else ecu  # too little release: locks
-    kw = {"noise_scale": scale, "seed": 3, "ecu": ecu}
+    spread = plant_batch.VehicleSpread(rng.uniform(1200.0, 1800.0, n), rng.uniform(0.4, 0.7, n),
+                                       rng.uniform(1.0, 1.5, n), rng.uniform(4e5, 8e5, n),
+                                       rng.uniform(0.8, 1.2, n))
+    kw = {"noise_scale": scale, "seed": 3, "ecu": ecu, "spread": spread}
     c = batch.run_batch(get_surface(road), v0, g1, g2, backend_name="c", **kw)  # type: ignore[arg-type]
     monkeypatch.setattr(plant_batch, "EXP", _libm_exp)
     ref = batch.run_batch(get_surface(road), v0, g1, g2, backend_name="numpy", **kw)  # type: ignore[arg-type]

@@ -50,6 +50,7 @@ start_speed = { dist = "uniform", low = 14, high = 22, unit = "km/h" }
 gamma1 = { dist = "uniform", low = -1, high = 1, unit = "1" }
 gamma2 = { dist = "normal", mean = 0, std = 0.5, low = -1, high = 1, unit = "1" }
 noise_scale = { dist = "uniform", low = 0, high = 1, unit = "1" }
+cg_height = { dist = "uniform", low = 45, high = 65, unit = "cm" }
 """
 
 
@@ -89,7 +90,7 @@ def test_examples_load_and_plan() -> None:
     assert {"quick", "tolerances"} <= set(ex)
     folder = ROOT / "sim" / "sweep" / "examples"
     tol = load_spec(folder / "tolerances.toml")
-    assert len(tol.cases()) == 18 and tol.total_stops == 18000 and len(tol.chunks()) == 18
+    assert len(tol.cases()) == 3 and tol.total_stops == 18000 and len(tol.chunks()) == 18
     assert tol.fixed["pressure_noise"] == pytest.approx(0.2e5)  # bar -> Pa
     assert tol.dists["start_speed"].arg("high") == pytest.approx(30.0)  # km/h -> m/s
     quick = load_spec(folder / "quick.toml")
@@ -109,8 +110,8 @@ BAD_SPECS = {
                            'unit = "1" }', "outside [-1, 1]"),
     "unbounded normal gamma": ('[sweep]\nstops = 10\n[vary]\ngamma2 = { dist = "normal", mean = 0, '
                                'std = 0.3, unit = "1" }', "give low and high"),
-    "distribution on a batch parameter": ('[sweep]\nstops = 10\n[vary]\nmass = { dist = "uniform", '
-                                          'low = 1300, high = 1700, unit = "kg" }', "takes a grid"),
+    "distribution on a batch parameter": ('[sweep]\nstops = 10\n[vary]\npressure_noise = { dist = '
+                                          '"uniform", low = 0.1, high = 0.3, unit = "bar" }', "takes a grid"),
     "negative mass": ('[sweep]\nstops = 10\n[fixed]\nmass = { value = -3, unit = "kg" }', "outside (0"),
     "zero stops": ("[sweep]\nstops = 0", "expected an integer >= 1"),
     "unknown key": ("[sweep]\nstops = 10\nworkers = 4", "unknown key 'workers'"),
@@ -211,6 +212,9 @@ def test_table_and_summary(reference: dict[str, np.ndarray], spec_path: Path) ->
     assert np.all((t["peak_voltage_v"] > 0) & (t["peak_voltage_v"] <= 350.0))
     # the two masses are one case each per surface, in grid order
     assert t["mass_kg"][:40].tolist() == [1400.0] * 40 and t["mass_kg"][40:80].tolist() == [1600.0] * 40
+    # a plant parameter drawn per stop, inside one batch per chunk
+    h = t["cg_height_m"]
+    assert np.all((h >= 0.45) & (h <= 0.65)) and np.unique(h).shape[0] == spec.total_stops
 
 
 def test_cli_writes_table_summary_plots(spec_path: Path, tmp_path: Path, reference: dict[str, np.ndarray],
@@ -334,7 +338,8 @@ def test_readme_example_spec_is_valid(tmp_path: Path) -> None:
     block = text.split("```toml\n# sweep.toml\n", 1)[1].split("```", 1)[0]
     (tmp_path / "sweep.toml").write_text(block)
     spec = load_spec(tmp_path / "sweep.toml")
-    assert len(spec.cases()) == 9 and spec.total_stops == 9000
+    assert len(spec.cases()) == 3 and spec.total_stops == 9000
+    assert {"mass", "supply_pressure", "start_speed"} <= set(spec.dists)  # plant tolerances drawn per stop
 
 
 @pytest.mark.slow

@@ -20,16 +20,17 @@ double abs_batch_master_pressure(const abs_batch_plant_params_t *p, double t_s)
     return p->master_pressure_pa * ((x < 1.0) ? x : 1.0); /* min(1.0, x) */
 }
 
-void abs_batch_burckhardt(const abs_batch_plant_params_t *p, double slip, double *mu, double *slope)
+void abs_batch_burckhardt(const abs_batch_plant_params_t *p, const abs_batch_vehicle_t *v, double slip, double *mu,
+                          double *slope)
 {
     double a = fabs(slip);
     const double e = exp(a * -p->c2);
     double m = 1.0 - e;
-    m = m * p->c1;
-    a = a * p->c3;
+    m = m * v->c1;
+    a = a * v->c3;
     m = m - a;
     *mu = copysign(m, slip);
-    *slope = e * p->c1c2 - p->c3;
+    *slope = e * v->c1c2 - v->c3;
 }
 
 double abs_batch_plant_step(const abs_batch_plant_params_t *p, abs_batch_vehicle_t *v, double t_s,
@@ -47,7 +48,7 @@ double abs_batch_plant_step(const abs_batch_plant_params_t *p, abs_batch_vehicle
     for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
         /* np.clip(voltage_v, min, max) = minimum(maximum(x, min), max) */
         cmd[i] = abs_batch_min(abs_batch_max(voltage_v[i], p->voltage_min_v), p->voltage_max_v);
-        decay[i] = (modulate[i] != 0u) ? p->decay_modulate : p->decay_pass_through;
+        decay[i] = (modulate[i] != 0u) ? v->decay_modulate : p->decay_pass_through;
     }
     for (uint32_t k = 0u; k < p->substeps; k++) {
         /* amplifier: lag towards the clamped command, slew-limited */
@@ -82,20 +83,20 @@ double abs_batch_plant_step(const abs_batch_plant_params_t *p, abs_batch_vehicle
         double slope[ABS_BATCH_N_WHEELS];
         for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
             const double sl = (sp - r * v->wheel_speed_radps[i]) / v_den;
-            abs_batch_burckhardt(p, sl, &mu[i], &slope[i]);
+            abs_batch_burckhardt(p, v, sl, &mu[i], &slope[i]);
         }
         /* dynamics.longitudinal_accel */
         const double mu_f = mu[0] + mu[1];
         const double mu_r = mu[2] + mu[3];
-        const double two_l = 2.0 * p->wheelbase_m;
-        const double drag = p->drag_n_per_mps2 * sp * sp / p->mass_kg;
-        const double num = -p->g_mps2 * (mu_f * p->l_rear_m + mu_r * p->l_front_m) / two_l - drag;
-        const double den = 1.0 - p->h_cg_m * (mu_f - mu_r) / two_l;
+        const double two_l = 2.0 * v->wheelbase_m;
+        const double drag = p->drag_n_per_mps2 * sp * sp / v->mass_kg;
+        const double num = -p->g_mps2 * (mu_f * v->l_rear_m + mu_r * v->l_front_m) / two_l - drag;
+        const double den = 1.0 - v->h_cg_m * (mu_f - mu_r) / two_l;
         const double ax = num / den;
         /* dynamics.normal_loads */
-        const double load_k = p->mass_kg / (2.0 * p->wheelbase_m);
-        const double fn_f = load_k * (p->g_mps2 * p->l_rear_m - ax * p->h_cg_m);
-        const double fn_r = load_k * (p->g_mps2 * p->l_front_m + ax * p->h_cg_m);
+        const double load_k = v->mass_kg / (2.0 * v->wheelbase_m);
+        const double fn_f = load_k * (p->g_mps2 * v->l_rear_m - ax * v->h_cg_m);
+        const double fn_r = load_k * (p->g_mps2 * v->l_front_m + ax * v->h_cg_m);
         /* wheels (eq. 19), linearly implicit Euler; static lock of a wheel at rest */
         const double brake_k = p->brake_gain_nm_per_pa * 0.5;
         const double jac_den = inertia * v_den;

@@ -34,7 +34,8 @@ extern "C" {
 
 #define ABS_BATCH_N_WHEELS 4
 
-/* Shared by all vehicles of a batch (plant_sim.batch.BatchPlant's params, surface, maneuver, period). */
+/* Shared by all vehicles of a batch (plant_sim.batch.BatchPlant's params, surface, maneuver, period). The
+ * per-vehicle parameters (plant_sim.batch.VehicleSpread) are in abs_batch_vehicle_t. */
 typedef struct {
     double period_s;          /* control period T */
     double h_s;               /* sub-step T / substeps */
@@ -44,26 +45,17 @@ typedef struct {
     double voltage_max_v;
     double lag_alpha;
     double max_dv_v;
-    /* valve, eq. 12: P_off = eta_b*P_mc + stack part (per wheel, in the vehicle); per-sub-step decays */
+    /* valve, eq. 12: P_off = eta_b*P_mc + stack part (per wheel, in the vehicle) */
     double eta_b;
-    double decay_modulate;      /* exp(-h/tau), first-order valve */
-    double decay_pass_through;  /* exp(-h/tau_pt), modulator bypassed */
+    double decay_pass_through;  /* exp(-h/tau_pt) per sub-step, modulator bypassed */
     /* wheel and brake */
     double wheel_radius_m;
     double wheel_inertia_kgm2;
     double brake_gain_nm_per_pa;
-    /* Burckhardt curve mu = c1 (1 - exp(-c2 s)) - c3 s, and c1*c2 of its slope */
-    double c1;
+    /* Burckhardt curve mu = c1 (1 - exp(-c2 s)) - c3 s: c2 (c1, c3 per vehicle) */
     double c2;
-    double c3;
-    double c1c2;
-    /* vehicle, eqs. 13-17 (plant_sim.dynamics.longitudinal_accel / normal_loads) */
-    double mass_kg;
-    double wheelbase_m;
+    /* vehicle, eqs. 13-17 (plant_sim.dynamics; mass and geometry per vehicle) */
     double g_mps2;
-    double l_front_m;
-    double l_rear_m;
-    double h_cg_m;
     double drag_n_per_mps2;
     /* driver: BrakeManeuver.master_pressure */
     double master_pressure_pa;
@@ -74,8 +66,19 @@ typedef struct {
     double stop_speed_mps;
 } abs_batch_plant_params_t;
 
-/* One vehicle: the column j of BatchPlant's arrays (same names). */
+/* One vehicle: the column j of BatchPlant's arrays (same names) and its own parameters. */
 typedef struct {
+    /* parameters of this vehicle: BatchPlant.vehicle (VehicleArrays), .curve (CurveArrays), .decay_modulate */
+    double mass_kg;
+    double h_cg_m;
+    double l_front_m;
+    double l_rear_m;
+    double wheelbase_m;
+    double c1;
+    double c3;
+    double c1c2;            /* c1 * c2 */
+    double decay_modulate;  /* exp(-h/tau) per sub-step, first-order valve (tau depends on P_s) */
+    /* state */
     double speed_mps;
     double distance_m;
     double ax_mps2;
@@ -93,8 +96,9 @@ typedef struct {
 /* BrakeManeuver.master_pressure(t_s), Pa. */
 double abs_batch_master_pressure(const abs_batch_plant_params_t *p, double t_s);
 
-/* burckhardt_mu_and_slope() for one slip: *mu = mu(slip) (odd in slip), *slope = mu'(|slip|). */
-void abs_batch_burckhardt(const abs_batch_plant_params_t *p, double slip, double *mu, double *slope);
+/* burckhardt_mu_and_slope() for one slip of vehicle v: *mu = mu(slip) (odd in slip), *slope = mu'(|slip|). */
+void abs_batch_burckhardt(const abs_batch_plant_params_t *p, const abs_batch_vehicle_t *v, double slip, double *mu,
+                          double *slope);
 
 /* BatchPlant.step() for one vehicle starting at t_s with the commands held over the period; returns the
  * time after the period (t_s plus substeps times h_s, summed as the reference does) and sets *newly to 1

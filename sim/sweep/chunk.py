@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from controller.core.params import ControllerParams
-from plant_sim.params import PlantParams
-from plant_sim.tyre import Burckhardt, Surface
+from plant_sim.batch import VehicleSpread
+from plant_sim.tyre import Surface
 from sim.batch import run_batch
 from sim.offline import road_calibration
 from sim.sweep.spec import PARAMETERS, WHEELS, Distribution, SweepSpec
@@ -32,7 +32,7 @@ class ChunkTask:
     size: int
     first_stop: int
     case: int
-    values: tuple[tuple[str, float | str], ...]  # per-batch values and constant per-vehicle ones, SI
+    values: tuple[tuple[str, float | str], ...]  # per-batch values and constant / grid per-vehicle ones, SI
     dists: tuple[tuple[str, Distribution], ...]
     surface: Surface
 
@@ -61,16 +61,20 @@ def _mean(d: Distribution) -> float:
     return float(d.arg("mean"))
 
 
+def _typical(task: ChunkTask, name: str) -> float:
+    """The mean of a sampled parameter, or its value in the chunk's case."""
+    dists = dict(task.dists)
+    return _mean(dists[name]) if name in dists else float(dict(task.values)[name])
+
+
 def estimated_cost(task: ChunkTask) -> float:
     """Relative cost of a chunk: stops x expected stop time (start speed over the surface's grip).
 
-    A batch runs until its slowest stop ends, so chunks on slippery roads or from high speeds cost more;
-    the cluster starts the costly ones first (longest-processing-time first), which shortens the tail.
+    Chunks on slippery roads or from high speeds cost more; the cluster starts the costly ones first
+    (longest-processing-time first), which shortens the tail.
     """
-    dists, values = dict(task.dists), dict(task.values)
-    v0 = _mean(dists["start_speed"]) if "start_speed" in dists else float(values["start_speed"])
-    grip = task.surface.mu_peak * float(values["mu_scale"])
-    return task.size * v0 / max(grip, 1e-3)
+    grip = task.surface.mu_peak * _typical(task, "mu_scale")
+    return task.size * _typical(task, "start_speed") / max(grip, 1e-3)
 
 
 def draw(d: Distribution, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
@@ -108,24 +112,10 @@ def sample(task: ChunkTask, rng: np.random.Generator) -> dict[str, np.ndarray]:
     return out
 
 
-def scaled_surface(surface: Surface, mu_scale: float) -> Surface:
-    """``surface`` with mu(slip) multiplied by ``mu_scale`` (Burckhardt c1 and c3; the peak slip stays)."""
-    if mu_scale == 1.0:
-        return surface
-    c = surface.curve
-    assert isinstance(c, Burckhardt)
-    return replace(surface, curve=Burckhardt(c.c1 * mu_scale, c.c2, c.c3 * mu_scale))
-
-
-def plant_for(values: dict[str, float | str]) -> PlantParams:
-    """The plant of a case: default :class:`PlantParams` with the case's vehicle and valve values."""
-    base = PlantParams()
-    v = base.vehicle
-    l_front = float(values["cg_to_front_axle"])
-    vehicle = replace(v, mass_kg=float(values["mass"]), h_cg_m=float(values["cg_height"]),
-                      l_front_m=l_front, l_rear_m=v.wheelbase_m - l_front)
-    valve = replace(base.valve, supply_pressure_pa=float(values["supply_pressure"]))
-    return replace(base, vehicle=vehicle, valve=valve)
+def spread_of(par: dict[str, np.ndarray]) -> VehicleSpread:
+    """The per-vehicle plant parameters of the sampled columns (sampled or constant, SI)."""
+    return VehicleSpread(mass_kg=par["mass"], h_cg_m=par["cg_height"], l_front_m=par["cg_to_front_axle"],
+                         supply_pressure_pa=par["supply_pressure"], mu_scale=par["mu_scale"])
 
 
 def compute_chunk(task: ChunkTask, progress: Callable[[int], None] | None = None) -> Columns:
@@ -135,14 +125,14 @@ def compute_chunk(task: ChunkTask, progress: Callable[[int], None] | None = None
     par = sample(task, np.random.default_rng(sample_ss))
     values = dict(task.values)
     surface = task.surface
-    # the ECU is calibrated for the nominal surface whatever the tyre scaling (a tolerance, not a new road)
+    # the ECU is calibrated for the nominal surface whatever the tyre scale (a tolerance, not a new road)
+    # and for its nominal vehicle whatever the spread of mass, CG and supply pressure
     ecu = ControllerParams().for_road(road_calibration(surface))
     noise = par["noise_scale"]
     res = run_batch(
-        scaled_surface(surface, float(values["mu_scale"])),
-        par["start_speed"], par["gamma1"], par["gamma2"],
+        surface, par["start_speed"], par["gamma1"], par["gamma2"],
         noise_scale=noise if np.any(noise > 0.0) else None,
-        plant=plant_for(values), ecu=ecu, seed=int(noise_ss.generate_state(1)[0]),
+        ecu=ecu, seed=int(noise_ss.generate_state(1)[0]), spread=spread_of(par),
         wheel_noise_radps=float(values["wheel_speed_noise"]),
         pressure_noise_pa=float(values["pressure_noise"]),
         accel_noise_mps2=float(values["accel_noise"]),

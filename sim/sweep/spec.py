@@ -16,16 +16,17 @@
 
     [vary]
     surface = { values = ["dry_asphalt", "wet_asphalt"] }
-    mass = { values = [1300, 1500, 1700], unit = "kg" }
+    mass = { dist = "normal", mean = 1500, std = 100, low = 1200, high = 1800, unit = "kg" }
     start_speed = { dist = "uniform", low = 10, high = 30, unit = "m/s" }
     gamma1 = { dist = "uniform", low = -1, high = 1, unit = "1" }
 
 Every parameter is in :data:`PARAMETERS`, with its SI unit, the units it accepts and its valid range.
-A parameter is either *per vehicle* (each stop draws its own value: distributions ``uniform``, ``normal``
-(``low``/``high`` truncate it), ``triangular``, ``choice``) or *per batch* (one value for a whole call of
-:func:`sim.batch.run_batch`, which takes one :class:`~plant_sim.params.PlantParams` and one surface per
-batch): per-batch parameters take a grid only (``values = [...]`` or ``start``/``stop``/``num``).  Grids of
-any parameter span the cases; every case gets ``stops`` stops.
+A parameter is either *per vehicle* (each stop may draw its own value: distributions ``uniform``,
+``normal`` (``low``/``high`` truncate it), ``triangular``, ``choice``; the start speed, stack errors, noise
+scale and the plant's mass, CG, supply pressure and tyre scale, which :func:`sim.batch.run_batch` takes as
+arrays) or *per batch* (one value for a whole call of :func:`sim.batch.run_batch`: the surface, with the
+ECU calibrated for it, and the noise levels): per-batch parameters take a grid only (``values = [...]``
+or ``start``/``stop``/``num``).  Grids of any parameter span the cases; every case gets ``stops`` stops.
 
 The spec is checked completely when it is loaded (:func:`load_spec`): an unknown key or parameter, a
 distribution a parameter cannot take, a unit of the wrong quantity, a number outside the physical range
@@ -114,15 +115,15 @@ PARAMETERS: dict[str, ParamDef] = {p.name: p for p in (
              doc="multiplies the white measurement noise of wheel speeds, pressures and accelerometer"),
     ParamDef("surface", "surface", "name", "batch", "dry_asphalt",
              doc="built-in road name or a surface .toml (Burckhardt curves only)"),
-    ParamDef("mu_scale", "mu_scale", "ratio", "batch", 1.0, 0.0, 3.0, lo_open=True,
+    ParamDef("mu_scale", "mu_scale", "ratio", "vehicle", 1.0, 0.0, 3.0, lo_open=True,
              doc="tyre curve scaling: mu(slip) times this (c1, c3); the ECU keeps the nominal calibration"),
-    ParamDef("mass", "mass_kg", "mass", "batch", 1500.0, 0.0, 10000.0, lo_open=True,
+    ParamDef("mass", "mass_kg", "mass", "vehicle", 1500.0, 0.0, 10000.0, lo_open=True,
              doc="vehicle mass (the ECU keeps its nominal 1500 kg)"),
-    ParamDef("cg_height", "cg_height_m", "length", "batch", 0.55, 0.0, 2.0, lo_open=True,
+    ParamDef("cg_height", "cg_height_m", "length", "vehicle", 0.55, 0.0, 2.0, lo_open=True,
              doc="centre-of-gravity height"),
-    ParamDef("cg_to_front_axle", "cg_to_front_axle_m", "length", "batch", 1.2, 0.0, _WHEELBASE_M,
+    ParamDef("cg_to_front_axle", "cg_to_front_axle_m", "length", "vehicle", 1.2, 0.0, _WHEELBASE_M,
              lo_open=True, doc="CG position: distance to the front axle, the wheelbase stays 2.6 m"),
-    ParamDef("supply_pressure", "supply_pressure_pa", "pressure", "batch", 0.6e6, 0.0, 2.0e6, lo_open=True,
+    ParamDef("supply_pressure", "supply_pressure_pa", "pressure", "vehicle", 0.6e6, 0.0, 2.0e6, lo_open=True,
              doc="valve supply pressure P_s (gauge): moves the valve gain (eq. 12) and time constant"),
     ParamDef("wheel_speed_noise", "wheel_speed_noise_radps", "angular_speed", "batch", 0.05, 0.0, 10.0,
              doc="wheel-speed noise std at noise_scale 1"),
@@ -328,8 +329,9 @@ def _parse_vary(name: str, entry: Any, where: str) -> tuple[float | str, ...] | 
         if kind not in DISTRIBUTIONS:
             raise SpecError(f"{where}: unknown distribution {kind!r} (known: {', '.join(DISTRIBUTIONS)})")
         if p.scope == "batch":
-            raise SpecError(f"{where}: {name} is one value per batch (run_batch takes one plant and one "
-                            f"surface per call), so it takes a grid (values = [...]), not a distribution")
+            raise SpecError(f"{where}: {name} is one value per batch (run_batch takes one surface and one "
+                            f"set of noise levels per call), so it takes a grid (values = [...]), not a "
+                            f"distribution")
         need, opt = DISTRIBUTIONS[kind], _OPTIONAL.get(kind, ())
         _check_keys(entry, {"dist", "unit", *need, *opt}, where)
         missing = [k for k in need if k not in entry]
