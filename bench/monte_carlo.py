@@ -3,8 +3,9 @@
     python -m bench.monte_carlo [--stops N] [--chunk C] [--workers W] [--json PATH] [--plot PATH]
                                 [--profile] [--no-progress]
 
-One sweep (:mod:`sim.sweep`, the engine of ``abs-sweep``) over the three roads, ``--stops`` stops each,
-every stop with its own
+One sweep (:mod:`sim.sweep`, the engine of ``abs-sweep``) over the three roads, ``--stops`` stops each, on
+the batch backend :data:`sim.batch.BACKEND` (the C period loop where built; ``ABS_BATCH_BACKEND=numpy``
+measures the numpy reference), every stop with its own
 
 * piezostack uncertainty: gamma1, gamma2 uniform in [-1, 1] per wheel (eq. 6: gain a_hat +- 20 %,
   offset +- 2 um);
@@ -46,6 +47,7 @@ from bench.common import format_goals, goal_row, machine, write_json
 from bench.paper import ROADS
 from common.cli import ArgumentParser, UsageError, run
 from common.outputs import atomic_path, check_output_file
+from sim import batch
 from sim.sweep import ChunkStore, SweepSpec, parse_spec
 from sim.sweep.chunk import compute_chunk, tasks
 from sim.sweep.execute import local_cluster, run_chunks
@@ -118,6 +120,18 @@ LAYERS = (("sim/sweep/", "sweep layer (sampling, columns)"),
           ("sim/batch.py", "batch closed loop + control law (sim.batch)"),
           ("controller/", "control-law formulas (controller.core)"),
           ("plant_sim/", "plant formulas (plant_sim.dynamics)"))
+#: functions by name: compiled ones (cProfile files them under "~") and the noise draw (numpy's Generator is
+#: Cython, so its time counts as the caller's)
+FUNCTIONS = (("sim._cbatch.run_block", "C batch loop: plant + control law + figures (sim._cbatch)"),
+             ("step_batch", "C core over the batch (controller.core._ccore.step_batch)"),
+             ("_draw_noise", "measurement noise draws (numpy Generator)"))
+
+
+def _layer(file: str, fn: str) -> str:
+    named = next((name for key, name in FUNCTIONS if key in fn), None)
+    if named is not None:
+        return named
+    return next((name for key, name in LAYERS if key in file.replace("\\", "/")), "numpy and other")
 
 
 def profile_chunk(spec: SweepSpec) -> dict[str, Any]:
@@ -130,9 +144,9 @@ def profile_chunk(spec: SweepSpec) -> dict[str, Any]:
     st = pstats.Stats(prof)
     shares: dict[str, float] = {}
     total = 0.0
-    for (file, _line, _fn), (_cc, _nc, tt, _ct, _callers) in st.stats.items():  # type: ignore[attr-defined]
+    for (file, _line, fn), (_cc, _nc, tt, _ct, _callers) in st.stats.items():  # type: ignore[attr-defined]
         total += tt
-        label = next((name for key, name in LAYERS if key in file.replace("\\", "/")), "numpy and other")
+        label = _layer(file, fn)
         shares[label] = shares.get(label, 0.0) + tt
     return {"chunk_stops": task.size, "wall_s": wall,
             "percent": {k: 100.0 * v / total for k, v in sorted(shares.items(), key=lambda kv: -kv[1])}}
@@ -153,6 +167,7 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
             "stops_per_s": s1.stops_per_s, "stops_per_s_per_worker": s1.stops_per_s,
             "stops_per_cpu_s": s1.stops_computed / s1.chunk_cpu_s,
             "cpu_share": s1.chunk_cpu_s / s1.chunk_wall_s, "load_average_start": os.getloadavg()[0],
+            "batch_backend": batch.BACKEND, "batch_backend_reason": batch.BACKEND_REASON,
         }
         if workers >= 2:
             t0 = time.perf_counter()
@@ -191,7 +206,8 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
 def format_table(r: dict[str, Any]) -> str:
     """Readable per-road table."""
     lines = [f"Monte Carlo: {r['stops']} stops ({r['stops_per_road']} per road, {r['chunks']} chunks of "
-             f"<= {r['chunk']}); in-process {r['wall_s']:.1f} s, {r['stops_per_s']:.0f} stops/s "
+             f"<= {r['chunk']}, batch backend {r['batch_backend']}); in-process {r['wall_s']:.1f} s, "
+             f"{r['stops_per_s']:.0f} stops/s "
              f"({r['stops_per_cpu_s']:.0f} per CPU second, {100 * r['cpu_share']:.0f} % of a core; load "
              f"average {r['load_average_start']:.1f})"]
     if "identical_across_workers" in r:
