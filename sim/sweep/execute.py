@@ -7,7 +7,8 @@ once.  A worker lost mid-task is handled by Dask (the task is rerun on another w
 same result); an interrupt (Ctrl-C) cancels the remaining tasks and leaves every finished chunk stored.
 
 ``LocalCluster`` here binds its scheduler, workers, nannies and dashboard to 127.0.0.1 only and runs one
-single-threaded worker process per requested worker (the batch is numpy-bound: threads would contend).
+single-threaded worker process per requested worker: a chunk keeps one core busy (the C batch loop
+releases the GIL, but the numpy fallback and the noise draws between its blocks hold it).
 """
 
 from __future__ import annotations
