@@ -30,11 +30,13 @@ def test_every_value_table_has_its_enum() -> None:
     assert "BrkPrs_FL" in sna_only and not sna_only & set(SIGNAL_CODES)
 
 
-def test_enums_are_shared_not_copied() -> None:
-    """The ECU's mode and road enums are the DBC's (one definition, not a second copy to keep equal)."""
+def test_core_enums_equal_the_dbc() -> None:
+    """The core (the board's code, importing nothing outside itself) spells out its mode and road
+    enums; they must be the DBC's member by member, names and values."""
     from controller.core.params import Road
     from controller.core.types import Mode
 
-    assert Mode is EcuMode and Road is Surface
+    assert [(m.name, m.value) for m in Mode] == [(m.name, m.value) for m in EcuMode]
+    assert [(m.name, m.value) for m in Road] == [(m.name, m.value) for m in Surface]
     assert all(issubclass(e, IntEnum) for e in SIGNAL_CODES.values())
 

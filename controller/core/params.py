@@ -13,9 +13,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from enum import IntEnum
 
-# The surfaces the ECU has a calibration for are the DBC's ``SimSurface`` codes (one enum, dbc/codes.py).
-from dbc.codes import Surface as Road
+
+class Road(IntEnum):
+    """Road surfaces the ECU has a calibration for: the DBC's ``SimSurface`` value table.
+
+    Written out rather than imported from :mod:`dbc.codes` because the core is the board's code and
+    imports nothing outside itself (tests/test_core_alloc.py); tests/test_codes.py checks it against the
+    DBC's enum member by member.
+    """
+
+    DRY_ASPHALT = 0
+    WET_ASPHALT = 1
+    WET_JENNITE = 2
+    CUSTOM = 3
 
 
 @dataclass(frozen=True, slots=True)

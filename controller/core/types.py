@@ -8,13 +8,24 @@ class maps 1:1 onto a C struct for the board port (docs/porting.md).
 from __future__ import annotations
 
 from array import array
-
-# The ECU's operating mode is the DBC's ``EcuMode`` value table (one enum, dbc/codes.py).
-from dbc.codes import EcuMode as Mode
-
-__all__ = ["N_WHEELS", "Inputs", "Mode", "Outputs", "State"]
+from enum import IntEnum
 
 N_WHEELS = 4
+
+
+class Mode(IntEnum):
+    """ECU operating mode: the DBC's ``EcuMode`` value table (``ABS_Status``).
+
+    Written out rather than imported from :mod:`dbc.codes` because the core is the board's code and
+    imports nothing outside itself (tests/test_core_alloc.py); tests/test_codes.py checks it against the
+    DBC's enum member by member.
+    """
+
+    INIT = 0  # lamp on, self-check, conventional braking
+    ACTIVE = 1  # ABS available on all wheels
+    DEGRADED = 2  # one wheel channel faulty: that wheel in pass-through
+    PASSIVE = 3  # ABS off, conventional braking, lamp on (recoverable)
+    FAILSAFE = 4  # latched until restart: valves pass-through, stacks discharged
 
 
 def _zeros() -> array:
