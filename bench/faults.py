@@ -67,7 +67,7 @@ def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: i
 
     def obs(k: int, node: EcuNode, pr: PlantRun) -> None:
         sh = node.shell
-        mon = sh.monitor
+        mon = node.safety
         st["max_v"] = max(st["max_v"], *(abs(x) for x in sh.sent_v))
         if not st["modes"] or st["modes"][-1] != node.mode:
             st["modes"].append(node.mode)
@@ -80,7 +80,7 @@ def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: i
         if st["detect_ns"] is not None and st["safe_ns"] is None:
             safe = True
             for i in range(4):
-                affected = node.mode in (Mode.PASSIVE, Mode.FAILSAFE) or mon.wheel_failed[i]
+                affected = node.mode in (Mode.PASSIVE, Mode.FAILSAFE) or node.safety_out.wheel_failed[i]
                 if affected and (sh.sent_v[i] != 0.0 or sh.sent_mod[i] != 0):
                     safe = False
             if safe:

@@ -157,7 +157,7 @@ def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
             sh.encode_cmd(out, False, max_step, limit)
             if k % div_status == 0:
                 sh.encode_status(1, out, False, 0, 0, 0)
-                sh.encode_dtc()
+                sh.encode_dtc(node.safety_out)
             if k % div_diag == 0:
                 sh.encode_diag(out, True)
             samples.append(clock() - t0)

@@ -1,9 +1,4 @@
-"""ECU runtime: one control cycle (:class:`EcuNode`) and the loops that drive it (:class:`EcuRuntime`).
-
-:class:`EcuNode` is bus-free: frames in (``on_frame``), one cycle (``cycle``: refresh validity, core
-``step``, encode), frames out (``tx[0:n_tx]``, payload in each codec's ``buf``).  The CAN runtime,
-the in-process codec loop (:mod:`sim.codec_loop`) and the log replay all use it, so there is one
-implementation of the ECU behaviour.
+"""ECU runtime: the loops that drive one ECU node (:class:`controller.node.EcuNode`) on a bus.
 
 :class:`EcuRuntime` drives a node on a python-can bus in one of two modes:
 
@@ -32,17 +27,15 @@ import struct
 import time
 from array import array
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Final
 
 import can
 
-from controller.core import backend
-from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
-from controller.core.types import Mode
-from controller.io.shell import SET_TRIGGER_SLOT, EcuShell
-from controller.io.supervisor import STALL_MAX_S
-from dbc.codec import Codec, MessageCodec
+from controller.io.shell import SET_TRIGGER_SLOT
+from controller.node import CalibrationRefusedError, EcuConfig, EcuNode
+from controller.safety.supervisor import STALL_MAX_S
+from dbc.codec import MessageCodec
 
 LATENESS_RING: Final = 1 << 16  # wake-up lateness samples kept for percentiles (~65 s at 1 kHz)
 LOCKSTEP_IDLE_S: Final = 3.0  # lockstep: no sensor set for this long -> command the safe state once
@@ -53,153 +46,6 @@ HEARTBEAT_S: Final = 0.010  # lockstep, before the first set: ABS_Status so the 
 # the loop stays a fixed-step loop on its own clock and free-runs when no sensor frames arrive.
 SYNC_LEAD_S: Final = 1.0e-4
 SYNC_MAX_FRACTION: Final = 0.02
-
-
-class CalibrationRefusedError(ValueError):
-    """Paper mode was asked to brake on a road it has no target slip for (a custom surface over CAN)."""
-
-
-@dataclass(frozen=True, slots=True)
-class EcuConfig:
-    """Start-up configuration of the ECU.
-
-    ``road`` / ``sensing`` = None: taken from the harness frame ``SIM_Control`` when it arrives
-    (until then dry asphalt, realistic sensing). ``target_mode``: ``"adaptive"`` (default) estimates the
-    friction peak per wheel and needs no road; ``"paper"`` uses the road's calibrated target slip (the
-    paper's controller) and refuses a custom surface (:class:`CalibrationRefusedError`), whose target slip
-    SIM_Control does not carry, instead of braking with another road's.
-    """
-
-    road: Road | None = None
-    sensing: str | None = None  # "ideal" | "realistic" | None
-    period_s: float = 1.0e-3
-    #: core backend (controller.core.backend): None = the process default (ABS_CORE_BACKEND, C if built)
-    core_backend: str | None = None
-    target_mode: str = "adaptive"  # "adaptive" | "paper"
-
-    def params_for(self, road: int, sensing: int) -> ControllerParams:
-        """Calibration for a ``SIM_Control`` road / sensing value (-1 = unknown)."""
-        if self.road is not None:
-            r = self.road
-        elif road == Road.CUSTOM and self.target_mode == "paper":
-            raise CalibrationRefusedError(
-                "the harness reports a custom road (SIM_Control SimSurface = CUSTOM: a surface file, "
-                "segments or split-mu), whose target slip the ECU is not told; paper target mode needs one "
-                "of the calibrated roads (--road dry_asphalt|wet_asphalt|wet_jennite) -- or use --target "
-                "adaptive")
-        else:
-            r = Road(road) if road in ROAD_CALIBRATIONS else Road.DRY_ASPHALT
-        ideal = self.sensing == "ideal" if self.sensing is not None else sensing == 0
-        p = replace(ControllerParams(period_s=self.period_s).for_road(r), ideal_sensing=ideal,
-                    target_mode=self.target_mode)
-        p.validate()
-        return p
-
-
-def core_step(core: backend.Core, params: Any, state: Any, inputs: Any, outputs: Any) -> None:
-    """One period of the controller core on ``core``'s backend (module level: the seam fault-injection
-    tests wrap)."""
-    core.step(params, state, inputs, outputs)
-
-
-class EcuNode:
-    """Shell + core for one ECU: ``on_frame`` per received frame, ``cycle`` once per period.
-
-    ``core`` is the controller core's backend (:func:`controller.core.backend.core` of
-    ``config.core_backend``): its ``State`` / ``Inputs`` / ``Outputs`` are ``state``, ``shell.inputs`` and
-    ``out``; ``params`` stays the Python :class:`ControllerParams` (the one source of truth) and
-    ``core_params`` is what the backend's step reads, rebuilt from it.
-    """
-
-    def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:
-        self.config = config
-        self.core = backend.core(config.core_backend)
-        self.shell = EcuShell(codec or Codec.from_path(), config.period_s, self.core.Inputs())
-        self.params = config.params_for(-1, -1)
-        self.core_params = self.core.params(self.params)
-        self._max_step_v = self.params.slew_rate_vps * self.params.period_s
-        self._limit_v = max(-self.params.voltage_min_v, self.params.voltage_max_v)
-        self._params_key = (-1, -1)
-        self.state = self.core.State()
-        self.out = self.core.Outputs()
-        self.started = False  # latched when the supervisor left INIT (clean start)
-        self.k = 0  # cycles done
-        period = config.period_s
-        self._div_status = max(1, round(self.shell.status.cycle_time_s / period))
-        self._div_diag = max(1, round(self.shell.diag.cycle_time_s / period))
-        self.tx: list[MessageCodec] = [self.shell.cmd] * 4  # preallocated send list, first n_tx used
-        self.n_tx = 0
-        self.mode = int(Mode.INIT)
-        self.deadline_misses = 0
-        self.overruns = 0
-        self.stalls = 0  # cycles that ended >= STALL_MAX_S after their deadline (supervisor: DEADLINE)
-
-    def on_frame(self, frame_id: int, data: bytes | bytearray, dlc: int, now_ns: int) -> int:
-        """Decode one frame (see :meth:`EcuShell.on_frame`); returns its slot."""
-        return self.shell.on_frame(frame_id, data, dlc, now_ns)
-
-    def _maybe_reconfigure(self) -> None:
-        sh = self.shell
-        key = (sh.sim_road, sh.sim_sensing)
-        if key != self._params_key and not self.started:
-            # Only before the start: a calibration switch mid-stop would be a discontinuity.
-            self._params_key = key
-            self.params = self.config.params_for(sh.sim_road, sh.sim_sensing)
-            self.core_params = self.core.params(self.params)
-
-    def cycle(self, now_ns: int, stopping: bool = False) -> int:
-        """One control period at ``now_ns``: validity, supervision, core step, encode; returns ``n_tx``.
-
-        The supervisor (:class:`controller.io.supervisor.Supervisor`) decides the mode from the
-        monitors; the core runs in every mode after INIT with the decision expressed in the validity
-        flags, and in INIT, PASSIVE, FAILSAFE (and when stopping) the shell sends the safe command:
-        PASS_THROUGH, voltage slewed to 0 V, discharge request.
-        """
-        sh = self.shell
-        if sh.sim_road != self._params_key[0] or sh.sim_sensing != self._params_key[1]:
-            self._maybe_reconfigure()
-        ready = sh.refresh(now_ns)
-        mon = sh.monitor
-        mode = mon.update(now_ns, sh, ready, self.deadline_misses, self.stalls)
-        if mode != Mode.INIT and not self.started:
-            self.started = True
-        mon.apply(sh.inputs)
-        safe = stopping or mode == Mode.INIT or mode == Mode.PASSIVE or mode == Mode.FAILSAFE
-        if self.started:
-            try:
-                core_step(self.core, self.core_params, self.state, sh.inputs, self.out)
-            except Exception:  # any failure of the core is a latched FAILSAFE
-                mon.internal_error = 1
-                safe = True
-        self.mode = int(Mode.PASSIVE) if stopping and mode != Mode.FAILSAFE else mode
-        discharge = stopping or mon.discharge != 0
-        n = 0
-        self.tx[n] = sh.encode_cmd(self.out, safe, self._max_step_v, self._limit_v)
-        n += 1
-        k = self.k
-        if stopping or k % self._div_status == 0:
-            self.tx[n] = sh.encode_status(self.mode, self.out, discharge, self.deadline_misses, self.overruns,
-                                          1 if stopping else mon.lamp)
-            self.tx[n + 1] = sh.encode_dtc()
-            n += 2
-        if k % self._div_diag == 0:
-            self.tx[n] = sh.encode_diag(self.out, not safe)
-            n += 1
-        self.k = k + 1
-        self.n_tx = n
-        return n
-
-    def heartbeat(self) -> MessageCodec:
-        """``ABS_Status`` outside the cycle (lockstep start-up): tells the plant the ECU is on the bus."""
-        return self.shell.encode_status(self.mode, self.out, True, self.deadline_misses, self.overruns)
-
-    def on_error_frame(self) -> None:
-        """An error or remote frame arrived: ignored, counted."""
-        self.shell.on_error_frame()
-
-    def on_unknown(self) -> None:
-        """A frame the ECU does not read (extended ID): ignored, counted."""
-        self.shell.on_unknown()
 
 
 def set_realtime_priority(priority: int) -> str | None:

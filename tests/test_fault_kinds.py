@@ -15,8 +15,8 @@ import pytest
 from ecu_bench import BRAKING, DB, MS, SNA, WHEELS, EcuBench, dtc_code
 from expectations import AMP_CODES, FAULTS, MODE, dtc_text
 
-import controller.runtime as runtime
-from controller.io.supervisor import FaultKind
+import controller.node as runtime
+from controller.safety.dtc import FaultKind
 
 ST_TEST_FAILED, ST_WARNING = 0x01, 0x80
 HEAL_PERIODS = 128  # FDC +127 -> -128 at -2 per passing period

@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 from bench.fuzz import Fuzzer
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
-from controller.io.supervisor import FaultKind, dtc_number, dtc_text
 from controller.runtime import EcuConfig, EcuNode
+from controller.safety.dtc import FaultKind, dtc_number, dtc_text
 from dbc import e2e, load_database
 from dbc.codec import Codec
 from plant_sim.faults import FaultSpec
@@ -390,7 +390,8 @@ def test_reliability_doc_lists_every_fault_kind() -> None:
 
 def test_e2e_state_machine_window() -> None:
     """One CRC error in the window is tolerated, two make the message INVALID, 3 clean frames recover."""
-    from controller.io.supervisor import SM_INVALID, SM_VALID, RxSupervisor
+    from controller.safety.rx import SM_INVALID, SM_VALID
+    from controller.safety.rx import RxChecker as RxSupervisor
 
     sup = RxSupervisor([0.01])
     sup.on_status(0, int(e2e.E2EStatus.INITIAL), 0)

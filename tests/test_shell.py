@@ -9,8 +9,8 @@ import pytest
 from controller.core.params import ROAD_CALIBRATIONS, Road
 from controller.core.types import Mode
 from controller.io.shell import SLOT_PRESSURE, EcuShell
-from controller.io.supervisor import TIMEOUT_MIN_S, timeout_for_cycle_s
 from controller.runtime import EcuConfig, EcuNode
+from controller.safety.rx import TIMEOUT_MIN_S, timeout_for_cycle_s
 from dbc import load_database
 from dbc.codec import Codec
 

@@ -16,11 +16,12 @@ from collections.abc import Callable
 import can
 import pytest
 
-import controller.runtime as runtime
+import controller.node as runtime
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
-from controller.io.supervisor import FDC_MIN, ST_TEST_FAILED, ST_WARNING_INDICATOR, STALL_MAX_S, FaultKind
 from controller.runtime import EcuConfig, EcuNode, EcuRuntime, LoopStats
+from controller.safety.dtc import FDC_MIN, ST_TEST_FAILED, ST_WARNING_INDICATOR, FaultKind
+from controller.safety.supervisor import STALL_MAX_S
 from dbc import load_database
 from dbc.codec import Codec
 

@@ -1,9 +1,12 @@
 """ECU I/O shell: CAN frames <-> the core's ``Inputs`` / ``Outputs`` (opendbc carstate/carcontroller style).
 
 Receive side (:meth:`EcuShell.on_frame`, once per received frame): the frame is decoded and E2E-checked
-by the shared codec (:mod:`dbc.codec`) into that message's preallocated ``values``; only an accepted frame
-(E2E OK, OK_SOME_LOST, INITIAL) updates the physical inputs and the freshness in
-:class:`controller.io.supervisor.RxSupervisor`.  Signal indices are resolved once, by DBC name, here.
+by the shared codec (:mod:`dbc.codec`) into that message's preallocated ``values``; the check result goes
+to the E2E receive state machine (:class:`controller.safety.rx.RxChecker`, :attr:`EcuShell.rx_check`), and
+only an accepted frame (E2E OK, OK_SOME_LOST, INITIAL) updates the physical inputs, the receive-status
+record (:class:`controller.safety.rx.RxStatus`, :attr:`EcuShell.rx`: SNA flags, amplifier codes) and the
+per-frame monitors of the supervisor (:attr:`EcuShell.safety`).  Signal indices are resolved once, by DBC
+name, here.
 
 Per period (:meth:`EcuShell.refresh`, before the core step): the ``*_valid`` flags are recomputed from
 freshness (DBC cycle-time timeouts) and SNA.  A wheel whose speed or pressure is not valid is put in
@@ -25,7 +28,9 @@ from typing import Final
 
 from controller.core.params import ControllerParams
 from controller.core.types import Inputs, Mode, Outputs
-from controller.io.supervisor import (
+from controller.safety.modes import SafetyOutputs
+from controller.safety.monitors import AMP_CODE_SNA
+from controller.safety.rx import (
     COM_SLOTS,
     SLOT_AMP_FAULT,
     SLOT_AMP_STATUS,
@@ -36,16 +41,17 @@ from controller.io.supervisor import (
     SLOT_VEH,
     SLOT_WSS_FRONT,
     SLOT_WSS_REAR,
-    RxSupervisor,
-    Supervisor,
+    RxChecker,
+    RxStatus,
     timeout_for_cycle_s,
 )
+from controller.safety.supervisor import Supervisor
 from dbc.codec import Codec, MessageCodec
 
 BAR_TO_PA: Final = 1.0e5
 WHEELS: Final = ("FL", "FR", "RL", "RR")
 
-# Receive slots (SLOT_* in controller.io.supervisor, re-exported here) in this message order.
+# Receive slots (SLOT_* in controller.safety.rx, re-exported here) in this message order.
 __all__ = ["COM_SLOTS", "RX_MESSAGES", "SET_TRIGGER_SLOT", "SLOT_AMP_FAULT", "SLOT_AMP_STATUS",
            "SLOT_PRESSURE", "SLOT_SIM_CONTROL", "SLOT_TRUTH_SLIP", "SLOT_TRUTH_SPEED", "SLOT_VEH",
            "SLOT_WSS_FRONT", "SLOT_WSS_REAR", "TX_MESSAGES", "EcuShell"]
@@ -72,19 +78,27 @@ COUNTER_12BIT_MAX: Final = 4095
 class EcuShell:
     """Decode/check received frames into ``inputs``; encode outputs into the ECU's frames."""
 
-    def __init__(self, codec: Codec, period_s: float = 1.0e-3, inputs: Inputs | None = None) -> None:
+    def __init__(self, codec: Codec, period_s: float = 1.0e-3, inputs: Inputs | None = None,
+                 safety: Supervisor | None = None) -> None:
         """Resolve messages and signal indices once (``KeyError`` if the DBC lacks one).
 
         ``inputs``: the core's input struct to fill (the compiled core's ``Inputs`` on the C backend,
         :class:`controller.core.backend.Core`); default a :class:`controller.core.types.Inputs`.
+        ``safety``: the supervisor whose per-frame monitors the frames feed (the node passes its own, built
+        on the node's calibration); default one on the default calibration, for a shell on its own.
         """
         self.codec = codec
         self.period_s = period_s
         self.inputs = inputs if inputs is not None else Inputs()
         rx = [codec.message(n) for n in RX_MESSAGES]
         self.rx_codecs: tuple[MessageCodec, ...] = tuple(rx)
-        self.supervisor = RxSupervisor([timeout_for_cycle_s(m.cycle_time_s) for m in rx])
-        self.monitor = Supervisor(ControllerParams(period_s=period_s), COM_SLOTS, len(rx))
+        #: E2E receive state machine, counter bucket and deadline of every receive slot
+        self.rx_check = RxChecker([timeout_for_cycle_s(m.cycle_time_s) for m in rx])
+        #: latest SNA flags and amplifier codes of the accepted frames (the supervisor reads it)
+        self.rx = RxStatus()
+        if safety is None:
+            safety = Supervisor(ControllerParams(period_s=period_s), len(rx))
+        self.safety = safety
         # frame id -> slot; a dict lookup per frame is the one unavoidable hash (no allocation).
         self._slot_by_id: dict[int, int] = {m.frame_id: i for i, m in enumerate(rx)}
         self.tx_ids: frozenset[int] = frozenset(codec.message(n).frame_id for n in TX_MESSAGES)
@@ -132,14 +146,7 @@ class EcuShell:
         self._i_vest = self.diag.index("VehSpdEst")
         self._i_slip = tuple(self.diag.index(f"Slip_{w}") for w in WHEELS)
 
-        # latest SNA per wheel (the codec's ``sna`` is per message and only valid for the last frame)
-        self.wss_sna = array("b", [0] * 4)
-        self.prs_sna = array("b", [0] * 4)
-        self.acc_sna = 0
-        self.mc_sna = 0
         self._pedal = 0
-        #: PIEZO_AmpFault code per channel (0 OK .. 6 TRACKING_ERROR, 15 SNA)
-        self.amp_fault_code = array("b", [0] * 4)
         #: last command sent (physical V, before quantisation) and valve mode, for the safe-state slew
         self.sent_v = array("d", [0.0] * 4)
         self.sent_mod = array("b", [0] * 4)
@@ -152,6 +159,19 @@ class EcuShell:
         self.frames_rejected = 0
         self.frames_unknown = 0  # IDs this ECU does not read (and extended IDs): ignored, counted
         self.error_frames = 0  # CAN error frames and remote frames: ignored, counted
+
+    # Old names of the two receive-side objects, which said the opposite of what they are (the E2E
+    # checker was ``supervisor``, the supervisor ``monitor``).  Kept read-only for the existing tests and
+    # for EcuRuntime until its owner switches to ``node.safety``; new code uses ``rx_check`` / ``safety``.
+    @property
+    def supervisor(self) -> RxChecker:
+        """Deprecated name of :attr:`rx_check`."""
+        return self.rx_check
+
+    @property
+    def monitor(self) -> Supervisor:
+        """Deprecated name of :attr:`safety`."""
+        return self.safety
 
     # ------------------------------------------------------------------ receive
     def slot_of(self, frame_id: int) -> int:
@@ -167,45 +187,49 @@ class EcuShell:
         m = self.rx_codecs[slot]
         v = m.values
         status = m.unpack(data, dlc, v)
-        if not self.supervisor.on_status(slot, status, now_ns):  # not OK / OK_SOME_LOST / INITIAL
+        if not self.rx_check.on_status(slot, status, now_ns):  # not OK / OK_SOME_LOST / INITIAL
             self.frames_rejected += 1
             return slot
         inp = self.inputs
         sna = m.sna
-        mon = self.monitor
+        rx = self.rx
         if slot == SLOT_PRESSURE:
+            prs_sna = rx.prs_sna
             for i in range(4):
                 j = self._i_prs[i]
-                self.prs_sna[i] = sna[j]
+                prs_sna[i] = sna[j]
                 if not sna[j]:
                     inp.brake_pressure_pa[i] = v[j] * BAR_TO_PA
         elif slot in (SLOT_WSS_FRONT, SLOT_WSS_REAR):
             idx = self._i_wss_f if slot == SLOT_WSS_FRONT else self._i_wss_r
             base = 0 if slot == SLOT_WSS_FRONT else 2
+            mon = self.safety.monitors
             for k in range(2):
                 j = idx[k]
-                self.wss_sna[base + k] = sna[j]
+                rx.wss_sna[base + k] = sna[j]
                 if not sna[j]:
                     inp.wheel_speed_radps[base + k] = v[j]
                     mon.wheel_sample(base + k, v[j], now_ns)
         elif slot == SLOT_VEH:
-            self.acc_sna = sna[self._i_acc]
-            self.mc_sna = sna[self._i_mc]
-            if not self.acc_sna:
+            rx.acc_sna = sna[self._i_acc]
+            rx.mc_sna = sna[self._i_mc]
+            if not rx.acc_sna:
                 inp.accel_mps2 = v[self._i_acc]
-            if not self.mc_sna:
+            if not rx.mc_sna:
                 inp.master_pressure_pa = v[self._i_mc] * BAR_TO_PA
             self._pedal = 1 if v[self._i_pedal] == 1.0 else 0  # SNA (NaN) or 2 count as not pressed
         elif slot == SLOT_AMP_STATUS:
+            mon = self.safety.monitors
             for i in range(4):
                 j = self._i_meas[i]
                 if not sna[j]:
                     inp.stack_voltage_v[i] = v[j]
                 mon.amp_sample(i, v[j])
         elif slot == SLOT_AMP_FAULT:
+            codes = rx.amp_fault_code
             for i in range(4):
                 x = v[self._i_fault[i]]
-                self.amp_fault_code[i] = 15 if x != x else int(x)
+                codes[i] = AMP_CODE_SNA if x != x else int(x)
         elif slot == SLOT_SIM_CONTROL:
             self.sim_run_state = int(v[self._i_run])
             self.sim_road = int(v[self._i_surf])
@@ -230,23 +254,25 @@ class EcuShell:
 
         A message counts when it is fresh (timeout), E2E_SM VALID and its counters are within tolerance.
         The supervisor's decisions (faulty wheels, safe modes) are applied on top by
-        :meth:`controller.io.supervisor.Supervisor.apply`.
+        :func:`controller.safety.modes.apply_decision`.
         """
-        sup = self.supervisor
+        sup = self.rx_check
+        rx = self.rx
         inp = self.inputs
         ok_p = sup.usable(SLOT_PRESSURE, now_ns)
         ok_f = sup.usable(SLOT_WSS_FRONT, now_ns)
         ok_r = sup.usable(SLOT_WSS_REAR, now_ns)
         ok_v = sup.usable(SLOT_VEH, now_ns)
-        all_ok = ok_v and not self.mc_sna
+        all_ok = ok_v and not rx.mc_sna
+        wss_sna, prs_sna = rx.wss_sna, rx.prs_sna
         for i in range(4):
-            ws = (ok_f if i < 2 else ok_r) and not self.wss_sna[i]
-            ps = ok_p and not self.prs_sna[i]
+            ws = (ok_f if i < 2 else ok_r) and not wss_sna[i]
+            ps = ok_p and not prs_sna[i]
             inp.wheel_speed_valid[i] = 1 if ws else 0
             inp.pressure_valid[i] = 1 if ps else 0
             all_ok = all_ok and ws and ps
-        inp.accel_valid = 1 if ok_v and not self.acc_sna else 0
-        inp.master_valid = 1 if ok_v and not self.mc_sna else 0
+        inp.accel_valid = 1 if ok_v and not rx.acc_sna else 0
+        inp.master_valid = 1 if ok_v and not rx.mc_sna else 0
         inp.pedal_pressed = self._pedal if ok_v else 0
         truth = sup.fresh(SLOT_TRUTH_SPEED, now_ns) and sup.fresh(SLOT_TRUTH_SLIP, now_ns)
         inp.truth_valid = 1 if truth else 0
@@ -289,7 +315,7 @@ class EcuShell:
             v[self._i_volt[i]] = target
             v[self._i_mode[i]] = 1.0 if mod else 0.0
         m.pack_protected(v, m.buf)
-        self.monitor.command_sent(sent, self.sent_mod)
+        self.safety.monitors.command_sent(sent, self.sent_mod)
         return m
 
     def encode_status(self, mode: int, out: Outputs, discharge: bool, deadline_misses: int,
@@ -312,14 +338,13 @@ class EcuShell:
         m.pack_protected(v, m.buf)
         return m
 
-    def encode_dtc(self) -> MessageCodec:
+    def encode_dtc(self, safety: SafetyOutputs) -> MessageCodec:
         """Pack ``ABS_StatusDtc`` (10 ms): number of active DTCs, the most recent DTC and its status byte."""
         m = self.dtc
         v = m.values
-        mon = self.monitor
-        v[self._i_ndtc] = float(mon.active_dtcs)
-        v[self._i_lastdtc] = float(mon.last_dtc)
-        v[self._i_lastst] = float(mon.last_dtc_status)
+        v[self._i_ndtc] = float(safety.active_dtcs)
+        v[self._i_lastdtc] = float(safety.last_dtc)
+        v[self._i_lastst] = float(safety.last_dtc_status)
         m.pack_protected(v, m.buf)
         return m
 
