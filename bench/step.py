@@ -11,7 +11,7 @@ are recorded.  The benchmark then replays them (fresh state each repetition, so 
   call timed with ``perf_counter_ns``, the Python -> C call included (the input copy is outside the timed
   region); ``python_step`` the same on the Python reference (:func:`controller.core.step.step`), in the
   same run;
-* ``cycle``: our ECU cycle, :class:`controller.runtime.EcuNode` ``on_frame`` for each frame of the period
+* ``cycle``: our ECU cycle, :class:`controller.node.EcuNode` ``on_frame`` for each frame of the period
   (fast codec: DLC + E2E + decode into preallocated arrays) and ``cycle`` (validity, step, encode
   ``ABS_PiezoCmd`` and, at their rates, ``ABS_Status``/``ABS_StatusDtc``/``ABS_Diag``);
 * ``naive_cycle``: the same work written the obvious way: cantools ``decode`` into dicts, the E2E check

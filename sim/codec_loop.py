@@ -2,7 +2,7 @@
 
 Like :mod:`sim.offline`, but every value crosses the wire format: the plant side
 (:class:`plant_sim.runtime.PlantRun`) encodes its frames with the shared codec, the bytes are handed to
-the ECU node (:class:`controller.runtime.EcuNode`, the same shell + core the ``abs-ecu`` process runs),
+the ECU node (:class:`controller.node.EcuNode`, the same shell + core the ``abs-ecu`` process runs),
 whose ``ABS_PiezoCmd`` bytes go back to the plant's decoder.  Per period k (T = 1 ms):
 
     plant.sample -> encode frames(k) -> ECU on_frame (set complete) -> ECU cycle -> encode

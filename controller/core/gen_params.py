@@ -33,7 +33,7 @@ ROAD_NAMES = {r.name.lower(): r for r in ROAD_CALIBRATIONS}
 
 def calibration(road: str = "dry_asphalt", sensing: str = "realistic", period_s: float = 1.0e-3
                 ) -> ControllerParams:
-    """The :class:`ControllerParams` the header is written for (as :class:`controller.runtime.EcuConfig`)."""
+    """The :class:`ControllerParams` the header is written for (as :class:`controller.node.EcuConfig`)."""
     if road not in ROAD_NAMES:
         raise ValueError(f"road must be one of {', '.join(ROAD_NAMES)}, got {road!r}")
     if sensing not in ("ideal", "realistic"):
