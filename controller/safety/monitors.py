@@ -188,8 +188,12 @@ class Monitors:
     def check_communication(self, now_ns: int, rx: RxChecker) -> None:
         """COM_TIMEOUT once a message was seen; COM_E2E and COM_COUNTER once it had any E2E result."""
         raw = self.raw
-        b_to, b_e2e, b_cnt = self._b_timeout, self._b_e2e, self._b_counter
-        seen, sm, bucket = rx.seen, rx.sm, rx.bucket
+        b_to = self._b_timeout
+        b_e2e = self._b_e2e
+        b_cnt = self._b_counter
+        seen = rx.seen
+        sm = rx.sm
+        bucket = rx.bucket
         for slot in COM_SLOTS:
             if seen[slot]:
                 raw[b_to + slot] = -1 if rx.fresh(slot, now_ns) else 1
@@ -205,7 +209,9 @@ class Monitors:
         Returns True when all four wheel speeds are usable and in range (the dropout/spread premise).
         """
         raw = self.raw
-        b_wss, b_err, b_prs = self._b_wss, self._b_erratic, self._b_prs
+        b_wss = self._b_wss
+        b_err = self._b_erratic
+        b_prs = self._b_prs
         wss_sna = status.wss_sna
         prs_sna = status.prs_sna
         ws = signals.wheel_speed_radps
@@ -232,7 +238,8 @@ class Monitors:
     def check_wheel_speeds(self, now_ns: int, ws: array) -> None:
         """WSS_SPREAD (faster than every other wheel) and WSS_DROPOUT (at zero while the others move)."""
         raw = self.raw
-        b_spread, b_dropout = self._b_spread, self._b_dropout
+        b_spread = self._b_spread
+        b_dropout = self._b_dropout
         r_m = self.params.plant.wheel_radius_m
         fast_since = self._fast_since_ns
         zero_since = self._zero_since_ns
@@ -339,7 +346,9 @@ class Monitors:
         """AMP_OPEN_LOAD, AMP_SHORT, AMP_DEGRADED from the PIEZO_AmpFault codes (message usable)."""
         raw = self.raw
         codes = status.amp_fault_code
-        b_open, b_short, b_deg = self._b_open, self._b_short, self._b_degraded
+        b_open = self._b_open
+        b_short = self._b_short
+        b_deg = self._b_degraded
         for i in range(4):
             c = codes[i]
             raw[b_open + i] = 1 if c == AMP_CODE_OPEN else -1
