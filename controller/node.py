@@ -25,6 +25,7 @@ from controller.io.shell import EcuShell
 from controller.safety.modes import SafetyOutputs, apply_decision
 from controller.safety.supervisor import SafetyInputs, Supervisor
 from dbc.codec import Codec, MessageCodec
+from dbc.codes import SensingMode, WarnLamp
 
 
 class CalibrationRefusedError(ValueError):
@@ -61,7 +62,7 @@ class EcuConfig:
                 "adaptive")
         else:
             r = Road(road) if road in ROAD_CALIBRATIONS else Road.DRY_ASPHALT
-        ideal = self.sensing == "ideal" if self.sensing is not None else sensing == 0
+        ideal = self.sensing == "ideal" if self.sensing is not None else sensing == SensingMode.IDEAL
         p = replace(ControllerParams(period_s=self.period_s).for_road(r), ideal_sensing=ideal,
                     target_mode=self.target_mode)
         p.validate()
@@ -160,7 +161,7 @@ class EcuNode:
         k = self.k
         if stopping or k % self._div_status == 0:
             self.tx[n] = sh.encode_status(self.mode, self.out, discharge, self.deadline_misses, self.overruns,
-                                          1 if stopping else so.lamp)
+                                          WarnLamp.ON if stopping else so.lamp)
             self.tx[n + 1] = sh.encode_dtc(so)
             n += 2
         if k % self._div_diag == 0:

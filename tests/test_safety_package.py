@@ -1,12 +1,13 @@
 """The safety package is pure logic shaped for its C port: imports, a static scan, and a run without a shell.
 
-(a) ``controller/safety`` imports only the core's types and params, the E2E status codes and the standard
-library's ``array`` / ``enum`` / ``typing`` (no bus, codec, clock or I/O). (b) Everything reachable from
-the per-period entry point :meth:`Supervisor.step` and from the per-frame entry points (the E2E receive
-state machine and the per-frame monitors) passes the core's static allocation scan (tests/test_core_alloc.py):
-no containers, comprehensions, f-strings, closures, exceptions or object-building calls. (c) The supervisor
-runs on explicit records alone (``SafetyInputs``, ``RxChecker``, ``RxStatus``, the core's ``Inputs`` ->
-``SafetyOutputs``), as a board's test harness would drive the C port.
+(a) ``controller/safety`` imports only the core's types and params, the DBC codes (:mod:`dbc.codes`) and
+the standard library's ``array`` / ``enum`` / ``typing`` (no bus, codec, clock or I/O).
+(b) Everything reachable from the per-period entry point :meth:`Supervisor.step` and from the per-frame
+entry points (the E2E receive state machine and the per-frame monitors) passes the core's static
+allocation scan (tests/test_core_alloc.py): no containers, comprehensions, f-strings, closures,
+exceptions or object-building calls.
+(c) The supervisor runs on explicit records alone (``SafetyInputs``, ``RxChecker``, ``RxStatus``, the
+core's ``Inputs`` -> ``SafetyOutputs``), as a board's test harness would drive the C port.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from dbc.e2e import E2EStatus
 
 SAFETY_DIR = Path(safety_pkg.__file__).parent
 ALLOWED_IMPORTS = {"__future__", "array", "enum", "typing", "controller.core.params", "controller.core.types",
-                   "dbc.e2e"}
+                   "dbc.codes"}
 #: per-frame entry points (called by the I/O shell) and the per-period one (called by the node)
 ENTRY_POINTS = {"on_status", "fresh", "usable", "wheel_sample", "amp_sample", "command_sent", "step",
                 "apply_decision"}

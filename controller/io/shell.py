@@ -47,6 +47,7 @@ from controller.safety.rx import (
 )
 from controller.safety.supervisor import Supervisor
 from dbc.codec import Codec, MessageCodec
+from dbc.codes import PedalSwitch, ValveMode, WarnLamp
 
 BAR_TO_PA: Final = 1.0e5
 WHEELS: Final = ("FL", "FR", "RL", "RR")
@@ -73,6 +74,10 @@ TX_MESSAGES: Final = ("ABS_PiezoCmd", "ABS_Status", "ABS_StatusDtc", "ABS_Diag")
 SET_TRIGGER_SLOT: Final = SLOT_PRESSURE
 
 COUNTER_12BIT_MAX: Final = 4095
+# DBC codes as the floats the codec's values hold (dbc.codes)
+_PEDAL_PRESSED: Final = float(PedalSwitch.PRESSED)
+_VALVE_MODULATE: Final = float(ValveMode.MODULATE)
+_VALVE_PASS_THROUGH: Final = float(ValveMode.PASS_THROUGH)
 
 
 class EcuShell:
@@ -217,7 +222,7 @@ class EcuShell:
                 inp.accel_mps2 = v[self._i_acc]
             if not rx.mc_sna:
                 inp.master_pressure_pa = v[self._i_mc] * BAR_TO_PA
-            self._pedal = 1 if v[self._i_pedal] == 1.0 else 0  # SNA (NaN) or 2 count as not pressed
+            self._pedal = 1 if v[self._i_pedal] == _PEDAL_PRESSED else 0  # SNA or undefined: not pressed
         elif slot == SLOT_AMP_STATUS:
             mon = self.safety.monitors
             for i in range(4):
@@ -313,7 +318,7 @@ class EcuShell:
             sent[i] = target
             self.sent_mod[i] = mod
             v[self._i_volt[i]] = target
-            v[self._i_mode[i]] = 1.0 if mod else 0.0
+            v[self._i_mode[i]] = _VALVE_MODULATE if mod else _VALVE_PASS_THROUGH
         m.pack_protected(v, m.buf)
         self.safety.monitors.command_sent(sent, self.sent_mod)
         return m
@@ -327,7 +332,7 @@ class EcuShell:
         for i in range(4):
             v[self._i_absact[i]] = 1.0 if (mode != Mode.INIT and out.abs_active[i]) else 0.0
         if lamp < 0:
-            lamp = 0 if mode == Mode.ACTIVE else 1
+            lamp = WarnLamp.OFF if mode == Mode.ACTIVE else WarnLamp.ON
         v[self._i_lamp] = float(lamp)
         v[self._i_disch] = 1.0 if discharge else 0.0
         # 12-bit counters saturate (the codec clamps to the DBC maximum as well)

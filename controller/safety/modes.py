@@ -16,6 +16,7 @@ from typing import Final
 
 from controller.core.types import Inputs, Mode
 from controller.safety.dtc import ST_TEST_FAILED, DtcMemory, Reaction
+from dbc.codes import WarnLamp
 
 _INIT: Final = int(Mode.INIT)
 _ACTIVE: Final = int(Mode.ACTIVE)
@@ -26,6 +27,8 @@ _R_WHEEL: Final = int(Reaction.WHEEL)
 _R_SENSOR: Final = int(Reaction.SENSOR)
 _R_PASSIVE: Final = int(Reaction.PASSIVE)
 _R_FAILSAFE: Final = int(Reaction.FAILSAFE)
+_LAMP_OFF: Final = int(WarnLamp.OFF)
+_LAMP_ON: Final = int(WarnLamp.ON)
 
 
 class SafetyOutputs:
@@ -36,7 +39,7 @@ class SafetyOutputs:
 
     def __init__(self) -> None:
         self.mode = _INIT  #: :class:`Mode` value
-        self.lamp = 1  #: warning lamp (ABS_Status WarnLamp)
+        self.lamp = _LAMP_ON  #: warning lamp (ABS_Status WarnLamp, :class:`dbc.codes.WarnLamp` value)
         self.discharge = 1  #: piezo discharge request (ABS_Status PzDischReq)
         self.wheel_failed = array("b", [0] * 4)  #: 1 = that wheel in pass-through (a WHEEL reaction)
         self.accel_failed = 0  #: the accelerometer is dropped (a SENSOR reaction)
@@ -95,7 +98,7 @@ class ModeManager:
             self.mode = new
             self.mode_since_ns = now_ns
         out.mode = new
-        out.lamp = 0 if new == _ACTIVE and dtcs.active_dtcs == 0 else 1
+        out.lamp = _LAMP_OFF if new == _ACTIVE and dtcs.active_dtcs == 0 else _LAMP_ON
         out.discharge = 1 if new == _PASSIVE or new == _FAILSAFE or new == _INIT else 0
         return new
 

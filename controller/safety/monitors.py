@@ -23,6 +23,7 @@ from controller.core.params import ControllerParams
 from controller.core.types import Inputs
 from controller.safety.dtc import DtcMemory, FaultKind
 from controller.safety.rx import COM_SLOTS, MAX_WRONG_COUNTERS, SM_INVALID, SM_NODATA, RxChecker, RxStatus
+from dbc.codes import AmpFault
 
 # Wheel-speed jump: a wheel cannot change speed faster than (full-scale brake torque + peak tyre
 # torque) / inertia; beyond that *plus* a sensor margin the sample is an "erratic" occurrence.
@@ -55,11 +56,12 @@ AMP_TRACK_FRAMES: Final = 3  # consecutive AmpStatus frames (30 ms)
 CMD_HISTORY: Final = 8  # commands kept for the comparison (transport delay of a bus)
 DEADLINE_MISSES_IN_A_ROW: Final = 5  # watchdog: the loop is late 5 periods in a row
 
-# PIEZO_AmpFault codes (DBC value table)
-AMP_CODE_OPEN: Final = 1
-AMP_CODE_SHORT: Final = 2
-AMP_CODE_OVER_CURRENT: Final = 3
-AMP_CODE_SNA: Final = 15
+# PIEZO_AmpFault codes (the DBC's value table, dbc.codes.AmpFault), as plain ints for the per-period loop.
+# Codes above OVER_CURRENT (over-temperature, saturation, tracking error, and SNA) are AMP_DEGRADED.
+AMP_CODE_OPEN: Final = int(AmpFault.OPEN_LOAD)
+AMP_CODE_SHORT: Final = int(AmpFault.SHORT)
+AMP_CODE_OVER_CURRENT: Final = int(AmpFault.OVER_CURRENT)
+AMP_CODE_SNA: Final = int(AmpFault.SNA)
 
 # Plain ints of the kinds the per-period loops index with (no enum attribute lookups there).
 _COM_TIMEOUT: Final = int(FaultKind.COM_TIMEOUT)

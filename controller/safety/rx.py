@@ -1,6 +1,6 @@
 """Receive supervision: the per-message E2E state machine, the counter bucket and deadline monitoring.
 
-Once per received frame the I/O shell hands the codec's E2E check result (:class:`dbc.e2e.E2EStatus`; the
+Once per received frame the I/O shell hands the codec's E2E check result (:class:`dbc.codes.E2EStatus`; the
 codec has already checked DLC, the P11C CRC/Data-ID nibble and the counter) to :meth:`RxChecker.on_status`.
 Per message this adds
 
@@ -24,7 +24,7 @@ from __future__ import annotations
 from array import array
 from typing import Final
 
-from dbc.e2e import E2EStatus
+from dbc.codes import E2EStatus
 
 # Four cycles: a single lost frame (E2E OK_SOME_LOST) or one late 1-ms frame must not invalidate the
 # input; the floor keeps 1-ms messages usable across the jitter of a desktop OS / websocket hub.
@@ -188,5 +188,5 @@ class RxStatus:
         self.prs_sna = array("b", [0] * 4)  #: 1 = BrkPrs_<wheel> was SNA
         self.acc_sna = 0  #: VehAccLong SNA
         self.mc_sna = 0  #: MstCylPrs SNA
-        #: PIEZO_AmpFault code per channel (0 OK .. 6 TRACKING_ERROR, 15 SNA)
+        #: PIEZO_AmpFault code per channel (:class:`dbc.codes.AmpFault` value; SNA when not decodable)
         self.amp_fault_code = array("b", [0] * 4)
