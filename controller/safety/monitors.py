@@ -243,6 +243,10 @@ class Monitors:
         b_spread = self._b_spread
         b_dropout = self._b_dropout
         r_m = self.params.plant.wheel_radius_m
+        # The time qualification (condition present -> remember since when -> failing after a hold time,
+        # else forget) is written out in place here and in check_pressure_model, deliberately: a helper
+        # call per wheel and condition would cost ~12 calls per period on this path (the C port can make it
+        # one inline function).
         fast_since = self._fast_since_ns
         zero_since = self._zero_since_ns
         for i in range(4):
