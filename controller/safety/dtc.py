@@ -200,10 +200,6 @@ class DtcMemory:
         """Start of a period: every entry "not tested" (a slice copy: no per-entry loop, no allocation)."""
         self.raw[:] = self._raw_clear
 
-    def set_raw(self, kind: int, index: int, failing: bool) -> None:
-        """Record one monitor result (the per-wheel loops of the monitors write :attr:`raw` directly)."""
-        self.raw[self._base[kind] + index] = 1 if failing else -1
-
     def debounce(self, now_ns: int) -> None:
         """Mature this period's raw results into FDC, status byte and latch; counts the active entries."""
         raw = self.raw

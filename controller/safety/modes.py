@@ -53,10 +53,9 @@ class ModeManager:
 
     def __init__(self) -> None:
         self.mode = _INIT
-        self.mode_since_ns = 0
         self.failsafe_latched = 0
 
-    def decide(self, now_ns: int, ready: bool, dtcs: DtcMemory, out: SafetyOutputs) -> int:
+    def decide(self, ready: bool, dtcs: DtcMemory, out: SafetyOutputs) -> int:
         """Worst reaction of the active entries -> mode; writes ``out``, returns the mode.
 
         ``ready``: every input the core needs is valid (the INIT self-check).
@@ -94,9 +93,7 @@ class ModeManager:
             new = _DEGRADED
         else:
             new = _ACTIVE
-        if new != mode:
-            self.mode = new
-            self.mode_since_ns = now_ns
+        self.mode = new
         out.mode = new
         out.lamp = _LAMP_OFF if new == _ACTIVE and dtcs.active_dtcs == 0 else _LAMP_ON
         out.discharge = 1 if new == _PASSIVE or new == _FAILSAFE or new == _INIT else 0

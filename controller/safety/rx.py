@@ -163,16 +163,6 @@ class RxChecker:
         return (self.seen[slot] != 0 and now_ns - self.last_ok_ns[slot] <= self.timeout_ns[slot]
                 and self.sm[slot] == SM_VALID and self.bucket[slot] < MAX_WRONG_COUNTERS)
 
-    def reset(self) -> None:
-        """Forget all receptions (restart)."""
-        for i in range(len(self.seen)):
-            self.seen[i] = 0
-            self.last_ok_ns[i] = 0
-            self.sm[i] = SM_NODATA
-            self.ok_bits[i] = 0
-            self.err_bits[i] = 0
-            self.bucket[i] = 0
-
 
 class RxStatus:
     """Status of the latest accepted signals, filled by the I/O shell per frame, read by the monitors.

@@ -132,7 +132,7 @@ class Supervisor:
         out.active_dtcs = dtcs.active_dtcs
         out.last_dtc = dtcs.last_dtc
         out.last_dtc_status = dtcs.last_dtc_status
-        mode = self.modes.decide(now_ns, inp.ready, dtcs, out)
+        mode = self.modes.decide(inp.ready, dtcs, out)
         if mode != _INIT:
             self._stall_armed = 1
         return mode
