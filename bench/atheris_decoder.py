@@ -13,7 +13,7 @@ import sys
 import atheris
 
 with atheris.instrument_imports():
-    from controller.runtime import EcuConfig, EcuNode
+    from controller.node import EcuConfig, EcuNode
     from dbc.codec import Codec
 
 CODEC = Codec.from_path()

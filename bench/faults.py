@@ -26,7 +26,7 @@ from bench.common import write_json
 from common import cli
 from common.outputs import check_output_file, output_file
 from controller.core.types import Mode
-from controller.runtime import EcuNode
+from controller.node import EcuNode
 from plant_sim.faults import FaultSpec
 from plant_sim.runtime import PlantRun, Scenario
 from sim import codec_loop

@@ -28,7 +28,7 @@ from common import cli
 from common.outputs import output_file
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
-from controller.runtime import EcuConfig, EcuNode
+from controller.node import EcuConfig, EcuNode
 from dbc import e2e
 from dbc.codec import Codec
 

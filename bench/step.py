@@ -39,7 +39,7 @@ from common.outputs import output_file
 from controller.core import backend
 from controller.core.backend import Core
 from controller.core.params import ControllerParams
-from controller.runtime import EcuConfig, EcuNode
+from controller.node import EcuConfig, EcuNode
 from dbc import e2e, load_database
 from dbc.codec import E2E_PROFILE_P11C, Codec, message_attribute
 from plant_sim.runtime import PlantRun, Scenario

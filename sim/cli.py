@@ -100,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _run_on_virtual_bus(args: argparse.Namespace, plant: PlantParams,
                         faults: tuple[FaultSpec, ...] = ()) -> int:
     """``--bus virtual``: one stop through the CAN codec and python-can (sim.bus_run), with ``faults``."""
-    from controller.runtime import CalibrationRefusedError, EcuConfig
+    from controller.node import CalibrationRefusedError, EcuConfig
     from plant_sim.runtime import PlantRun, Scenario, write_results
     from sim.bus_run import run_virtual
     from sim.logplot import plot

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from controller.runtime import EcuConfig, EcuNode
+from controller.node import EcuConfig, EcuNode
 from dbc.codec import Codec
 from plant_sim.runtime import PlantResult, PlantRun, Scenario
 
