@@ -24,7 +24,9 @@ import can.cli
 from can.io.blf import BLFParseError
 
 from common import cli
+from common.canbus import open_bus, open_log
 from common.outputs import CAN_LOG_SUFFIXES, atomic_write_text, output_file
+from common.realtime import request_realtime_priority
 from controller.core.params import Road
 from controller.runtime import (
     CalibrationRefusedError,
@@ -32,7 +34,6 @@ from controller.runtime import (
     EcuNode,
     EcuRuntime,
     replay,
-    set_realtime_priority,
 )
 
 PROG = "abs-ecu"
@@ -102,28 +103,13 @@ def _main(argv: list[str] | None) -> int:
         node = EcuNode(_config(ns))
     except ValueError as exc:
         raise cli.UsageError(str(exc)) from None
-    if ns.interface == "udp_multicast":
-        # it joins a multicast group on the default route: frames would leave the machine
-        raise cli.UsageError("udp_multicast is not supported (use socketcan, virtual or a remote hub)")
+    bus = open_bus(ns)
     try:
-        bus = can.cli.create_bus_from_namespace(ns)
-    except Exception as exc:  # python-can raises many types for a bad interface/channel
-        cause = exc.__cause__ or exc  # python-can wraps the backend error in an ArgumentError
-        raise cli.UsageError(f"cannot open the CAN bus (interface {ns.interface}, channel {ns.channel}): "
-                             f"{cause}") from None
-    log = None
-    try:
-        if ns.log is not None:
-            ns.log.parent.mkdir(parents=True, exist_ok=True)
-            log = can.Logger(str(ns.log))
-        rt = EcuRuntime(node, bus, log=log, spin_s=ns.spin, sync=ns.sync)
+        rt = EcuRuntime(node, bus, log=open_log(ns.log), spin_s=ns.spin, sync=ns.sync)
         # the handlers only set a flag: the loop ends its cycle, commands the safe state and flushes
         signal.signal(signal.SIGINT, rt.request_stop)
         signal.signal(signal.SIGTERM, rt.request_stop)
-        if ns.rt_priority is not None:
-            err = set_realtime_priority(int(ns.rt_priority))
-            if err is not None:
-                print(f"{PROG}: warning: SCHED_FIFO not available ({err}); normal priority", file=sys.stderr)
+        request_realtime_priority(PROG, ns.rt_priority)
         print(f"{PROG}: {ns.mode} on {bus.channel_info}, period {ns.period * 1e3:g} ms", flush=True)
         try:
             stats = rt.run_lockstep(ns.duration) if ns.mode == "lockstep" else rt.run_realtime(ns.duration)

@@ -7,12 +7,14 @@ implementation of the ECU behaviour.
 
 :class:`EcuRuntime` drives a node on a python-can bus in one of two modes:
 
-* ``realtime``: fixed step on ``time.monotonic_ns`` with an absolute schedule
-  ``t_k = t_0 + k*T`` (no drift), hybrid sleep/spin wait (sleep until ``spin_s`` before the deadline,
-  then spin), ``gc`` frozen and disabled after start-up.  Each cycle drains all received frames
-  without blocking, runs the node, sends.  A *deadline miss* is a cycle whose work ended after the next
-  release time; an *overrun* is a whole period skipped (the schedule then jumps by whole periods so the
-  phase is kept and no burst of catch-up cycles follows).  Both counters are sent in ``ABS_Status``.
+* ``realtime``: fixed step on the shared real-time layer (:class:`common.realtime.Ratekeeper`, the
+  plant's too): absolute schedule ``t_k = t_0 + k*T`` on an injectable clock (no drift), hybrid wait
+  (block in ``recv``, decoding frames as they arrive, until ``spin_s`` before the deadline, then spin),
+  ``gc`` frozen and disabled after start-up.  Each cycle drains all received frames without blocking,
+  runs the node, sends (:class:`common.canbus.BusLink`).  A *deadline miss* is a cycle whose work ended
+  after the next release time; an *overrun* is a whole period skipped (the schedule then jumps by whole
+  periods so the phase is kept and no burst of catch-up cycles follows).  Both counters are sent in
+  ``ABS_Status``.
   A *stall* is a cycle that ended ``STALL_MAX_S`` (10 ms) or more after its deadline: once the ECU is
   out of INIT the supervisor latches FAILSAFE on it (DEADLINE), whatever the period.
 * ``lockstep``: no timer; the node steps once per complete sensor set (the arrival of the set's last
@@ -26,17 +28,15 @@ an ``ABS_Status`` with the discharge request are sent, logs are flushed.
 
 from __future__ import annotations
 
-import gc
-import os
-import struct
-import time
-from array import array
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Final
 
 import can
 
+from common.canbus import BusLink
+from common.realtime import MonotonicClock, Ratekeeper, gc_paused
+from common.realtime import set_realtime_priority as set_realtime_priority  # re-exported: abs-ecu, bench
 from controller.core import backend
 from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
 from controller.core.types import Mode
@@ -44,7 +44,6 @@ from controller.io.shell import SET_TRIGGER_SLOT, EcuShell
 from controller.io.supervisor import STALL_MAX_S
 from dbc.codec import Codec, MessageCodec
 
-LATENESS_RING: Final = 1 << 16  # wake-up lateness samples kept for percentiles (~65 s at 1 kHz)
 LOCKSTEP_IDLE_S: Final = 3.0  # lockstep: no sensor set for this long -> command the safe state once
 HEARTBEAT_S: Final = 0.010  # lockstep, before the first set: ABS_Status so the plant sees the ECU
 # Real-time phase lock: a real ABS ECU samples its sensors synchronously with its task; over an
@@ -202,29 +201,6 @@ class EcuNode:
         self.shell.on_unknown()
 
 
-def set_realtime_priority(priority: int) -> str | None:
-    """Try SCHED_FIFO at ``priority`` (1..99) for this process; returns an error text or None.
-
-    Like openpilot's ``config_realtime_process``: on a loaded machine a normal-priority 1-kHz loop is
-    preempted for whole milliseconds.  Needs CAP_SYS_NICE (root or an rtprio limit).
-    """
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (AttributeError, OSError, ValueError) as exc:
-        return str(exc)
-    return None
-
-
-class Clock:
-    """Injectable time source: ``now_ns()`` monotonic and ``sleep(s)``; tests pass a fake."""
-
-    def now_ns(self) -> int:
-        return time.monotonic_ns()
-
-    def sleep(self, seconds: float) -> None:
-        time.sleep(seconds)
-
-
 @dataclass(slots=True)
 class LoopStats:
     """Timing statistics of a real-time run (ns): wake-up lateness and cycle work time."""
@@ -248,18 +224,15 @@ class LoopStats:
         return {k: getattr(self, k) for k in self.__slots__}  # type: ignore[attr-defined]
 
 
-def _percentiles(samples: array, n: int) -> tuple[float, float, float]:
-    if n <= 0:
-        return 0.0, 0.0, 0.0
-    s = sorted(samples[: min(n, len(samples))])
-    m = len(s)
-    return s[m // 2] / 1e3, s[min(m - 1, (m * 99) // 100)] / 1e3, s[-1] / 1e3
-
-
 class EcuRuntime:
-    """Drives an :class:`EcuNode` on a python-can bus (see the module docstring for the modes)."""
+    """Drives an :class:`EcuNode` on a python-can bus (see the module docstring for the modes).
 
-    def __init__(self, node: EcuNode, bus: can.BusABC, log: Any | None = None, clock: Clock | None = None,
+    The schedule is the shared :class:`common.realtime.Ratekeeper` (``rk``) on ``clock``; frames go out
+    and into the log through one :class:`common.canbus.BusLink` (``link``), as in the plant.
+    """
+
+    def __init__(self, node: EcuNode, bus: can.BusABC, log: Any | None = None,
+                 clock: MonotonicClock | None = None,
                  spin_s: float = 2.0e-4, channel: str | None = None, sync: bool = True,
                  sync_lead_s: float = SYNC_LEAD_S) -> None:
         """``log``: a python-can listener (``can.Logger``) that gets every received and sent frame.
@@ -269,56 +242,38 @@ class EcuRuntime:
         """
         self.node = node
         self.bus = bus
-        self.log = log
-        self.clock = clock or Clock()
-        self.spin_ns = int(spin_s * 1e9)
-        self.period_ns = round(node.config.period_s * 1e9)
+        self.link = BusLink(bus, log, channel)
+        self.rk = Ratekeeper(node.config.period_s, clock, spin_s)
+        self.clock = self.rk.clock
+        self.period_ns = self.rk.period_ns
         self.stall_ns = round(STALL_MAX_S * 1e9)
-        self.stop_requested = False
-        self.log_errors = 0
-        self.channel = channel
         self.stats = LoopStats()
-        self._late = array("q", [0] * LATENESS_RING)
-        self._work = array("q", [0] * LATENESS_RING)
         self.frames_rx = 0
-        self.frames_tx = 0
         self.sync = sync
         self.sync_lead_ns = int(sync_lead_s * 1e9)
         self.sync_max_ns = int(self.period_ns * SYNC_MAX_FRACTION)
         self._trigger_ns = -1  # monotonic arrival of the last sensor-set trigger (-1: none this period)
 
+    @property
+    def stop_requested(self) -> bool:
+        return self.rk.stop_requested
+
     def request_stop(self, *_: object) -> None:
         """Signal-handler compatible: finish the current cycle, command the safe state, return."""
-        self.stop_requested = True
+        self.rk.request_stop()
 
     # ------------------------------------------------------------------ frame I/O
     def _send_tx(self) -> None:
-        node = self.node
+        node, send = self.node, self.link.send
         for i in range(node.n_tx):
             m = node.tx[i]
             # bytes(): python-can keeps a bytearray by reference, and m.buf is rewritten next period
-            msg = can.Message(arbitration_id=m.frame_id, data=bytes(m.buf), is_extended_id=False,
-                              dlc=m.length,
-                              is_rx=False, timestamp=time.time(), channel=self.channel)
-            try:
-                self.bus.send(msg)
-            except can.CanError:
-                continue  # a full TX queue loses this frame; E2E lets the receiver see it
-            self.frames_tx += 1
-            if self.log is not None:
-                self._log(msg)
-
-    def _log(self, msg: can.Message) -> None:
-        # A failing log writer (disk full, a frame the format cannot hold) must not stop the loop.
-        try:
-            self.log.on_message_received(msg)
-        except (OSError, ValueError, struct.error):
-            self.log_errors += 1
+            send(m.frame_id, bytes(m.buf), m.length)
 
     def _handle(self, msg: can.Message, now_ns: int) -> int:
         self.frames_rx += 1
-        if self.log is not None:
-            self._log(msg)
+        if self.link.log is not None:
+            self.link.record(msg)
         if msg.is_error_frame or msg.is_remote_frame:
             self.node.on_error_frame()
             return -1
@@ -362,22 +317,14 @@ class EcuRuntime:
             if self._handle(msg, now_ns) == SET_TRIGGER_SLOT:
                 self._trigger_ns = now_ns
 
-    def _wait_rx_until(self, deadline_ns: int) -> None:
-        """Hybrid wait: block in ``recv`` (decoding frames as they arrive) until ``spin_s`` before the
-        deadline, then spin.  Arrival times of the sensor-set trigger feed the phase lock."""
-        clock, recv = self.clock, self.bus.recv
-        while not self.stop_requested:
-            remaining = deadline_ns - clock.now_ns()
-            if remaining <= self.spin_ns:
-                break
-            msg = recv((remaining - self.spin_ns) / 1e9)
-            if msg is not None:
-                t = clock.now_ns()
-                if self._handle(msg, t) == SET_TRIGGER_SLOT:
-                    self._trigger_ns = t
-        while clock.now_ns() < deadline_ns:
-            if self.stop_requested:
-                return
+    def _rx_for(self, timeout_s: float) -> None:
+        """The sleep of the hybrid wait: block in ``recv`` for at most ``timeout_s`` and decode what comes;
+        arrival times of the sensor-set trigger feed the phase lock."""
+        msg = self.bus.recv(timeout_s)
+        if msg is not None:
+            t = self.clock.now_ns()
+            if self._handle(msg, t) == SET_TRIGGER_SLOT:
+                self._trigger_ns = t
 
     def send_safe(self, now_ns: int) -> None:
         """Command the safe state: PASS_THROUGH, discharge request, voltage slewed to 0 V (then once more,
@@ -390,55 +337,42 @@ class EcuRuntime:
                 break
 
     # ------------------------------------------------------------------ loops
+    def _phase_adjust(self, release_ns: int) -> int:
+        """Phase lock onto the sensor set: how much earlier the next release should be (bounded), from
+        how long the set waited for the cycle released at ``release_ns`` beyond ``sync_lead_s``."""
+        if not self.sync or self._trigger_ns < 0:
+            return 0
+        err = (release_ns - self._trigger_ns) - self.sync_lead_ns
+        self._trigger_ns = -1
+        adj = err // 4
+        if adj > self.sync_max_ns:
+            return self.sync_max_ns
+        if adj < -self.sync_max_ns:
+            return -self.sync_max_ns
+        return adj
+
     def run_realtime(self, duration_s: float | None = None) -> LoopStats:
         """Fixed-step loop until :meth:`request_stop` (or ``duration_s``); returns timing statistics."""
-        clock, node, period = self.clock, self.node, self.period_ns
-        gc.collect()
-        gc.freeze()  # start-up objects are never scanned again
-        gc.disable()  # no collector pauses inside the loop; the hot path creates no cycles
-        try:
-            t0 = clock.now_ns()
-            release = t0
+        rk, node = self.rk, self.node
+        with gc_paused():
+            t0 = rk.start()
             end_ns = t0 + int(duration_s * 1e9) if duration_s is not None else None
-            n = 0
-            while not self.stop_requested:
-                start = clock.now_ns()
-                idx = n & (LATENESS_RING - 1)
-                self._late[idx] = start - release
+            while not rk.stop_requested:
+                start = rk.begin()
                 self._drain(start)
                 self._cycle(start)
                 self._send_tx()
-                done = clock.now_ns()
-                self._work[idx] = done - start
-                n += 1
-                this_release = release
-                release += period
-                if self.sync and self._trigger_ns >= 0:
-                    # Phase lock onto the sensor set: lead = how long the set waited for this cycle.
-                    err = (this_release - self._trigger_ns) - self.sync_lead_ns
-                    adj = err // 4
-                    if adj > self.sync_max_ns:
-                        adj = self.sync_max_ns
-                    elif adj < -self.sync_max_ns:
-                        adj = -self.sync_max_ns
-                    release -= adj
-                    self._trigger_ns = -1
-                if done > release:
+                late = rk.end(self._phase_adjust(rk.release_ns))
+                if late > 0:  # the supervisor's inputs (DEADLINE) and ABS_Status' counters
                     node.deadline_misses += 1
-                    if done - release >= self.stall_ns:
+                    if late >= self.stall_ns:
                         node.stalls += 1
-                    if done >= release + period:
-                        skipped = (done - release) // period
-                        node.overruns += skipped
-                        release += skipped * period
-                if end_ns is not None and release >= end_ns:
+                    node.overruns += rk.last_skipped
+                if end_ns is not None and rk.release_ns >= end_ns:
                     break
-                self._wait_rx_until(release)
-            self.send_safe(clock.now_ns())
-        finally:
-            gc.enable()
-            gc.unfreeze()
-        self._finish_stats(n)
+                rk.wait(self._rx_for)
+            self.send_safe(self.clock.now_ns())
+        self._finish_stats(rk.cycles)
         return self.stats
 
     def run_lockstep(self, duration_s: float | None = None, idle_s: float = LOCKSTEP_IDLE_S) -> LoopStats:
@@ -448,11 +382,8 @@ class EcuRuntime:
         last_rx = wall0
         last_hb = wall0 - int(HEARTBEAT_S * 1e9)
         idle_safe_sent = False
-        gc.collect()
-        gc.freeze()
-        gc.disable()
-        try:
-            while not self.stop_requested:
+        with gc_paused():
+            while not self.rk.stop_requested:
                 if duration_s is not None and clock.now_ns() - wall0 > duration_s * 1e9:
                     break
                 msg = self.bus.recv(0.005)
@@ -473,9 +404,6 @@ class EcuRuntime:
                     self._cycle(now)
                     self._send_tx()
             self.send_safe(node.k * period)
-        finally:
-            gc.enable()
-            gc.unfreeze()
         self._finish_stats(0)
         return self.stats
 
@@ -486,20 +414,18 @@ class EcuRuntime:
         self._send_tx()
 
     def _finish_stats(self, n: int) -> None:
-        st = self.stats
+        st, rk, link = self.stats, self.rk, self.link
         st.cycles = n if n else self.node.k
         st.deadline_misses = self.node.deadline_misses
         st.overruns = self.node.overruns
         st.stalls = self.node.stalls
-        st.lateness_p50_us, st.lateness_p99_us, st.lateness_max_us = _percentiles(self._late, n)
-        st.work_p50_us, st.work_p99_us, st.work_max_us = _percentiles(self._work, n)
+        st.lateness_p50_us, st.lateness_p99_us, st.lateness_max_us = rk.lateness_us()
+        st.work_p50_us, st.work_p99_us, st.work_max_us = rk.work_us()
         st.frames_rx = self.frames_rx
-        st.frames_tx = self.frames_tx
+        st.frames_tx = link.frames_tx
         st.frames_rejected = self.node.shell.frames_rejected
-        st.log_errors = self.log_errors
-        if self.log is not None:
-            self.log.stop()
-            self.log = None
+        st.log_errors = link.log_errors
+        link.close_log()
 
 
 def replay(log_path: str, config: EcuConfig) -> tuple[list[bytes], list[bytes]]:

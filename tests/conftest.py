@@ -1,13 +1,17 @@
-"""Shared fixtures: the controller core's backends (controller.core.backend).
+"""Shared fixtures: the controller core's backends (controller.core.backend), and fake time.
 
 ``core`` runs a test once per core this machine built: the Python reference always, the board's C
 (``real_t`` = double, bit-identical) where the extension is built (otherwise that case is skipped with
 the reason). One set of tests for both forms of the law, as panda runs its safety tests against the C.
+
+``fake_clock``: the fake time source of the real-time loops (tests/fakes.py, the one fake clock the
+runtime tests share).
 """
 
 from __future__ import annotations
 
 import pytest
+from fakes import FakeClock
 
 from controller.core import backend
 
@@ -23,3 +27,9 @@ CORE_BACKENDS = [
 def core(request: pytest.FixtureRequest) -> backend.Core:
     """The :class:`controller.core.backend.Core` of one backend (immutable: safe to share across examples)."""
     return backend.core(request.param)
+
+
+@pytest.fixture
+def fake_clock() -> FakeClock:
+    """A fresh :class:`fakes.FakeClock` (each read advances 1 us; sleeps advance by their duration)."""
+    return FakeClock()

@@ -4,58 +4,33 @@ clean stop, lockstep stepping, gc policy.  No real time, no sleeps."""
 from __future__ import annotations
 
 import gc
-from collections import deque
 
 import can
+from fakes import PERIOD_NS, TICK_NS, FakeClock, FakeClockBus
 
 from controller.runtime import EcuConfig, EcuNode, EcuRuntime
 from dbc import load_database
 from dbc.codec import Codec
 
 DB = load_database()
-PERIOD = 1_000_000
-TICK = 1_000  # each clock read advances 1 us, so spinning terminates
+PERIOD = PERIOD_NS
+TICK = TICK_NS  # each clock read of the fake clock advances 1 us, so spinning terminates
 
 
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 10 * PERIOD
-
-    def now_ns(self) -> int:
-        self.t += TICK
-        return self.t
-
-    def sleep(self, seconds: float) -> None:
-        self.t += int(seconds * 1e9)
-
-
-class FakeBus(can.BusABC):
+class FakeBus(FakeClockBus):
     """Records sent frames; ``recv`` waits on the fake clock; ``slow`` maps cycle -> extra work (ns)."""
 
     def __init__(self, clock: FakeClock) -> None:
-        self.clock = clock
-        self.rx: deque[can.Message] = deque()
+        super().__init__(clock)
         self.sent: list[tuple[int, can.Message]] = []
         self.slow: dict[int, int] = {}
         self.cmds = 0
-        super().__init__(channel="fake")
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self.sent.append((self.clock.t, msg))
         if msg.arbitration_id == 0x010:
             self.clock.t += self.slow.get(self.cmds, 0)
             self.cmds += 1
-
-    def recv(self, timeout: float | None = None) -> can.Message | None:
-        # BusABC.recv re-polls on the wall clock; the fake waits on the fake clock instead
-        if self.rx:
-            return self.rx.popleft()
-        if timeout:
-            self.clock.sleep(timeout)
-        return None
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        raise AssertionError("not used")
 
 
 def make(sync: bool = False) -> tuple[FakeClock, FakeBus, EcuRuntime]:

@@ -10,11 +10,11 @@ cycles: no real time, no sleeps.
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Callable
 
 import can
 import pytest
+from fakes import PERIOD_NS, TICK_NS, FakeClock, FakeClockBus
 
 import controller.runtime as runtime
 from controller.core.types import Mode
@@ -25,8 +25,8 @@ from dbc import load_database
 from dbc.codec import Codec
 
 DB = load_database()
-PERIOD = 1_000_000
-TICK = 1_000  # each clock read advances 1 us, so spinning terminates
+PERIOD = PERIOD_NS
+TICK = TICK_NS  # each clock read of the fake clock advances 1 us, so spinning terminates
 LATE = int(1.1 * PERIOD)  # work of a late cycle: a deadline miss, 0.1 T of drift, no overrun
 WHEELS = ("FL", "FR", "RL", "RR")
 CMD_ID = DB.get_message_by_name("ABS_PiezoCmd").frame_id
@@ -36,26 +36,13 @@ FAULT_AT = 60  # first faulty cycle: ACTIVE since ~cycle 2, a stack at >= 300 V 
 DURATION_S = 0.12  # 120 cycles
 
 
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 10 * PERIOD
-
-    def now_ns(self) -> int:
-        self.t += TICK
-        return self.t
-
-    def sleep(self, seconds: float) -> None:
-        self.t += int(seconds * 1e9)
-
-
-class PlantBus(can.BusABC):
+class PlantBus(FakeClockBus):
     """Fake bus + braking plant: after each ``ABS_PiezoCmd`` the next period's sensor frames are queued
     (measured stack voltage = the command, so AMP_TRACKING stays quiet); ``slow`` maps cycle -> extra
     work time (ns) charged right after that cycle's command.  ``sent``: (cycle, message)."""
 
     def __init__(self, clock: FakeClock) -> None:
-        self.clock = clock
-        self.rx: deque[can.Message] = deque()
+        super().__init__(clock)
         self.sent: list[tuple[int, can.Message]] = []
         self.slow: dict[int, int] = {}
         self.cmds = 0
@@ -68,7 +55,6 @@ class PlantBus(can.BusABC):
         self._values("PIEZO_AmpFault", PzHvRailVolt=400.0, PzAmpTemp=40.0)
         self._values("SIM_Control", SimRunState=2.0, SimSensingMode=0.0, SimInitSpeed=18.0, SimCustomMu=1.0)
         self._values("SIM_TruthSpeed", SimVehSpd=18.0)
-        super().__init__(channel="fake")
 
     def _values(self, name: str, **sig: float) -> None:
         m = self.codec.message(name)
@@ -97,16 +83,6 @@ class PlantBus(can.BusABC):
         self.clock.t += self.slow.get(self.cmds, 0)
         self.cmds += 1
         self._queue_period(self.cmds)
-
-    def recv(self, timeout: float | None = None) -> can.Message | None:
-        if self.rx:
-            return self.rx.popleft()
-        if timeout:
-            self.clock.sleep(timeout)
-        return None
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        raise AssertionError("not used")
 
     def decoded(self, frame_id: int, name: str) -> list[tuple[int, dict]]:
         return [(c, DB.decode_message(name, bytes(m.data), decode_choices=False))
@@ -234,23 +210,11 @@ def test_deadline_failsafe_is_latched_after_the_misses_stop() -> None:
 STALL_NS = round(STALL_MAX_S * 1e9)
 
 
-class SilentBus(can.BusABC):
+class SilentBus(FakeClockBus):
     """A bus on the fake clock that receives nothing (the ECU free-runs) and drops what it sends."""
-
-    def __init__(self, clock: FakeClock) -> None:
-        self.clock = clock
-        super().__init__(channel="silent")
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         pass
-
-    def recv(self, timeout: float | None = None) -> can.Message | None:
-        if timeout:
-            self.clock.sleep(timeout)
-        return None
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        raise AssertionError("not used")
 
 
 def test_one_long_stall_after_start_trips_failsafe() -> None:
