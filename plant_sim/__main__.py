@@ -17,19 +17,21 @@ one line, exit status 2.
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 from dataclasses import replace
 
-import can
 import can.cli
 
 from common import cli
+from common.canbus import open_bus, open_log
 from common.outputs import CAN_LOG_SUFFIXES, output_file
+from common.realtime import request_realtime_priority
 from plant_sim import inputs
 from plant_sim.faults import FAULT_HELP, parse_fault
-from plant_sim.runtime import PlantRun, PlantRuntime, Scenario, ScenarioError, load_scenario, write_results
+from plant_sim.metrics import write_results
+from plant_sim.runtime import PlantRun, PlantRuntime
+from plant_sim.scenario import Scenario, ScenarioError, load_scenario
 
 PROG = "abs-plant"
 
@@ -74,19 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _set_realtime_priority(priority: int) -> str | None:
-    # same as controller.runtime.set_realtime_priority (the plant does not import the ECU)
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (AttributeError, OSError, ValueError) as exc:
-        return str(exc)
-    return None
-
-
 def scenario_from_args(ns: argparse.Namespace) -> Scenario:
     """The scenario of the command line: ``--scenario`` (or the defaults), the flags, then ``--fault``.
 
-    Checked whole, surface file included.  Raises :class:`~plant_sim.runtime.ScenarioError`.
+    Checked whole, surface file included.  Raises :class:`~plant_sim.scenario.ScenarioError`.
     """
     try:
         cli_faults = tuple(parse_fault(text) for text in getattr(ns, "fault", None) or ())
@@ -111,26 +104,11 @@ def _main(argv: list[str] | None) -> int:
         sc = scenario_from_args(ns)
     except inputs.InputError as exc:
         raise cli.UsageError(str(exc)) from None
-    if ns.interface == "udp_multicast":
-        # it joins a multicast group on the default route: frames would leave the machine
-        raise cli.UsageError("udp_multicast is not supported (use socketcan, virtual or a remote hub)")
     run = PlantRun(sc)
+    bus = open_bus(ns)
     try:
-        bus = can.cli.create_bus_from_namespace(ns)
-    except Exception as exc:  # python-can raises many types for a bad interface/channel
-        cause = exc.__cause__ or exc  # python-can wraps the backend error in an ArgumentError
-        raise cli.UsageError(f"cannot open the CAN bus (interface {ns.interface}, channel {ns.channel}): "
-                             f"{cause}") from None
-    try:
-        log = None
-        if ns.log is not None:
-            ns.log.parent.mkdir(parents=True, exist_ok=True)
-            log = can.Logger(str(ns.log))
-        if ns.rt_priority is not None:
-            err = _set_realtime_priority(int(ns.rt_priority))
-            if err is not None:
-                print(f"{PROG}: warning: SCHED_FIFO not available ({err}); normal priority",
-                      file=sys.stderr)
+        log = open_log(ns.log)
+        request_realtime_priority(PROG, ns.rt_priority)
         rt = PlantRuntime(run, bus, log=log, spin_s=ns.spin, grace_s=ns.grace, ecu_timeout_s=ns.ecu_timeout,
                           lockstep_timeout_s=ns.lockstep_timeout, wait_ecu_s=ns.wait_ecu)
         signal.signal(signal.SIGINT, rt.request_stop)
