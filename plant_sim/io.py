@@ -16,18 +16,22 @@ from collections.abc import Callable, MutableSequence
 from typing import Final
 
 from dbc.codec import Codec, MessageCodec
+from dbc.codes import AmpState, PedalSwitch, RunState, SensingMode
+from dbc.codes import Surface as SurfaceCode
 from dbc.e2e import status_accepted
 from plant_sim.plant import WHEELS, PlantCommand, PlantSample
 from plant_sim.scenario import Scenario
 from plant_sim.tyre import Surface
 
 PA_TO_BAR: Final = 1.0e-5
-ROAD_CODES: Final = {"dry_asphalt": 0, "wet_asphalt": 1, "wet_jennite": 2}  # SIM_Control SimSurface
-ROAD_CUSTOM: Final = 3
-RUN_RUNNING: Final = 2
-RUN_STOPPED: Final = 3
-AMP_READY: Final = 2
-AMP_OFF: Final = 0
+#: SIM_Control SimSurface of a built-in road name (dbc.codes.Surface); any other road is CUSTOM
+ROAD_CODES: Final = {s.name.lower(): s for s in SurfaceCode if s is not SurfaceCode.CUSTOM}
+# The codes the fill functions write, from the DBC's value tables (dbc.codes), as floats once: the
+# codec's values are floats, and an enum member lookup per frame would cost more than the constant.
+_AMP_READY: Final = float(AmpState.READY)
+_AMP_OFF: Final = float(AmpState.OFF)
+_PEDAL_PRESSED: Final = float(PedalSwitch.PRESSED)
+_PEDAL_RELEASED: Final = float(PedalSwitch.RELEASED)
 HV_RAIL_V: Final = 400.0  # PIEZO_AmpFault PzHvRailVolt: the emulated amplifier's rail
 AMP_TEMP_DEGC: Final = 40.0  # PIEZO_AmpFault PzAmpTemp
 
@@ -71,8 +75,9 @@ class PlantIO:
     """Plant side of the bus: encode sensor frames, decode and E2E-check the ECU's command.
 
     ``tx[0:n_tx]``: the frames of the last :meth:`encode_period` (payload in each codec's ``buf``).
-    ``cmd``: the latest accepted ``ABS_PiezoCmd``; ``amp_enable`` / ``amp_codes`` / ``run_state``: what
-    ``PIEZO_AmpStatus``, ``PIEZO_AmpFault`` and ``SIM_Control`` report (set by the run).
+    ``cmd``: the latest accepted ``ABS_PiezoCmd``; ``amp_enable`` / ``amp_codes`` (``dbc.codes.AmpFault``
+    per channel) / ``run_state`` (``dbc.codes.RunState``): what ``PIEZO_AmpStatus``, ``PIEZO_AmpFault``
+    and ``SIM_Control`` report (set by the run).
     """
 
     def __init__(self, codec: Codec, scenario: Scenario, surface: Surface) -> None:
@@ -109,10 +114,11 @@ class PlantIO:
         self.tx: list[MessageCodec] = list(self.tx_codecs)
         self.n_tx = 0
         self.ideal = ideal
-        self.road_code = ROAD_CODES.get(scenario.road, ROAD_CUSTOM)
+        self._sensing = float(SensingMode.IDEAL if ideal else SensingMode.REALISTIC)
+        self.road_code = ROAD_CODES.get(scenario.road, SurfaceCode.CUSTOM)
         self.scenario = scenario
         self.mu_peak = surface.mu_peak
-        self.run_state = RUN_RUNNING
+        self.run_state = RunState.RUNNING
         self.cmd_codec = codec.message("ABS_PiezoCmd")
         c = self.cmd_codec
         self._i_volt = tuple(c.index(f"PzCmdVolt_{w}") for w in WHEELS)
@@ -144,7 +150,7 @@ class PlantIO:
 
     def encode_stop(self, s: PlantSample) -> int:
         """The run is over: ``SIM_Control`` with ``SimRunState`` = STOPPED as the only frame; returns 1."""
-        self.run_state = RUN_STOPPED
+        self.run_state = RunState.STOPPED
         m = self._sim_control
         self._fill_sim_control(m.values, self._ix[m.name], s)
         _pack(m)
@@ -168,12 +174,12 @@ class PlantIO:
     def _fill_vehicle(self, v: MutableSequence[float], ix: tuple[int, ...], s: PlantSample) -> None:
         v[ix[0]] = s.accel_mps2
         v[ix[1]] = s.master_pressure_pa * PA_TO_BAR
-        v[ix[2]] = 1.0 if s.pedal_pressed else 0.0
+        v[ix[2]] = _PEDAL_PRESSED if s.pedal_pressed else _PEDAL_RELEASED
 
     def _fill_amp_status(self, v: MutableSequence[float], ix: tuple[int, ...], s: PlantSample) -> None:
         for i in range(4):
             v[ix[i]] = s.stack_voltage_v[i]
-        v[ix[4]] = float(AMP_READY if self.amp_enable else AMP_OFF)
+        v[ix[4]] = _AMP_READY if self.amp_enable else _AMP_OFF
 
     def _fill_amp_fault(self, v: MutableSequence[float], ix: tuple[int, ...], s: PlantSample) -> None:
         for i in range(4):
@@ -184,7 +190,7 @@ class PlantIO:
     def _fill_sim_control(self, v: MutableSequence[float], ix: tuple[int, ...], s: PlantSample) -> None:
         v[ix[0]] = float(self.run_state)
         v[ix[1]] = float(self.road_code)
-        v[ix[2]] = 0.0 if self.ideal else 1.0
+        v[ix[2]] = self._sensing
         v[ix[3]] = self.scenario.initial_speed_mps
         v[ix[4]] = self.mu_peak
 

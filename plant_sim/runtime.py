@@ -37,7 +37,8 @@ import numpy as np
 from common.canbus import BusLink
 from common.realtime import MonotonicClock, Ratekeeper
 from dbc.codec import Codec
-from plant_sim.faults import AMP_OK, AMP_SATURATION, FaultInjector
+from dbc.codes import AmpFault
+from plant_sim.faults import FaultInjector
 from plant_sim.io import TRUTH_MESSAGES, TX_ORDER, PlantIO
 from plant_sim.metrics import MAX_SIM_TIME_S, PlantResult, slip_rms, slip_rms_window, write_results
 from plant_sim.params import PlantParams
@@ -65,6 +66,8 @@ __all__ = [
 # to this long past the release for it (transport jitter of a desktop OS / websocket hub).  The schedule
 # stays absolute; a late period only shortens the next wait.  0 = strictly the latest command at release.
 GRACE_S: Final = 5.0e-4
+_AMP_OK: Final = int(AmpFault.OK)  # PIEZO_AmpFault codes (dbc.codes), as ints for the per-period check
+_AMP_SATURATION: Final = int(AmpFault.SATURATION)
 
 
 class PlantRun:
@@ -119,8 +122,8 @@ class PlantRun:
             fi.update_amplifier(s.time_s)
             for i in range(4):
                 code = fi.amp_fault[i]
-                if code == AMP_SATURATION and abs(self.io.cmd.voltage_v[i]) <= fi.amp_limit_v[i]:
-                    code = AMP_OK  # saturation is reported only while the output clips
+                if code == _AMP_SATURATION and abs(self.io.cmd.voltage_v[i]) <= fi.amp_limit_v[i]:
+                    code = _AMP_OK  # saturation is reported only while the output clips
                 self.io.amp_codes[i] = code
         return self.io.encode_period(self.k, s)
 
