@@ -1,7 +1,7 @@
 """The schema of every file the plant reads: road surfaces, scenarios and fault specs (pydantic v2).
 
 One place states each key's type, unit and allowed range; the loaders (:mod:`plant_sim.tyre`,
-:mod:`plant_sim.runtime`, :mod:`plant_sim.faults`) and the command-line options that set the same
+:mod:`plant_sim.scenario`, :mod:`plant_sim.faults`) and the command-line options that set the same
 values all check through it, and ``docs/inputs.md`` is generated from it (``python -m
 plant_sim.inputs``).  Values are taken strictly as TOML gives them: a string is never read as a number,
 ``nan`` is never a number, ``inf`` only where a key says so; unknown keys are refused.
