@@ -28,7 +28,6 @@ an ``ABS_Status`` with the discharge request are sent, logs are flushed.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Final
 
@@ -453,5 +452,3 @@ def replay(log_path: str, config: EcuConfig) -> tuple[list[bytes], list[bytes]]:
             produced.append(bytes(node.shell.cmd.buf))
     return produced, logged
 
-
-OnFrame = Callable[[int, bytes, int, int], int]

@@ -1,12 +1,18 @@
-"""The shared real-time layer (common.realtime.Ratekeeper) on the fake clock, and the plant runtime on it:
-absolute schedule, deadline misses, skip-ahead, hybrid wait, stop.  No real time, no sleeps."""
+"""The shared real-time and bus layer: common.realtime.Ratekeeper on the fake clock (absolute schedule,
+deadline misses, skip-ahead, hybrid wait, stop), the plant runtime on it, and common.canbus (send-and-log,
+bus opening).  No real time, no sleeps."""
 
 from __future__ import annotations
 
+import argparse
+
 import can
+import can.cli
 import pytest
 from fakes import PERIOD_NS, TICK_NS, FakeClock, FakeClockBus
 
+from common.canbus import BusLink, check_interface, open_bus
+from common.cli import UsageError
 from common.realtime import Ratekeeper, percentiles_us
 from dbc import load_database
 from plant_sim.runtime import PlantRun, PlantRuntime, Scenario
@@ -95,3 +101,51 @@ def test_plant_runtime_keeps_an_absolute_schedule_on_an_injected_clock(fake_cloc
     assert times[0] - t0 < 20 * TICK_NS
     assert rt.rk.overruns == 0
     assert result.wall_time_s == pytest.approx(result.periods * PERIOD_S, rel=0.01)  # on the fake clock
+
+
+class FullBus(FakeClockBus):
+    """TX queue always full."""
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        raise can.CanError("queue full")
+
+
+class BrokenLog:
+    """A log writer that fails on every frame (disk full) and counts its stops."""
+
+    def __init__(self) -> None:
+        self.stops = 0
+
+    def on_message_received(self, msg: can.Message) -> None:
+        raise OSError("disk full")
+
+    def stop(self) -> None:
+        self.stops += 1
+
+
+def test_bus_link_loses_frames_and_log_errors_without_raising(fake_clock: FakeClock) -> None:
+    log = BrokenLog()
+    full = BusLink(FullBus(fake_clock), log, channel="x")
+    assert full.send(0x010, b"\x00" * 8, 8) is False and full.frames_tx == 0 and full.log_errors == 0
+    bus = RecordingBus(fake_clock)
+    link = BusLink(bus, log, channel="x")
+    assert link.send(0x010, b"\x01" * 8, 8) is True and link.frames_tx == 1 and bus.sent[0][1] == 0x010
+    assert link.log_errors == 1  # sent, and the failing writer counted, not raised
+    link.record(can.Message(arbitration_id=0x020, data=b"", is_extended_id=False))
+    assert link.log_errors == 2
+    link.close_log()
+    link.close_log()
+    assert log.stops == 1 and link.log is None
+
+
+def test_open_bus_refuses_udp_multicast_and_names_a_bus_that_cannot_open() -> None:
+    ns = argparse.Namespace(interface="udp_multicast", channel=None)
+    with pytest.raises(UsageError, match="udp_multicast is not supported"):
+        check_interface(ns)
+    with pytest.raises(UsageError, match="udp_multicast is not supported"):
+        open_bus(ns)
+    ap = argparse.ArgumentParser()
+    can.cli.add_bus_arguments(ap)
+    bad = ap.parse_args(["-i", "socketcan", "-c", "nosuchcan9"])
+    with pytest.raises(UsageError, match=r"cannot open the CAN bus \(interface socketcan, channel nosuchcan9"):
+        open_bus(bad)
