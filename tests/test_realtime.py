@@ -147,5 +147,6 @@ def test_open_bus_refuses_udp_multicast_and_names_a_bus_that_cannot_open() -> No
     ap = argparse.ArgumentParser()
     can.cli.add_bus_arguments(ap)
     bad = ap.parse_args(["-i", "socketcan", "-c", "nosuchcan9"])
-    with pytest.raises(UsageError, match=r"cannot open the CAN bus \(interface socketcan, channel nosuchcan9"):
+    expected = r"^cannot open the CAN bus \(interface socketcan, channel nosuchcan9\)"
+    with pytest.raises(UsageError, match=expected):
         open_bus(bad)
