@@ -128,7 +128,7 @@ class EcuRuntime:
         try:
             return self.node.on_frame(msg.arbitration_id, msg.data, msg.dlc, now_ns)
         except Exception:  # a decoder failure is an internal error (latched FAILSAFE), not a crash
-            self.node.shell.monitor.internal_error = 1
+            self.node.safety.internal_error = 1
             return -1
 
     def _cycle(self, now_ns: int, stopping: bool = False) -> None:
@@ -141,11 +141,11 @@ class EcuRuntime:
         except CalibrationRefusedError:
             # not a fault to ride through: the ECU was asked to run without a target slip. Safe command,
             # then the loop ends with the message (abs-ecu exit 2), never pass-through braking in silence.
-            node.shell.monitor.internal_error = 1
+            node.safety.internal_error = 1
             self.send_safe(now_ns)
             raise
         except Exception:
-            node.shell.monitor.internal_error = 1
+            node.safety.internal_error = 1
             node.n_tx = 0
             try:
                 node.tx[0] = node.shell.encode_cmd(node.out, True, node._max_step_v, node._limit_v)

@@ -166,8 +166,8 @@ class EcuShell:
         self.error_frames = 0  # CAN error frames and remote frames: ignored, counted
 
     # Old names of the two receive-side objects, which said the opposite of what they are (the E2E
-    # checker was ``supervisor``, the supervisor ``monitor``).  Kept read-only for the existing tests and
-    # for EcuRuntime until its owner switches to ``node.safety``; new code uses ``rx_check`` / ``safety``.
+    # checker was ``supervisor``, the supervisor ``monitor``).  Kept read-only for the existing tests;
+    # new code uses ``rx_check`` / ``safety``.
     @property
     def supervisor(self) -> RxChecker:
         """Deprecated name of :attr:`rx_check`."""
