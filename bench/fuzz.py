@@ -31,6 +31,7 @@ from controller.io.shell import RX_MESSAGES
 from controller.runtime import EcuConfig, EcuNode
 from dbc import e2e
 from dbc.codec import Codec
+from dbc.codes import AmpState, PedalSwitch, RunState, SensingMode, ValveMode
 
 FRAMES_PER_CYCLE = 8
 RESET_CYCLES = 3000
@@ -38,10 +39,11 @@ PLAUSIBLE = {
     "PIEZO_BrakePressure": {"BrkPrs_FL": 50.0, "BrkPrs_FR": 50.0, "BrkPrs_RL": 40.0, "BrkPrs_RR": 40.0},
     "WSS_WhlSpdFront": {"WhlSpd_FL": 60.0, "WhlSpd_FR": 60.0},
     "WSS_WhlSpdRear": {"WhlSpd_RL": 60.0, "WhlSpd_RR": 60.0},
-    "VEH_Sensors": {"VehAccLong": -8.0, "MstCylPrs": 120.0, "BrkPedalSw": 1.0},
-    "PIEZO_AmpStatus": {"PzAmpState": 2.0},
+    "VEH_Sensors": {"VehAccLong": -8.0, "MstCylPrs": 120.0, "BrkPedalSw": float(PedalSwitch.PRESSED)},
+    "PIEZO_AmpStatus": {"PzAmpState": float(AmpState.READY)},
     "PIEZO_AmpFault": {"PzHvRailVolt": 400.0, "PzAmpTemp": 40.0},
-    "SIM_Control": {"SimRunState": 2.0, "SimSensingMode": 1.0, "SimInitSpeed": 20.0, "SimCustomMu": 1.0},
+    "SIM_Control": {"SimRunState": float(RunState.RUNNING), "SimSensingMode": float(SensingMode.REALISTIC),
+                    "SimInitSpeed": 20.0, "SimCustomMu": 1.0},
     "SIM_TruthSpeed": {"SimVehSpd": 18.0},
     "SIM_TruthSlipRate": {},
 }
@@ -126,7 +128,7 @@ class Fuzzer:
             ax = abs(x)
             if not math.isfinite(x) or ax > 350.0 or abs(x - self._prev[i]) > self._max_step + 1e-9:
                 self.violations += 1
-            if safe and v[node.shell._i_mode[i]] != 0.0:
+            if safe and v[node.shell._i_mode[i]] != ValveMode.PASS_THROUGH:
                 self.violations += 1
             if ax > self.max_abs_v:
                 self.max_abs_v = ax

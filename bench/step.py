@@ -42,6 +42,7 @@ from controller.core.params import ControllerParams
 from controller.runtime import EcuConfig, EcuNode
 from dbc import e2e, load_database
 from dbc.codec import E2E_PROFILE_P11C, Codec, message_attribute
+from dbc.codes import EcuMode, PedalSwitch, WarnLamp
 from plant_sim.runtime import PlantRun, Scenario
 
 STEP_GOAL_US = 1.0  # default backend (the compiled core)
@@ -210,15 +211,15 @@ class NaiveEcu:
             inp.accel_valid = 1
             inp.master_pressure_pa = sig["MstCylPrs"] * 1e5
             inp.master_valid = 1
-            inp.pedal_pressed = 1 if sig["BrkPedalSw"] == 1 else 0
+            inp.pedal_pressed = 1 if sig["BrkPedalSw"] == PedalSwitch.PRESSED else 0
         self.core.step(self.params, self.state, inp, self.out)
         out = self.out
         cmd = {f"PzCmdVolt_{w}": out.voltage_v[i] for i, w in enumerate(WHEELS)}
         cmd.update({f"VlvMode_{w}": int(out.modulate[i]) for i, w in enumerate(WHEELS)})
         self.tx = [self._encode("ABS_PiezoCmd", cmd)]
         if self.k % 10 == 0:
-            status = {"EcuMode": 1, "WarnLamp": 0, "PzDischReq": 0, "DlMissCnt": 0, "OverrunCnt": 0,
-                      "EcuAliveCnt": self.alive}
+            status = {"EcuMode": EcuMode.ACTIVE, "WarnLamp": WarnLamp.OFF, "PzDischReq": 0, "DlMissCnt": 0,
+                      "OverrunCnt": 0, "EcuAliveCnt": self.alive}
             status.update({f"AbsActive_{w}": int(out.abs_active[i]) for i, w in enumerate(WHEELS)})
             self.alive = (self.alive + 1) & 0xFF
             self.tx.append(self._encode("ABS_Status", status))

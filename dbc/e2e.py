@@ -25,6 +25,7 @@ from typing import Final, TypeAlias
 Buffer: TypeAlias = bytes | bytearray | memoryview
 
 __all__ = [
+    "ACCEPTED",
     "COUNTER_INVALID",
     "COUNTER_MAX",
     "CRC8_1D_PAIR_TABLE",
@@ -72,15 +73,17 @@ class E2EStatus(IntEnum):
 
 
 # Plain ints for the hot path: IntEnum member lookups are attribute loads on a class, ints are constants.
-_OK: Final = 0x00
-_NO_NEW_DATA: Final = 0x01
-_WRONG_CRC: Final = 0x02
-_WRONG_DLC: Final = 0x03
-_INITIAL: Final = 0x04
-_INVALID_COUNTER: Final = 0x05
-_REPEATED: Final = 0x08
-_OK_SOME_LOST: Final = 0x20
-_WRONG_SEQUENCE: Final = 0x40
+_OK: Final = int(E2EStatus.OK)
+_NO_NEW_DATA: Final = int(E2EStatus.NO_NEW_DATA)
+_WRONG_CRC: Final = int(E2EStatus.WRONG_CRC)
+_WRONG_DLC: Final = int(E2EStatus.WRONG_DLC)
+_INITIAL: Final = int(E2EStatus.INITIAL)
+_INVALID_COUNTER: Final = int(E2EStatus.INVALID_COUNTER)
+_REPEATED: Final = int(E2EStatus.REPEATED)
+_OK_SOME_LOST: Final = int(E2EStatus.OK_SOME_LOST)
+_WRONG_SEQUENCE: Final = int(E2EStatus.WRONG_SEQUENCE)
+#: The statuses whose frame carries data the receiver may use.
+ACCEPTED: Final = frozenset((_OK, _OK_SOME_LOST, _INITIAL))
 
 
 def _build_table(poly: int) -> bytes:
@@ -176,8 +179,7 @@ def next_counter(counter: int) -> int:
 
 def status_accepted(status: int) -> bool:
     """True when a frame with this status carries data the receiver may use (OK, OK_SOME_LOST, INITIAL)."""
-    # Literal ints: a tuple of constants is folded at compile time, a tuple of names is built per call.
-    return status in (0x00, 0x20, 0x04)  # OK, OK_SOME_LOST, INITIAL
+    return status in ACCEPTED
 
 
 class P11Sender:

@@ -16,10 +16,15 @@ stack is disconnected and keeps its charge, leakage only), short (stack voltage 
 from __future__ import annotations
 
 import math
+from typing import Final
 
+from dbc.codes import AmpFault
 from plant_sim.params import AmplifierParams
 
 OPEN_STACK_LEAK_TAU_S = 60.0  # self-discharge of a disconnected stack ("several minutes", PI)
+# Plain ints for the per-sub-step loop (an enum member is an attribute load on its class).
+_OPEN_LOAD: Final = int(AmpFault.OPEN_LOAD)
+_SHORT: Final = int(AmpFault.SHORT)
 
 
 class Amplifier:
@@ -33,7 +38,7 @@ class Amplifier:
         self._alpha = 1.0 - math.exp(-h_s / params.lag_tau_s)
         self._discharge = math.exp(-h_s / params.discharge_tau_s)
         self._hold = math.exp(-h_s / OPEN_STACK_LEAK_TAU_S)
-        self.fault = [0, 0, 0, 0]  # 0 ok, 1 open load, 2 short, 5 saturation (PIEZO_AmpFault codes)
+        self.fault: list[AmpFault] = [AmpFault.OK] * 4  # OK, OPEN_LOAD, SHORT or SATURATION (see limit_v)
         self.limit_v = [math.inf] * 4
 
     def step(self, command_v: list[float], enabled: bool, h_s: float) -> None:
@@ -43,10 +48,10 @@ class Amplifier:
         for i in range(4):
             v = out[i]
             f = self.fault[i]
-            if f == 2:  # shorted output: no voltage across the stack
+            if f == _SHORT:  # shorted output: no voltage across the stack
                 out[i] = 0.0
                 continue
-            if f == 1:  # open load: the disconnected stack keeps its charge
+            if f == _OPEN_LOAD:  # open load: the disconnected stack keeps its charge
                 out[i] = v * self._hold
                 continue
             if enabled:

@@ -42,6 +42,7 @@ from typing import Any, Final
 from dbc import e2e, load_database
 from dbc.bus import bitrate_bps, frame_bits_worst_case
 from dbc.codec import Codec
+from dbc.codes import AmpFault
 from plant_sim import inputs
 from plant_sim.inputs import FAULT_KINDS, WHEEL_NAMES
 
@@ -51,11 +52,6 @@ __all__ = ["FAULT_KINDS", "WHEEL_NAMES", "FaultInjector", "FaultSpec", "fault_fr
 SENSOR_KINDS: Final = ("sensor_dropout", "sensor_stuck", "sensor_jump", "sensor_noise")
 AMP_KINDS: Final = ("amp_open", "amp_short", "amp_saturation")
 FLOOD_DLC: Final = 8  # a flood frame: 8 data bytes (135 bits on the wire, the longest standard frame)
-# amplifier fault codes (PIEZO_AmpFault value table)
-AMP_OK: Final = 0
-AMP_OPEN_LOAD: Final = 1
-AMP_SHORT: Final = 2
-AMP_SATURATION: Final = 5
 
 Frame = tuple[int, bytes, int]
 
@@ -298,7 +294,7 @@ class FaultInjector:
         self._delayed: list[tuple[float, Frame]] = []
         self._history: deque[tuple[float, Frame]] = deque()
         self._arbiter: BusArbiter | None = None  # created by the first bus_flood period
-        self.amp_fault = [AMP_OK] * 4  # fault state applied to the amplifier this period
+        self.amp_fault: list[AmpFault] = [AmpFault.OK] * 4  # PIEZO_AmpFault per channel this period
         self.amp_limit_v = [math.inf] * 4
         self.frames_lost = 0
         self.frames_corrupted = 0
@@ -327,16 +323,16 @@ class FaultInjector:
     def update_amplifier(self, t_s: float) -> None:
         """Amplifier fault state for this period (read by the plant's amplifier and its status frame)."""
         for w in range(4):
-            self.amp_fault[w] = AMP_OK
+            self.amp_fault[w] = AmpFault.OK
             self.amp_limit_v[w] = math.inf
         for s in self.specs:
             if s.kind in AMP_KINDS and s.active(t_s):
                 if s.kind == "amp_open":
-                    self.amp_fault[s.wheel] = AMP_OPEN_LOAD
+                    self.amp_fault[s.wheel] = AmpFault.OPEN_LOAD
                 elif s.kind == "amp_short":
-                    self.amp_fault[s.wheel] = AMP_SHORT
+                    self.amp_fault[s.wheel] = AmpFault.SHORT
                 else:
-                    self.amp_fault[s.wheel] = AMP_SATURATION
+                    self.amp_fault[s.wheel] = AmpFault.SATURATION
                     self.amp_limit_v[s.wheel] = abs(s.value)
 
     def ecu_silent(self, t_s: float) -> bool:
