@@ -31,8 +31,8 @@ BENCHES: dict[str, tuple[list[str], list[str]]] = {
     "ecu_cycle": (["--repeat", "1"], []),
     "realtime": (["--duration", "3", "--naive-duration", "1"], []),
     "sim_speed": (["--ivp-cases", "3"], []),
-    # Throughput grows with the batch (numpy per-call overhead): 600 stops per road in 300-vehicle chunks
-    # measured 261 stops/s, 4000 in 2000-vehicle chunks 688, 8000 in 4000-vehicle chunks 764 (same machine).
+    # Throughput grows with the batch (numpy's per-call overhead is paid once per chunk), so the full run
+    # uses large chunks; bench/README.md has the stops per second it reaches.
     "monte_carlo": (["--no-progress"], ["--stops", "8000", "--chunk", "4000", "--no-progress"]),
     "codec": (["--frames", "3000"], []),
     "busload": ([], []),

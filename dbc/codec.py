@@ -6,8 +6,9 @@ and values (tests/test_codec_backends.py):
 
 * ``"c"`` (default where it is built): the extension :mod:`dbc._ccodec` (dbc/_ccodec.c), a table-driven
   loop over the signal specs that does its CRC, counter and sequence checks with the board's own E2E code
-  (dbc/c/abs_e2e.c). It is what makes the codec >= 10x faster than ``cantools`` (``python -m bench.codec``):
-  a CRC plus an 11-signal decode costs ~1 us in CPython however the Python is written.
+  (dbc/c/abs_e2e.c). It is what makes the codec at least 10x faster than ``cantools`` (the goal of
+  ``python -m bench.codec``; bench/README.md has the numbers): in CPython every byte of the CRC and every
+  signal of a decode is interpreted bytecode, however the Python is written.
 * ``"python"`` (fallback where no C compiler was available at install time): straight-line code generated
   per message (constants folded in: start bit, mask, sign bit, scale, offset, limits, SNA), kept in
   :attr:`MessageCodec.source` for review and for the static no-allocation scan (tests/test_codec.py).

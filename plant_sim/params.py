@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass, field
 
 G_MPS2 = 9.81
-BAR_PA = 1.0e5
 
 
 @dataclass(frozen=True, slots=True)
@@ -174,15 +173,14 @@ class AmplifierParams:
 class WheelSpeedSensorParams:
     """Active wheel-speed sensor on a tone ring, read by edge-period measurement.
 
-    The sensor interface timestamps tooth edges with ``timer_resolution_s`` and reports, every
-    ``update_period_s``, the speed from the edges seen in the last period (or the last valid
-    period's speed when no new edge arrived).  ``latency_s`` delays the report; tooth pitch
-    error and timer jitter model the noise.
+    The sensor interface timestamps tooth edges with ``timer_resolution_s`` and reports, once per
+    control period (each :meth:`plant_sim.sensors.WheelSpeedSensors.sample`), the speed from the edges
+    seen in that period (or the last valid period's speed when no new edge arrived).  ``latency_s``
+    delays the report; tooth pitch error and timer jitter model the noise.
     """
 
     teeth: int = 48
     timer_resolution_s: float = 1.0e-6
-    update_period_s: float = 1.0e-3
     latency_s: float = 0.0
     pitch_error_rad: float = 0.0005  # std-dev of each tooth's position error (0.4 % of the 7.5 deg pitch)
     edge_jitter_s: float = 2.0e-6  # std-dev of edge timing noise (sensor switching + interface)

@@ -339,11 +339,6 @@ class Plant:
         return out
 
 
-def state_vector(plant: Plant) -> list[float]:
-    """Continuous state [V, x, omega_1..4, P_B1..4] of the first-order model (for solve_ivp)."""
-    return [plant.speed_mps, plant.distance_m, *plant.wheel_speed_radps, *plant.brake_pressure_pa]
-
-
 def derivatives(
     t: float,
     x: list[float],

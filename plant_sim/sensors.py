@@ -6,8 +6,8 @@ paper's assumption); ``ideal=False`` applies the models below.
 
 Wheel-speed sensor (active Hall sensor on a ``teeth``-tooth ring): tooth edges are located by
 interpolation inside the plant's integrator sub-steps, time-stamped with the interface timer's
-resolution (plus optional jitter; teeth carry an optional fixed pitch error), and every
-``update_period_s`` the interface reports ``n*2*pi/teeth / (t_last_edge - t_ref_edge)`` over the
+resolution (plus optional jitter; teeth carry an optional fixed pitch error), and once per control
+period (each sample) the interface reports ``n*2*pi/teeth / (t_last_edge - t_ref_edge)`` over the
 ``n`` tooth intervals completed since the previous report.  Without a new edge the report is the
 last value, or the bound ``2*pi/teeth / (t_now - t_last_edge)`` when that is lower (so a decelerating
 wheel is seen as slowing down), and 0 below ``min_speed_radps``.  A report can be delayed by

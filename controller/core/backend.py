@@ -5,7 +5,7 @@ Three cores run the same ``step(params, state, inputs, outputs)`` (docs/porting.
 * ``"c"`` (default where it is built): :mod:`controller.core._ccore`, the board's C
   (controller/core/c/abs_core.c) with ``real_t`` = double, compiled by ``pip install`` where a C
   compiler exists. Bit-identical to the Python reference (tests/test_core_backends.py compares every
-  output and state word, every period) and about 10x faster (``python -m bench.step``).
+  output and state word, every period) and several times faster (``python -m bench.step``; bench/README.md).
 * ``"python"``: :mod:`controller.core.step`, the readable reference; the fallback where nothing was
   compiled.
 * ``"c_f32"`` (never a default): :mod:`controller.core._ccore_f32`, the same C with ``real_t`` = float

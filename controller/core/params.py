@@ -161,7 +161,7 @@ class ControllerParams:
     # --- target and nominal model
     road: RoadCalibration = field(default_factory=lambda: ROAD_CALIBRATIONS[Road.DRY_ASPHALT])
     plant: NominalPlant = field(default_factory=NominalPlant)
-    # --- activation (docs/controller.md "Activation")
+    # --- activation (docs/model.md, section 7 "Activation")
     brake_on_pressure_pa: float = 5.0e5  # master-cylinder pressure that counts as braking
     abs_on_speed_mps: float = 3.0  # ABS engages only above this speed
     abs_off_speed_mps: float = 1.0  # ... and hands back to conventional braking below this

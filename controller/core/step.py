@@ -9,7 +9,7 @@ line to C (docs/porting.md).  Order of work in one period:
    ``abs_on_speed_mps`` arms ABS, which hands back to conventional braking below
    ``abs_off_speed_mps`` or when the driver releases the brake (hysteresis avoids toggling); an
    under-braking watchdog hands a single wheel back to conventional braking when its slip stays far
-   below target while its pressure is below the driver's share (docs/controller.md);
+   below target while its pressure is below the driver's share (docs/model.md, section 7);
 3. per wheel with ABS active and valid inputs: sliding-mode voltage (:mod:`controller.core.smc`),
    valve mode MODULATE; otherwise PASS_THROUGH (conventional braking) and 0 V;
 4. output invariant, whatever the inputs: the command is finite, within
