@@ -7,6 +7,7 @@
 * :func:`atomic_write_text` / :func:`atomic_write_bytes` / :func:`atomic_path` write to a temporary file
   beside the target and rename it into place, so a failure never leaves a half-written file.
 * :func:`child_path` keeps a user-supplied name inside the chosen output folder.
+* :func:`update_generated` keeps a generated file (docs, headers) current, or with ``--check`` says it is not.
 
 All checks raise :class:`common.cli.UsageError` with a message naming the path and the option.
 """
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import sys
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -125,6 +127,22 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def update_generated(path: str | os.PathLike[str], text: str, check: bool, command: str) -> int:
+    """Exit status of a generator: with ``check``, 1 (and a note naming ``command``) when ``path`` is not
+    ``text``; otherwise ``path`` is written (atomically) where it differs.  0 when all is current."""
+    target = Path(path)
+    current = target.read_text(encoding="utf-8") if target.exists() else ""
+    if check:
+        if current != text:
+            print(f"{target} is stale: run {command}", file=sys.stderr)
+            return 1
+        return 0
+    if current != text:
+        atomic_write_text(target, text)
+        print(f"wrote {target}")
+    return 0
 
 
 def output_file(suffixes: tuple[str, ...] = ()) -> Callable[[str], Path]:

@@ -38,7 +38,6 @@ on valid arguments (misuse -- e.g. ``values`` not an ``array('d')`` -- raises; d
 
 from __future__ import annotations
 
-import hashlib
 import linecache
 import math
 import os
@@ -52,7 +51,7 @@ from typing import TYPE_CHECKING, Final
 import cantools
 from cantools.database.can import Database, Message
 
-from common.extensions import import_checked
+from common.extensions import default_backend, import_checked, sources_hash
 from dbc import e2e
 
 if TYPE_CHECKING:
@@ -66,11 +65,7 @@ C_SOURCES: Final = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
 
 def c_sources_hash(root: Path) -> str:
     """SHA-256 over :data:`C_SOURCES` below ``root`` (the ``dbc`` package folder), as setup.py computes it."""
-    h = hashlib.sha256()
-    for name in C_SOURCES:
-        h.update(name.encode())
-        h.update((root / name).read_bytes())
-    return h.hexdigest()
+    return sources_hash(root, C_SOURCES)
 
 
 def _import_ccodec() -> tuple[ModuleType | None, str]:
@@ -113,15 +108,8 @@ def resolve_backend(backend: str | None = None) -> str:
 
 
 def _default_backend() -> tuple[str, str]:
-    try:
-        chosen = resolve_backend()
-    except (ValueError, RuntimeError) as exc:
-        return "unavailable", f"Codec() without a backend argument raises: {exc}"
-    if chosen == "c":
-        return "c", "compiled extension dbc._ccodec"
-    if _CCODEC_MISSING:
-        return "python", _CCODEC_MISSING
-    return "python", f"{BACKEND_ENV}=python"
+    return default_backend(resolve_backend, "Codec()", "dbc._ccodec", missing=_CCODEC_MISSING,
+                           env=BACKEND_ENV)
 
 
 #: What ``Codec()`` without a ``backend`` argument uses in this process (``"c"``, ``"python"``, or

@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from common.outputs import update_generated
 from dbc import DBC_PATH, load_database
 from dbc.codec import SignalSpec, message_attribute
 
@@ -76,16 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--check", action="store_true", help="exit 1 if docs/can.md is out of date")
     p.add_argument("--doc", type=Path, default=DOC_PATH)
     args = p.parse_args(argv)
-    old = args.doc.read_text(encoding="utf-8")
-    new = render(old)
-    if args.check:
-        if new != old:
-            print(f"{args.doc} is stale: run python -m dbc.gen_docs", file=sys.stderr)
-            return 1
-        return 0
-    if new != old:
-        args.doc.write_text(new, encoding="utf-8")
-    return 0
+    return update_generated(args.doc, render(args.doc.read_text(encoding="utf-8")), args.check,
+                            "python -m dbc.gen_docs")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
 from common import cli
-from common.outputs import atomic_write_text
+from common.outputs import update_generated
 from plant_sim import faults, inputs, tyre
 
 DOC_PATH = Path(__file__).resolve().parents[1] / "docs" / "inputs.md"
@@ -196,17 +196,7 @@ def build_parser() -> cli.ArgumentParser:
 
 def _main(argv: list[str] | None) -> int:
     ns = build_parser().parse_args(argv)
-    text = render()
-    current = DOC_PATH.read_text(encoding="utf-8") if DOC_PATH.exists() else ""
-    if ns.check:
-        if current != text:
-            print(f"{DOC_PATH} is stale: run python -m plant_sim.gen_inputs_doc", file=sys.stderr)
-            return 1
-        return 0
-    if current != text:
-        atomic_write_text(DOC_PATH, text)
-        print(f"wrote {DOC_PATH}")
-    return 0
+    return update_generated(DOC_PATH, render(), ns.check, "python -m plant_sim.gen_inputs_doc")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -48,6 +48,8 @@ class Burckhardt:
     wheel briefly spins faster than the vehicle.
     """
 
+    # Deliberate duplicate: controller.core.params.RoadCalibration writes mu and dmu_dslip again, because
+    # the ECU's calibration must not import the plant (tests/test_architecture.py).
     c1: float
     c2: float
     c3: float

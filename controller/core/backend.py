@@ -29,7 +29,6 @@ from importing it).
 
 from __future__ import annotations
 
-import hashlib
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -37,7 +36,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, Final
 
-from common.extensions import import_checked
+from common.extensions import default_backend, import_checked, sources_hash
 from controller.core import step as py_step
 from controller.core import types as py_types
 from controller.core.params import ControllerParams
@@ -88,12 +87,7 @@ def param_values(p: ControllerParams) -> tuple[float | int, ...]:
 
 def c_sources_hash(root: Path | None = None) -> str:
     """SHA-256 over :data:`C_SOURCES` below ``root`` (default: this package's folder), as in setup.py."""
-    base = root if root is not None else Path(__file__).resolve().parent
-    h = hashlib.sha256()
-    for name in C_SOURCES:
-        h.update(name.encode())
-        h.update((base / name).read_bytes())
-    return h.hexdigest()
+    return sources_hash(root if root is not None else Path(__file__).resolve().parent, C_SOURCES)
 
 
 def _import(name: str) -> tuple[ModuleType | None, str]:
@@ -183,16 +177,9 @@ def core(backend: str | None = None) -> Core:
 
 
 def _default() -> tuple[str, str]:
-    try:
-        chosen = resolve_backend()
-    except (ValueError, RuntimeError) as exc:
-        return "unavailable", f"core() without a backend argument raises: {exc}"
-    if chosen == "c":
-        return "c", "compiled extension controller.core._ccore (the board's C, real_t = double)"
-    reason = _EXT["c"][1]
-    if reason and os.environ.get(BACKEND_ENV, "auto").strip().lower() in ("", "auto"):
-        return "python", reason
-    return "python", f"{BACKEND_ENV}=python"
+    return default_backend(resolve_backend, "core()",
+                           "controller.core._ccore (the board's C, real_t = double)",
+                           missing=_EXT["c"][1], env=BACKEND_ENV)
 
 
 #: What ``core()`` without an argument uses in this process (``"c"``, ``"python"``, or ``"unavailable"``

@@ -25,6 +25,9 @@ class RoadCalibration:
     The curve is only used for its slope mu'(lambda) in the nominal term f (eq. 25).
     """
 
+    # Deliberate duplicate: mu and dmu_dslip are plant_sim.tyre.Burckhardt's formulas, written again because
+    # the ECU's calibration must not import the plant (tests/test_architecture.py); tests/test_calibration.py
+    # checks that the two curves agree.
     target_slip: float
     c1: float
     c2: float
