@@ -10,7 +10,7 @@ Three fidelity levels share these parameters (``ValveParams.model``):
 * ``nonlinear``: chamber pressures P_a, P_b from orifice and curtain-area nozzle flows (eqs. 1-2);
 * ``second_order``: linearised valve (eq. 9) in series with the brake line (eq. 11);
 * ``first_order``: the reduced model of eq. 12, ``tau*dP_B/dt = -P_B + K_v*V + P_off``, valid
-  while tau2 << tau1 (tests/test_valve.py shows where).
+  while tau2 << tau1 (tests/test_dynamics.py shows where).
 
 When the modulator is bypassed (valve mode PASS_THROUGH: de-energised, conventional braking)
 the wheel cylinder follows the master cylinder through the brake line with ``pass_through_tau_s``.
