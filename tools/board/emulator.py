@@ -84,19 +84,6 @@ def thumb_instructions(code: bytes) -> list[tuple[int, bool]]:
     return out
 
 
-def thumb_instruction_count(code: bytes) -> int:
-    """Number of Thumb-2 instructions in ``code`` (see :func:`thumb_instructions`)."""
-    return len(thumb_instructions(code))
-
-
-def f32_bits(x: float) -> int:
-    return struct.unpack("<I", struct.pack("<f", x))[0]
-
-
-def bits_f32(b: int) -> float:
-    return struct.unpack("<f", struct.pack("<I", b & 0xFFFF_FFFF))[0]
-
-
 class Board:
     """One emulated Cortex-M4F with ``elf`` loaded; symbol addresses from ``symbols`` (name -> address)."""
 

@@ -13,7 +13,6 @@ findings name the rule number only.
 
 from __future__ import annotations
 
-import re
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -125,10 +124,3 @@ def _relative(file: str) -> str:
         return file
 
 
-_RULE = re.compile(r"^misra-c2012-(\d+)\.(\d+)$")
-
-
-def rule_key(rule: str) -> tuple[int, int, str]:
-    """Sort key: MISRA rules in numeric order, other cppcheck ids after them."""
-    m = _RULE.match(rule)
-    return (int(m[1]), int(m[2]), "") if m else (999, 0, rule)
