@@ -152,6 +152,18 @@ def _copied_member(name: str, values: list[int]) -> str | None:
     return None
 
 
+def _copied_table(node: ast.Dict) -> str | None:
+    """``"Surface"`` for ``{"dry_asphalt": 0, "wet_asphalt": 1}``: a display that maps members' names to their
+    values (two or more of one enum)."""
+    pairs = {(k.value.upper(), v.value) for k, v in zip(node.keys, node.values, strict=True)
+             if isinstance(k, ast.Constant) and isinstance(k.value, str) and isinstance(v, ast.Constant)
+             and isinstance(v.value, int) and not isinstance(v.value, bool)}
+    for enum in ENUMS:
+        if len(pairs & {(m.name, int(m)) for m in enum}) >= 2:
+            return enum.__name__
+    return None
+
+
 def code_literals(source: str, path: str = "<source>") -> list[str]:
     """Every place in ``source`` where an integer literal stands for a DBC code, as ``path:line: what``."""
     tree = ast.parse(source, filename=path)
@@ -179,6 +191,8 @@ def code_literals(source: str, path: str = "<source>") -> list[str]:
         elif isinstance(node, ast.keyword) and node.arg:
             pairs = [(ast.Name(id=node.arg), node.value)]
         elif isinstance(node, ast.Dict):
+            if table := _copied_table(node):
+                hits.add(f"{path}:{node.lineno}: a table of {table} codes")
             pairs = [(k, v) for k, v in zip(node.keys, node.values, strict=True) if k and _signal(k)]
         elif isinstance(node, ast.DictComp) and _signal(node.key):
             pairs = [(node.key, node.value)]
@@ -224,6 +238,7 @@ def test_every_code_literal_comes_from_the_dbc() -> None:
     "AMP_READY: Final = 2",
     "_OK_SOME_LOST = 0x20",
     "run(surface=3)",
+    'ROAD_CODES = {"dry_asphalt": 0, "wet_asphalt": 1}',
 ])
 def test_a_planted_code_literal_is_found(source: str) -> None:
     assert code_literals(source), source
@@ -238,6 +253,8 @@ def test_a_planted_code_literal_is_found(source: str) -> None:
     "self.fault_count = 2",
     "self.lamp = WarnLamp.ON",
     "ACTIVE = 1",  # a bare name is no copy of a member
+    'ROAD_CODES = {r.name.lower(): int(r) for r in Surface}',
+    'LIMITS = {"ok": 3, "off": 5}',
 ])
 def test_names_and_other_numbers_are_not_code_literals(source: str) -> None:
     assert code_literals(source) == [], source
