@@ -77,6 +77,10 @@ WHEEL_SUFFIXES = ("_FL", "_FR", "_RL", "_RR")
 SIGNAL_PREFIXES = {name[:-2] for name in SIGNAL_CODES if name.endswith(WHEEL_SUFFIXES)}  # "VlvMode_"
 
 
+# comparisons that test for a code (``lamp < 0`` tests a sentinel, not a code)
+EQUALITY = (ast.Eq, ast.NotEq, ast.In, ast.NotIn)
+
+
 def _words(name: str) -> list[str]:
     snake = re.sub(r"([a-z0-9])([A-Z])", r"\1_\2", name).lower()
     return [w for w in snake.split("_") if w]
@@ -179,7 +183,7 @@ def code_literals(source: str, path: str = "<source>") -> list[str]:
         if id(node) in in_enum:
             continue
         pairs: list[tuple[ast.AST, ast.AST]] = []
-        if isinstance(node, ast.Compare):
+        if isinstance(node, ast.Compare) and all(isinstance(op, EQUALITY) for op in node.ops):
             sides = [node.left, *node.comparators]
             pairs = [(a, b) for a in sides for b in sides if a is not b]
         elif isinstance(node, ast.Assign | ast.AnnAssign | ast.AugAssign) and node.value is not None:
@@ -255,6 +259,7 @@ def test_a_planted_code_literal_is_found(source: str) -> None:
     "ACTIVE = 1",  # a bare name is no copy of a member
     'ROAD_CODES = {r.name.lower(): int(r) for r in Surface}',
     'LIMITS = {"ok": 3, "off": 5}',
+    "if lamp < 0:\n    lamp = WarnLamp.ON",
 ])
 def test_names_and_other_numbers_are_not_code_literals(source: str) -> None:
     assert code_literals(source) == [], source

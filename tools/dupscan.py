@@ -173,7 +173,7 @@ def source_files(root: Path, packages: tuple[str, ...] = PACKAGES) -> list[Path]
     try:
         out = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard", *packages],
                              cwd=root, capture_output=True, text=True, check=True).stdout.split()
-        files = [root / f for f in out]
+        files = [root / f for f in dict.fromkeys(out)]  # an unmerged path is listed once per stage
     except (OSError, subprocess.CalledProcessError):
         files = [p for d in packages for p in (root / d).rglob("*")]
     return sorted(p for p in files if p.suffix in SUFFIXES and p.is_file())
