@@ -46,6 +46,16 @@ def test_every_value_table_has_its_enum() -> None:
     assert "BrkPrs_FL" in sna_only and not sna_only & set(SIGNAL_CODES)
 
 
+def test_e2e_statuses_are_the_boards() -> None:
+    """E2EStatus (no value table: a receiver's result) equals abs_e2e_status_t of the board's C."""
+    header = (Path(__file__).resolve().parents[1] / "dbc" / "c" / "abs_e2e.h").read_text()
+    enum = re.search(r"typedef enum \{(.*?)\} abs_e2e_status_t;", header, re.S)
+    assert enum, "abs_e2e_status_t not found in dbc/c/abs_e2e.h"
+    members = re.findall(r"ABS_E2E_(\w+) = (0x[0-9A-Fa-f]+)", enum[1])
+    c_values = {name: int(value, 0) for name, value in members}
+    assert c_values == {m.name: int(m) for m in E2EStatus}
+
+
 def test_enums_are_shared_not_copied() -> None:
     """The ECU's mode and road enums are the DBC's (one definition, not a second copy to keep equal)."""
     from controller.core.params import Road
