@@ -2,11 +2,12 @@
 
 The DBC is the one source of these numbers; this module spells them out so that type checkers and readers
 see names (``AmpState.READY``, ``AmpFault.SATURATION``) where the code would otherwise hold ``2`` or ``5``.
-``tests/test_codes.py`` checks every enum against the DBC member by member
-(names and values) and that every signal with a value table of more than ``SNA`` has one, so an edit of
-the DBC that these enums do not follow fails the tests.  They are written out instead of built from
-cantools' ``choices`` at import so that the ECU's core can use them without loading the DBC and so
-that mypy sees the members.
+``tests/test_codes.py`` checks every enum against the DBC member by member (names and values) and that
+every signal with a value table of more than ``SNA`` has one, so an edit of the DBC that these enums do not
+follow fails the tests.  They are written out instead of built from cantools' ``choices`` at import so that
+they load without the DBC and mypy sees the members.  The ECU's core, the board's code that imports nothing
+outside itself, spells out its ``Mode`` and ``Road`` the same way; the same test holds them equal to
+:class:`EcuMode` and :class:`Surface`.
 
 :data:`SIGNAL_CODES` names the enum of each signal.  Value tables that hold only ``SNA`` (the raw
 "signal not available" value of an analog signal, e.g. ``BrkPrs_FL 4095``) have no enum: the codec
