@@ -192,3 +192,19 @@ class Ratekeeper:
     def work_us(self) -> tuple[float, float, float]:
         """Work time (end - begin) p50, p99, max in us over the kept cycles."""
         return percentiles_us(self._work, self.cycles)
+
+
+class RateKeptLoop:
+    """A process loop kept by a :class:`Ratekeeper` ``rk`` (the ECU's and the plant's runtime): its stop
+    request is the rate keeper's, so a signal handler (``signal.signal(SIGINT, loop.request_stop)``) ends
+    the current wait at once and the loop ends after its current cycle (what it then does is its own)."""
+
+    rk: Ratekeeper
+
+    @property
+    def stop_requested(self) -> bool:
+        return self.rk.stop_requested
+
+    def request_stop(self, *_: object) -> None:
+        """Signal-handler compatible: the loop ends after its current cycle."""
+        self.rk.request_stop()

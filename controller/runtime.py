@@ -29,7 +29,7 @@ from typing import Any, Final
 import can
 
 from common.canbus import BusLink
-from common.realtime import MonotonicClock, Ratekeeper, gc_paused
+from common.realtime import MonotonicClock, Ratekeeper, RateKeptLoop, gc_paused
 from common.realtime import set_realtime_priority as set_realtime_priority  # re-exported: abs-ecu, bench
 from controller.io.shell import SET_TRIGGER_SLOT
 from controller.node import CalibrationRefusedError, EcuConfig, EcuNode
@@ -69,11 +69,13 @@ class LoopStats:
         return {k: getattr(self, k) for k in self.__slots__}  # type: ignore[attr-defined]
 
 
-class EcuRuntime:
+class EcuRuntime(RateKeptLoop):
     """Drives an :class:`EcuNode` on a python-can bus (see the module docstring for the modes).
 
     The schedule is the shared :class:`common.realtime.Ratekeeper` (``rk``) on ``clock``; frames go out
     and into the log through one :class:`common.canbus.BusLink` (``link``), as in the plant.
+    :meth:`request_stop` (signal-handler compatible): the current cycle finishes, the safe state is
+    commanded, :meth:`run` returns.
     """
 
     def __init__(self, node: EcuNode, bus: can.BusABC, log: Any | None = None,
@@ -98,14 +100,6 @@ class EcuRuntime:
         self.sync_lead_ns = int(sync_lead_s * 1e9)
         self.sync_max_ns = int(self.period_ns * SYNC_MAX_FRACTION)
         self._trigger_ns = -1  # monotonic arrival of the last sensor-set trigger (-1: none this period)
-
-    @property
-    def stop_requested(self) -> bool:
-        return self.rk.stop_requested
-
-    def request_stop(self, *_: object) -> None:
-        """Signal-handler compatible: finish the current cycle, command the safe state, return."""
-        self.rk.request_stop()
 
     # ------------------------------------------------------------------ frame I/O
     def _send_tx(self) -> None:

@@ -35,7 +35,7 @@ import can
 import numpy as np
 
 from common.canbus import BusLink
-from common.realtime import MonotonicClock, Ratekeeper
+from common.realtime import MonotonicClock, Ratekeeper, RateKeptLoop
 from dbc.codec import Codec
 from dbc.codes import AmpFault
 from plant_sim.faults import FaultInjector
@@ -171,10 +171,12 @@ class PlantRun:
         )
 
 
-class PlantRuntime:
+class PlantRuntime(RateKeptLoop):
     """Runs a :class:`PlantRun` on a python-can bus (see the module docstring for the modes).
 
     ``clock``: the time source of both loops and of the waits (default monotonic; tests pass a fake).
+    :meth:`request_stop` (signal-handler compatible): the run ends after the current period and the partial
+    result is kept.
     """
 
     def __init__(self, run: PlantRun, bus: can.BusABC, log: Any | None = None, spin_s: float = 2.0e-4,
@@ -191,14 +193,6 @@ class PlantRuntime:
         self.lockstep_timeout_ns = int(lockstep_timeout_s * 1e9)
         self.wait_ecu_ns = int(wait_ecu_s * 1e9)
         self.on_start: Any = None  # callback once the run starts (the CLI prints "running")
-
-    @property
-    def stop_requested(self) -> bool:
-        return self.rk.stop_requested
-
-    def request_stop(self, *_: object) -> None:
-        """Signal-handler compatible: the run ends after the current period, the partial result is kept."""
-        self.rk.request_stop()
 
     def _send_period(self) -> None:
         send = self.link.send

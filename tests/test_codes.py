@@ -227,18 +227,8 @@ def _tree_literals() -> list[str]:
             for hit in code_literals(f.read_text(encoding="utf-8"), str(f.relative_to(root)))]
 
 
-# Files of the ECU's shell and supervisor (branch 13a) and of the two runtimes (branch 13b), which issue 13
-# rewrites in parallel; their literals are replaced after those merges.  The test fails when one of them has
-# none left, so the list cannot outlive them.
-PENDING = {"controller/io/shell.py", "controller/io/supervisor.py", "controller/runtime.py",
-           "plant_sim/runtime.py"}
-
-
 def test_every_code_literal_comes_from_the_dbc() -> None:
     hits = _tree_literals()
-    files = {h.split(":", 1)[0] for h in hits}
-    assert files >= PENDING, f"no code literals left in {sorted(PENDING - files)}: remove from PENDING"
-    hits = [h for h in hits if h.split(":", 1)[0] not in PENDING]
     assert not hits, "DBC codes written as literals (name them with dbc.codes):\n" + "\n".join(hits)
 
 

@@ -41,16 +41,6 @@ static double {name}(const double *v, unsigned n, double lim)
 '''
 
 
-# Pairs in the two processes' bus and real-time code, which issue 13's real-time layer (branch 13b) makes one;
-# listed by file pair until it is merged.  The test fails when one of them is no longer found, so the list
-# cannot outlive them.
-PENDING: set[tuple[str, str]] = {
-    ("controller/__main__.py", "plant_sim/__main__.py"),
-    ("controller/runtime.py", "plant_sim/__main__.py"),
-    ("controller/runtime.py", "plant_sim/runtime.py"),
-}
-
-
 def _scan(tmp_path: Path, files: dict[str, str]) -> list[Pair]:
     for name, text in files.items():
         (tmp_path / name).write_text(text)
@@ -62,9 +52,7 @@ def test_the_source_tree_has_no_duplicates_but_the_deliberate_ones() -> None:
     assert {f.relative_to(ROOT).parts[0] for f in files} == {"controller", "plant_sim", "sim", "dbc"}
     assert any(f.suffix == ".c" for f in files) and any(f.suffix == ".py" for f in files)
     pairs = scan(ROOT, files)
-    undeclared = [str(p) for p in pairs if not p.deliberate and (p.a.path, p.b.path) not in PENDING]
-    pending = {(p.a.path, p.b.path) for p in pairs if not p.deliberate}
-    assert pending >= PENDING, f"no longer duplicated, remove from PENDING: {sorted(PENDING - pending)}"
+    undeclared = [str(p) for p in pairs if not p.deliberate]
     assert not undeclared, ("copied or same-shape runs (share the code, or mark both places "
                             "'# deliberate duplicate: <reason>'):\n" + "\n".join(undeclared))
     # the ECU's own Burckhardt curve is the known deliberate one: found, and excused by its comments

@@ -151,7 +151,7 @@ class EcuShell:
         self._i_vest = self.diag.index("VehSpdEst")
         self._i_slip = tuple(self.diag.index(f"Slip_{w}") for w in WHEELS)
 
-        self._pedal = 0
+        self._pedal_pressed = 0
         #: last command sent (physical V, before quantisation) and valve mode, for the safe-state slew
         self.sent_v = array("d", [0.0] * 4)
         self.sent_mod = array("b", [0] * 4)
@@ -222,7 +222,8 @@ class EcuShell:
                 inp.accel_mps2 = v[self._i_acc]
             if not rx.mc_sna:
                 inp.master_pressure_pa = v[self._i_mc] * BAR_TO_PA
-            self._pedal = 1 if v[self._i_pedal] == _PEDAL_PRESSED else 0  # SNA or undefined: not pressed
+            # SNA or an undefined code: not pressed
+            self._pedal_pressed = 1 if v[self._i_pedal] == _PEDAL_PRESSED else 0
         elif slot == SLOT_AMP_STATUS:
             mon = self.safety.monitors
             for i in range(4):
@@ -278,7 +279,7 @@ class EcuShell:
             all_ok = all_ok and ws and ps
         inp.accel_valid = 1 if ok_v and not rx.acc_sna else 0
         inp.master_valid = 1 if ok_v and not rx.mc_sna else 0
-        inp.pedal_pressed = self._pedal if ok_v else 0
+        inp.pedal_pressed = self._pedal_pressed if ok_v else 0
         truth = sup.fresh(SLOT_TRUTH_SPEED, now_ns) and sup.fresh(SLOT_TRUTH_SLIP, now_ns)
         inp.truth_valid = 1 if truth else 0
         return all_ok
