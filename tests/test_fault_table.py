@@ -81,7 +81,7 @@ def test_faults_cost_distance_and_the_fault_free_runs_do_not(rows: list[dict[str
 
 STUCK_PRESSURE_BUG = ("a pressure sensor stuck from 0.5 s raises no pressure DTC; it is found 1.6 s later as "
                       "the FR wheel speed going erratic (C0040-0F), which blames the wheel-speed sensor "
-                      "(controller/io/supervisor.py has no stuck-signal monitor)")
+                      "(controller/safety/monitors.py has no stuck-signal monitor)")
 
 
 @pytest.mark.slow
