@@ -6,8 +6,9 @@ and values (tests/test_codec_backends.py):
 
 * ``"c"`` (default where it is built): the extension :mod:`dbc._ccodec` (dbc/_ccodec.c), a table-driven
   loop over the signal specs that does its CRC, counter and sequence checks with the board's own E2E code
-  (dbc/c/abs_e2e.c). It is what makes the codec >= 10x faster than ``cantools`` (``python -m bench.codec``):
-  a CRC plus an 11-signal decode costs ~1 us in CPython however the Python is written.
+  (dbc/c/abs_e2e.c). It is what makes the codec at least 10x faster than ``cantools`` (the goal of
+  ``python -m bench.codec``; bench/README.md has the numbers): in CPython every byte of the CRC and every
+  signal of a decode is interpreted bytecode, however the Python is written.
 * ``"python"`` (fallback where no C compiler was available at install time): straight-line code generated
   per message (constants folded in: start bit, mask, sign bit, scale, offset, limits, SNA), kept in
   :attr:`MessageCodec.source` for review and for the static no-allocation scan (tests/test_codec.py).
@@ -37,7 +38,6 @@ on valid arguments (misuse -- e.g. ``values`` not an ``array('d')`` -- raises; d
 
 from __future__ import annotations
 
-import hashlib
 import linecache
 import math
 import os
@@ -51,7 +51,7 @@ from typing import TYPE_CHECKING, Final
 import cantools
 from cantools.database.can import Database, Message
 
-from common.extensions import import_checked
+from common.extensions import default_backend, import_checked, sources_hash
 from dbc import e2e
 
 if TYPE_CHECKING:
@@ -65,11 +65,7 @@ C_SOURCES: Final = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
 
 def c_sources_hash(root: Path) -> str:
     """SHA-256 over :data:`C_SOURCES` below ``root`` (the ``dbc`` package folder), as setup.py computes it."""
-    h = hashlib.sha256()
-    for name in C_SOURCES:
-        h.update(name.encode())
-        h.update((root / name).read_bytes())
-    return h.hexdigest()
+    return sources_hash(root, C_SOURCES)
 
 
 def _import_ccodec() -> tuple[ModuleType | None, str]:
@@ -112,15 +108,8 @@ def resolve_backend(backend: str | None = None) -> str:
 
 
 def _default_backend() -> tuple[str, str]:
-    try:
-        chosen = resolve_backend()
-    except (ValueError, RuntimeError) as exc:
-        return "unavailable", f"Codec() without a backend argument raises: {exc}"
-    if chosen == "c":
-        return "c", "compiled extension dbc._ccodec"
-    if _CCODEC_MISSING:
-        return "python", _CCODEC_MISSING
-    return "python", f"{BACKEND_ENV}=python"
+    return default_backend(resolve_backend, "Codec()", "dbc._ccodec", missing=_CCODEC_MISSING,
+                           env=BACKEND_ENV)
 
 
 #: What ``Codec()`` without a ``backend`` argument uses in this process (``"c"``, ``"python"``, or
