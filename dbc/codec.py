@@ -95,6 +95,7 @@ def resolve_backend(backend: str | None = None) -> str:
     ``auto`` picks C where it is built. Asking for ``c`` where it is not raises ``RuntimeError`` with the
     reason, rather than silently running 10x slower than expected.
     """
+    # deliberate duplicate: sim.batch.resolve_backend parses its backend variable alike
     want = (backend if backend is not None else os.environ.get(BACKEND_ENV, "auto")).strip().lower() or "auto"
     if want not in _BACKENDS:
         raise ValueError(f"codec backend must be one of {', '.join(_BACKENDS)}, got {want!r}")

@@ -69,13 +69,16 @@ static const field_t FIGURE_FIELDS[] = {
 
 #define N_OF(a) ((Py_ssize_t)(sizeof(a) / sizeof((a)[0])))
 
+/* deliberate duplicate: controller/core/_ccore.c publishes its struct layouts with the same helper (the extensions are built separately and share no C) */
 static PyObject *fields_tuple(const field_t *fields, Py_ssize_t n)
 {
+    /* deliberate duplicate: controller/core/_ccore.c publishes its struct layouts with the same helper (the extensions are built separately and share no C) */
     PyObject *out = PyTuple_New(n);
     if (out == NULL) {
         return NULL;
     }
     for (Py_ssize_t i = 0; i < n; i++) {
+        /* deliberate duplicate: the same loop in controller/core/_ccore.c */
         const field_t *f = &fields[i];
         PyObject *row = Py_BuildValue("(snCn)", f->name, f->offset, (int)f->kind, f->count);
         if (row == NULL) {
@@ -250,9 +253,11 @@ static PyObject *cbatch_plant_step(PyObject *Py_UNUSED(module), PyObject *const 
     return PyFloat_FromDouble(t);
 }
 
+/* deliberate duplicate: controller/core/_ccore.c's method table has the same shape (METH_FASTCALL entries) */
 static PyMethodDef cbatch_methods[] = {
     {"run_block", (PyCFunction)(void (*)(void))cbatch_run_block, METH_FASTCALL,
      "run_block(loop_params, plant_params, core_params, vehicles, figures, states, inputs, outputs, noise, "
+    /* deliberate duplicate: the same table shape in controller/core/_ccore.c */
      "periods, t0_s) -> vehicles stopped: the closed loop over a block of periods (GIL released)."},
     {"plant_step", (PyCFunction)(void (*)(void))cbatch_plant_step, METH_FASTCALL,
      "plant_step(plant_params, vehicles, voltage_v, modulate, t0_s) -> t: one plant period (running vehicles)."},

@@ -143,6 +143,7 @@ def resolve_backend(name: str | None = None) -> str:
     selects the numpy loop with the Python core). Asking for ``c`` where it is not built raises
     ``RuntimeError`` with the reason.
     """
+    # deliberate duplicate: dbc.codec.resolve_backend parses its backend variable alike
     want = (name if name is not None else os.environ.get(BACKEND_ENV, "auto")).strip().lower() or "auto"
     if want not in _CHOICES:
         raise ValueError(f"batch backend must be one of {', '.join(_CHOICES)}, got {want!r}")

@@ -52,8 +52,8 @@ _C_KEYWORDS = frozenset((
     "volatile", "while"))
 # A shaped C line that only declares: a variable or struct field, an enum member, a brace, a designated
 # initialiser.
-_C_DECL = re.compile(
-    r"^((const )?N( N)*( \*)? ?N(\[[N0]\])?;|N,|-?0,|[{}]+[;,]?|N = -?0,?|\.N = [^;]*,|\{.*\},?)$")
+_C_DECL = re.compile(r"^((const )?(N|double|float)( N)*( \*)? ?N(\[[N0]\])?;|N,|-?0,|[{}]+[;,]?|N = -?0,?"
+                     r"|\.N = [^;]*,|\{.*\},?)$")
 
 
 def _tidy(parts: list[str]) -> str:

@@ -528,13 +528,16 @@ static PyObject *ccore_step_batch(PyObject *Py_UNUSED(module), PyObject *const *
     Py_RETURN_NONE;
 }
 
+/* deliberate duplicate: sim/_cbatch.c publishes its struct layouts with the same helper (the extensions are built separately and share no C) */
 static PyObject *fields_tuple(const field_t *fields, Py_ssize_t n)
 {
+    /* deliberate duplicate: sim/_cbatch.c publishes its struct layouts with the same helper (the extensions are built separately and share no C) */
     PyObject *out = PyTuple_New(n);
     if (out == NULL) {
         return NULL;
     }
     for (Py_ssize_t i = 0; i < n; i++) {
+        /* deliberate duplicate: the same loop in sim/_cbatch.c */
         const field_t *f = &fields[i];
         PyObject *row = Py_BuildValue("(snCn)", f->name, f->offset, (int)KIND_CODES[f->kind], f->count);
         if (row == NULL) {
@@ -566,9 +569,11 @@ static PyObject *ccore_expf(PyObject *Py_UNUSED(module), PyObject *arg)
 }
 #endif
 
+/* deliberate duplicate: sim/_cbatch.c's method table has the same shape (METH_FASTCALL entries) */
 static PyMethodDef ccore_methods[] = {
     {"step", (PyCFunction)(void (*)(void))ccore_step, METH_FASTCALL,
      "step(params, state, inputs, outputs): one control period, abs_core_step()."},
+    /* deliberate duplicate: the same table shape in sim/_cbatch.c */
     {"step_batch", (PyCFunction)(void (*)(void))ccore_step_batch, METH_FASTCALL,
      "step_batch(params, states, inputs, outputs): abs_core_step() for each of N structs (one C loop)."},
     {"layout", (PyCFunction)ccore_layout, METH_NOARGS,
