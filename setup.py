@@ -4,6 +4,8 @@
 * ``controller.core._ccore`` and ``controller.core._ccore_f32``: the controller core's board C
   (controller/core/c/abs_core.c) for the host, built with ``real_t`` = double (bit-identical to the Python
   reference, the default core where built) and = float with the project's own expf (the board's arithmetic).
+* ``piezo_amp._camp``: the amplifier node's safety logic (piezo_amp/c/amp_safety.c, double) for its parity
+  tests against piezo_amp/safety.py.
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -39,6 +41,20 @@ def sources_hash(pkg: Path, names: tuple[str, ...]) -> str:
 
 CORE_HASH = sources_hash(ROOT / "controller" / "core", CORE_C_SOURCES)
 
+# piezo_amp._camp: the amplifier node's safety logic (piezo_amp/c/amp_safety.c, double), for its parity tests.
+# Same files and order as piezo_amp.backend.C_SOURCES, relative to the repository (they span three packages).
+AMP_C_SOURCES = ("piezo_amp/_camp.c", "piezo_amp/c/amp_safety.c", "piezo_amp/c/amp_safety.h",
+                 "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h", "common/c/abs_time.h")
+AMP_EXTENSION = Extension(
+    "piezo_amp._camp",
+    sources=["piezo_amp/_camp.c", "piezo_amp/c/amp_safety.c", "dbc/c/abs_e2e.c"],
+    include_dirs=["piezo_amp", "dbc/c", "common/c"],
+    depends=[s for s in AMP_C_SOURCES if s.endswith(".h")],
+    define_macros=[("ABS_CAMP_SOURCE_HASH", f'"{sources_hash(ROOT, AMP_C_SOURCES)}"')],
+    extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+    optional=True,
+)
+
 
 def core_extension(name: str, real_float: bool) -> Extension:
     macros = [("ABS_CCORE_SOURCE_HASH", f'"{CORE_HASH}"')]
@@ -73,5 +89,6 @@ setup(
         ),
         core_extension("controller.core._ccore", real_float=False),
         core_extension("controller.core._ccore_f32", real_float=True),
+        AMP_EXTENSION,
     ]
 )

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+from piezo_amp.safety import limit_command
 from plant_sim.params import AmplifierParams
 
 OPEN_STACK_LEAK_TAU_S = 60.0  # self-discharge of a disconnected stack ("several minutes", PI)
@@ -49,11 +50,8 @@ class Amplifier:
             if f == 1:  # open load: the disconnected stack keeps its charge
                 out[i] = v * self._hold
                 continue
-            if enabled:
-                cmd = command_v[i]
-                if cmd != cmd:  # NaN from a broken command: hold the output
-                    cmd = v
-                cmd = min(max(cmd, p.voltage_min_v, -self.limit_v[i]), p.voltage_max_v, self.limit_v[i])
+            if enabled:  # the amplifier node's own command limiting (NaN holds the output)
+                cmd = limit_command(command_v[i], v, p.voltage_min_v, p.voltage_max_v, self.limit_v[i])
                 target = v + (cmd - v) * self._alpha
             else:
                 target = v * self._discharge

@@ -1,8 +1,9 @@
 """Import rules: the ECU never imports the plant simulator, and the plant never imports the ECU.
 
 Only ``sim/`` (the in-process composition root), ``bench/`` and ``tests/`` may import both; the wire
-contract ``dbc/`` is shared by both sides and imports neither; ``common/`` (CLI and output conventions)
-imports nothing of the project.
+contract ``dbc/`` is shared by both sides and imports neither; ``piezo_amp/`` (the amplifier node's
+safety logic, which the plant's amplifier emulation runs) imports neither and no ECU code imports it;
+``common/`` (CLI and output conventions) imports nothing of the project.
 """
 
 from __future__ import annotations
@@ -14,11 +15,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN = {
-    "controller": {"plant_sim", "sim", "bench"},
+    "controller": {"plant_sim", "sim", "bench", "piezo_amp"},
     "plant_sim": {"controller", "sim", "bench"},
-    "dbc": {"controller", "plant_sim", "sim", "bench"},
+    "dbc": {"controller", "plant_sim", "sim", "bench", "piezo_amp"},
     # neutral ground every process may use (CLI and output-file conventions)
-    "common": {"controller", "plant_sim", "sim", "bench", "dbc", "tools"},
+    "common": {"controller", "plant_sim", "sim", "bench", "dbc", "tools", "piezo_amp"},
+    # the amplifier node's own logic: the plant emulates an amplifier with it, so it is neither ECU nor plant
+    "piezo_amp": {"controller", "plant_sim", "sim", "bench", "tools"},
     # the bus checker judges any node from the DBC alone: the contract, the CLI conventions, cantools and
     # python-can (allow-list below), never the ECU's or the plant's own code
     "buscheck": {"controller", "plant_sim", "sim", "bench", "tools"},
