@@ -97,8 +97,6 @@ def render(codec: Codec) -> tuple[str, str]:
         'extern "C" {',
         "#endif",
         "",
-        f"#define ABS_PIEZO_N_MESSAGES ({len(names)}u)",
-        "",
     ]
     src = [
         "/*",
@@ -130,13 +128,7 @@ def render(codec: Codec) -> tuple[str, str]:
         src.append(f"    .signals = {var}_signals,")
         src.append("};")
         src.append("")
-    head.append("/* Every message in DBC order (for a receive dispatcher by identifier). */")
-    head.append("extern const abs_codec_message_t *const abs_piezo_messages[ABS_PIEZO_N_MESSAGES];")
     head += ["", "#ifdef __cplusplus", "}", "#endif", "", "#endif /* ABS_PIEZO_TABLES_H */", ""]
-    src.append("const abs_codec_message_t *const abs_piezo_messages[ABS_PIEZO_N_MESSAGES] = {")
-    src += [f"    &abs_piezo_{n.lower()}," for n in names]
-    src.append("};")
-    src.append("")
     return "\n".join(head), "\n".join(src)
 
 

@@ -337,6 +337,133 @@ def test_emulated_stack_high_water_within_static_bound(stop: RecordedStop, core_
     assert 0 < used <= core_image.worst_stack()[0]
 
 
+# ----------------------------------------------------------------------------- the PIEZO_AMP node
+AMP_TICK_LIMIT = 3000  # instructions per amplifier tick with one ABS_PiezoCmd and the status frames
+
+
+@pytest.fixture(scope="module")
+def amp_build(tmp_path_factory: pytest.TempPathFactory) -> BoardBuild:
+    _need(toolchain.check_board_tools)
+    from tools.board.build import AMP_FIRMWARE, build
+
+    return build(AMP_FIRMWARE, tmp_path_factory.mktemp("board-amp"))
+
+
+def test_amp_image_links_clean_with_bounded_stack(amp_build: BoardBuild) -> None:
+    """The amplifier node (safety logic, receive ring, E2E, board codec with the DBC tables) links with no
+    software double, heap, stdio or errno, keeps no mutable state of its own, and has a bounded stack."""
+    assert amp_build.double_helpers() == []
+    assert amp_build.forbidden_symbols() == []
+    assert amp_build.library_ram_bytes() == 0
+    stack, chain = amp_build.worst_stack()
+    assert chain[0] == "board_tick_isr"
+    assert 0 < stack <= STACK_LIMIT_BYTES
+    assert 0 < amp_build.library_text_bytes() < amp_build.image_text_bytes()
+
+
+def test_hal_board_side_compiles_for_the_m4f(tmp_path: Path) -> None:
+    """controller/node/c/abs_hal.h with the integrated board's side of it (firmware/board_hal.c) under the
+    board flags (not an image: the node's side is not ported yet)."""
+    _need(toolchain.check_board_tools)
+    from tools.board.build import FIRMWARE_DIR, REPO, Firmware, _run, compile_flags
+
+    fw = Firmware(name="hal", library=(), harness=(),
+                  include_dirs=(REPO / "controller" / "node" / "c", REPO / "common" / "c",
+                                REPO / "piezo_amp" / "c", REPO / "dbc" / "c", FIRMWARE_DIR),
+                  defines=("AMP_SAFETY_REAL_FLOAT",))
+    obj = tmp_path / "board_hal.o"
+    _run([toolchain.require("arm-none-eabi-gcc"), *compile_flags(fw), "-c", str(FIRMWARE_DIR / "board_hal.c"),
+          "-o", str(obj)])
+    assert obj.stat().st_size > 0
+
+
+FRAME_FMT = "<IIB8s3x"  # abs_can_frame_t on the M4F: id, timestamp_us, dlc, data[8], padding to 20 bytes
+
+
+def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> None:
+    """The amplifier board in Unicorn, fed ABS_PiezoCmd frames (some corrupted, then none), against the
+    Python reference fed the same frames: the same output-stage set points (bits), valve modes and enable
+    every tick, the fallback at the same tick, and PIEZO_AmpStatus / PIEZO_AmpFault frames that decode to
+    the reference's state and fault codes (a saturating channel included)."""
+    _need(toolchain.check_unicorn)
+    import math
+    import struct
+
+    from dbc.codec import Codec
+    from piezo_amp import safety
+    from tools.board.emulator import Board, bits_f32
+
+    board = Board(amp_build.elf, {n: s.address for n, s in amp_build.symbols.items()})
+    board.reset()
+    addr = amp_build.address
+    ecu = Codec.from_path(backend="python")
+    cmd = ecu.message("ABS_PiezoCmd")
+    amp_rx = Codec.from_path(backend="python")  # the reference amplifier's own decoder
+    ref_cmd = amp_rx.message("ABS_PiezoCmd")
+    status_rx, fault_rx = amp_rx.message("PIEZO_AmpStatus"), amp_rx.message("PIEZO_AmpFault")
+    p, st, inp, out = safety.Params(), safety.State(), safety.Inputs(), safety.Outputs()
+    safety.init(st, 0)
+    dac = [0.0] * 4
+    limit = [350.0, 100.0, 350.0, 350.0]
+    board.write(addr("board_amp_stage_limit_v"), struct.pack("<4f", *limit))
+    board.write(addr("board_amp_stage_fault"), bytes([0, safety.FAULT_SATURATION, 0, 0]))
+    inp.stage_fault[:] = [0, safety.FAULT_SATURATION, 0, 0]
+    inp.stage_limit_v[:] = limit
+    volt_ix = [cmd.index(f"PzCmdVolt_{w}") for w in ("FL", "FR", "RL", "RR")]
+    mode_ix = [cmd.index(f"VlvMode_{w}") for w in ("FL", "FR", "RL", "RR")]
+    push_counts, tick_counts, fell_back_at = [], [], None
+    statuses_seen = set()
+    for k in range(160):
+        now = k * 1000
+        if k < 90:
+            for i in range(4):
+                cmd.values[volt_ix[i]] = ((k * 37 + i * 91) % 900) * 0.9 - 400.0  # beyond the rails too
+                cmd.values[mode_ix[i]] = float((k + i) % 3 != 0)
+            cmd.pack_protected(cmd.values, cmd.buf)
+            frame = bytearray(cmd.buf)
+            if k % 11 == 4:
+                frame[2] ^= 0x04  # corrupted on the bus
+            board.write(addr("board_amp_rx_frame"),
+                        struct.pack(FRAME_FMT, cmd.frame_id, now, 8, bytes(frame)))
+            _, n = board.call("board_can_rx_isr")
+            push_counts.append(n)
+            status = ref_cmd.unpack(bytes(frame), 8, ref_cmd.values)
+            statuses_seen.add(status)
+            safety.on_command(p, st, status, [ref_cmd.values[j] for j in volt_ix],
+                              [ref_cmd.values[j] >= 0.5 for j in mode_ix], now)
+        board.write(addr("board_amp_time_us"), struct.pack("<I", now))
+        _, n = board.call("board_tick_isr")
+        tick_counts.append(n)
+        inp.now_us = now
+        safety.step(p, st, inp, out)
+        for i in range(4):
+            f32 = struct.unpack("<f", struct.pack("<f", out.voltage_v[i]))[0]
+            dac[i] = struct.unpack("<f", struct.pack("<f", safety.limit_command(f32, dac[i], -350.0, 350.0,
+                                                                                 limit[i])))[0]
+        got_dac = [bits_f32(w) for w in struct.unpack("<4I", board.read(addr("board_amp_dac_v"), 16))]
+        assert got_dac == dac, k
+        assert list(board.read(addr("board_amp_modulate"), 4)) == [int(m) for m in out.modulate], k
+        assert board.read(addr("board_amp_enable"), 1)[0] == int(out.enable), k
+        if not out.enable and fell_back_at is None:
+            fell_back_at = k
+        n_tx = board.read(addr("board_amp_tx_count"), 1)[0]
+        assert n_tx == (2 if k % 10 == 0 else 0)
+        if n_tx:
+            raw = board.read(addr("board_amp_tx"), 40)
+            s_id, _, s_dlc, s_data = struct.unpack(FRAME_FMT, raw[:20])
+            f_id, _, f_dlc, f_data = struct.unpack(FRAME_FMT, raw[20:])
+            assert (s_id, s_dlc, f_id, f_dlc) == (status_rx.frame_id, 8, fault_rx.frame_id, 6)
+            assert status_rx.unpack(s_data[:8], 8, status_rx.values) in (0x00, 0x04)
+            assert fault_rx.unpack(f_data[:6], 6, fault_rx.values) in (0x00, 0x04)
+            assert status_rx.values[status_rx.index("PzAmpState")] == out.amp_state
+            codes = [fault_rx.values[fault_rx.index(f"PzFault_{w}")] for w in ("FL", "FR", "RL", "RR")]
+            assert codes == out.fault
+    assert {0x00, 0x02} <= statuses_seen  # good and corrupted frames both reached the board
+    assert fell_back_at == 89 + 51  # last command at tick 89, silence beyond 50 ms
+    assert max(tick_counts) <= AMP_TICK_LIMIT and max(push_counts) < 100
+    assert not math.isnan(sum(dac))
+
+
 # ----------------------------------------------------------------------------- MISRA
 def test_misra_addon_reports_a_known_violation(tmp_path: Path) -> None:
     """The addon really runs (a broken addon must not look like a clean run)."""

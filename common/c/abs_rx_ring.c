@@ -5,15 +5,11 @@
 
 #define ABS_RX_RING_MASK (ABS_RX_RING_CAPACITY - 1u)
 
+/* A structure assignment: GCC copies the 20 bytes inline (a byte loop would be turned into a call of
+ * newlib's memmove, which has no stack figure and no place in an ISR). */
 static void copy_frame(abs_can_frame_t *dst, const abs_can_frame_t *src)
 {
-    uint32_t k;
-    dst->id = src->id;
-    dst->timestamp_us = src->timestamp_us;
-    dst->dlc = src->dlc;
-    for (k = 0u; k < ABS_CAN_MAX_DLC; k++) {
-        dst->data[k] = src->data[k];
-    }
+    *dst = *src;
 }
 
 void abs_rx_ring_init(abs_rx_ring_t *ring)

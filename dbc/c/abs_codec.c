@@ -63,7 +63,8 @@ abs_codec_real_t abs_codec_decode(const abs_codec_signal_t *signal, uint32_t bit
             /* negative two's-complement code: bits - 2^length, as minus its magnitude 2^length - bits
              * (modulo 2^32, so a 32-bit signal works too); exact for codes below 2^24 in float, always in
              * double */
-            raw = -(abs_codec_real_t)((signal->sign << 1u) - bits);
+            const uint32_t magnitude = (signal->sign << 1u) - bits;
+            raw = -(abs_codec_real_t)magnitude;
         } else {
             raw = (abs_codec_real_t)bits;
         }
@@ -84,7 +85,8 @@ static uint64_t encode_from(const abs_codec_message_t *message, const abs_codec_
     uint8_t i;
     for (i = first; i < message->n_signals; i++) {
         const abs_codec_signal_t *s = &message->signals[i];
-        u |= (uint64_t)abs_codec_encode(s, values[i]) << s->start;
+        const uint64_t bits = (uint64_t)abs_codec_encode(s, values[i]);
+        u |= bits << s->start;
     }
     return u;
 }
@@ -93,7 +95,8 @@ static void store(uint8_t frame[], uint8_t length, uint64_t u)
 {
     uint8_t k;
     for (k = 0u; k < length; k++) {
-        frame[k] = (uint8_t)((u >> (8u * k)) & 0xFFu);
+        const uint32_t shift = 8u * (uint32_t)k;
+        frame[k] = (uint8_t)((u >> shift) & 0xFFu);
     }
 }
 

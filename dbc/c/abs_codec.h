@@ -43,7 +43,6 @@ typedef double abs_codec_real_t;
 #define ABS_CODEC_REAL(d, f) (d)
 #endif
 
-#define ABS_CODEC_MAX_BYTES (8u)
 #define ABS_CODEC_E2E_SIGNALS (3u) /* CRC, CNT, DataIDNib open every protected message */
 
 /* Conversion cases of dbc.codec.SignalSpec.phys_kind */

@@ -1337,19 +1337,3 @@ const abs_codec_message_t abs_piezo_sim_truthsliprate = {
     .protected_e2e = false, .e2e_data_id = 0x0u,
     .signals = abs_piezo_sim_truthsliprate_signals,
 };
-
-const abs_codec_message_t *const abs_piezo_messages[ABS_PIEZO_N_MESSAGES] = {
-    &abs_piezo_abs_piezocmd,
-    &abs_piezo_piezo_brakepressure,
-    &abs_piezo_wss_whlspdfront,
-    &abs_piezo_wss_whlspdrear,
-    &abs_piezo_veh_sensors,
-    &abs_piezo_piezo_ampstatus,
-    &abs_piezo_piezo_ampfault,
-    &abs_piezo_abs_status,
-    &abs_piezo_abs_statusdtc,
-    &abs_piezo_abs_diag,
-    &abs_piezo_sim_control,
-    &abs_piezo_sim_truthspeed,
-    &abs_piezo_sim_truthsliprate,
-};

@@ -13,8 +13,6 @@
 extern "C" {
 #endif
 
-#define ABS_PIEZO_N_MESSAGES (13u)
-
 /* ABS_PiezoCmd: 0x010, 8 bytes, 11 signals, E2E P11 Data ID 0x1A1 */
 extern const abs_codec_message_t abs_piezo_abs_piezocmd;
 #define ABS_PIEZO_ABS_PIEZOCMD_N_SIGNALS (11u)
@@ -154,8 +152,6 @@ extern const abs_codec_message_t abs_piezo_sim_truthsliprate;
 #define ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_RL (2u)
 #define ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_RR (3u)
 
-/* Every message in DBC order (for a receive dispatcher by identifier). */
-extern const abs_codec_message_t *const abs_piezo_messages[ABS_PIEZO_N_MESSAGES];
 
 #ifdef __cplusplus
 }

@@ -39,12 +39,12 @@ bool amp_safety_on_command(const amp_safety_params_t *params, amp_safety_state_t
                            abs_e2e_status_t status, const amp_real_t voltage_v[AMP_SAFETY_N_CHANNELS],
                            const bool modulate[AMP_SAFETY_N_CHANNELS], uint32_t now_us)
 {
-    uint32_t i;
     bool accepted = false;
     (void)params; /* the acceptance rule has no parameter today; the signature matches the reference */
     if (abs_e2e_accepted(status) == 0) {
         state->rejected = state->rejected + 1u;
     } else {
+        uint32_t i;
         for (i = 0u; i < AMP_SAFETY_N_CHANNELS; i++) {
             state->voltage_v[i] = voltage_v[i];
             state->modulate[i] = modulate[i];

@@ -61,6 +61,21 @@ E2E_FIRMWARE = Firmware(
 )
 
 
+AMP_C_DIRS = (REPO / "piezo_amp" / "c", REPO / "common" / "c", REPO / "dbc" / "c")
+# The PIEZO_AMP node (split deployment): its safety logic, the receive ring, the E2E check and the board
+# codec with the DBC's tables, around firmware/board_amp.c (receive ISR, 1 kHz tick, status frames).
+AMP_FIRMWARE = Firmware(
+    name="amp",
+    library=(REPO / "piezo_amp" / "c" / "amp_safety.c", REPO / "common" / "c" / "abs_rx_ring.c",
+             REPO / "dbc" / "c" / "abs_codec.c", REPO / "dbc" / "c" / "abs_piezo_tables.c",
+             REPO / "dbc" / "c" / "abs_e2e.c"),
+    harness=(FIRMWARE_DIR / "board_amp.c",),
+    include_dirs=(*AMP_C_DIRS, FIRMWARE_DIR),
+    defines=("AMP_SAFETY_REAL_FLOAT", "ABS_CODEC_REAL_FLOAT"),
+    entry="board_tick_isr",
+)
+
+
 @dataclass(frozen=True, slots=True)
 class Symbol:
     name: str

@@ -28,11 +28,19 @@ SUPPRESSIONS = HERE / "misra_suppressions.txt"
 TEMPLATE = "{file}\t{line}\t{id}\t{severity}\t{message}"
 # The board's configuration: float real_t, 32-bit ARM type sizes.
 PLATFORM = "arm32-wchar_t4"
-# What CI checks: the board's C (the controller core and the E2E code), in the board's configuration.
+# What CI checks: the board's C (the controller core, the E2E code, the board codec and its tables, the
+# receive ring, the amplifier node's safety logic, the integrated board's side of the node's HAL), in the
+# board's configuration.
 CORE_DIR = REPO / "controller" / "core" / "c"
-SOURCES = (CORE_DIR / "abs_core.c", CORE_DIR / "abs_expf.c", REPO / "dbc" / "c" / "abs_e2e.c")
-INCLUDES = (CORE_DIR, REPO / "dbc" / "c")
-DEFINES = ("ABS_CORE_REAL_FLOAT",)  # real_t = float, as on the board
+SOURCES = (CORE_DIR / "abs_core.c", CORE_DIR / "abs_expf.c", REPO / "dbc" / "c" / "abs_e2e.c",
+           REPO / "dbc" / "c" / "abs_codec.c", REPO / "dbc" / "c" / "abs_piezo_tables.c",
+           REPO / "common" / "c" / "abs_rx_ring.c", REPO / "piezo_amp" / "c" / "amp_safety.c",
+           REPO / "tools" / "board" / "firmware" / "board_hal.c")
+INCLUDES = (CORE_DIR, REPO / "dbc" / "c", REPO / "common" / "c", REPO / "piezo_amp" / "c",
+            REPO / "controller" / "node" / "c", HERE / "firmware")
+# real_t, amp_real_t, abs_codec_real_t = float, as on the board
+# __GNUC__: the board compiler is GCC (abs_rx_ring.h takes its compiler barrier from it).
+DEFINES = ("ABS_CORE_REAL_FLOAT", "AMP_SAFETY_REAL_FLOAT", "ABS_CODEC_REAL_FLOAT", "__GNUC__=12")
 
 
 @dataclass(frozen=True, slots=True)
