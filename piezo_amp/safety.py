@@ -34,17 +34,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Final
 
+from dbc.codes import AmpFault, AmpState
 from dbc.e2e import status_accepted
 
 N_CHANNELS: Final = 4
 U32: Final = 0xFFFFFFFF
 HALF_RANGE_US: Final = 0x80000000
-
-# PIEZO_AmpStatus.PzAmpState and PIEZO_AmpFault.PzFault_* value tables (dbc/abs_piezo.dbc)
-AMP_STATE_OFF: Final = 0
-AMP_STATE_READY: Final = 2
-FAULT_OK: Final = 0
-FAULT_SATURATION: Final = 5
 
 
 def elapsed_us(now_us: int, since_us: int) -> int:
@@ -87,7 +82,7 @@ class Inputs:
     """``amp_safety_inputs_t``: this tick's clock and the power stage's own fault detection."""
 
     now_us: int = 0
-    stage_fault: list[int] = field(default_factory=lambda: [FAULT_OK] * N_CHANNELS)  # PzFault codes
+    stage_fault: list[int] = field(default_factory=lambda: [AmpFault.OK] * N_CHANNELS)  # PzFault codes
     stage_limit_v: list[float] = field(default_factory=lambda: [float("inf")] * N_CHANNELS)  # |V| limit
 
 
@@ -98,8 +93,8 @@ class Outputs:
     enable: bool = False  # output stages enabled (False: stacks discharging)
     voltage_v: list[float] = field(default_factory=lambda: [0.0] * N_CHANNELS)
     modulate: list[bool] = field(default_factory=lambda: [False] * N_CHANNELS)
-    amp_state: int = AMP_STATE_OFF
-    fault: list[int] = field(default_factory=lambda: [FAULT_OK] * N_CHANNELS)
+    amp_state: int = AmpState.OFF
+    fault: list[int] = field(default_factory=lambda: [AmpFault.OK] * N_CHANNELS)
     timed_out: bool = False
 
 
@@ -135,7 +130,7 @@ def step(params: Params, state: State, inputs: Inputs, outputs: Outputs) -> None
     enable = not state.timed_out
     outputs.enable = enable
     outputs.timed_out = state.timed_out
-    outputs.amp_state = AMP_STATE_READY if enable else AMP_STATE_OFF
+    outputs.amp_state = AmpState.READY if enable else AmpState.OFF
     for i in range(N_CHANNELS):
         v = state.voltage_v[i]
         outputs.voltage_v[i] = v if enable else 0.0
@@ -145,8 +140,8 @@ def step(params: Params, state: State, inputs: Inputs, outputs: Outputs) -> None
 
 def fault_code(stage_fault: int, held_v: float, limit_v: float) -> int:
     """``PzFault_*`` of one channel: the stage's detection, SATURATION only while ``|held_v| > limit_v``."""
-    if stage_fault == FAULT_SATURATION and abs(held_v) <= limit_v:
-        return FAULT_OK  # the limit is set, but this command is within it: nothing is clipped
+    if stage_fault == AmpFault.SATURATION and abs(held_v) <= limit_v:
+        return AmpFault.OK  # the limit is set, but this command is within it: nothing is clipped
     return stage_fault
 
 

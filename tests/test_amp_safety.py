@@ -26,6 +26,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dbc.codec import Codec
+from dbc.codes import AmpFault, AmpState
 from dbc.e2e import E2EStatus, status_accepted
 from piezo_amp import backend, safety
 from plant_sim.faults import FaultSpec
@@ -93,7 +94,7 @@ def test_timeout_to_the_period_latches_pass_through_and_discharge(amp_backend: s
         assert a.on_command(OK, cmd_v, modes, now)
         a.step(now, ZERO4, INF4)
         o = _out(a)
-        assert o["out.enable"] and o["out.amp_state"] == safety.AMP_STATE_READY
+        assert o["out.enable"] and o["out.amp_state"] == AmpState.READY
         assert o["out.voltage_v"] == tuple(cmd_v) and o["out.modulate"] == (True, True, False, True)
     last = start_us + 9 * PERIOD_US
     # silence: still enabled 50 ms after the last command, off at the first tick beyond
@@ -101,7 +102,7 @@ def test_timeout_to_the_period_latches_pass_through_and_discharge(amp_backend: s
         a.step((last + dt) % WRAP, ZERO4, INF4)
         assert _out(a)["out.timed_out"] is (dt > TIMEOUT_US), dt
     o = _out(a)
-    assert not o["out.enable"] and o["out.amp_state"] == safety.AMP_STATE_OFF
+    assert not o["out.enable"] and o["out.amp_state"] == AmpState.OFF
     assert o["out.modulate"] == (False,) * 4 and o["out.voltage_v"] == (0.0,) * 4
     # latched: a good command afterwards is held (and counted) but does not re-enable the stages
     now = (last + 2 * TIMEOUT_US) % WRAP
@@ -141,7 +142,7 @@ def test_accepted_statuses(amp_backend: str, status: E2EStatus) -> None:
 def test_saturation_reported_only_while_clipping(amp_backend: str) -> None:
     a = _amp(amp_backend)
     a.on_command(OK, [100.0, -100.0, 100.0, 0.0], [1] * 4, 0)
-    sat, lim = safety.FAULT_SATURATION, [150.0, 50.0, 100.0, 10.0]
+    sat, lim = AmpFault.SATURATION, [150.0, 50.0, 100.0, 10.0]
     a.step(0, [sat, sat, sat, 2], lim)
     # FL within its limit, FR clipped (|-100| > 50), RL exactly at it (not clipped), RR a short is a short
     assert _out(a)["out.fault"] == (0, sat, 0, 2)
@@ -292,4 +293,4 @@ def test_silent_ecu_times_out_in_the_same_period_as_the_plant() -> None:
 def test_saturation_codes_equal_the_plants() -> None:
     _, codes = _follow((FaultSpec("amp_saturation", 0.3, wheel=1, value=20.0),))
     assert codes and all(c[:4] == c[4:] for c in codes)
-    assert any(c[1] == safety.FAULT_SATURATION for c in codes) and any(c[1] == 0 for c in codes)
+    assert any(c[1] == AmpFault.SATURATION for c in codes) and any(c[1] == 0 for c in codes)

@@ -390,6 +390,7 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
     import struct
 
     from dbc.codec import Codec
+    from dbc.codes import AmpFault
     from piezo_amp import safety
     from tools.board.emulator import Board, bits_f32
 
@@ -406,8 +407,8 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
     dac = [0.0] * 4
     limit = [350.0, 100.0, 350.0, 350.0]
     board.write(addr("board_amp_stage_limit_v"), struct.pack("<4f", *limit))
-    board.write(addr("board_amp_stage_fault"), bytes([0, safety.FAULT_SATURATION, 0, 0]))
-    inp.stage_fault[:] = [0, safety.FAULT_SATURATION, 0, 0]
+    board.write(addr("board_amp_stage_fault"), bytes([0, AmpFault.SATURATION, 0, 0]))
+    inp.stage_fault[:] = [0, AmpFault.SATURATION, 0, 0]
     inp.stage_limit_v[:] = limit
     volt_ix = [cmd.index(f"PzCmdVolt_{w}") for w in ("FL", "FR", "RL", "RR")]
     mode_ix = [cmd.index(f"VlvMode_{w}") for w in ("FL", "FR", "RL", "RR")]
