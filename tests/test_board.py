@@ -591,6 +591,7 @@ def test_cli_build_emulate_misra(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert main(["misra"]) == 0
     text = capsys.readouterr().out
     assert "worst stack" in text and "abs_core_step" in text and "median" in text
+    assert "amp stack" in text and "board_tick_isr" in text
     assert "0 finding(s)" in text
 
 

@@ -1,6 +1,6 @@
 """Board checks from the command line: ``python -m tools.board {build,emulate,misra}``.
 
-    python -m tools.board build [--road dry_asphalt] [--out out/board]   # image, flash, stack, symbol checks
+    python -m tools.board build [--road dry_asphalt] [--out out/board]   # core + amplifier images, checks
     python -m tools.board emulate [--road R] [--speed V] [--sensing S]   # instructions per step of a stop
     python -m tools.board misra                                          # cppcheck + MISRA C:2012
 
@@ -37,7 +37,23 @@ def _build(args: argparse.Namespace) -> int:
     print(f"worst stack  {stack} B: {' -> '.join(chain)}")
     bad = image.double_helpers() + image.forbidden_symbols()
     print(f"forbidden    {', '.join(bad) if bad else 'none (no __aeabi_d*, malloc/free, printf, errno)'}")
-    return 1 if bad or stack > STACK_LIMIT_BYTES else 0
+    amp_bad, amp_stack = _build_amp(args.out / "amp")
+    return 1 if bad or amp_bad or stack > STACK_LIMIT_BYTES or amp_stack > STACK_LIMIT_BYTES else 0
+
+
+def _build_amp(out: Path) -> tuple[list[str], int]:
+    """The PIEZO_AMP node's image (firmware/board_amp.c): flash, stack and symbol checks, as for the core."""
+    from tools.board.build import AMP_FIRMWARE, build
+
+    image = build(AMP_FIRMWARE, out)
+    stack, chain = image.worst_stack()
+    bad = image.double_helpers() + image.forbidden_symbols()
+    print(f"amp image    {image.elf}")
+    print(f"amp flash    {image.library_text_bytes()} B of safety logic, ring, E2E, codec and tables "
+          f"(whole image {image.image_text_bytes()} B)")
+    print(f"amp stack    {stack} B: {' -> '.join(chain)}")
+    print(f"amp forbid.  {', '.join(bad) if bad else 'none'}")
+    return bad, stack
 
 
 def _emulate(args: argparse.Namespace) -> int:
@@ -78,7 +94,7 @@ def _surface(road: str) -> object:
 def build_parser() -> argparse.ArgumentParser:
     p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
-    b = sub.add_parser("build", help="build the Cortex-M4F image of the core and check it")
+    b = sub.add_parser("build", help="build the Cortex-M4F images (core, PIEZO_AMP node) and check them")
     b.add_argument("--road", default="dry_asphalt", help="calibration (built-in road name or .toml)")
     b.add_argument("--out", type=output_dir(), default=Path("out/board"), help="build directory")
     e = sub.add_parser("emulate", help="replay a recorded stop into the image in Unicorn")
