@@ -44,18 +44,25 @@ static int as_u32(PyObject *o, uint32_t *out, const char *what)
     return 0;
 }
 
+/* The sequence as a fast sequence of exactly 4 items (FL, FR, RL, RR), or NULL with the error set. */
+static PyObject *four_items(PyObject *seq, const char *what)
+{
+    PyObject *fast = PySequence_Fast(seq, what);
+    if (fast != NULL && PySequence_Fast_GET_SIZE(fast) != (Py_ssize_t)N) {
+        Py_DECREF(fast);
+        PyErr_Format(PyExc_ValueError, "%s must have 4 items (FL, FR, RL, RR)", what);
+        return NULL;
+    }
+    return fast;
+}
+
 /* Four floats of a sequence; out is written only when all four convert. */
 static int read4_doubles(PyObject *seq, double out[N], const char *what)
 {
     double tmp[N];
-    PyObject *fast = PySequence_Fast(seq, what);
     Py_ssize_t i;
+    PyObject *fast = four_items(seq, what);
     if (fast == NULL) {
-        return -1;
-    }
-    if (PySequence_Fast_GET_SIZE(fast) != (Py_ssize_t)N) {
-        Py_DECREF(fast);
-        PyErr_Format(PyExc_ValueError, "%s must have 4 items (FL, FR, RL, RR)", what);
         return -1;
     }
     for (i = 0; i < (Py_ssize_t)N; i++) {
@@ -74,25 +81,18 @@ static int read4_doubles(PyObject *seq, double out[N], const char *what)
 static int read4_ints(PyObject *seq, long out[N], long lo, long hi, const char *what)
 {
     long tmp[N];
-    PyObject *fast = PySequence_Fast(seq, what);
     Py_ssize_t i;
+    PyObject *fast = four_items(seq, what);
     if (fast == NULL) {
-        return -1;
-    }
-    if (PySequence_Fast_GET_SIZE(fast) != (Py_ssize_t)N) {
-        Py_DECREF(fast);
-        PyErr_Format(PyExc_ValueError, "%s must have 4 items (FL, FR, RL, RR)", what);
         return -1;
     }
     for (i = 0; i < (Py_ssize_t)N; i++) {
         tmp[i] = PyLong_AsLong(PySequence_Fast_GET_ITEM(fast, i));
-        if (tmp[i] == -1 && PyErr_Occurred()) {
+        if ((tmp[i] == -1 && PyErr_Occurred()) || tmp[i] < lo || tmp[i] > hi) {
+            if (!PyErr_Occurred()) {
+                PyErr_Format(PyExc_ValueError, "%s items must be in %ld..%ld", what, lo, hi);
+            }
             Py_DECREF(fast);
-            return -1;
-        }
-        if (tmp[i] < lo || tmp[i] > hi) {
-            Py_DECREF(fast);
-            PyErr_Format(PyExc_ValueError, "%s items must be in %ld..%ld", what, lo, hi);
             return -1;
         }
     }

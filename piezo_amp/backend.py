@@ -68,10 +68,18 @@ class PyAmpSafety:
                    now_us: int) -> bool:
         if len(voltage_v) != safety.N_CHANNELS or len(modulate) != safety.N_CHANNELS:
             raise ValueError("voltage_v and modulate must have 4 items (FL, FR, RL, RR)")
+        if any(m not in (0, 1) for m in modulate):
+            raise ValueError("modulate items must be in 0..1")
+        if not 0 <= status <= 0xFF:
+            raise ValueError("an E2E status is one byte (dbc.e2e.E2EStatus)")
         return safety.on_command(self.params, self.state, status, [float(v) for v in voltage_v],
                                  [bool(m) for m in modulate], _u32(now_us))
 
     def step(self, now_us: int, stage_fault: Sequence[int], stage_limit_v: Sequence[float]) -> None:
+        if len(stage_fault) != safety.N_CHANNELS or len(stage_limit_v) != safety.N_CHANNELS:
+            raise ValueError("stage_fault and stage_limit_v must have 4 items (FL, FR, RL, RR)")
+        if any(not 0 <= f <= 15 for f in stage_fault):
+            raise ValueError("stage_fault items must be in 0..15")
         i = self.inputs
         i.now_us = _u32(now_us)
         i.stage_fault[:] = stage_fault

@@ -203,13 +203,18 @@ def test_limit_command_c_equals_python(cmd: float, held: float, lo: float, hi: f
 
 
 @pytest.mark.parametrize("bad", [([1.0] * 3, [0] * 4, 0), ([1.0] * 4, [0] * 5, 0), ([1.0] * 4, [0] * 4, -1),
-                                 ([1.0] * 4, [0] * 4, WRAP)])
+                                 ([1.0] * 4, [0] * 4, WRAP), ([1.0] * 4, [0, 2, 0, 0], 0)])
 def test_bad_arguments_change_nothing(amp_backend: str,
                                       bad: tuple[Sequence[float], Sequence[int], int]) -> None:
     a = _amp(amp_backend)
     before = a.snapshot()
     with pytest.raises(ValueError):
         a.on_command(OK, *bad)
+    with pytest.raises(ValueError):
+        a.on_command(256, [1.0] * 4, [0] * 4, 0)
+    for faults, limits in (([0, 0, 16, 0], INF4), ([0, 0, 0], INF4), (ZERO4, [1.0] * 5)):
+        with pytest.raises(ValueError):
+            a.step(1000, faults, limits)
     assert a.snapshot() == before
 
 
