@@ -11,7 +11,7 @@ are recorded.  The benchmark then replays them (fresh state each repetition, so 
   call timed with ``perf_counter_ns``, the Python -> C call included (the input copy is outside the timed
   region); ``python_step`` the same on the Python reference (:func:`controller.core.step.step`), in the
   same run;
-* ``cycle``: our ECU cycle, :class:`controller.runtime.EcuNode` ``on_frame`` for each frame of the period
+* ``cycle``: our ECU cycle, :class:`controller.node.EcuNode` ``on_frame`` for each frame of the period
   (fast codec: DLC + E2E + decode into preallocated arrays) and ``cycle`` (validity, step, encode
   ``ABS_PiezoCmd`` and, at their rates, ``ABS_Status``/``ABS_StatusDtc``/``ABS_Diag``);
 * ``naive_cycle``: the same work written the obvious way: cantools ``decode`` into dicts, the E2E check
@@ -39,7 +39,7 @@ from common.outputs import output_file
 from controller.core import backend
 from controller.core.backend import Core
 from controller.core.params import ControllerParams
-from controller.runtime import EcuConfig, EcuNode
+from controller.node import EcuConfig, EcuNode
 from dbc import e2e, load_database
 from dbc.codec import E2E_PROFILE_P11C, Codec, message_attribute
 from plant_sim.runtime import PlantRun, Scenario
@@ -157,7 +157,7 @@ def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
             sh.encode_cmd(out, False, max_step, limit)
             if k % div_status == 0:
                 sh.encode_status(1, out, False, 0, 0, 0)
-                sh.encode_dtc()
+                sh.encode_dtc(node.safety_out)
             if k % div_diag == 0:
                 sh.encode_diag(out, True)
             samples.append(clock() - t0)

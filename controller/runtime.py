@@ -1,18 +1,15 @@
-"""ECU runtime: one control cycle (:class:`EcuNode`) and the loops that drive it (:class:`EcuRuntime`).
-
-:class:`EcuNode` is bus-free: frames in (``on_frame``), one cycle (``cycle``: refresh validity, core
-``step``, encode), frames out (``tx[0:n_tx]``, payload in each codec's ``buf``).  The CAN runtime,
-the in-process codec loop (:mod:`sim.codec_loop`) and the log replay all use it, so there is one
-implementation of the ECU behaviour.
+"""ECU runtime: the loops that drive one ECU node (:class:`controller.node.EcuNode`) on a bus.
 
 :class:`EcuRuntime` drives a node on a python-can bus in one of two modes:
 
-* ``realtime``: fixed step on ``time.monotonic_ns`` with an absolute schedule
-  ``t_k = t_0 + k*T`` (no drift), hybrid sleep/spin wait (sleep until ``spin_s`` before the deadline,
-  then spin), ``gc`` frozen and disabled after start-up.  Each cycle drains all received frames
-  without blocking, runs the node, sends.  A *deadline miss* is a cycle whose work ended after the next
-  release time; an *overrun* is a whole period skipped (the schedule then jumps by whole periods so the
-  phase is kept and no burst of catch-up cycles follows).  Both counters are sent in ``ABS_Status``.
+* ``realtime``: fixed step on the shared real-time layer (:class:`common.realtime.Ratekeeper`, the
+  plant's too): absolute schedule ``t_k = t_0 + k*T`` on an injectable clock (no drift), hybrid wait
+  (block in ``recv``, decoding frames as they arrive, until ``spin_s`` before the deadline, then spin),
+  ``gc`` frozen and disabled after start-up.  Each cycle drains all received frames without blocking,
+  runs the node, sends (:class:`common.canbus.BusLink`).  A *deadline miss* is a cycle whose work ended
+  after the next release time; an *overrun* is a whole period skipped (the schedule then jumps by whole
+  periods so the phase is kept and no burst of catch-up cycles follows).  Both counters are sent in
+  ``ABS_Status``.
   A *stall* is a cycle that ended ``STALL_MAX_S`` (10 ms) or more after its deadline: once the ECU is
   out of INIT the supervisor latches FAILSAFE on it (DEADLINE), whatever the period.
 * ``lockstep``: no timer; the node steps once per complete sensor set (the arrival of the set's last
@@ -26,25 +23,19 @@ an ``ABS_Status`` with the discharge request are sent, logs are flushed.
 
 from __future__ import annotations
 
-import gc
-import os
-import struct
-import time
-from array import array
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Final
 
 import can
 
-from controller.core import backend
-from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
-from controller.core.types import Mode
-from controller.io.shell import SET_TRIGGER_SLOT, EcuShell
-from controller.io.supervisor import STALL_MAX_S
-from dbc.codec import Codec, MessageCodec
+from common.canbus import BusLink
+from common.realtime import MonotonicClock, Ratekeeper, gc_paused
+from common.realtime import set_realtime_priority as set_realtime_priority  # re-exported: abs-ecu, bench
+from controller.io.shell import SET_TRIGGER_SLOT
+from controller.node import CalibrationRefusedError, EcuConfig, EcuNode
+from controller.safety.supervisor import STALL_MAX_S
+from dbc.codec import MessageCodec
 
-LATENESS_RING: Final = 1 << 16  # wake-up lateness samples kept for percentiles (~65 s at 1 kHz)
 LOCKSTEP_IDLE_S: Final = 3.0  # lockstep: no sensor set for this long -> command the safe state once
 HEARTBEAT_S: Final = 0.010  # lockstep, before the first set: ABS_Status so the plant sees the ECU
 # Real-time phase lock: a real ABS ECU samples its sensors synchronously with its task; over an
@@ -53,176 +44,6 @@ HEARTBEAT_S: Final = 0.010  # lockstep, before the first set: ABS_Status so the 
 # the loop stays a fixed-step loop on its own clock and free-runs when no sensor frames arrive.
 SYNC_LEAD_S: Final = 1.0e-4
 SYNC_MAX_FRACTION: Final = 0.02
-
-
-class CalibrationRefusedError(ValueError):
-    """Paper mode was asked to brake on a road it has no target slip for (a custom surface over CAN)."""
-
-
-@dataclass(frozen=True, slots=True)
-class EcuConfig:
-    """Start-up configuration of the ECU.
-
-    ``road`` / ``sensing`` = None: taken from the harness frame ``SIM_Control`` when it arrives
-    (until then dry asphalt, realistic sensing). ``target_mode``: ``"adaptive"`` (default) estimates the
-    friction peak per wheel and needs no road; ``"paper"`` uses the road's calibrated target slip (the
-    paper's controller) and refuses a custom surface (:class:`CalibrationRefusedError`), whose target slip
-    SIM_Control does not carry, instead of braking with another road's.
-    """
-
-    road: Road | None = None
-    sensing: str | None = None  # "ideal" | "realistic" | None
-    period_s: float = 1.0e-3
-    #: core backend (controller.core.backend): None = the process default (ABS_CORE_BACKEND, C if built)
-    core_backend: str | None = None
-    target_mode: str = "adaptive"  # "adaptive" | "paper"
-
-    def params_for(self, road: int, sensing: int) -> ControllerParams:
-        """Calibration for a ``SIM_Control`` road / sensing value (-1 = unknown)."""
-        if self.road is not None:
-            r = self.road
-        elif road == Road.CUSTOM and self.target_mode == "paper":
-            raise CalibrationRefusedError(
-                "the harness reports a custom road (SIM_Control SimSurface = CUSTOM: a surface file, "
-                "segments or split-mu), whose target slip the ECU is not told; paper target mode needs one "
-                "of the calibrated roads (--road dry_asphalt|wet_asphalt|wet_jennite) -- or use --target "
-                "adaptive")
-        else:
-            r = Road(road) if road in ROAD_CALIBRATIONS else Road.DRY_ASPHALT
-        ideal = self.sensing == "ideal" if self.sensing is not None else sensing == 0
-        p = replace(ControllerParams(period_s=self.period_s).for_road(r), ideal_sensing=ideal,
-                    target_mode=self.target_mode)
-        p.validate()
-        return p
-
-
-def core_step(core: backend.Core, params: Any, state: Any, inputs: Any, outputs: Any) -> None:
-    """One period of the controller core on ``core``'s backend (module level: the seam fault-injection
-    tests wrap)."""
-    core.step(params, state, inputs, outputs)
-
-
-class EcuNode:
-    """Shell + core for one ECU: ``on_frame`` per received frame, ``cycle`` once per period.
-
-    ``core`` is the controller core's backend (:func:`controller.core.backend.core` of
-    ``config.core_backend``): its ``State`` / ``Inputs`` / ``Outputs`` are ``state``, ``shell.inputs`` and
-    ``out``; ``params`` stays the Python :class:`ControllerParams` (the one source of truth) and
-    ``core_params`` is what the backend's step reads, rebuilt from it.
-    """
-
-    def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:
-        self.config = config
-        self.core = backend.core(config.core_backend)
-        self.shell = EcuShell(codec or Codec.from_path(), config.period_s, self.core.Inputs())
-        self.params = config.params_for(-1, -1)
-        self.core_params = self.core.params(self.params)
-        self._max_step_v = self.params.slew_rate_vps * self.params.period_s
-        self._limit_v = max(-self.params.voltage_min_v, self.params.voltage_max_v)
-        self._params_key = (-1, -1)
-        self.state = self.core.State()
-        self.out = self.core.Outputs()
-        self.started = False  # latched when the supervisor left INIT (clean start)
-        self.k = 0  # cycles done
-        period = config.period_s
-        self._div_status = max(1, round(self.shell.status.cycle_time_s / period))
-        self._div_diag = max(1, round(self.shell.diag.cycle_time_s / period))
-        self.tx: list[MessageCodec] = [self.shell.cmd] * 4  # preallocated send list, first n_tx used
-        self.n_tx = 0
-        self.mode = int(Mode.INIT)
-        self.deadline_misses = 0
-        self.overruns = 0
-        self.stalls = 0  # cycles that ended >= STALL_MAX_S after their deadline (supervisor: DEADLINE)
-
-    def on_frame(self, frame_id: int, data: bytes | bytearray, dlc: int, now_ns: int) -> int:
-        """Decode one frame (see :meth:`EcuShell.on_frame`); returns its slot."""
-        return self.shell.on_frame(frame_id, data, dlc, now_ns)
-
-    def _maybe_reconfigure(self) -> None:
-        sh = self.shell
-        key = (sh.sim_road, sh.sim_sensing)
-        if key != self._params_key and not self.started:
-            # Only before the start: a calibration switch mid-stop would be a discontinuity.
-            self._params_key = key
-            self.params = self.config.params_for(sh.sim_road, sh.sim_sensing)
-            self.core_params = self.core.params(self.params)
-
-    def cycle(self, now_ns: int, stopping: bool = False) -> int:
-        """One control period at ``now_ns``: validity, supervision, core step, encode; returns ``n_tx``.
-
-        The supervisor (:class:`controller.io.supervisor.Supervisor`) decides the mode from the
-        monitors; the core runs in every mode after INIT with the decision expressed in the validity
-        flags, and in INIT, PASSIVE, FAILSAFE (and when stopping) the shell sends the safe command:
-        PASS_THROUGH, voltage slewed to 0 V, discharge request.
-        """
-        sh = self.shell
-        if sh.sim_road != self._params_key[0] or sh.sim_sensing != self._params_key[1]:
-            self._maybe_reconfigure()
-        ready = sh.refresh(now_ns)
-        mon = sh.monitor
-        mode = mon.update(now_ns, sh, ready, self.deadline_misses, self.stalls)
-        if mode != Mode.INIT and not self.started:
-            self.started = True
-        mon.apply(sh.inputs)
-        safe = stopping or mode == Mode.INIT or mode == Mode.PASSIVE or mode == Mode.FAILSAFE
-        if self.started:
-            try:
-                core_step(self.core, self.core_params, self.state, sh.inputs, self.out)
-            except Exception:  # any failure of the core is a latched FAILSAFE
-                mon.internal_error = 1
-                safe = True
-        self.mode = int(Mode.PASSIVE) if stopping and mode != Mode.FAILSAFE else mode
-        discharge = stopping or mon.discharge != 0
-        n = 0
-        self.tx[n] = sh.encode_cmd(self.out, safe, self._max_step_v, self._limit_v)
-        n += 1
-        k = self.k
-        if stopping or k % self._div_status == 0:
-            self.tx[n] = sh.encode_status(self.mode, self.out, discharge, self.deadline_misses, self.overruns,
-                                          1 if stopping else mon.lamp)
-            self.tx[n + 1] = sh.encode_dtc()
-            n += 2
-        if k % self._div_diag == 0:
-            self.tx[n] = sh.encode_diag(self.out, not safe)
-            n += 1
-        self.k = k + 1
-        self.n_tx = n
-        return n
-
-    def heartbeat(self) -> MessageCodec:
-        """``ABS_Status`` outside the cycle (lockstep start-up): tells the plant the ECU is on the bus."""
-        return self.shell.encode_status(self.mode, self.out, True, self.deadline_misses, self.overruns)
-
-    def on_error_frame(self) -> None:
-        """An error or remote frame arrived: ignored, counted."""
-        self.shell.on_error_frame()
-
-    def on_unknown(self) -> None:
-        """A frame the ECU does not read (extended ID): ignored, counted."""
-        self.shell.on_unknown()
-
-
-def set_realtime_priority(priority: int) -> str | None:
-    """Try SCHED_FIFO at ``priority`` (1..99) for this process; returns an error text or None.
-
-    Like openpilot's ``config_realtime_process``: on a loaded machine a normal-priority 1-kHz loop is
-    preempted for whole milliseconds.  Needs CAP_SYS_NICE (root or an rtprio limit).
-    """
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (AttributeError, OSError, ValueError) as exc:
-        return str(exc)
-    return None
-
-
-class Clock:
-    """Injectable time source: ``now_ns()`` monotonic and ``sleep(s)``; tests pass a fake."""
-
-    def now_ns(self) -> int:
-        return time.monotonic_ns()
-
-    def sleep(self, seconds: float) -> None:
-        time.sleep(seconds)
 
 
 @dataclass(slots=True)
@@ -248,18 +69,15 @@ class LoopStats:
         return {k: getattr(self, k) for k in self.__slots__}  # type: ignore[attr-defined]
 
 
-def _percentiles(samples: array, n: int) -> tuple[float, float, float]:
-    if n <= 0:
-        return 0.0, 0.0, 0.0
-    s = sorted(samples[: min(n, len(samples))])
-    m = len(s)
-    return s[m // 2] / 1e3, s[min(m - 1, (m * 99) // 100)] / 1e3, s[-1] / 1e3
-
-
 class EcuRuntime:
-    """Drives an :class:`EcuNode` on a python-can bus (see the module docstring for the modes)."""
+    """Drives an :class:`EcuNode` on a python-can bus (see the module docstring for the modes).
 
-    def __init__(self, node: EcuNode, bus: can.BusABC, log: Any | None = None, clock: Clock | None = None,
+    The schedule is the shared :class:`common.realtime.Ratekeeper` (``rk``) on ``clock``; frames go out
+    and into the log through one :class:`common.canbus.BusLink` (``link``), as in the plant.
+    """
+
+    def __init__(self, node: EcuNode, bus: can.BusABC, log: Any | None = None,
+                 clock: MonotonicClock | None = None,
                  spin_s: float = 2.0e-4, channel: str | None = None, sync: bool = True,
                  sync_lead_s: float = SYNC_LEAD_S) -> None:
         """``log``: a python-can listener (``can.Logger``) that gets every received and sent frame.
@@ -269,56 +87,38 @@ class EcuRuntime:
         """
         self.node = node
         self.bus = bus
-        self.log = log
-        self.clock = clock or Clock()
-        self.spin_ns = int(spin_s * 1e9)
-        self.period_ns = round(node.config.period_s * 1e9)
+        self.link = BusLink(bus, log, channel)
+        self.rk = Ratekeeper(node.config.period_s, clock, spin_s)
+        self.clock = self.rk.clock
+        self.period_ns = self.rk.period_ns
         self.stall_ns = round(STALL_MAX_S * 1e9)
-        self.stop_requested = False
-        self.log_errors = 0
-        self.channel = channel
         self.stats = LoopStats()
-        self._late = array("q", [0] * LATENESS_RING)
-        self._work = array("q", [0] * LATENESS_RING)
         self.frames_rx = 0
-        self.frames_tx = 0
         self.sync = sync
         self.sync_lead_ns = int(sync_lead_s * 1e9)
         self.sync_max_ns = int(self.period_ns * SYNC_MAX_FRACTION)
         self._trigger_ns = -1  # monotonic arrival of the last sensor-set trigger (-1: none this period)
 
+    @property
+    def stop_requested(self) -> bool:
+        return self.rk.stop_requested
+
     def request_stop(self, *_: object) -> None:
         """Signal-handler compatible: finish the current cycle, command the safe state, return."""
-        self.stop_requested = True
+        self.rk.request_stop()
 
     # ------------------------------------------------------------------ frame I/O
     def _send_tx(self) -> None:
-        node = self.node
+        node, send = self.node, self.link.send
         for i in range(node.n_tx):
             m = node.tx[i]
             # bytes(): python-can keeps a bytearray by reference, and m.buf is rewritten next period
-            msg = can.Message(arbitration_id=m.frame_id, data=bytes(m.buf), is_extended_id=False,
-                              dlc=m.length,
-                              is_rx=False, timestamp=time.time(), channel=self.channel)
-            try:
-                self.bus.send(msg)
-            except can.CanError:
-                continue  # a full TX queue loses this frame; E2E lets the receiver see it
-            self.frames_tx += 1
-            if self.log is not None:
-                self._log(msg)
-
-    def _log(self, msg: can.Message) -> None:
-        # A failing log writer (disk full, a frame the format cannot hold) must not stop the loop.
-        try:
-            self.log.on_message_received(msg)
-        except (OSError, ValueError, struct.error):
-            self.log_errors += 1
+            send(m.frame_id, bytes(m.buf), m.length)
 
     def _handle(self, msg: can.Message, now_ns: int) -> int:
         self.frames_rx += 1
-        if self.log is not None:
-            self._log(msg)
+        if self.link.log is not None:
+            self.link.record(msg)
         if msg.is_error_frame or msg.is_remote_frame:
             self.node.on_error_frame()
             return -1
@@ -328,7 +128,7 @@ class EcuRuntime:
         try:
             return self.node.on_frame(msg.arbitration_id, msg.data, msg.dlc, now_ns)
         except Exception:  # a decoder failure is an internal error (latched FAILSAFE), not a crash
-            self.node.shell.monitor.internal_error = 1
+            self.node.safety.internal_error = 1
             return -1
 
     def _cycle(self, now_ns: int, stopping: bool = False) -> None:
@@ -341,11 +141,11 @@ class EcuRuntime:
         except CalibrationRefusedError:
             # not a fault to ride through: the ECU was asked to run without a target slip. Safe command,
             # then the loop ends with the message (abs-ecu exit 2), never pass-through braking in silence.
-            node.shell.monitor.internal_error = 1
+            node.safety.internal_error = 1
             self.send_safe(now_ns)
             raise
         except Exception:
-            node.shell.monitor.internal_error = 1
+            node.safety.internal_error = 1
             node.n_tx = 0
             try:
                 node.tx[0] = node.shell.encode_cmd(node.out, True, node._max_step_v, node._limit_v)
@@ -362,22 +162,14 @@ class EcuRuntime:
             if self._handle(msg, now_ns) == SET_TRIGGER_SLOT:
                 self._trigger_ns = now_ns
 
-    def _wait_rx_until(self, deadline_ns: int) -> None:
-        """Hybrid wait: block in ``recv`` (decoding frames as they arrive) until ``spin_s`` before the
-        deadline, then spin.  Arrival times of the sensor-set trigger feed the phase lock."""
-        clock, recv = self.clock, self.bus.recv
-        while not self.stop_requested:
-            remaining = deadline_ns - clock.now_ns()
-            if remaining <= self.spin_ns:
-                break
-            msg = recv((remaining - self.spin_ns) / 1e9)
-            if msg is not None:
-                t = clock.now_ns()
-                if self._handle(msg, t) == SET_TRIGGER_SLOT:
-                    self._trigger_ns = t
-        while clock.now_ns() < deadline_ns:
-            if self.stop_requested:
-                return
+    def _rx_for(self, timeout_s: float) -> None:
+        """The sleep of the hybrid wait: block in ``recv`` for at most ``timeout_s`` and decode what comes;
+        arrival times of the sensor-set trigger feed the phase lock."""
+        msg = self.bus.recv(timeout_s)
+        if msg is not None:
+            t = self.clock.now_ns()
+            if self._handle(msg, t) == SET_TRIGGER_SLOT:
+                self._trigger_ns = t
 
     def send_safe(self, now_ns: int) -> None:
         """Command the safe state: PASS_THROUGH, discharge request, voltage slewed to 0 V (then once more,
@@ -390,55 +182,42 @@ class EcuRuntime:
                 break
 
     # ------------------------------------------------------------------ loops
+    def _phase_adjust(self, release_ns: int) -> int:
+        """Phase lock onto the sensor set: how much earlier the next release should be (bounded), from
+        how long the set waited for the cycle released at ``release_ns`` beyond ``sync_lead_s``."""
+        if not self.sync or self._trigger_ns < 0:
+            return 0
+        err = (release_ns - self._trigger_ns) - self.sync_lead_ns
+        self._trigger_ns = -1
+        adj = err // 4
+        if adj > self.sync_max_ns:
+            return self.sync_max_ns
+        if adj < -self.sync_max_ns:
+            return -self.sync_max_ns
+        return adj
+
     def run_realtime(self, duration_s: float | None = None) -> LoopStats:
         """Fixed-step loop until :meth:`request_stop` (or ``duration_s``); returns timing statistics."""
-        clock, node, period = self.clock, self.node, self.period_ns
-        gc.collect()
-        gc.freeze()  # start-up objects are never scanned again
-        gc.disable()  # no collector pauses inside the loop; the hot path creates no cycles
-        try:
-            t0 = clock.now_ns()
-            release = t0
+        rk, node = self.rk, self.node
+        with gc_paused():
+            t0 = rk.start()
             end_ns = t0 + int(duration_s * 1e9) if duration_s is not None else None
-            n = 0
-            while not self.stop_requested:
-                start = clock.now_ns()
-                idx = n & (LATENESS_RING - 1)
-                self._late[idx] = start - release
+            while not rk.stop_requested:
+                start = rk.begin()
                 self._drain(start)
                 self._cycle(start)
                 self._send_tx()
-                done = clock.now_ns()
-                self._work[idx] = done - start
-                n += 1
-                this_release = release
-                release += period
-                if self.sync and self._trigger_ns >= 0:
-                    # Phase lock onto the sensor set: lead = how long the set waited for this cycle.
-                    err = (this_release - self._trigger_ns) - self.sync_lead_ns
-                    adj = err // 4
-                    if adj > self.sync_max_ns:
-                        adj = self.sync_max_ns
-                    elif adj < -self.sync_max_ns:
-                        adj = -self.sync_max_ns
-                    release -= adj
-                    self._trigger_ns = -1
-                if done > release:
+                late = rk.end(self._phase_adjust(rk.release_ns))
+                if late > 0:  # the supervisor's inputs (DEADLINE) and ABS_Status' counters
                     node.deadline_misses += 1
-                    if done - release >= self.stall_ns:
+                    if late >= self.stall_ns:
                         node.stalls += 1
-                    if done >= release + period:
-                        skipped = (done - release) // period
-                        node.overruns += skipped
-                        release += skipped * period
-                if end_ns is not None and release >= end_ns:
+                    node.overruns += rk.last_skipped
+                if end_ns is not None and rk.release_ns >= end_ns:
                     break
-                self._wait_rx_until(release)
-            self.send_safe(clock.now_ns())
-        finally:
-            gc.enable()
-            gc.unfreeze()
-        self._finish_stats(n)
+                rk.wait(self._rx_for)
+            self.send_safe(self.clock.now_ns())
+        self._finish_stats(rk.cycles)
         return self.stats
 
     def run_lockstep(self, duration_s: float | None = None, idle_s: float = LOCKSTEP_IDLE_S) -> LoopStats:
@@ -448,11 +227,8 @@ class EcuRuntime:
         last_rx = wall0
         last_hb = wall0 - int(HEARTBEAT_S * 1e9)
         idle_safe_sent = False
-        gc.collect()
-        gc.freeze()
-        gc.disable()
-        try:
-            while not self.stop_requested:
+        with gc_paused():
+            while not self.rk.stop_requested:
                 if duration_s is not None and clock.now_ns() - wall0 > duration_s * 1e9:
                     break
                 msg = self.bus.recv(0.005)
@@ -473,9 +249,6 @@ class EcuRuntime:
                     self._cycle(now)
                     self._send_tx()
             self.send_safe(node.k * period)
-        finally:
-            gc.enable()
-            gc.unfreeze()
         self._finish_stats(0)
         return self.stats
 
@@ -486,20 +259,18 @@ class EcuRuntime:
         self._send_tx()
 
     def _finish_stats(self, n: int) -> None:
-        st = self.stats
+        st, rk, link = self.stats, self.rk, self.link
         st.cycles = n if n else self.node.k
         st.deadline_misses = self.node.deadline_misses
         st.overruns = self.node.overruns
         st.stalls = self.node.stalls
-        st.lateness_p50_us, st.lateness_p99_us, st.lateness_max_us = _percentiles(self._late, n)
-        st.work_p50_us, st.work_p99_us, st.work_max_us = _percentiles(self._work, n)
+        st.lateness_p50_us, st.lateness_p99_us, st.lateness_max_us = rk.lateness_us()
+        st.work_p50_us, st.work_p99_us, st.work_max_us = rk.work_us()
         st.frames_rx = self.frames_rx
-        st.frames_tx = self.frames_tx
+        st.frames_tx = link.frames_tx
         st.frames_rejected = self.node.shell.frames_rejected
-        st.log_errors = self.log_errors
-        if self.log is not None:
-            self.log.stop()
-            self.log = None
+        st.log_errors = link.log_errors
+        link.close_log()
 
 
 def replay(log_path: str, config: EcuConfig) -> tuple[list[bytes], list[bytes]]:
@@ -527,5 +298,3 @@ def replay(log_path: str, config: EcuConfig) -> tuple[list[bytes], list[bytes]]:
             produced.append(bytes(node.shell.cmd.buf))
     return produced, logged
 
-
-OnFrame = Callable[[int, bytes, int, int], int]
