@@ -362,13 +362,13 @@ def test_amp_image_links_clean_with_bounded_stack(amp_build: BoardBuild) -> None
 
 
 def test_hal_board_side_compiles_for_the_m4f(tmp_path: Path) -> None:
-    """controller/node/c/abs_hal.h with the integrated board's side of it (firmware/board_hal.c) under the
+    """controller/c/abs_hal.h with the integrated board's side of it (firmware/board_hal.c) under the
     board flags (not an image: the node's side is not ported yet)."""
     _need(toolchain.check_board_tools)
     from tools.board.build import FIRMWARE_DIR, REPO, Firmware, _run, compile_flags
 
     fw = Firmware(name="hal", library=(), harness=(),
-                  include_dirs=(REPO / "controller" / "node" / "c", REPO / "common" / "c",
+                  include_dirs=(REPO / "controller" / "c", REPO / "common" / "c",
                                 REPO / "piezo_amp" / "c", REPO / "dbc" / "c", FIRMWARE_DIR),
                   defines=("AMP_SAFETY_REAL_FLOAT",))
     obj = tmp_path / "board_hal.o"

@@ -1,5 +1,5 @@
 """The integrated board's side of the node's HAL (tools/board/firmware/board_hal.c over
-controller/node/c/abs_hal.h), built for the host with gcc and driven through ctypes.
+controller/c/abs_hal.h), built for the host with gcc and driven through ctypes.
 
 What is checked is the contract abs_hal.h writes down for a board: the piezo outputs go through the
 amplifier's own safety logic (a node that stops calling abs_hal_piezo_write() gets PASS_THROUGH and
@@ -20,7 +20,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 GCC = shutil.which("gcc")
-INCLUDES = [ROOT / "controller" / "node" / "c", ROOT / "common" / "c", ROOT / "piezo_amp" / "c",
+INCLUDES = [ROOT / "controller" / "c", ROOT / "common" / "c", ROOT / "piezo_amp" / "c",
             ROOT / "dbc" / "c", ROOT / "tools" / "board" / "firmware"]
 SOURCES = [ROOT / "tools" / "board" / "firmware" / "board_hal.c", ROOT / "piezo_amp" / "c" / "amp_safety.c",
            ROOT / "dbc" / "c" / "abs_e2e.c"]

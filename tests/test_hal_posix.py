@@ -1,4 +1,4 @@
-"""The POSIX board under the node's HAL (controller/node/c/posix/abs_hal_posix.c), the part that runs without
+"""The POSIX board under the node's HAL (controller/c/posix/abs_hal_posix.c), the part that runs without
 kernel CAN: tests/c/test_hal_posix.c built with gcc and run.
 
 Checked: the SocketCAN error-frame state machine (warning, passive, bus-off counted once per entry,
@@ -27,7 +27,7 @@ pytestmark = pytest.mark.skipif(GCC is None or not sys.platform.startswith("linu
 
 def test_posix_hal_without_kernel_can(tmp_path: Path) -> None:
     exe = tmp_path / "test_hal_posix"
-    node = ROOT / "controller" / "node" / "c"
+    node = ROOT / "controller" / "c"
     inc = [node, node / "posix", ROOT / "common" / "c"]
     subprocess.run([GCC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Wconversion", "-pedantic", "-Werror",
                     *(f"-I{d}" for d in inc), str(ROOT / "tests" / "c" / "test_hal_posix.c"),

@@ -1,4 +1,4 @@
-"""The POSIX board under the node's HAL (controller/node/c/posix/abs_hal_posix.c) on a real SocketCAN vcan0.
+"""The POSIX board under the node's HAL (controller/c/posix/abs_hal_posix.c) on a real SocketCAN vcan0.
 
 tests/c/test_hal_posix_vcan.c is built on the host and run by ``python -m tools.vcan_guest`` (the QEMU
 guest here, directly on a host with kernel CAN; about 20 s under TCG): the HAL's raw socket against a
@@ -32,7 +32,7 @@ def test_posix_hal_on_vcan0(tmp_path: Path) -> None:
                          check=False)
     if det.returncode == 2 and not os.environ.get("CI"):
         pytest.skip(f"no vcan0 and no QEMU guest here: {det.stderr.strip()}")
-    node = ROOT / "controller" / "node" / "c"
+    node = ROOT / "controller" / "c"
     exe = tmp_path / "test_hal_posix_vcan"
     subprocess.run([GCC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Wconversion", "-pedantic", "-Werror",
                     f"-I{node}", f"-I{node / 'posix'}", f"-I{ROOT / 'common' / 'c'}",

@@ -18,7 +18,7 @@
  *
  * Who calls it: on a PIEZO_AMP board (the split deployment), its CAN receive path and its 1 kHz tick; on
  * the integrated board (controller and amplifier on one MCU), the board side of abs_hal_piezo_write()
- * (controller/node/c/abs_hal.h), with the node's command in place of a received frame (status
+ * (controller/c/abs_hal.h), with the node's command in place of a received frame (status
  * ABS_E2E_OK), so a stalled node is caught by the same timeout.
  *
  * Time: the board's free-running uint32_t microsecond clock, wrap-safe (common/c/abs_time.h).

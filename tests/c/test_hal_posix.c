@@ -1,5 +1,5 @@
 /*
- * test_hal_posix.c - what of controller/node/c/posix/abs_hal_posix.c can run without kernel CAN: the
+ * test_hal_posix.c - what of controller/c/posix/abs_hal_posix.c can run without kernel CAN: the
  * SocketCAN error-frame state machine, the open error path, the wrapping microsecond clock, absolute-deadline
  * sleeps, SIGTERM ending a sleep through the stop flag, SCHED_FIFO where permitted, the recorded piezo
  * command. Prints one "ok <check> ..." line per check and exits 0, or "FAIL <check> ..." and exits 1

@@ -37,7 +37,7 @@ SOURCES = (CORE_DIR / "abs_core.c", CORE_DIR / "abs_expf.c", REPO / "dbc" / "c" 
            REPO / "common" / "c" / "abs_rx_ring.c", REPO / "piezo_amp" / "c" / "amp_safety.c",
            REPO / "tools" / "board" / "firmware" / "board_hal.c")
 INCLUDES = (CORE_DIR, REPO / "dbc" / "c", REPO / "common" / "c", REPO / "piezo_amp" / "c",
-            REPO / "controller" / "node" / "c", HERE / "firmware")
+            REPO / "controller" / "c", HERE / "firmware")
 # real_t, amp_real_t, abs_codec_real_t = float, as on the board
 # __GNUC__: the board compiler is GCC (abs_rx_ring.h takes its compiler barrier from it).
 DEFINES = ("ABS_CORE_REAL_FLOAT", "AMP_SAFETY_REAL_FLOAT", "ABS_CODEC_REAL_FLOAT", "__GNUC__=12")

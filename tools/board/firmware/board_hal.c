@@ -1,5 +1,5 @@
 /*
- * board_hal.c - the board side of controller/node/c/abs_hal.h for the integrated board (controller and
+ * board_hal.c - the board side of controller/c/abs_hal.h for the integrated board (controller and
  * amplifier on one MCU, docs/porting.md "Node roles"), on the emulated Cortex-M4F's "registers".
  *
  * What it shows: the piezo outputs of the HAL are not a DAC written blindly. abs_hal_piezo_write() hands

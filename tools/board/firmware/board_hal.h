@@ -1,5 +1,5 @@
 /*
- * board_hal.h - the emulated integrated board's side of controller/node/c/abs_hal.h (board_hal.c): its
+ * board_hal.h - the emulated integrated board's side of controller/c/abs_hal.h (board_hal.c): its
  * "registers" (what a real board has as peripherals) and its own output timer.
  */
 #ifndef BOARD_HAL_H

@@ -1,5 +1,5 @@
 /*
- * abs_hal_posix.h - the Linux "board" under controller/node/c/abs_hal.h: SocketCAN raw sockets, the
+ * abs_hal_posix.h - the Linux "board" under controller/c/abs_hal.h: SocketCAN raw sockets, the
  * monotonic clock, absolute-deadline sleeps, SCHED_FIFO where permitted, SIGINT/SIGTERM (C99 + POSIX).
  *
  * For the future abs-ecu-c executable (issue 12): the node's C port on a PC or an embedded Linux box. This
