@@ -9,7 +9,7 @@ plant's amplifier emulation.
   limits, the clock starting anywhere (wraps included): every state and output field compared as IEEE bits
   after every call.
 * Conformance with the plant (the behaviour the C must have, tests/test_fault_kinds.py & co. keep the plant
-  itself unchanged): ``plant_sim.runtime.PlantIO`` accepts exactly the frames the reference accepts and
+  itself unchanged): ``plant_sim.io.PlantIO`` accepts exactly the frames the reference accepts and
   holds the same command; in the in-process loop (``sim.codec_loop``) with a silent ECU the reference times
   out in the same period as the plant falls back; with an injected saturation the reported PzFault codes
   are the reference's.
