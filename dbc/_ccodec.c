@@ -505,6 +505,8 @@ static inline uint64_t encode_signal(const signal_t *s, double x)
     if (x > s->maximum) {
         return s->max_bits;
     }
+    /* deliberate duplicate: the same three conversion cases as the board codec (dbc/c/abs_codec.c), in
+     * double on tables built at import; sharing one source is open (docs/porting.md section 4) */
     if (s->kind == PHYS_IDENTITY) {
         r = round_half_even(x);
     } else if (s->kind == PHYS_SCALE) {

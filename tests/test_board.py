@@ -392,7 +392,7 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
     from dbc.codec import Codec
     from dbc.codes import AmpFault
     from piezo_amp import safety
-    from tools.board.emulator import Board, bits_f32
+    from tools.board.emulator import Board
 
     board = Board(amp_build.elf, {n: s.address for n, s in amp_build.symbols.items()})
     board.reset()
@@ -441,7 +441,7 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
             f32 = struct.unpack("<f", struct.pack("<f", out.voltage_v[i]))[0]
             dac[i] = struct.unpack("<f", struct.pack("<f", safety.limit_command(f32, dac[i], -350.0, 350.0,
                                                                                  limit[i])))[0]
-        got_dac = [bits_f32(w) for w in struct.unpack("<4I", board.read(addr("board_amp_dac_v"), 16))]
+        got_dac = list(struct.unpack("<4f", board.read(addr("board_amp_dac_v"), 16)))
         assert got_dac == dac, k
         assert list(board.read(addr("board_amp_modulate"), 4)) == [int(m) for m in out.modulate], k
         assert board.read(addr("board_amp_enable"), 1)[0] == int(out.enable), k

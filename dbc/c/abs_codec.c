@@ -40,6 +40,8 @@ uint32_t abs_codec_encode(const abs_codec_signal_t *signal, abs_codec_real_t x)
         bits = signal->max_bits;
     } else {
         int32_t r;
+        /* deliberate duplicate: dbc/_ccodec.c's encode_signal() (host, double, tables built at import);
+         * this is the board's (float or double, const tables, no CPython); docs/porting.md section 4 */
         if (signal->kind == ABS_CODEC_IDENTITY) {
             r = round_half_even(x);
         } else if (signal->kind == ABS_CODEC_SCALE) {

@@ -35,6 +35,7 @@
 extern "C" {
 #endif
 
+/* deliberate duplicate: each board module selects its own precision (controller/core/c/abs_core.h too) */
 #ifdef ABS_CODEC_REAL_FLOAT
 typedef float abs_codec_real_t;
 #define ABS_CODEC_REAL(d, f) (f)

@@ -58,6 +58,7 @@
 extern "C" {
 #endif
 
+/* deliberate duplicate: each board module selects its own precision (dbc/c/abs_codec.h the same way) */
 #ifdef ABS_CORE_REAL_FLOAT
 typedef float real_t;
 #define ABS_CORE_REAL_IS_FLOAT (1)
