@@ -7,6 +7,8 @@
 * ``sim._cbatch``: the Monte Carlo batch loop (sim/c/abs_batch_loop.c, the port of sim.batch's period) with
   the batch plant (plant_sim/c/abs_batch_plant.c, the port of plant_sim/batch.py) and the same board C core
   (real_t = double), for ``sim.batch`` / ``abs-sweep`` / ``bench.monte_carlo``.
+* ``piezo_amp._camp``: the amplifier node's safety logic (piezo_amp/c/amp_safety.c, double) for its parity
+  tests against piezo_amp/safety.py.
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -45,6 +47,20 @@ def sources_hash(pkg: Path, names: tuple[str, ...]) -> str:
 
 
 CORE_HASH = sources_hash(ROOT / "controller" / "core", CORE_C_SOURCES)
+
+# piezo_amp._camp: the amplifier node's safety logic (piezo_amp/c/amp_safety.c, double), for its parity tests.
+# Same files and order as piezo_amp.backend.C_SOURCES, relative to the repository (they span three packages).
+AMP_C_SOURCES = ("piezo_amp/_camp.c", "piezo_amp/c/amp_safety.c", "piezo_amp/c/amp_safety.h",
+                 "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h", "common/c/abs_time.h")
+AMP_EXTENSION = Extension(
+    "piezo_amp._camp",
+    sources=["piezo_amp/_camp.c", "piezo_amp/c/amp_safety.c", "dbc/c/abs_e2e.c"],
+    include_dirs=["piezo_amp", "dbc/c", "common/c"],
+    depends=[s for s in AMP_C_SOURCES if s.endswith(".h")],
+    define_macros=[("ABS_CAMP_SOURCE_HASH", f'"{sources_hash(ROOT, AMP_C_SOURCES)}"')],
+    extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+    optional=True,
+)
 
 
 def core_extension(name: str, real_float: bool) -> Extension:
@@ -96,5 +112,6 @@ setup(
             libraries=["m"],
             optional=True,
         ),
+        AMP_EXTENSION,
     ]
 )

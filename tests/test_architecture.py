@@ -1,10 +1,12 @@
 """Import rules: the ECU never imports the plant simulator, and the plant never imports the ECU.
 
 Only ``sim/`` (the in-process composition root), ``bench/`` and ``tests/`` may import both; the wire
-contract ``dbc/`` is shared by both sides and imports neither; ``common/`` (CLI and output conventions,
-and the real-time and bus layer both processes run on) imports nothing of the project.  Both process
-runtimes are built on that one layer (``common.realtime.Ratekeeper``, ``common.canbus.BusLink``), and
-no file of the ECU or the plant re-implements it (clock reads, sleeps, scheduler, gc, frames, buses).
+contract ``dbc/`` is shared by both sides and imports neither; ``piezo_amp/`` (the amplifier node's
+safety logic, which the plant's amplifier emulation runs) imports neither and no ECU code imports it;
+``common/`` (CLI and output conventions, and the real-time and bus layer both processes run on) imports
+nothing of the project.  Both process runtimes are built on that one layer (``common.realtime.Ratekeeper``,
+``common.canbus.BusLink``), and no file of the ECU or the plant re-implements it (clock reads, sleeps,
+scheduler, gc, frames, buses).
 """
 
 from __future__ import annotations
@@ -16,11 +18,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN = {
-    "controller": {"plant_sim", "sim", "bench"},
+    "controller": {"plant_sim", "sim", "bench", "piezo_amp"},
     "plant_sim": {"controller", "sim", "bench"},
-    "dbc": {"controller", "plant_sim", "sim", "bench"},
+    "dbc": {"controller", "plant_sim", "sim", "bench", "piezo_amp"},
     # neutral ground every process may use (CLI and output-file conventions)
-    "common": {"controller", "plant_sim", "sim", "bench", "dbc", "tools"},
+    "common": {"controller", "plant_sim", "sim", "bench", "dbc", "tools", "piezo_amp"},
+    # the amplifier node's own logic: the plant emulates an amplifier with it, so it is neither ECU nor plant
+    "piezo_amp": {"controller", "plant_sim", "sim", "bench", "tools"},
     # the bus checker judges any node from the DBC alone: the contract, the CLI conventions, cantools and
     # python-can (allow-list below), never the ECU's or the plant's own code
     "buscheck": {"controller", "plant_sim", "sim", "bench", "tools"},
