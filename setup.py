@@ -4,6 +4,7 @@
 * ``controller.core._ccore`` and ``controller.core._ccore_f32``: the controller core's board C
   (controller/core/c/abs_core.c) for the host, built with ``real_t`` = double (bit-identical to the Python
   reference, the default core where built) and = float with the project's own expf (the board's arithmetic).
+* ``controller.safety._csafety``: the ECU's safety logic in the board's C (controller/safety/c), real_t = double.
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -39,6 +40,25 @@ def sources_hash(pkg: Path, names: tuple[str, ...]) -> str:
 
 CORE_HASH = sources_hash(ROOT / "controller" / "core", CORE_C_SOURCES)
 
+# controller.safety._csafety: the ECU's safety logic in the board's C (controller/safety/c), real_t = double.
+# Same files, order and hashing as controller.safety.backend.C_SOURCES (tests/test_safety_backends.py checks
+# the built hash); the core's header is listed too: the safety code reads abs_core_inputs_t.
+SAFETY_C_SOURCES = ("_csafety.c", "c/abs_rx.c", "c/abs_rx.h", "c/abs_dtc.c", "c/abs_dtc.h", "c/abs_monitors.c",
+                    "c/abs_monitors.h", "c/abs_modes.c", "c/abs_modes.h", "c/abs_supervisor.c",
+                    "c/abs_supervisor.h", "../core/c/abs_core.h")
+SAFETY_EXTENSION = Extension(
+    "controller.safety._csafety",
+    sources=["controller/safety/_csafety.c",
+             *(f"controller/safety/{n}" for n in SAFETY_C_SOURCES if n.startswith("c/") and n.endswith(".c"))],
+    include_dirs=["controller/safety", "controller/safety/c", "controller/core/c"],
+    depends=[f"controller/safety/{n}" for n in SAFETY_C_SOURCES if n.endswith(".h")],
+    define_macros=[("ABS_CSAFETY_SOURCE_HASH",
+                    f'"{sources_hash(ROOT / "controller" / "safety", SAFETY_C_SOURCES)}"')],
+    # bit-identical to the Python reference: no FMA contraction, IEEE comparisons (NaN guards)
+    extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+    optional=True,
+)
+
 
 def core_extension(name: str, real_float: bool) -> Extension:
     macros = [("ABS_CCORE_SOURCE_HASH", f'"{CORE_HASH}"')]
@@ -73,5 +93,6 @@ setup(
         ),
         core_extension("controller.core._ccore", real_float=False),
         core_extension("controller.core._ccore_f32", real_float=True),
+        SAFETY_EXTENSION,
     ]
 )

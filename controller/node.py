@@ -6,7 +6,8 @@ The CAN runtime (:mod:`controller.runtime`), the in-process codec loop (:mod:`si
 replay all use it, so there is one implementation of the ECU behaviour.  It composes
 
 * :mod:`controller.io.shell`: frames <-> the core's inputs / outputs, the receive status;
-* :mod:`controller.safety`: monitors, DTCs and the mode, on the node's own calibration (``params``);
+* :mod:`controller.safety`: monitors, DTCs and the mode, on the node's own calibration (``params``)
+  (Python or C backend, :mod:`controller.safety.backend`);
 * :mod:`controller.core`: the sliding-mode controller (Python or C backend).
 
 :class:`EcuConfig` is its start-up configuration; the calibration follows the harness frame ``SIM_Control``
@@ -22,8 +23,8 @@ from controller.core import backend
 from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
 from controller.core.types import Mode
 from controller.io.shell import EcuShell
-from controller.safety.modes import SafetyOutputs, apply_decision
-from controller.safety.supervisor import SafetyInputs, Supervisor
+from controller.safety import backend as safety_backend
+from controller.safety.rx import timeout_for_cycle_s
 from dbc.codec import Codec, MessageCodec
 from dbc.codes import SensingMode, WarnLamp
 
@@ -48,6 +49,8 @@ class EcuConfig:
     period_s: float = 1.0e-3
     #: core backend (controller.core.backend): None = the process default (ABS_CORE_BACKEND, C if built)
     core_backend: str | None = None
+    #: safety backend (controller.safety.backend): None = the process default (ABS_SAFETY_BACKEND, C if built)
+    safety_backend: str | None = None
     target_mode: str = "adaptive"  # "adaptive" | "paper"
 
     def params_for(self, road: int, sensing: int) -> ControllerParams:
@@ -83,7 +86,8 @@ class EcuNode:
     ``out``; ``params`` stays the Python :class:`ControllerParams` (the one source of truth) and
     ``core_params`` is what the backend's step reads, rebuilt from it.  ``safety`` is the supervisor
     (:class:`controller.safety.supervisor.Supervisor`, on ``params`` too), ``safety_in`` / ``safety_out``
-    its per-period inputs and decision.
+    its per-period inputs and decision; ``safety_impl`` the safety backend
+    (:func:`controller.safety.backend.safety` of ``config.safety_backend``) they come from.
     """
 
     def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:
@@ -91,10 +95,16 @@ class EcuNode:
         self.core = backend.core(config.core_backend)
         self.params = config.params_for(-1, -1)
         self.core_params = self.core.params(self.params)
-        self.safety = Supervisor(self.params)
-        self.safety_in = SafetyInputs()
-        self.safety_out = SafetyOutputs()
+        self.safety_impl = sb = safety_backend.safety(config.safety_backend)
+        self.safety = sb.Supervisor(self.params)
+        self.safety_in = sb.SafetyInputs()
+        self.safety_out = sb.SafetyOutputs()
         self.shell = EcuShell(codec or Codec.from_path(), config.period_s, self.core.Inputs(), self.safety)
+        if sb.compiled:
+            # The shell builds the reference's receive records; the compiled supervisor reads its own structs.
+            self.shell.rx_check = sb.RxChecker([timeout_for_cycle_s(m.cycle_time_s) for m in self.shell.rx_codecs])
+            self.shell.rx = sb.RxStatus()
+        self._apply_decision = sb.apply_decision
         self._max_step_v = self.params.slew_rate_vps * self.params.period_s
         self._limit_v = max(-self.params.voltage_min_v, self.params.voltage_max_v)
         self._params_key = (-1, -1)
@@ -145,7 +155,7 @@ class EcuNode:
         mode = self.safety.step(si, sh.rx_check, sh.rx, sh.inputs, so)
         if mode != Mode.INIT and not self.started:
             self.started = True
-        apply_decision(so, sh.inputs)
+        self._apply_decision(so, sh.inputs)
         safe = stopping or mode == Mode.INIT or mode == Mode.PASSIVE or mode == Mode.FAILSAFE
         if self.started:
             try:

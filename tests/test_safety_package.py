@@ -29,13 +29,16 @@ from dbc.e2e import E2EStatus
 SAFETY_DIR = Path(safety_pkg.__file__).parent
 ALLOWED_IMPORTS = {"__future__", "array", "enum", "typing", "controller.core.params", "controller.core.types",
                    "dbc.codes"}
+#: Host-side glue beside the package, not part of the port (as HOST_SIDE in tests/test_core_alloc.py): the
+#: backend selection imports the compiled extension and hashes its C sources.
+HOST_SIDE = {"backend.py"}
 #: per-frame entry points (called by the I/O shell) and the per-period one (called by the node)
 ENTRY_POINTS = {"on_status", "fresh", "usable", "wheel_sample", "amp_sample", "command_sent", "step",
                 "apply_decision"}
 
 
 def test_safety_imports_nothing_with_side_effects() -> None:
-    for path in sorted(SAFETY_DIR.glob("*.py")):
+    for path in sorted(p for p in SAFETY_DIR.glob("*.py") if p.name not in HOST_SIDE):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import | ast.ImportFrom):
                 if isinstance(node, ast.ImportFrom):
@@ -49,7 +52,7 @@ def test_safety_imports_nothing_with_side_effects() -> None:
 
 def _functions() -> dict[str, list[tuple[str, ast.FunctionDef]]]:
     out: dict[str, list[tuple[str, ast.FunctionDef]]] = {}
-    for path in sorted(SAFETY_DIR.glob("*.py")):
+    for path in sorted(p for p in SAFETY_DIR.glob("*.py") if p.name not in HOST_SIDE):
         for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
             if isinstance(node, ast.FunctionDef):
                 out.setdefault(node.name, []).append((path.name, node))
