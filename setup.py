@@ -4,7 +4,8 @@
 * ``controller.core._ccore`` and ``controller.core._ccore_f32``: the controller core's board C
   (controller/core/c/abs_core.c) for the host, built with ``real_t`` = double (bit-identical to the Python
   reference, the default core where built) and = float with the project's own expf (the board's arithmetic).
-* ``controller.safety._csafety``: the ECU's safety logic in the board's C (controller/safety/c), real_t = double.
+* ``controller.safety._csafety``: the ECU's safety logic in the board's C (controller/safety/c), with
+  real_t = double.
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -40,16 +41,17 @@ def sources_hash(pkg: Path, names: tuple[str, ...]) -> str:
 
 CORE_HASH = sources_hash(ROOT / "controller" / "core", CORE_C_SOURCES)
 
-# controller.safety._csafety: the ECU's safety logic in the board's C (controller/safety/c), real_t = double.
-# Same files, order and hashing as controller.safety.backend.C_SOURCES (tests/test_safety_backends.py checks
-# the built hash); the core's header is listed too: the safety code reads abs_core_inputs_t.
-SAFETY_C_SOURCES = ("_csafety.c", "c/abs_rx.c", "c/abs_rx.h", "c/abs_dtc.c", "c/abs_dtc.h", "c/abs_monitors.c",
-                    "c/abs_monitors.h", "c/abs_modes.c", "c/abs_modes.h", "c/abs_supervisor.c",
-                    "c/abs_supervisor.h", "../core/c/abs_core.h")
+# controller.safety._csafety: the ECU's safety logic in the board's C (controller/safety/c), real_t =
+# double. Same files, order and hashing as controller.safety.backend.C_SOURCES (tests/test_safety_backends.py
+# checks the built hash); the core's header is listed too: the safety code reads abs_core_inputs_t.
+SAFETY_C_SOURCES = ("_csafety.c", "c/abs_rx.c", "c/abs_rx.h", "c/abs_dtc.c", "c/abs_dtc.h",
+                    "c/abs_monitors.c", "c/abs_monitors.h", "c/abs_modes.c", "c/abs_modes.h",
+                    "c/abs_supervisor.c", "c/abs_supervisor.h", "../core/c/abs_core.h")
 SAFETY_EXTENSION = Extension(
     "controller.safety._csafety",
     sources=["controller/safety/_csafety.c",
-             *(f"controller/safety/{n}" for n in SAFETY_C_SOURCES if n.startswith("c/") and n.endswith(".c"))],
+             *(f"controller/safety/{n}" for n in SAFETY_C_SOURCES
+               if n.startswith("c/") and n.endswith(".c"))],
     include_dirs=["controller/safety", "controller/safety/c", "controller/core/c"],
     depends=[f"controller/safety/{n}" for n in SAFETY_C_SOURCES if n.endswith(".h")],
     define_macros=[("ABS_CSAFETY_SOURCE_HASH",

@@ -102,7 +102,8 @@ class EcuNode:
         self.shell = EcuShell(codec or Codec.from_path(), config.period_s, self.core.Inputs(), self.safety)
         if sb.compiled:
             # The shell builds the reference's receive records; the compiled supervisor reads its own structs.
-            self.shell.rx_check = sb.RxChecker([timeout_for_cycle_s(m.cycle_time_s) for m in self.shell.rx_codecs])
+            timeouts_s = [timeout_for_cycle_s(m.cycle_time_s) for m in self.shell.rx_codecs]
+            self.shell.rx_check = sb.RxChecker(timeouts_s)
             self.shell.rx = sb.RxStatus()
         self._apply_decision = sb.apply_decision
         self._max_step_v = self.params.slew_rate_vps * self.params.period_s

@@ -18,6 +18,9 @@ from expectations import AMP_CODES, FAULTS, MODE, dtc_text
 import controller.node as runtime
 from controller.safety.dtc import FaultKind
 
+#: every node built here runs on each safety backend, Python and the board's C (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("safety_backend")
+
 ST_TEST_FAILED, ST_WARNING = 0x01, 0x80
 HEAL_PERIODS = 128  # FDC +127 -> -128 at -2 per passing period
 

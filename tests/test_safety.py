@@ -24,6 +24,9 @@ from plant_sim.faults import FaultSpec
 from plant_sim.runtime import Scenario
 from sim import codec_loop
 
+#: every node built here runs on each safety backend, Python and the board's C (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("safety_backend")
+
 DB = load_database()
 MS = 1_000_000
 ROOT = Path(__file__).resolve().parents[1]

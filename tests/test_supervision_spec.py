@@ -19,6 +19,9 @@ from expectations import FAULTS, NOT_SUPERVISED, SUPERVISED, dtc_text
 
 from controller.io.shell import RX_MESSAGES
 
+#: every node built here runs on each safety backend, Python and the board's C (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("safety_backend")
+
 MODE_ACTIVE, MODE_PASSIVE = 1, 3  # DBC value table of EcuMode
 ST_TEST_FAILED, ST_WARNING = 0x01, 0x80  # ISO 14229-1 status bits (docs/reliability.md)
 

@@ -25,6 +25,9 @@ from controller.safety.supervisor import STALL_MAX_S
 from dbc import load_database
 from dbc.codec import Codec
 
+#: every node built here runs on each safety backend, Python and the board's C (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("safety_backend")
+
 DB = load_database()
 PERIOD = PERIOD_NS
 TICK = TICK_NS  # each clock read of the fake clock advances 1 us, so spinning terminates

@@ -40,9 +40,9 @@ __all__ = ["BACKEND", "BACKEND_ENV", "BACKEND_REASON", "C_SOURCES", "PARAM_FIELD
            "c_sources_hash", "param_values", "resolve_backend", "safety", "unavailable_reason"]
 
 #: C sources of the extension, as setup.py hashes them (paths below controller/safety).
-C_SOURCES: Final = ("_csafety.c", "c/abs_rx.c", "c/abs_rx.h", "c/abs_dtc.c", "c/abs_dtc.h", "c/abs_monitors.c",
-                    "c/abs_monitors.h", "c/abs_modes.c", "c/abs_modes.h", "c/abs_supervisor.c",
-                    "c/abs_supervisor.h", "../core/c/abs_core.h")
+C_SOURCES: Final = ("_csafety.c", "c/abs_rx.c", "c/abs_rx.h", "c/abs_dtc.c", "c/abs_dtc.h",
+                    "c/abs_monitors.c", "c/abs_monitors.h", "c/abs_modes.c", "c/abs_modes.h",
+                    "c/abs_supervisor.c", "c/abs_supervisor.h", "../core/c/abs_core.h")
 
 #: The calibration the monitors read, in the order of the C struct ``abs_safety_params_t`` (attribute paths
 #: of a ControllerParams; checked against the extension's own table).
@@ -185,7 +185,8 @@ def _c_safety(mod: ModuleType) -> Safety:
 
         def active(self) -> list[DtcEntry]:
             """Entries with testFailed or latched (diagnostics; allocates)."""
-            return [e for i, e in enumerate(self.entries) if self.status[i] & ST_TEST_FAILED or self.latched[i]]
+            status, latched = self.status, self.latched
+            return [e for i, e in enumerate(self.entries) if status[i] & ST_TEST_FAILED or latched[i]]
 
         def ever_failed(self) -> list[DtcEntry]:
             """Entries that failed in this operation cycle (diagnostics; allocates)."""
