@@ -46,6 +46,7 @@ class Firmware:
     include_dirs: tuple[Path, ...] = ()
     defines: tuple[str, ...] = ()
     entry: str = ""  # the per-tick library function: stack root and the emulator's call target
+    library_flags: tuple[str, ...] = ()  # extra compiler flags for the library's sources only
 
     @property
     def sources(self) -> tuple[Path, ...]:
@@ -222,6 +223,8 @@ def build(fw: Firmware, out_dir: Path) -> BoardBuild:
     for i, src in enumerate(fw.sources):
         obj = out_dir / f"{i:02d}_{src.stem}.o"
         extra = ["-fno-tree-loop-distribute-patterns"] if src == STARTUP else []
+        if src in fw.library:
+            extra += list(fw.library_flags)
         _run([gcc, *flags, *extra, "-c", str(src), "-o", str(obj)])
         objects[src] = obj
     elf = out_dir / f"{fw.name}.elf"

@@ -33,6 +33,11 @@ CORE_DIR = REPO / "controller" / "core" / "c"
 SOURCES = (CORE_DIR / "abs_core.c", CORE_DIR / "abs_expf.c", REPO / "dbc" / "c" / "abs_e2e.c")
 INCLUDES = (CORE_DIR, REPO / "dbc" / "c")
 DEFINES = ("ABS_CORE_REAL_FLOAT",)  # real_t = float, as on the board
+# The ECU's safety logic (controller/safety/c: receive checker, DTC memory, monitors, modes, supervisor).
+SAFETY_DIR = REPO / "controller" / "safety" / "c"
+SOURCES = (*SOURCES, *(SAFETY_DIR / f"{m}.c" for m in ("abs_rx", "abs_dtc", "abs_monitors", "abs_modes",
+                                                       "abs_supervisor")))
+INCLUDES = (*INCLUDES, SAFETY_DIR)
 
 
 @dataclass(frozen=True, slots=True)

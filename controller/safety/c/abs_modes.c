@@ -69,8 +69,16 @@ int32_t abs_modes_decide(abs_mode_manager_t *modes, uint8_t ready, const abs_dtc
     }
     modes->mode = next;
     out->mode = next;
-    out->lamp = ((next == ABS_MODE_ACTIVE) && (dtcs->active_dtcs == 0)) ? ABS_LAMP_OFF : ABS_LAMP_ON;
-    out->discharge = ((next == ABS_MODE_PASSIVE) || (next == ABS_MODE_FAILSAFE) || (next == ABS_MODE_INIT)) ? 1 : 0;
+    if ((next == ABS_MODE_ACTIVE) && (dtcs->active_dtcs == 0)) {
+        out->lamp = (int32_t)ABS_LAMP_OFF;
+    } else {
+        out->lamp = (int32_t)ABS_LAMP_ON;
+    }
+    if ((next == ABS_MODE_PASSIVE) || (next == ABS_MODE_FAILSAFE) || (next == ABS_MODE_INIT)) {
+        out->discharge = 1;
+    } else {
+        out->discharge = 0;
+    }
     return next;
 }
 

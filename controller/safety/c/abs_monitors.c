@@ -74,8 +74,11 @@ void abs_monitors_set_params(abs_monitors_t *mon, const abs_safety_params_t *p)
 void abs_monitors_wheel_sample(abs_monitors_t *mon, uint32_t wheel, real_t w_radps, int64_t now_ns)
 {
     const int64_t prev_ns = mon->ws_prev_ns[wheel];
-    if ((prev_ns >= 0) && (now_ns > prev_ns)) {
-        const real_t dt = (real_t)(now_ns - prev_ns) * ABS_R(1e-9);
+    /* dt_ns beyond INT32_MAX (2.1 s) is far beyond WSS_GAP_S: the reference skips the check there too, and
+     * the int32_t conversion is one instruction on the FPU (an int64_t one is a libgcc call) */
+    if ((prev_ns >= 0) && (now_ns > prev_ns) && ((now_ns - prev_ns) <= (int64_t)INT32_MAX)) {
+        const int32_t dt_ns = (int32_t)(now_ns - prev_ns);
+        const real_t dt = (real_t)dt_ns * ABS_R(1e-9);
         if (dt < WSS_GAP_S) {
             const real_t limit = (mon->wheel_erratic_radps2 * dt) + WSS_JUMP_MARGIN_RADPS;
             real_t jump = w_radps - mon->ws_prev[wheel];
@@ -136,7 +139,9 @@ void abs_monitors_command_sent(abs_monitors_t *mon, const real_t voltage_v[4], c
         mon->cmd_hist[base + i] = voltage_v[i];
         mon->cmd_mod[i] = modulate[i];
     }
-    mon->cmd_idx = (int32_t)(((uint32_t)mon->cmd_idx + 1u) % ABS_MON_CMD_HISTORY);
+    uint32_t next = (uint32_t)mon->cmd_idx + 1u;
+    next %= ABS_MON_CMD_HISTORY;
+    mon->cmd_idx = (int32_t)next;
 }
 
 void abs_monitors_check_communication(const abs_monitors_t *mon, abs_dtc_memory_t *dtcs, int64_t now_ns,
@@ -145,11 +150,13 @@ void abs_monitors_check_communication(const abs_monitors_t *mon, abs_dtc_memory_
     const uint32_t b_to = dtcs->base[ABS_FK_COM_TIMEOUT];
     const uint32_t b_e2e = dtcs->base[ABS_FK_COM_E2E];
     const uint32_t b_cnt = dtcs->base[ABS_FK_COM_COUNTER];
-    const uint32_t n = ((uint32_t)rx->n_slots < ABS_RX_N_COM_SLOTS) ? (uint32_t)rx->n_slots : ABS_RX_N_COM_SLOTS;
     uint32_t slot;
     (void)mon;
-    for (slot = 0u; slot < n; slot++) {
+    for (slot = 0u; slot < ABS_RX_N_COM_SLOTS; slot++) {
         int8_t st;
+        if (slot >= (uint32_t)rx->n_slots) {
+            break; /* a checker with fewer slots than the supervised messages (tests only) */
+        }
         if (rx->seen[slot] != 0) {
             dtcs->raw[b_to + slot] = (abs_rx_check_fresh(rx, slot, now_ns) != 0u) ? (int8_t)-1 : (int8_t)1;
         }

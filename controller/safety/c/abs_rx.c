@@ -3,9 +3,6 @@
  */
 #include "abs_rx.h"
 
-/* Number of set bits of a 4-bit window. */
-static const uint8_t POPCOUNT4[16] = {0u, 1u, 1u, 2u, 1u, 2u, 2u, 3u, 1u, 2u, 2u, 3u, 2u, 3u, 3u, 4u};
-
 int32_t abs_rx_check_init(abs_rx_checker_t *chk, const int64_t timeout_ns[], uint32_t n_slots)
 {
     int32_t rc = -1;
@@ -34,14 +31,16 @@ int32_t abs_rx_check_init(abs_rx_checker_t *chk, const int64_t timeout_ns[], uin
 
 uint8_t abs_rx_check_on_status(abs_rx_checker_t *chk, uint32_t slot, int32_t status, int64_t now_ns)
 {
+    /* Number of set bits of a 4-bit window. */
+    static const int32_t POPCOUNT4[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
     const uint8_t ok = ((status == ABS_RX_E2E_OK) || (status == ABS_RX_E2E_OK_SOME_LOST) ||
                         (status == ABS_RX_E2E_INITIAL)) ? 1u : 0u;
     const uint8_t err = ((status == ABS_RX_E2E_WRONG_CRC) || (status == ABS_RX_E2E_WRONG_DLC) ||
                          (status == ABS_RX_E2E_INVALID_COUNTER)) ? 1u : 0u;
     uint32_t okb;
     uint32_t erb;
-    uint32_t okc;
-    uint32_t erc;
+    int32_t okc;
+    int32_t erc;
     int8_t st;
     if (ok != 0u) {
         chk->accepted[slot] += 1;

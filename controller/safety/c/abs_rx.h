@@ -47,12 +47,12 @@ extern "C" {
 
 /* AUTOSAR E2E_SM configuration (E2E_SM.h names), window of 4 results. */
 #define ABS_RX_E2E_WINDOW (4u)
-#define ABS_RX_MIN_OK_INIT (1u)
-#define ABS_RX_MAX_ERR_INIT (1u)
-#define ABS_RX_MIN_OK_VALID (1u)
-#define ABS_RX_MAX_ERR_VALID (1u)
-#define ABS_RX_MIN_OK_INVALID (3u)
-#define ABS_RX_MAX_ERR_INVALID (0u)
+#define ABS_RX_MIN_OK_INIT (1)
+#define ABS_RX_MAX_ERR_INIT (1)
+#define ABS_RX_MIN_OK_VALID (1)
+#define ABS_RX_MAX_ERR_VALID (1)
+#define ABS_RX_MIN_OK_INVALID (3)
+#define ABS_RX_MAX_ERR_INVALID (0)
 #define ABS_RX_MAX_WRONG_COUNTERS (5) /* opendbc safety.h: leaky bucket limit of bad counters */
 
 /* E2E_SM states */
