@@ -3,13 +3,13 @@ software double, no heap, stdio or errno, no mutable globals), has no fused mult
 non-recursive stack, and runs a supervised period in the emulator with the decisions of the reference.
 
 Sizes and instruction counts are printed (``-s``) and bounded loosely: they are measurements to report
-(docs/porting.md), the bounds only catch a blow-up. Board tools missing: skipped, except in CI (test_board.py).
+(docs/porting.md), the bounds only catch a blow-up. Board tools missing: skipped, except in CI
+(as in test_board.py).
 """
 
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 from test_board import _need
@@ -56,14 +56,15 @@ def test_safety_worst_stack_is_bounded_and_non_recursive(safety_image: BoardBuil
 
 
 def test_emulated_supervised_period_decides_like_the_reference(safety_image: BoardBuild) -> None:
-    """Clean frames: INIT -> ACTIVE; the brake-pressure frame failing its CRC from tick 200: PASSIVE two
-    frames later (E2E_SM window, COM_E2E at once), as the Python supervisor decides (test_supervision_spec)."""
+    """Clean frames: ACTIVE from the first tick; the brake-pressure frame failing its CRC from tick 200:
+    PASSIVE at the second bad frame (E2E_SM window, COM_E2E at once), as test_supervision_spec has it."""
     _need(toolchain.check_unicorn)
     from tools.board.safety import tick_instructions
 
     counts, modes = tick_instructions(safety_image, ticks=400, fault_at=200)
     assert modes[0] == Mode.ACTIVE and set(modes[:200]) == {Mode.ACTIVE}
-    assert modes[200] == Mode.ACTIVE and modes[201] == Mode.PASSIVE and set(modes[201:]) == {Mode.PASSIVE}
+    assert modes[200] == Mode.ACTIVE and modes[201] == Mode.PASSIVE
+    assert set(modes[201:]) == {Mode.PASSIVE}
     print(f"instructions per tick (6 frames + supervision): clean max {max(counts[:200])}, "
           f"faulted max {max(counts[200:])}, min {min(counts)}")
     assert max(counts) < 20_000  # the node budget of issue 12 for the whole period
