@@ -17,8 +17,14 @@ both backends through the ``safety_backend`` fixture (tests/conftest.py).
 from __future__ import annotations
 
 import math
+import os
 import random
+import shutil
 import struct
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
 from typing import Any, ClassVar
 
 import pytest
@@ -38,6 +44,7 @@ from sim import codec_loop
 
 pytestmark = pytest.mark.skipif(not backend.available(), reason=backend.unavailable_reason())
 
+ROOT = Path(__file__).resolve().parents[1]
 MS = 1_000_000
 STATUSES = [int(s) for s in E2EStatus]
 #: DBC cycle times of the receive slots (shell order), for realistic timeouts
@@ -370,3 +377,49 @@ def test_recorded_stops_same_frames_and_state_every_period(monkeypatch: pytest.M
         k += 1
     assert k > 500 and pynode.mode == recorded.mode
     assert expect <= modes, modes
+
+
+# ------------------------------------------------------------------------------------------ sanitizers
+@pytest.mark.slow
+def test_c_safety_is_clean_under_asan_and_ubsan(tmp_path: Path) -> None:
+    """Rebuild the safety extension (and the core's, whose Inputs it reads in place) with AddressSanitizer +
+    UndefinedBehaviorSanitizer and rerun generated-traffic parity and the argument checks on it: an
+    out-of-bounds access of a struct view or an undefined conversion aborts the run."""
+    from test_core_backends import _sanitizer_runtime
+
+    asan, ubsan = _sanitizer_runtime("libasan.so"), _sanitizer_runtime("libubsan.so")
+    if shutil.which("gcc") is None or asan is None or ubsan is None:
+        pytest.skip("gcc with libasan and libubsan is needed")
+    shutil.copytree(ROOT / "controller", tmp_path / "controller",
+                    ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+    suffix = sysconfig.get_config_var("EXT_SUFFIX")
+    core, safety = tmp_path / "controller" / "core", tmp_path / "controller" / "safety"
+    flags = ["gcc", "-shared", "-fPIC", "-O1", "-g", "-fno-omit-frame-pointer",
+             "-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-ffp-contract=off",
+             "-I", sysconfig.get_paths()["include"]]
+    builds = [
+        [*flags, "-I", str(core), f'-DABS_CCORE_SOURCE_HASH="{core_backend.c_sources_hash(core)}"',
+         str(core / "_ccore.c"), str(core / "c" / "abs_core.c"), "-o", str(core / f"_ccore{suffix}"), "-lm"],
+        [*flags, "-std=c11", "-I", str(safety), "-I", str(safety / "c"), "-I", str(core / "c"),
+         f'-DABS_CSAFETY_SOURCE_HASH="{backend.c_sources_hash(safety)}"', str(safety / "_csafety.c"),
+         *(str(p) for p in sorted((safety / "c").glob("abs_*.c"))), "-o", str(safety / f"_csafety{suffix}"),
+         "-lm"],
+    ]
+    for cmd in builds:
+        subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    env = {**os.environ, "LD_PRELOAD": f"{asan}:{ubsan}", "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=1",
+           "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT / 'tests'}"}
+    where = subprocess.run([sys.executable, "-c", "import controller.safety.backend as b; print(b.__file__); "
+                            "print(b.available())"], cwd=tmp_path, env=env, capture_output=True, text=True,
+                           timeout=120)
+    assert where.returncode == 0, where.stderr[-2000:]
+    path, ok = where.stdout.split()
+    assert path.startswith(str(safety)) and ok == "True"
+    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x",
+                          str(ROOT / "tests" / "test_safety_backends.py"), "-m", "not slow", "-k",
+                          "(generated_traffic and 4-0.3) or bad_arguments or calibration_switch"
+                          " or fault_table"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, (res.stdout[-3000:], res.stderr[-3000:])  # a sanitizer report aborts
+    summary = res.stdout.strip().splitlines()[-1]
+    assert " failed" not in summary and int(summary.split(" passed")[0].split()[-1]) >= 5, summary
