@@ -24,6 +24,7 @@ import struct
 import subprocess
 import sys
 import sysconfig
+from array import array
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -53,7 +54,10 @@ CYCLES_S = (0.001, 0.001, 0.001, 0.001, 0.010, 0.100, 0.100, 0.001, 0.001)
 
 # ------------------------------------------------------------------------------------------ comparison
 def _canon(v: Any) -> Any:
-    """Bits of a value: floats by their IEEE bytes (NaN == NaN, -0.0 != 0.0), sequences item by item."""
+    """Bits of a value: floats by their IEEE bytes (NaN == NaN, -0.0 != 0.0), arrays and struct views by
+    their bytes (same item format and values), other sequences item by item."""
+    if isinstance(v, array | memoryview):
+        return v.tobytes()
     if isinstance(v, bool):
         return int(v)
     if isinstance(v, float):
@@ -91,7 +95,13 @@ def _mro_fields(c_obj: Any) -> list[str]:
 
 def state_words(py: Any, c: Any) -> dict[str, tuple[Any, Any]]:
     """Every field of a C struct view paired with the reference's attribute of the same name."""
-    return {name: (_canon(_py_attr(py, name)), _canon(getattr(c, name))) for name in _mro_fields(c)}
+    out = {}
+    for name in _mro_fields(c):
+        ref, port = _py_attr(py, name), getattr(c, name)
+        if isinstance(port, memoryview) and isinstance(ref, list):  # an entry-table column of the reference
+            ref = array(port.format, ref)
+        out[name] = (_canon(ref), _canon(port))
+    return out
 
 
 def assert_same(where: str, py: Any, c: Any) -> None:
@@ -132,6 +142,11 @@ def test_the_c_fault_table_is_the_reference_table() -> None:
 
 
 # ------------------------------------------------------------------------------------------ open loop
+def _valid_flags(sig: Any) -> tuple[Any, ...]:
+    """The core's validity flags (int8 in the Python Inputs, uint8 in the compiled core's: compare values)."""
+    return list(sig.wheel_speed_valid), list(sig.pressure_valid), sig.accel_valid, sig.master_valid
+
+
 class Pair:
     """The same records on both backends: receive checker, signal status, supervisor, inputs, outputs."""
 
@@ -161,8 +176,7 @@ class Pair:
         assert_same(where, prx, crx)
         assert_same(where, pout, cout)
         assert_same_supervisor(where, psup, csup)
-        flags = ("wheel_speed_valid", "pressure_valid", "accel_valid", "master_valid")
-        assert [_canon(getattr(psig, f)) for f in flags] == [_canon(getattr(csig, f)) for f in flags], where
+        assert _valid_flags(psig) == _valid_flags(csig), where
 
 
 def _value(rng: random.Random, nominal: float, spread: float, wild: float) -> float:
@@ -338,7 +352,7 @@ def _compare_nodes(where: str, py: EcuNode, c: EcuNode) -> None:
     _compare_frame(where, py, c)
     assert_same(where, py.safety_out, c.safety_out)
     assert_same_supervisor(where, py.safety, c.safety)
-    assert _canon(py.shell.inputs.wheel_speed_valid) == _canon(c.shell.inputs.wheel_speed_valid), where
+    assert _valid_flags(py.shell.inputs) == _valid_flags(c.shell.inputs), where
 
 
 @pytest.mark.parametrize(("faults", "road", "expect"), [
