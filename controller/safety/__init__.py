@@ -12,4 +12,8 @@ core step.  Layers (docs/reliability.md has the fault -> detection -> reaction -
 * :mod:`.dtc`: fault kinds, their DTCs and reactions (:data:`~.dtc.FAULT_TABLE`), debouncing;
 * :mod:`.modes`: worst reaction -> mode, lamp, discharge request, and the decision in the core's inputs;
 * :mod:`.supervisor`: :meth:`~.supervisor.Supervisor.step`, the per-period composition of the above.
+
+These modules are the readable reference; ``c/`` is their line-by-line C port for the board (one header per
+module, docs/porting.md), compiled for the host as :mod:`controller.safety._csafety` and selected by
+:mod:`.backend` (``ABS_SAFETY_BACKEND``); tests/test_safety_backends.py keeps the two bit-identical.
 """
