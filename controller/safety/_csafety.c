@@ -540,28 +540,36 @@ static abs_core_inputs_t *core_inputs_in_place(PyObject *ws)
     return (abs_core_inputs_t *)(void *)base;
 }
 
-static const char *const FLAG_ARRAYS[] = {"wheel_speed_valid", "pressure_valid"};
-static const char *const FLAG_SCALARS[] = {"accel_valid", "master_valid"};
+/* Attribute names of the core's inputs, interned once at import: a lookup with a fresh str per call would
+ * leave those strs in CPython's type attribute cache (memory the node's no-growth test counts). */
+enum { N_WSR, N_BPP, N_SVV, N_ACC, N_MPP, N_WSV, N_PV, N_AV, N_MV, N_NAMES };
+static const char *const NAME_TEXT[N_NAMES] = {
+    "wheel_speed_radps", "brake_pressure_pa", "stack_voltage_v", "accel_mps2", "master_pressure_pa",
+    "wheel_speed_valid", "pressure_valid", "accel_valid", "master_valid",
+};
+static PyObject *NAMES[N_NAMES];
+static const int FLAG_ARRAYS[] = {N_WSV, N_PV};
+static const int FLAG_SCALARS[] = {N_AV, N_MV};
 
 /* Copy what the supervisor reads (and apply_decision changes) from any Inputs-like object. */
 static int copy_inputs(PyObject *obj, abs_core_inputs_t *in, int with_flags)
 {
     PyObject *a;
     memset(in, 0, sizeof *in);
-    static const char *const reals[] = {"wheel_speed_radps", "brake_pressure_pa", "stack_voltage_v"};
+    static const int reals[] = {N_WSR, N_BPP, N_SVV};
     real_t *dst[] = {in->wheel_speed_radps, in->brake_pressure_pa, in->stack_voltage_v};
     for (int k = 0; k < 3; k++) {
-        a = PyObject_GetAttrString(obj, reals[k]);
+        a = PyObject_GetAttr(obj, NAMES[reals[k]]);
         if (a == NULL || read_items(a, 4, 'd', dst[k]) < 0) {
             Py_XDECREF(a);
             return -1;
         }
         Py_DECREF(a);
     }
-    static const char *const scalars[] = {"accel_mps2", "master_pressure_pa"};
+    static const int scalars[] = {N_ACC, N_MPP};
     real_t *sdst[] = {&in->accel_mps2, &in->master_pressure_pa};
     for (int k = 0; k < 2; k++) {
-        a = PyObject_GetAttrString(obj, scalars[k]);
+        a = PyObject_GetAttr(obj, NAMES[scalars[k]]);
         if (a == NULL || real_arg(a, sdst[k]) < 0) {
             Py_XDECREF(a);
             return -1;
@@ -572,13 +580,13 @@ static int copy_inputs(PyObject *obj, abs_core_inputs_t *in, int with_flags)
         uint8_t *fdst[] = {in->wheel_speed_valid, in->pressure_valid};
         uint8_t *sfl[] = {&in->accel_valid, &in->master_valid};
         for (int k = 0; k < 2; k++) {
-            a = PyObject_GetAttrString(obj, FLAG_ARRAYS[k]);
+            a = PyObject_GetAttr(obj, NAMES[FLAG_ARRAYS[k]]);
             if (a == NULL || read_items(a, 4, 'b', fdst[k]) < 0) {
                 Py_XDECREF(a);
                 return -1;
             }
             Py_DECREF(a);
-            a = PyObject_GetAttrString(obj, FLAG_SCALARS[k]);
+            a = PyObject_GetAttr(obj, NAMES[FLAG_SCALARS[k]]);
             const long x = a == NULL ? -1 : PyLong_AsLong(a);
             Py_XDECREF(a);
             if (x == -1 && PyErr_Occurred()) {
@@ -603,7 +611,7 @@ static int write_flags(PyObject *obj, const abs_core_inputs_t *before, const abs
     }
     int rc = 0;
     for (int k = 0; k < 2 && rc == 0; k++) {
-        PyObject *arr = PyObject_GetAttrString(obj, FLAG_ARRAYS[k]);
+        PyObject *arr = PyObject_GetAttr(obj, NAMES[FLAG_ARRAYS[k]]);
         if (arr == NULL) {
             rc = -1;
             break;
@@ -615,7 +623,7 @@ static int write_flags(PyObject *obj, const abs_core_inputs_t *before, const abs
         }
         Py_DECREF(arr);
         if (rc == 0 && a_sc[k] != b_sc[k]) {
-            rc = PyObject_SetAttrString(obj, FLAG_SCALARS[k], zero);
+            rc = PyObject_SetAttr(obj, NAMES[FLAG_SCALARS[k]], zero);
         }
     }
     Py_DECREF(zero);
@@ -902,7 +910,7 @@ static PyObject *sup_step(PyObject *self, PyObject *const *args, Py_ssize_t narg
     if (out == NULL) {
         return NULL;
     }
-    PyObject *ws = PyObject_GetAttrString(args[3], "wheel_speed_radps");
+    PyObject *ws = PyObject_GetAttr(args[3], NAMES[N_WSR]);
     if (ws == NULL) {
         return NULL;
     }
@@ -940,7 +948,7 @@ static PyObject *py_apply_decision(PyObject *Py_UNUSED(module), PyObject *const 
     if (out == NULL) {
         return NULL;
     }
-    PyObject *ws = PyObject_GetAttrString(args[1], "wheel_speed_radps");
+    PyObject *ws = PyObject_GetAttr(args[1], NAMES[N_WSR]);
     if (ws == NULL) {
         return NULL;
     }
@@ -1009,6 +1017,11 @@ static struct PyModuleDef module_def = {
 
 PyMODINIT_FUNC PyInit__csafety(void)
 {
+    for (int k = 0; k < N_NAMES; k++) {
+        if (NAMES[k] == NULL && (NAMES[k] = PyUnicode_InternFromString(NAME_TEXT[k])) == NULL) {
+            return NULL;
+        }
+    }
     fill_getset(RX_GS, RX_FIELDS, N_OF(RX_FIELDS), 1);
     fill_getset(RXSTATUS_GS, RXSTATUS_FIELDS, N_OF(RXSTATUS_FIELDS), 0);
     fill_getset(SIN_GS, SIN_FIELDS, N_OF(SIN_FIELDS), 0);
