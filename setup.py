@@ -9,6 +9,8 @@
   (real_t = double), for ``sim.batch`` / ``abs-sweep`` / ``bench.monte_carlo``.
 * ``piezo_amp._camp``: the amplifier node's safety logic (piezo_amp/c/amp_safety.c, double) for its parity
   tests against piezo_amp/safety.py.
+* ``controller.safety._csafety``: the ECU's safety logic in the board's C (controller/safety/c), with
+  real_t = double.
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -59,6 +61,26 @@ AMP_EXTENSION = Extension(
     depends=[s for s in AMP_C_SOURCES if s.endswith(".h")],
     define_macros=[("ABS_CAMP_SOURCE_HASH", f'"{sources_hash(ROOT, AMP_C_SOURCES)}"')],
     extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+    optional=True,
+)
+
+# controller.safety._csafety: the ECU's safety logic in the board's C (controller/safety/c), real_t =
+# double. Same files, order and hashing as controller.safety.backend.C_SOURCES (tests/test_safety_backends.py
+# checks the built hash); the core's header is listed too: the safety code reads abs_core_inputs_t.
+SAFETY_C_SOURCES = ("_csafety.c", "c/abs_rx.c", "c/abs_rx.h", "c/abs_dtc.c", "c/abs_dtc.h",
+                    "c/abs_monitors.c", "c/abs_monitors.h", "c/abs_modes.c", "c/abs_modes.h",
+                    "c/abs_supervisor.c", "c/abs_supervisor.h", "../core/c/abs_core.h")
+SAFETY_EXTENSION = Extension(
+    "controller.safety._csafety",
+    sources=["controller/safety/_csafety.c",
+             *(f"controller/safety/{n}" for n in SAFETY_C_SOURCES
+               if n.startswith("c/") and n.endswith(".c"))],
+    include_dirs=["controller/safety", "controller/safety/c", "controller/core/c"],
+    depends=[f"controller/safety/{n}" for n in SAFETY_C_SOURCES if n.endswith(".h")],
+    define_macros=[("ABS_CSAFETY_SOURCE_HASH",
+                    f'"{sources_hash(ROOT / "controller" / "safety", SAFETY_C_SOURCES)}"')],
+    # bit-identical to the Python reference: no FMA contraction, IEEE comparisons (NaN guards)
+    extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
     optional=True,
 )
 
@@ -113,5 +135,6 @@ setup(
             optional=True,
         ),
         AMP_EXTENSION,
+        SAFETY_EXTENSION,
     ]
 )

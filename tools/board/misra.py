@@ -40,6 +40,11 @@ INCLUDES = (CORE_DIR, REPO / "dbc" / "c", REPO / "common" / "c", REPO / "piezo_a
 # real_t, amp_real_t, abs_codec_real_t = float, as on the board
 # __GNUC__: the board compiler is GCC (abs_rx_ring.h takes its compiler barrier from it).
 DEFINES = ("ABS_CORE_REAL_FLOAT", "AMP_SAFETY_REAL_FLOAT", "ABS_CODEC_REAL_FLOAT", "__GNUC__=12")
+# The ECU's safety logic (controller/safety/c: receive checker, DTC memory, monitors, modes, supervisor).
+SAFETY_DIR = REPO / "controller" / "safety" / "c"
+SOURCES = (*SOURCES, *(SAFETY_DIR / f"{m}.c" for m in ("abs_rx", "abs_dtc", "abs_monitors", "abs_modes",
+                                                       "abs_supervisor")))
+INCLUDES = (*INCLUDES, SAFETY_DIR)
 
 
 @dataclass(frozen=True, slots=True)
