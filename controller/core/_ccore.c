@@ -81,6 +81,7 @@ static const field_t PARAM_FIELDS[] = {
     P(valve_error_max_pa, K_REAL), P(search_initial_slip, K_REAL), P(search_min_slip, K_REAL),
     P(search_max_slip, K_REAL), P(search_drop_ratio, K_REAL), P(search_drop_min, K_REAL),
     P(search_track_ratio, K_REAL), P(search_mu_min, K_REAL), P(search_min_speed_mps, K_REAL),
+    P(release_slip_margin, K_REAL),
     P(ideal_sensing, K_U8),
     P(road.target_slip, K_REAL), P(road.c1, K_REAL), P(road.c2, K_REAL), P(road.c3, K_REAL),
     P(plant.wheel_radius_m, K_REAL), P(plant.g_mps2, K_REAL), P(plant.l_front_m, K_REAL),

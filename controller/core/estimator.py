@@ -270,8 +270,11 @@ def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float, s
             s.target_slip[i] = target
     if s.search_hold_ticks[i] < d.search_hold_ticks:
         s.search_hold_ticks[i] = s.search_hold_ticks[i] + 1
-    # the nominal curve of the observer and of f follows the estimate (nominal_mu)
+    # the nominal curve of the observer and of f follows the estimate (nominal_mu).  Its level only once the
+    # hold after the start or a reversal is over: until then mu_max is the lagging estimate of a tyre force
+    # still building up (0.07 on dry asphalt 25 ms into a stop), and a nominal curve scaled to it tells the
+    # sliding-mode law that the tyre barely resists the brake: it then creeps towards the target for 250 ms
     s.nominal_slip_scale[i] = p.road.target_slip / s.peak_slip[i]
-    if s.mu_max[i] > p.search_mu_min:
+    if s.search_hold_ticks[i] >= d.search_hold_ticks and s.mu_max[i] > p.search_mu_min:
         s.nominal_mu_scale[i] = s.mu_max[i] * d.inv_road_mu_peak
     return target

@@ -207,6 +207,9 @@ class ControllerParams:
     mu_filter_s: float = 0.005  # low-pass of the friction estimate the search compares
     search_min_speed_mps: float = 6.0  # below it the search holds its best target (low-speed locks)
     search_mu_min: float = 0.02  # below this estimate the nominal curve keeps its calibrated level
+    # adaptive mode: a wheel whose slip estimate is this far above its target gets the full release command
+    # (voltage_min_v) instead of the sliding-mode voltage (step.py, "lock release")
+    release_slip_margin: float = 0.2
     derived: Derived = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -234,7 +237,8 @@ class ControllerParams:
             raise ValueError(f"target_mode must be 'paper' or 'adaptive', got {self.target_mode!r}")
         if not 0.0 < self.search_min_slip <= self.search_initial_slip <= self.search_max_slip < 1.0:
             raise ValueError("need 0 < search_min_slip <= search_initial_slip <= search_max_slip < 1")
-        for name in ("search_rate_per_s", "mu_filter_s", "search_hold_s", "search_drop_min"):
+        for name in ("search_rate_per_s", "mu_filter_s", "search_hold_s", "search_drop_min",
+                     "release_slip_margin"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive")
         if self.abs_off_speed_mps >= self.abs_on_speed_mps:

@@ -11,7 +11,12 @@ line to C (docs/porting.md).  Order of work in one period:
    under-braking watchdog hands a single wheel back to conventional braking when its slip stays far
    below target while its pressure is below the driver's share (docs/controller.md);
 3. per wheel with ABS active and valid inputs: sliding-mode voltage (:mod:`controller.core.smc`),
-   valve mode MODULATE; otherwise PASS_THROUGH (conventional braking) and 0 V;
+   valve mode MODULATE; otherwise PASS_THROUGH (conventional braking) and 0 V.  Lock release (adaptive
+   mode only, so paper mode stays the paper's law): a wheel whose slip estimate is more than
+   ``release_slip_margin`` above its target gets ``voltage_min_v`` (the most pressure release).  Below
+   about 3 m/s the tone-ring speed lags the wheel by a tooth interval (25 ms at 1.6 m/s), the wheel is
+   locked before the estimate shows it, and the sliding-mode voltage, whose model terms grow as 1/V,
+   held 25-30 bar on a locked wheel (snow, 1.6 m/s: locked for 0.42 s) or even raised it;
 4. output invariant, whatever the inputs: the command is finite, within
    [voltage_min_v, voltage_max_v], and moves at most ``slew_rate_vps*T`` per period.
 
@@ -161,6 +166,8 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
             fn = fn_front if i < 2 else fn_rear
             f = smc.drift_term(p, v_model, ax, lam_dot, fn, pb, p_mc, delta, slope)
             target = smc.smc_voltage(p, sv, lam_dot, f, g, phi)
+            if d.adaptive != 0 and lam > tgt + p.release_slip_margin:
+                target = p.voltage_min_v  # lock release: see the module docstring
         else:
             target = 0.0
         out.voltage_v[i] = output_invariant(p, s, i, target)

@@ -299,8 +299,9 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
         if (s->search_hold_ticks[i] < d->search_hold_ticks) {
             s->search_hold_ticks[i] = s->search_hold_ticks[i] + 1u;
         }
+        /* the level only after the hold: before it mu_max is the lagging estimate of a force still building */
         s->nominal_slip_scale[i] = p->road.target_slip / s->peak_slip[i];
-        if (s->mu_max[i] > p->search_mu_min) {
+        if ((s->search_hold_ticks[i] >= d->search_hold_ticks) && (s->mu_max[i] > p->search_mu_min)) {
             s->nominal_mu_scale[i] = s->mu_max[i] * d->inv_road_mu_peak;
         }
     }
@@ -594,6 +595,9 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
             const real_t f = drift_term(p, v_model, ax, lam_dot, (i < FRONT_WHEELS) ? fn_front : fn_rear, pb,
                                         p_mc, delta, slope);
             target = smc_voltage(p, sv, lam_dot, f, g, phi);
+            if ((d->adaptive != 0u) && (lam > (tgt + p->release_slip_margin))) {
+                target = p->voltage_min_v; /* lock release (controller/core/step.py) */
+            }
         } else {
             target = ABS_R(0.0);
         }

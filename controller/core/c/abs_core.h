@@ -145,6 +145,7 @@ typedef struct {
     real_t search_track_ratio;
     real_t search_mu_min;
     real_t search_min_speed_mps;
+    real_t release_slip_margin; /* adaptive mode: slip this far above target -> full release (voltage_min_v) */
     uint8_t ideal_sensing;
     abs_core_road_t road;
     abs_core_plant_t plant;
