@@ -81,7 +81,7 @@ static const field_t PARAM_FIELDS[] = {
     P(valve_error_max_pa, K_REAL), P(search_initial_slip, K_REAL), P(search_min_slip, K_REAL),
     P(search_max_slip, K_REAL), P(search_drop_ratio, K_REAL), P(search_drop_min, K_REAL),
     P(search_track_ratio, K_REAL), P(search_mu_min, K_REAL), P(search_min_speed_mps, K_REAL),
-    P(release_slip_margin, K_REAL),
+    P(release_slip_margin, K_REAL), P(search_jump_ratio, K_REAL), P(search_jump_min, K_REAL),
     P(ideal_sensing, K_U8),
     P(road.target_slip, K_REAL), P(road.c1, K_REAL), P(road.c2, K_REAL), P(road.c3, K_REAL),
     P(plant.wheel_radius_m, K_REAL), P(plant.g_mps2, K_REAL), P(plant.l_front_m, K_REAL),
@@ -114,6 +114,7 @@ static const field_t STATE_FIELDS[] = {
     F(abs_core_state_t, force_omega_hat_radps, K_REAL, W), F(abs_core_state_t, force_torque_hat_nm, K_REAL, W),
     F(abs_core_state_t, target_slip, K_REAL, W), F(abs_core_state_t, search_dir, K_REAL, W),
     F(abs_core_state_t, mu_filt, K_REAL, W), F(abs_core_state_t, mu_max, K_REAL, W),
+    F(abs_core_state_t, mu_ref, K_REAL, W),
     F(abs_core_state_t, peak_slip, K_REAL, W), F(abs_core_state_t, nominal_slip_scale, K_REAL, W),
     F(abs_core_state_t, nominal_mu_scale, K_REAL, W), F(abs_core_state_t, search_hold_ticks, K_U32, W),
     F(abs_core_state_t, underbrake_ticks, K_U32, W), F(abs_core_state_t, initialised, K_U8, 1),
@@ -332,9 +333,10 @@ static PyGetSetDef state_getset[] = {
     GS(STATE_FIELDS, 10), GS(STATE_FIELDS, 11), GS(STATE_FIELDS, 12), GS(STATE_FIELDS, 13),
     GS(STATE_FIELDS, 14), GS(STATE_FIELDS, 15), GS(STATE_FIELDS, 16), GS(STATE_FIELDS, 17),
     GS(STATE_FIELDS, 18), GS(STATE_FIELDS, 19), GS(STATE_FIELDS, 20), GS(STATE_FIELDS, 21),
-    GS(STATE_FIELDS, 22), GS(STATE_FIELDS, 23), GS(STATE_FIELDS, 24), {NULL, NULL, NULL, NULL, NULL},
+    GS(STATE_FIELDS, 22), GS(STATE_FIELDS, 23), GS(STATE_FIELDS, 24), GS(STATE_FIELDS, 25),
+    {NULL, NULL, NULL, NULL, NULL},
 };
-_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 25, "state_getset lists every field");
+_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 26, "state_getset lists every field");
 
 static PyGetSetDef outputs_getset[] = {
     GS(OUTPUT_FIELDS, 0), GS(OUTPUT_FIELDS, 1), GS(OUTPUT_FIELDS, 2), GS(OUTPUT_FIELDS, 3),

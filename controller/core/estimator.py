@@ -230,6 +230,7 @@ def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float, s
         s.search_dir[i] = 1.0
         s.mu_filt[i] = 0.0
         s.mu_max[i] = 0.0
+        s.mu_ref[i] = 0.0
         s.peak_slip[i] = p.search_initial_slip
         s.search_hold_ticks[i] = 0
         s.nominal_slip_scale[i] = 0.0
@@ -251,10 +252,20 @@ def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float, s
             drop = p.search_drop_ratio * s.mu_max[i]
             if drop < p.search_drop_min:
                 drop = p.search_drop_min
+            jump = p.search_jump_ratio * s.mu_ref[i]
+            if jump < p.search_jump_min:
+                jump = p.search_jump_min
             if s.search_hold_ticks[i] < d.search_hold_ticks:
                 # right after a start or a reversal the estimate still shows the old slip: no maximum yet
                 s.mu_max[i] = mf
+                s.mu_ref[i] = mf
                 s.peak_slip[i] = target
+            elif s.search_dir[i] < 0.0 and mf > s.mu_ref[i] + jump:
+                # going down, friction rose far more than the curve's own rise beyond its peak: the road got
+                # grippier (a surface change); the new peak lies higher, so search up from here
+                s.search_dir[i] = 1.0
+                s.mu_max[i] = mf
+                s.search_hold_ticks[i] = 0
             elif mf > s.mu_max[i]:
                 s.mu_max[i] = mf
                 s.peak_slip[i] = target

@@ -207,6 +207,10 @@ class ControllerParams:
     mu_filter_s: float = 0.005  # low-pass of the friction estimate the search compares
     search_min_speed_mps: float = 6.0  # below it the search holds its best target (low-speed locks)
     search_mu_min: float = 0.02  # below this estimate the nominal curve keeps its calibrated level
+    # going down, mu above its level at the end of the last hold by this share (at least search_jump_min):
+    # the road got grippier under the wheel (the curve's own rise beyond its peak is below 12 %): search up
+    search_jump_ratio: float = 0.2
+    search_jump_min: float = 0.05
     # adaptive mode: a wheel whose slip estimate is this far above its target gets the full release command
     # (voltage_min_v) instead of the sliding-mode voltage (step.py, "lock release")
     release_slip_margin: float = 0.2
@@ -238,7 +242,7 @@ class ControllerParams:
         if not 0.0 < self.search_min_slip <= self.search_initial_slip <= self.search_max_slip < 1.0:
             raise ValueError("need 0 < search_min_slip <= search_initial_slip <= search_max_slip < 1")
         for name in ("search_rate_per_s", "mu_filter_s", "search_hold_s", "search_drop_min",
-                     "release_slip_margin"):
+                     "release_slip_margin", "search_jump_ratio", "search_jump_min"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive")
         if self.abs_off_speed_mps >= self.abs_on_speed_mps:

@@ -248,6 +248,7 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
         s->search_dir[i] = ABS_R(1.0);
         s->mu_filt[i] = ABS_R(0.0);
         s->mu_max[i] = ABS_R(0.0);
+        s->mu_ref[i] = ABS_R(0.0);
         s->peak_slip[i] = p->search_initial_slip;
         s->search_hold_ticks[i] = 0u;
         s->nominal_slip_scale[i] = ABS_R(0.0);
@@ -269,12 +270,22 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
             if (err <= ((p->search_track_ratio * target) + ABS_R(0.01))) {
                 const real_t mf = s->mu_filt[i];
                 real_t drop = p->search_drop_ratio * s->mu_max[i];
+                real_t jump = p->search_jump_ratio * s->mu_ref[i];
                 if (drop < p->search_drop_min) {
                     drop = p->search_drop_min;
                 }
+                if (jump < p->search_jump_min) {
+                    jump = p->search_jump_min;
+                }
                 if (s->search_hold_ticks[i] < d->search_hold_ticks) {
                     s->mu_max[i] = mf;
+                    s->mu_ref[i] = mf;
                     s->peak_slip[i] = target;
+                } else if ((s->search_dir[i] < ABS_R(0.0)) && (mf > (s->mu_ref[i] + jump))) {
+                    /* going down, friction rose beyond the curve's own rise past its peak: grippier road */
+                    s->search_dir[i] = ABS_R(1.0);
+                    s->mu_max[i] = mf;
+                    s->search_hold_ticks[i] = 0u;
                 } else if (mf > s->mu_max[i]) {
                     s->mu_max[i] = mf;
                     s->peak_slip[i] = target;
@@ -506,6 +517,7 @@ void abs_core_init(abs_core_state_t *s)
         s->search_dir[i] = ABS_R(0.0);
         s->mu_filt[i] = ABS_R(0.0);
         s->mu_max[i] = ABS_R(0.0);
+        s->mu_ref[i] = ABS_R(0.0);
         s->peak_slip[i] = ABS_R(0.0);
         s->nominal_slip_scale[i] = ABS_R(0.0);
         s->nominal_mu_scale[i] = ABS_R(0.0);

@@ -146,6 +146,8 @@ typedef struct {
     real_t search_mu_min;
     real_t search_min_speed_mps;
     real_t release_slip_margin; /* adaptive mode: slip this far above target -> full release (voltage_min_v) */
+    real_t search_jump_ratio; /* peak search: a rise of mu this far above mu_ref going down -> search up */
+    real_t search_jump_min;
     uint8_t ideal_sensing;
     abs_core_road_t road;
     abs_core_plant_t plant;
@@ -185,6 +187,7 @@ typedef struct {
     real_t search_dir[ABS_CORE_N_WHEELS];   /* +1 up the mu-slip curve, -1 down */
     real_t mu_filt[ABS_CORE_N_WHEELS];      /* low-passed friction estimate */
     real_t mu_max[ABS_CORE_N_WHEELS];       /* best mu_filt since the last reversal */
+    real_t mu_ref[ABS_CORE_N_WHEELS];       /* mu_filt at the end of the last hold (road-change reference) */
     real_t peak_slip[ABS_CORE_N_WHEELS];    /* target at mu_max: the peak-slip estimate */
     real_t nominal_slip_scale[ABS_CORE_N_WHEELS]; /* nominal curve moved to the estimate (0: calibrated) */
     real_t nominal_mu_scale[ABS_CORE_N_WHEELS];
