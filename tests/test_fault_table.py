@@ -28,8 +28,10 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "WSS jump +40 rad/s FR": ("DEGRADED", r"C0040-0F"),
     "WSS noise burst 15 rad/s RR 0.2 s": ("DEGRADED", r"C0050-0F"),
     "pressure dropout FL": ("DEGRADED", r"C0131-64"),
-    # not caught by its own plausibility check: the FR wheel goes erratic 1.6 s later (xfail test below)
-    "pressure stuck FR": ("DEGRADED", r"C0040-0F|C0132-64"),
+    # not detected at all (no stuck-signal monitor: xfail test below). Until the adaptive target's lock release
+    # (issue 14) the FR wheel went erratic 1.6 s later and the fault was blamed on its speed sensor (C0040-0F);
+    # now ABS keeps that wheel out of lock on the wrong pressure reading and the stop costs 1.8 %
+    "pressure stuck FR": ("ACTIVE", None),
     "amplifier open FL": ("DEGRADED", r"C1001-13"),
     "amplifier short FR": ("FAILSAFE", r"C1002-11"),
     "amplifier saturation 50 V RL": ("DEGRADED", r"C1003-1C"),
@@ -38,6 +40,7 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "replay of frames 0.2 s old": ("PASSIVE", r"U110[0-5]-8[23]"),
     "ECU silent (plant side)": ("PASSIVE", r"C100[1-4]-92"),  # the plant discharges: measured V != command
 }
+UNDETECTED = {"pressure stuck FR"}  # real faults the ECU does not find (they may cost distance)
 FAULT_AT_MS = 1000.0 * bench_faults.FAULT_AT_S
 MESSAGE_TIMEOUT_MS = 40.0  # the longest supervised timeout (10 ms messages, tests/expectations.py)
 
@@ -73,14 +76,13 @@ def test_each_case_is_detected_with_its_dtc_and_mode(rows: list[dict[str, Any]])
 def test_faults_cost_distance_and_the_fault_free_runs_do_not(rows: list[dict[str, Any]]) -> None:
     ref = rows[0]["stop_distance_m"]
     for r in rows:
-        if EXPECTED[r["fault"]][1] is None:
+        if EXPECTED[r["fault"]][1] is None and r["fault"] not in UNDETECTED:
             assert r["stop_distance_m"] == pytest.approx(ref, rel=0.005), r["fault"]
         elif r["mode_reached"] in ("PASSIVE", "FAILSAFE"):
             assert r["stop_distance_m"] > ref * 1.05, r["fault"]  # conventional braking for part of the stop
 
 
-STUCK_PRESSURE_BUG = ("a pressure sensor stuck from 0.5 s raises no pressure DTC; it is found 1.6 s later as "
-                      "the FR wheel speed going erratic (C0040-0F), which blames the wheel-speed sensor "
+STUCK_PRESSURE_BUG = ("a pressure sensor stuck from 0.5 s raises no DTC during the stop "
                       "(controller/io/supervisor.py has no stuck-signal monitor)")
 
 
