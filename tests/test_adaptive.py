@@ -79,6 +79,34 @@ def test_target_follows_a_surface_change_within_a_few_hundred_ms() -> None:
     assert r.stop_distance_m < locked.stop_distance_m
 
 
+@pytest.mark.parametrize("first", ["wet_jennite", "snow"])
+def test_search_turns_up_when_the_road_gets_grippier(first: str) -> None:
+    """Low mu -> dry asphalt 20 m into a 25 m/s stop, the change met while the search moves down: from 0.3 s
+    to 1 s after each wheel meets it, its median target is within 30 % of dry asphalt's 0.2 (without the
+    upward restart of estimator.peak_search it stayed at 0.03-0.05 for 0.5 s), and the stop is within the
+    issue's 5 % of the oracle (the paper controller told the true peak)."""
+    road = parse_road(f"{first},dry_asphalt@20")
+    r = _stop(f"{first},dry_asphalt@20", 25.0)
+    s = r.series
+    t = s["time_s"]
+    for i in range(4):
+        change = t[np.argmax(s["surface_slip_peak"][:, i] > 0.1)]
+        after = (t >= change + 0.3) & (t < change + 1.0)
+        assert abs(np.median(s["target_slip"][after, i]) / 0.2 - 1.0) <= 0.3, i
+    oracle = run(RunConfig(road, 25.0, sensing="realistic", oracle=True, record=False))
+    assert r.stop_distance_m <= 1.05 * oracle.stop_distance_m
+
+
+@pytest.mark.parametrize(("road", "v0"), [("snow", 20.0), ("wet_asphalt,wet_jennite@8", 25.0)])
+def test_lock_release_keeps_wheels_out_of_lock_at_walking_speed(road: str, v0: float) -> None:
+    """Realistic sensing: no wheel stands still for more than the issue's 0.1 s above the hand-back speed
+    (before the adaptive lock release: 0.42 s on snow and 0.33 s after the change to jennite, at 1.3-1.9 m/s,
+    where the tone-ring slip lags the wheel by a tooth interval)."""
+    from bench.adaptive import longest_lock_s
+
+    assert longest_lock_s(_stop(road, v0)) <= 0.1
+
+
 def test_paper_mode_refuses_a_custom_road_over_can() -> None:
     cfg = EcuConfig(target_mode="paper")
     with pytest.raises(CalibrationRefusedError, match=r"custom road.*--target adaptive"):

@@ -28,9 +28,9 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "WSS jump +40 rad/s FR": ("DEGRADED", r"C0040-0F"),
     "WSS noise burst 15 rad/s RR 0.2 s": ("DEGRADED", r"C0050-0F"),
     "pressure dropout FL": ("DEGRADED", r"C0131-64"),
-    # not detected at all (no stuck-signal monitor: xfail test below). Until the adaptive target's lock release
-    # (issue 14) the FR wheel went erratic 1.6 s later and the fault was blamed on its speed sensor (C0040-0F);
-    # now ABS keeps that wheel out of lock on the wrong pressure reading and the stop costs 1.8 %
+    # not detected at all (no stuck-signal monitor: xfail test below). Until the adaptive target's lock
+    # release (issue 14) the FR wheel went erratic 1.6 s later and the fault was blamed on its speed sensor
+    # (C0040-0F); now ABS keeps that wheel out of lock on the wrong pressure reading: the stop costs 1.8 %
     "pressure stuck FR": ("ACTIVE", None),
     "amplifier open FL": ("DEGRADED", r"C1001-13"),
     "amplifier short FR": ("FAILSAFE", r"C1002-11"),
