@@ -83,7 +83,7 @@ def test_faults_cost_distance_and_the_fault_free_runs_do_not(rows: list[dict[str
 
 
 STUCK_PRESSURE_BUG = ("a pressure sensor stuck from 0.5 s raises no DTC during the stop "
-                      "(controller/io/supervisor.py has no stuck-signal monitor)")
+                      "(controller/safety/monitors.py has no stuck-signal monitor)")
 
 
 @pytest.mark.slow
