@@ -248,6 +248,7 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
         s->search_dir[i] = ABS_R(1.0);
         s->mu_filt[i] = ABS_R(0.0);
         s->mu_max[i] = ABS_R(0.0);
+        s->mu_ref[i] = ABS_R(0.0);
         s->peak_slip[i] = p->search_initial_slip;
         s->search_hold_ticks[i] = 0u;
         s->nominal_slip_scale[i] = ABS_R(0.0);
@@ -269,12 +270,22 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
             if (err <= ((p->search_track_ratio * target) + ABS_R(0.01))) {
                 const real_t mf = s->mu_filt[i];
                 real_t drop = p->search_drop_ratio * s->mu_max[i];
+                real_t jump = p->search_jump_ratio * s->mu_ref[i];
                 if (drop < p->search_drop_min) {
                     drop = p->search_drop_min;
                 }
+                if (jump < p->search_jump_min) {
+                    jump = p->search_jump_min;
+                }
                 if (s->search_hold_ticks[i] < d->search_hold_ticks) {
                     s->mu_max[i] = mf;
+                    s->mu_ref[i] = mf;
                     s->peak_slip[i] = target;
+                } else if ((s->search_dir[i] < ABS_R(0.0)) && (mf > (s->mu_ref[i] + jump))) {
+                    /* going down, friction rose beyond the curve's own rise past its peak: grippier road */
+                    s->search_dir[i] = ABS_R(1.0);
+                    s->mu_max[i] = mf;
+                    s->search_hold_ticks[i] = 0u;
                 } else if (mf > s->mu_max[i]) {
                     s->mu_max[i] = mf;
                     s->peak_slip[i] = target;
@@ -299,8 +310,9 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
         if (s->search_hold_ticks[i] < d->search_hold_ticks) {
             s->search_hold_ticks[i] = s->search_hold_ticks[i] + 1u;
         }
+        /* the level only after the hold: before it mu_max is the lagging estimate of a force still building */
         s->nominal_slip_scale[i] = p->road.target_slip / s->peak_slip[i];
-        if (s->mu_max[i] > p->search_mu_min) {
+        if ((s->search_hold_ticks[i] >= d->search_hold_ticks) && (s->mu_max[i] > p->search_mu_min)) {
             s->nominal_mu_scale[i] = s->mu_max[i] * d->inv_road_mu_peak;
         }
     }
@@ -505,6 +517,7 @@ void abs_core_init(abs_core_state_t *s)
         s->search_dir[i] = ABS_R(0.0);
         s->mu_filt[i] = ABS_R(0.0);
         s->mu_max[i] = ABS_R(0.0);
+        s->mu_ref[i] = ABS_R(0.0);
         s->peak_slip[i] = ABS_R(0.0);
         s->nominal_slip_scale[i] = ABS_R(0.0);
         s->nominal_mu_scale[i] = ABS_R(0.0);
@@ -594,6 +607,9 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
             const real_t f = drift_term(p, v_model, ax, lam_dot, (i < FRONT_WHEELS) ? fn_front : fn_rear, pb,
                                         p_mc, delta, slope);
             target = smc_voltage(p, sv, lam_dot, f, g, phi);
+            if ((d->adaptive != 0u) && (lam > (tgt + p->release_slip_margin))) {
+                target = p->voltage_min_v; /* lock release (controller/core/step.py) */
+            }
         } else {
             target = ABS_R(0.0);
         }
