@@ -33,6 +33,7 @@ class CalibrationRefusedError(ValueError):
     """Paper mode was asked to brake on a road it has no target slip for (a custom surface over CAN)."""
 
 
+# deliberate duplicate: a frozen dataclass of optional fields, declarations only (the same shape by nature)
 @dataclass(frozen=True, slots=True)
 class EcuConfig:
     """Start-up configuration of the ECU.

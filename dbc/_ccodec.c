@@ -686,6 +686,7 @@ static PyObject *engine_unpack(EngineObject *self, PyObject *const *args, Py_ssi
     return PyLong_FromLong((long)status);
 }
 
+/* deliberate duplicate: a METH_FASTCALL method table, the same shape in every extension and object type */
 static PyMethodDef engine_methods[] = {
     {"pack", (PyCFunction)(void (*)(void))engine_pack, METH_FASTCALL,
      "pack(values, buf): every signal from values (clamped; NaN -> SNA or initial)."},

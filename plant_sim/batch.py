@@ -49,6 +49,7 @@ FloatArray = np.ndarray[Any, np.dtype[np.float64]]
 EXP: Callable[..., FloatArray] = np.exp
 
 
+# deliberate duplicate: a frozen dataclass of optional fields, declarations only (the same shape by nature)
 @dataclass(frozen=True, slots=True)
 class VehicleSpread:
     """Plant parameters that differ from vehicle to vehicle: (N,) arrays in SI (``None``: PlantParams').

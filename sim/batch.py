@@ -55,7 +55,6 @@ Per vehicle the run also records
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 from collections.abc import Callable
@@ -66,7 +65,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from common.extensions import import_checked
+from common.extensions import import_checked, sources_hash
 from controller.core import backend
 from controller.core.params import ControllerParams
 from plant_sim.batch import BatchPlant, FloatArray, VehicleSpread
@@ -103,11 +102,7 @@ _CHOICES: Final = ("auto", "c", "numpy")
 def c_sources_hash(root: Path | None = None) -> str:
     """SHA-256 over :data:`C_SOURCES` below ``root`` (default: the folder above this package), as setup.py."""
     base = root if root is not None else Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for name in C_SOURCES:
-        h.update(name.encode())
-        h.update((base / name).read_bytes())
-    return h.hexdigest()
+    return sources_hash(base, C_SOURCES)
 
 
 def _import() -> tuple[ModuleType | None, str]:

@@ -158,6 +158,7 @@ static PyObject *load(const char *base, const field_t *f)
     return PyLong_FromUnsignedLong((unsigned long)u);
 }
 
+/* deliberate duplicate: CPython struct-field glue, the same in controller/core/_ccore.c and controller/safety/_csafety.c (separately built extensions share no C; one shared glue header is the follow-up) */
 static int store(char *base, const field_t *f, PyObject *value)
 {
     char *at = base + f->offset;
@@ -286,6 +287,7 @@ static PyObject *struct_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
 static void struct_dealloc(StructObject *self)
 {
     for (int k = 0; k < MAX_ARRAYS; k++) {
+        /* deliberate duplicate: CPython struct-field glue, the same in controller/core/_ccore.c and controller/safety/_csafety.c (separately built extensions share no C; one shared glue header is the follow-up) */
         Py_CLEAR(self->views[k]);
     }
     Py_CLEAR(self->storage);
@@ -304,6 +306,7 @@ static PyObject *struct_get(StructObject *self, void *closure)
     for (Py_ssize_t i = 0; i < spec->n_fields && &spec->fields[i] != f; i++) {
         k += spec->fields[i].count != 1;
     }
+    /* deliberate duplicate: CPython struct-field glue, the same in controller/core/_ccore.c and controller/safety/_csafety.c (separately built extensions share no C; one shared glue header is the follow-up) */
     return Py_NewRef(self->views[k]);
 }
 
@@ -373,6 +376,7 @@ typedef struct {
 
 static PyTypeObject ParamsType;
 
+/* deliberate duplicate: CPython struct-field glue, the same in controller/core/_ccore.c and controller/safety/_csafety.c (separately built extensions share no C; one shared glue header is the follow-up) */
 static int params_init(ParamsObject *self, PyObject *args, PyObject *kwds)
 {
     static char *kwlist[] = {"values", NULL};

@@ -172,6 +172,7 @@ static PyObject *load(const char *base, const field_t *f)
     }
 }
 
+/* deliberate duplicate: CPython struct-field glue, the same in controller/core/_ccore.c and controller/safety/_csafety.c (separately built extensions share no C; one shared glue header is the follow-up) */
 static int store(char *base, const field_t *f, PyObject *value)
 {
     char *at = base + f->offset;
@@ -368,6 +369,7 @@ static void struct_dealloc(StructObject *self)
 {
     clear_views(self);
     for (int k = 0; k < 3; k++) {
+        /* deliberate duplicate: CPython struct-field glue, the same in controller/core/_ccore.c and controller/safety/_csafety.c (separately built extensions share no C; one shared glue header is the follow-up) */
         Py_CLEAR(self->sub[k]);
     }
     Py_CLEAR(self->storage);
@@ -389,6 +391,7 @@ static PyObject *struct_get(StructObject *self, void *closure)
         PyErr_Format(PyExc_RuntimeError, "%s is not initialised", spec->name);
         return NULL;
     }
+    /* deliberate duplicate: CPython struct-field glue, the same in controller/core/_ccore.c and controller/safety/_csafety.c (separately built extensions share no C; one shared glue header is the follow-up) */
     return Py_NewRef(self->views[k]);
 }
 
@@ -634,6 +637,7 @@ static int write_flags(PyObject *obj, const abs_core_inputs_t *before, const abs
 /* RxChecker                                                                                        */
 /* ---------------------------------------------------------------------------------------------- */
 
+/* deliberate duplicate: CPython struct-field glue, the same in controller/core/_ccore.c and controller/safety/_csafety.c (separately built extensions share no C; one shared glue header is the follow-up) */
 static int rx_init(StructObject *self, PyObject *args, PyObject *kwds)
 {
     static char *kwlist[] = {"timeouts_s", NULL};
@@ -727,6 +731,7 @@ static PyObject *rx_usable(PyObject *self, PyObject *const *args, Py_ssize_t nar
     return PyBool_FromLong(abs_rx_check_usable(RX(self), slot, now_ns));
 }
 
+/* deliberate duplicate: a METH_FASTCALL method table, the same shape in every extension and object type */
 static PyMethodDef rx_methods[] = {
     {"on_status", (PyCFunction)(void (*)(void))rx_on_status, METH_FASTCALL,
      "on_status(slot, status, now_ns): account one E2E check result; True when the data may be stored."},
@@ -789,6 +794,7 @@ static PyObject *mon_command_sent(PyObject *self, PyObject *const *args, Py_ssiz
     Py_RETURN_NONE;
 }
 
+/* deliberate duplicate: a METH_FASTCALL method table, the same shape in every extension and object type */
 static PyMethodDef mon_methods[] = {
     {"wheel_sample", (PyCFunction)(void (*)(void))mon_wheel_sample, METH_FASTCALL,
      "wheel_sample(wheel, w_radps, now_ns): a new accepted, non-SNA wheel-speed sample (jump check)."},

@@ -21,7 +21,6 @@ Host-side glue, not part of the port: the supervision modules never import it.
 
 from __future__ import annotations
 
-import hashlib
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,7 +28,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, Final
 
-from common.extensions import import_checked
+from common.extensions import default_backend, import_checked, sources_hash
 from controller.core.params import ControllerParams
 from controller.safety import modes as py_modes
 from controller.safety import rx as py_rx
@@ -73,11 +72,7 @@ def param_values(p: ControllerParams) -> tuple[float, ...]:
 def c_sources_hash(root: Path | None = None) -> str:
     """SHA-256 over :data:`C_SOURCES` below ``root`` (default: this package's folder), as in setup.py."""
     base = root if root is not None else Path(__file__).resolve().parent
-    h = hashlib.sha256()
-    for name in C_SOURCES:
-        h.update(name.encode())
-        h.update((base / name).read_bytes())
-    return h.hexdigest()
+    return sources_hash(base, C_SOURCES)
 
 
 def _import() -> tuple[ModuleType | None, str]:
@@ -174,6 +169,8 @@ def _c_safety(mod: ModuleType) -> Safety:
         def failsafe_latched(self) -> int:
             return int(self.modes.failsafe_latched)
 
+        # deliberate duplicate: the C backend's DtcMemory view answers controller.safety.dtc.DtcMemory's
+        # diagnostics lookups over the C arrays (the same queries, other storage)
         def entry_index(self, kind: FaultKind, index: int = 0) -> int:
             """Index of the DTC entry of ``kind`` for wheel / slot ``index``."""
             return self._base[kind] + index
@@ -211,15 +208,8 @@ def safety(backend: str | None = None) -> Safety:
 
 
 def _default() -> tuple[str, str]:
-    try:
-        chosen = resolve_backend()
-    except (ValueError, RuntimeError) as exc:
-        return "unavailable", f"safety() without a backend argument raises: {exc}"
-    if chosen == "c":
-        return "c", f"compiled extension {_MODULE} (the board's C, real_t = double, bit-identical)"
-    if _EXT[1] and os.environ.get(BACKEND_ENV, "auto").strip().lower() in ("", "auto"):
-        return "python", _EXT[1]
-    return "python", f"{BACKEND_ENV}=python"
+    return default_backend(resolve_backend, "safety()",
+                           f"{_MODULE} (the board's C, real_t = double, bit-identical)", _EXT[1], BACKEND_ENV)
 
 
 #: What ``safety()`` without an argument uses in this process (``"c"``, ``"python"``, or ``"unavailable"``

@@ -178,6 +178,8 @@ class DtcMemory:
         """Index of the first entry of ``kind`` (entries of a kind are consecutive: wheel or slot order)."""
         return self._base[kind]
 
+    # deliberate duplicate: the C backend's DtcMemory view answers controller.safety.dtc.DtcMemory's
+    # diagnostics lookups over the C arrays (the same queries, other storage)
     def entry_index(self, kind: FaultKind, index: int = 0) -> int:
         """Index of the DTC entry of ``kind`` for wheel / slot ``index``."""
         return self._base[kind] + index

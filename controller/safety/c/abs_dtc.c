@@ -44,9 +44,10 @@ uint32_t abs_dtc_number(uint32_t letter, uint32_t code, uint32_t failure_type)
     return (((letter << 14u) | code) << 8u) | failure_type;
 }
 
-/* round() of a value in [0, 2^31) as Python does it (half to even), without libm; int32_t conversions
+/* round() of a value in [0, 2^31) as Python does it (half to even), without libm (named apart from
+ * dbc/c/abs_codec.c's round_half_even, which rounds abs_codec_real_t: MISRA 5.9); int32_t conversions
  * are single FPU instructions on the board (int64_t ones are libgcc calls through double). */
-static int32_t round_half_even(real_t x)
+static int32_t dtc_round_half_even(real_t x)
 {
     int32_t t = (int32_t)x;
     const real_t frac = x - (real_t)t;
@@ -95,7 +96,7 @@ int32_t abs_dtc_init(abs_dtc_memory_t *dtcs, uint32_t n_slots, real_t period_s)
         dtcs->n_entries = (uint8_t)m;
         const real_t confirm = CONFIRM_S / period_s;
         /* a period below 0.1 s / 2^31 (47 ps) confirms at once: never a real configuration */
-        dtcs->confirm_periods = (confirm < ABS_DTC_R(2.0e9)) ? (int64_t)round_half_even(confirm) : (int64_t)1;
+        dtcs->confirm_periods = (confirm < ABS_DTC_R(2.0e9)) ? (int64_t)dtc_round_half_even(confirm) : (int64_t)1;
         dtcs->last_dtc = 0u;
         dtcs->last_dtc_status = 0;
         dtcs->last_e = -1;
