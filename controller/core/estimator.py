@@ -92,9 +92,13 @@ def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) 
 
 
 def slip_and_rate(
-    p: ControllerParams, s: State, inp: Inputs, out: Outputs, speed_mps: float, ax_mps2: float
+    p: ControllerParams, s: State, inp: Inputs, out: Outputs, speed_mps: float, ax_mps2: float,
+    fn_front_n: float, fn_rear_n: float,
 ) -> None:
     """Fill ``out.slip`` and ``out.slip_rate_per_s`` for all wheels (one observer step each).
+
+    ``fn_front_n`` / ``fn_rear_n``: the period's nominal normal load per front / rear wheel (N, eqs. 16-17),
+    computed once per period by :func:`controller.core.step.step`.
 
     Observer per wheel: ``model_torque = R_w*mu_nom(lambda)*F_N`` is the nominal tyre torque, so the
     observer only estimates the residual and follows the fast torque build-up at brake onset.
@@ -105,8 +109,6 @@ def slip_and_rate(
     t = p.period_s
     v = speed_mps if speed_mps > p.min_model_speed_mps else p.min_model_speed_mps
     inv_v = 1.0 / v
-    fn_front = d.load_k * (n.g_mps2 * n.l_rear_m - ax_mps2 * n.h_cg_m)
-    fn_rear = d.load_k * (n.g_mps2 * n.l_front_m + ax_mps2 * n.h_cg_m)
     # A tone-ring speed is the mean over the last tooth interval, held until the next edge: it is
     # about age_angle/omega old, i.e. higher than now by the wheel's deceleration, which under ABS
     # control is (1 - lambda_d)*a_x/R.  Open-loop correction (no observer feedback).
@@ -122,7 +124,7 @@ def slip_and_rate(
         lam = (speed_mps - r * omega) * inv_v
         if speed_mps <= 0.0:
             lam = 0.0
-        fn = fn_front if i < 2 else fn_rear
+        fn = fn_front_n if i < 2 else fn_rear_n
         model_torque = r * nominal_mu(p, s, i, lam) * fn
         w_meas = inp.wheel_speed_radps[i]
         pb = inp.brake_pressure_pa[i]

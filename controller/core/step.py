@@ -109,17 +109,17 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     ax = inp.accel_mps2 if inp.accel_valid else 0.0
     if not -p.max_accel_mps2 <= ax <= p.max_accel_mps2:  # also catches NaN
         ax = 0.0
+    # nominal normal loads from the measured deceleration (eqs. 16-17), once per period: the slip
+    # observer and the control law both use them
+    d = p.derived
+    fn_front = d.load_k * (n.g_mps2 * n.l_rear_m - ax * n.h_cg_m)
+    fn_rear = d.load_k * (n.g_mps2 * n.l_front_m + ax * n.h_cg_m)
     speed = estimator.reference_speed(p, s, inp, ax)
-    estimator.slip_and_rate(p, s, inp, out, speed, ax)
+    estimator.slip_and_rate(p, s, inp, out, speed, ax, fn_front, fn_rear)
     s.initialised = 1
     out.speed_estimate_mps = speed
 
     activation(p, s, inp, speed)
-
-    # --- nominal normal loads from the measured deceleration (eqs. 16-17)
-    d = p.derived
-    fn_front = d.load_k * (n.g_mps2 * n.l_rear_m - ax * n.h_cg_m)
-    fn_rear = d.load_k * (n.g_mps2 * n.l_front_m + ax * n.h_cg_m)
     v_model = speed if speed > p.min_model_speed_mps else p.min_model_speed_mps
     g = smc.control_gain(p, v_model)
     phi = smc.boundary_layer(p, v_model)

@@ -167,7 +167,8 @@ static real_t reference_speed(const abs_core_params_t *p, abs_core_state_t *s, c
 
 /* Fill out->slip and out->slip_rate_per_s for all wheels (one disturbance-observer step each, eq. 19). */
 static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
-                          abs_core_outputs_t *out, real_t speed_mps, real_t ax_mps2)
+                          abs_core_outputs_t *out, real_t speed_mps, real_t ax_mps2, real_t fn_front,
+                          real_t fn_rear)
 {
     const abs_core_plant_t *n = &p->plant;
     const abs_core_derived_t *d = &p->derived;
@@ -175,8 +176,6 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
     const real_t t = p->period_s;
     const real_t v = (speed_mps > p->min_model_speed_mps) ? speed_mps : p->min_model_speed_mps;
     const real_t inv_v = ABS_R(1.0) / v;
-    const real_t fn_front = d->load_k * ((n->g_mps2 * n->l_rear_m) - (ax_mps2 * n->h_cg_m));
-    const real_t fn_rear = d->load_k * ((n->g_mps2 * n->l_front_m) + (ax_mps2 * n->h_cg_m));
     /* tone-ring measurement age: open-loop correction by the expected wheel deceleration */
     const real_t age_shift = ((((ABS_R(1.0) - p->road.target_slip) * ax_mps2) / r) * d->age_angle_rad);
     const uint8_t use_truth = ((p->ideal_sensing != 0u) && (in->truth_valid != 0u)) ? 1u : 0u;
@@ -548,16 +547,16 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
     if (!((-p->max_accel_mps2 <= ax) && (ax <= p->max_accel_mps2))) { /* also catches NaN */
         ax = ABS_R(0.0);
     }
+    /* nominal normal loads from the measured deceleration (eqs. 16-17), once per period: the slip
+     * observer and the control law both use them */
+    fn_front = d->load_k * ((n->g_mps2 * n->l_rear_m) - (ax * n->h_cg_m));
+    fn_rear = d->load_k * ((n->g_mps2 * n->l_front_m) + (ax * n->h_cg_m));
     speed = reference_speed(p, s, in, ax);
-    slip_and_rate(p, s, in, out, speed, ax);
+    slip_and_rate(p, s, in, out, speed, ax, fn_front, fn_rear);
     s->initialised = 1u;
     out->speed_estimate_mps = speed;
 
     activation(p, s, in, speed);
-
-    /* nominal normal loads from the measured deceleration (eqs. 16-17) */
-    fn_front = d->load_k * ((n->g_mps2 * n->l_rear_m) - (ax * n->h_cg_m));
-    fn_rear = d->load_k * ((n->g_mps2 * n->l_front_m) + (ax * n->h_cg_m));
     v_model = (speed > p->min_model_speed_mps) ? speed : p->min_model_speed_mps;
     g = control_gain(p, v_model);
     phi = boundary_layer(p, v_model);
