@@ -200,7 +200,8 @@ DESCRIPTIONS = {
     "sim_speed": "The 18 runs of the paper's Table 2 offline, and the same closed loop with "
                  "`scipy.integrate.solve_ivp` (per 1 ms period, on a subset, extrapolated per simulated "
                  "second).",
-    "monte_carlo": "Batch simulator (numpy, equal to the scalar model run by run): stack uncertainty "
+    "monte_carlo": "Batch simulator (the period loop in C where built, sim._cbatch, bit-identical to the "
+                   "numpy reference, which equals the scalar model run by run): stack uncertainty "
                    "gamma1/gamma2 in [-1, 1] per wheel, sensor noise, initial speed 10-30 m/s, "
                    "ideal sensing.",
     "codec": "Codec vs cantools per frame, E2E included (issue 3): the compiled backend dbc._ccodec, and "
