@@ -24,7 +24,6 @@ from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
 from controller.core.types import Mode
 from controller.io.shell import EcuShell
 from controller.safety import backend as safety_backend
-from controller.safety.rx import timeout_for_cycle_s
 from dbc.codec import Codec, MessageCodec
 from dbc.codes import SensingMode, WarnLamp
 
@@ -100,12 +99,8 @@ class EcuNode:
         self.safety = sb.Supervisor(self.params)
         self.safety_in = sb.SafetyInputs()
         self.safety_out = sb.SafetyOutputs()
-        self.shell = EcuShell(codec or Codec.from_path(), config.period_s, self.core.Inputs(), self.safety)
-        if sb.compiled:
-            # The shell builds the reference's receive records; the compiled supervisor reads its own structs.
-            timeouts_s = [timeout_for_cycle_s(m.cycle_time_s) for m in self.shell.rx_codecs]
-            self.shell.rx_check = sb.RxChecker(timeouts_s)
-            self.shell.rx = sb.RxStatus()
+        self.shell = EcuShell(codec or Codec.from_path(), config.period_s, self.core.Inputs(), self.safety,
+                              sb.RxChecker, sb.RxStatus)
         self._apply_decision = sb.apply_decision
         self._max_step_v = self.params.slew_rate_vps * self.params.period_s
         self._limit_v = max(-self.params.voltage_min_v, self.params.voltage_max_v)

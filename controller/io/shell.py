@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import math
 from array import array
-from typing import Final
+from collections.abc import Callable
+from typing import Any, Final
 
 from controller.core.params import ControllerParams
 from controller.core.types import Inputs, Mode, Outputs
@@ -84,13 +85,16 @@ class EcuShell:
     """Decode/check received frames into ``inputs``; encode outputs into the ECU's frames."""
 
     def __init__(self, codec: Codec, period_s: float = 1.0e-3, inputs: Inputs | None = None,
-                 safety: Supervisor | None = None) -> None:
+                 safety: Supervisor | None = None, rx_checker: Callable[[list[float]], Any] = RxChecker,
+                 rx_status: Callable[[], Any] = RxStatus) -> None:
         """Resolve messages and signal indices once (``KeyError`` if the DBC lacks one).
 
         ``inputs``: the core's input struct to fill (the compiled core's ``Inputs`` on the C backend,
         :class:`controller.core.backend.Core`); default a :class:`controller.core.types.Inputs`.
         ``safety``: the supervisor whose per-frame monitors the frames feed (the node passes its own, built
         on the node's calibration); default one on the default calibration, for a shell on its own.
+        ``rx_checker`` / ``rx_status``: the types of the receive records, from the same safety backend as
+        ``safety`` (:mod:`controller.safety.backend`; the compiled supervisor reads its own structs).
         """
         self.codec = codec
         self.period_s = period_s
@@ -98,9 +102,9 @@ class EcuShell:
         rx = [codec.message(n) for n in RX_MESSAGES]
         self.rx_codecs: tuple[MessageCodec, ...] = tuple(rx)
         #: E2E receive state machine, counter bucket and deadline of every receive slot
-        self.rx_check = RxChecker([timeout_for_cycle_s(m.cycle_time_s) for m in rx])
+        self.rx_check = rx_checker([timeout_for_cycle_s(m.cycle_time_s) for m in rx])
         #: latest SNA flags and amplifier codes of the accepted frames (the supervisor reads it)
-        self.rx = RxStatus()
+        self.rx = rx_status()
         if safety is None:
             safety = Supervisor(ControllerParams(period_s=period_s), len(rx))
         self.safety = safety
