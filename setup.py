@@ -11,6 +11,9 @@
   tests against piezo_amp/safety.py.
 * ``controller.safety._csafety``: the ECU's safety logic in the board's C (controller/safety/c), with
   real_t = double.
+* ``abs-ecu-c`` (not an extension: an executable, Linux only): the ECU node's C port on the POSIX board
+  (controller/c/posix/abs_ecu_main.c), built by :class:`BuildExtWithEcuC` into ``controller/_bin/`` and
+  run by the ``abs-ecu-c`` console script (controller/ecu_c.py).
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -22,9 +25,11 @@ never ``-ffast-math`` (the NaN guards depend on IEEE comparisons).
 """
 
 import hashlib
+import sys
 from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
 ROOT = Path(__file__).resolve().parent
 # Same files, order and hashing as dbc.codec.C_SOURCES / c_sources_hash (tests/test_codec_backends.py
@@ -104,7 +109,54 @@ def core_extension(name: str, real_float: bool) -> Extension:
     )
 
 
+# abs-ecu-c: same files and order as controller.ecu_c.C_SOURCES (tests/test_ecu_c.py checks the built hash).
+ECU_C_SOURCES = ("controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.h",
+                 "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h",
+                 "controller/c/abs_hal.h", "common/c/abs_rx_ring.c", "common/c/abs_rx_ring.h",
+                 "common/c/abs_time.h")
+ECU_C_INCLUDES = ("controller/c", "controller/c/posix", "common/c")
+# C99 + POSIX, warnings as errors (a warning in the executable is a failed build, said by pip -v), no FMA
+# contraction and IEEE comparisons as in the extensions: the node is the same double build.
+ECU_C_FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-Wconversion",
+               "-Wdouble-promotion", "-pedantic", "-Werror"]
+
+
+class BuildExtWithEcuC(build_ext):
+    """build_ext, then the ``abs-ecu-c`` executable with the same compiler, where one exists.
+
+    Optional like the extensions: a machine without a compiler or without the SocketCAN headers (not
+    Linux) still installs; ``abs-ecu-c`` then says how to build it.
+    """
+
+    def run(self) -> None:
+        super().run()
+        if not sys.platform.startswith("linux"):
+            print("abs-ecu-c: not built (SocketCAN is Linux only)")
+            return
+        try:
+            self._build_ecu_c()
+        except Exception as exc:  # CompileError, LinkError, a missing compiler: the install goes on
+            print(f"abs-ecu-c: not built ({type(exc).__name__}: {exc}); abs-ecu-c will say so")
+
+    def _build_ecu_c(self) -> None:
+        digest = sources_hash(ROOT, ECU_C_SOURCES)
+        if self.inplace or getattr(self, "editable_mode", False):  # pip install -e: into the source tree
+            dest = ROOT / "controller" / "_bin"
+        else:
+            dest = Path(self.build_lib) / "controller" / "_bin"
+        dest.mkdir(parents=True, exist_ok=True)
+        cc = self.compiler
+        objects = cc.compile([s for s in ECU_C_SOURCES if s.endswith(".c")],
+                             output_dir=str(Path(self.build_temp) / "abs-ecu-c"),
+                             macros=[("ABS_ECU_C_SOURCE_HASH", f'"{digest}"')],
+                             include_dirs=list(ECU_C_INCLUDES), extra_postargs=ECU_C_FLAGS)
+        # link_executable uses the compiler driver (gcc), not the shared-object linker of the extensions
+        cc.link_executable(objects, "abs-ecu-c", output_dir=str(dest), libraries=["m"])
+        print(f"abs-ecu-c: built {dest / 'abs-ecu-c'}")
+
+
 setup(
+    cmdclass={"build_ext": BuildExtWithEcuC},
     ext_modules=[
         Extension(
             "dbc._ccodec",

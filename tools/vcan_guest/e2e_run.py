@@ -30,6 +30,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -156,8 +157,16 @@ def stop_recorders(procs: list[subprocess.Popen[bytes]]) -> dict[str, int]:
     return rc
 
 
-def run_one(spec: RunSpec, out: Path, env: dict[str, str]) -> RunRecord:
-    """One stop: abs-ecu and abs-plant started together (the plant waits for the ECU's heartbeat).
+def python_ecu(d: Path) -> list[str]:
+    """The Python ECU's command line for a run folder ``d`` (its own log and statistics there)."""
+    return [*_tool("abs-ecu", "controller"), *BUS_ARGS, "--mode", "lockstep", "--log", str(d / "ecu.log"),
+            "--stats", str(d / "ecu_stats.json")]
+
+
+def run_one(spec: RunSpec, out: Path, env: dict[str, str],
+            ecu: Callable[[Path], list[str]] = python_ecu) -> RunRecord:
+    """One stop: the ECU (``ecu(run_folder)``: its command line, default :func:`python_ecu`) and abs-plant
+    started together (the plant waits for the ECU's heartbeat).
 
     ``t_begin`` / ``t_end`` (``time.time()``, the clock of the kernel's frame timestamps) bracket every
     frame of the run, so the session captures can be split per run; runs are seconds apart.
@@ -176,8 +185,7 @@ def run_one(spec: RunSpec, out: Path, env: dict[str, str]) -> RunRecord:
         return p
 
     try:
-        ecu = start([*_tool("abs-ecu", "controller"), *BUS_ARGS, "--mode", "lockstep",
-                     "--log", str(d / "ecu.log"), "--stats", str(d / "ecu_stats.json")], "ecu")
+        ecu_proc = start(ecu(d), "ecu")
         plant = start([*_tool("abs-plant", "plant_sim"), *BUS_ARGS, "--mode", "lockstep",
                        "--road", spec.road, "--speed", repr(spec.speed), "--sensing", spec.sensing,
                        "--seed", str(spec.seed), "--wait-ecu", str(START_TIMEOUT_S),
@@ -188,7 +196,7 @@ def run_one(spec: RunSpec, out: Path, env: dict[str, str]) -> RunRecord:
             rec.errors.append(f"abs-plant did not finish within {RUN_TIMEOUT_S:g} s")
             return rec
         rec.wall_s["plant"] = round(time.monotonic() - t0, 3)
-        rec.rc["ecu"] = _stop(ecu, signal.SIGTERM)  # safe state commanded, log flushed, exit 0
+        rec.rc["ecu"] = _stop(ecu_proc, signal.SIGTERM)  # safe state commanded, log flushed, exit 0
     finally:
         for p in procs:
             if p.poll() is None:

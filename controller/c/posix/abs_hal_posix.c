@@ -12,6 +12,7 @@
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
+#include <poll.h>
 #include <sched.h>
 #include <signal.h>
 #include <stdio.h>
@@ -29,6 +30,9 @@ static abs_hal_piezo_cmd_t hal_piezo;
 static bool hal_safe_state;
 static uint32_t hal_kicks;
 static volatile sig_atomic_t hal_stop;
+static bool hal_virtual_clock;
+static uint32_t hal_virtual_us;
+static abs_hal_posix_counters_t hal_counters;
 
 static int fail(const char *what, int err)
 {
@@ -81,6 +85,7 @@ int abs_hal_posix_open(const char *ifname)
         return fail("O_NONBLOCK", err);
     }
     memset(&hal_can, 0, sizeof hal_can);
+    memset(&hal_counters, 0, sizeof hal_counters);
     hal_socket = s;
     return 0;
 }
@@ -123,9 +128,8 @@ void abs_hal_posix_apply_error_frame(abs_hal_can_status_t *status, uint32_t can_
 #endif
 }
 
-int abs_hal_posix_drain(bool (*rx)(const abs_can_frame_t *frame))
+int abs_hal_posix_read(abs_can_frame_t *frame)
 {
-    int n = 0;
     if (hal_socket < 0) {
         return -EBADF;
     }
@@ -134,7 +138,7 @@ int abs_hal_posix_drain(bool (*rx)(const abs_can_frame_t *frame))
         ssize_t got = read(hal_socket, &cf, sizeof cf);
         if (got < 0) {
             if (errno == EAGAIN || errno == EWOULDBLOCK) {
-                return n;
+                return 0;
             }
             if (errno == EINTR) {
                 continue;
@@ -145,21 +149,73 @@ int abs_hal_posix_drain(bool (*rx)(const abs_can_frame_t *frame))
             continue; /* not a classic CAN frame (CAN FD is not enabled on the socket) */
         }
         if ((cf.can_id & CAN_ERR_FLAG) != 0u) {
+            hal_counters.error_frames++;
             abs_hal_posix_apply_error_frame(&hal_can, cf.can_id & CAN_ERR_MASK, cf.data);
         } else if ((cf.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG)) == 0u && cf.can_dlc <= 8u) {
-            abs_can_frame_t f;
-            f.id = cf.can_id & CAN_SFF_MASK;
-            f.timestamp_us = abs_hal_time_us();
-            f.dlc = cf.can_dlc;
-            memcpy(f.data, cf.data, sizeof f.data);
-            (void)rx(&f); /* a full ring counts the drop itself */
-            n++;
+            frame->id = cf.can_id & CAN_SFF_MASK;
+            frame->timestamp_us = abs_hal_time_us();
+            frame->dlc = cf.can_dlc;
+            memcpy(frame->data, cf.data, sizeof frame->data);
+            hal_counters.frames_rx++;
+            return 1;
         }
     }
 }
 
+int abs_hal_posix_drain(bool (*rx)(const abs_can_frame_t *frame))
+{
+    int n = 0;
+    for (;;) {
+        abs_can_frame_t f;
+        int rc = abs_hal_posix_read(&f);
+        if (rc <= 0) {
+            return rc < 0 ? rc : n;
+        }
+        (void)rx(&f); /* a full ring counts the drop itself */
+        n++;
+    }
+}
+
+int abs_hal_posix_wait_readable(int timeout_ms)
+{
+    struct pollfd pfd;
+    int rc;
+    if (hal_socket < 0) {
+        return -EBADF;
+    }
+    if (hal_stop != 0) {
+        return 0;
+    }
+    pfd.fd = hal_socket;
+    pfd.events = POLLIN;
+    pfd.revents = 0;
+    rc = poll(&pfd, 1u, timeout_ms);
+    if (rc < 0) {
+        return errno == EINTR ? 0 : -errno;
+    }
+    return rc > 0 ? 1 : 0;
+}
+
+void abs_hal_posix_use_virtual_clock(bool on)
+{
+    hal_virtual_clock = on;
+}
+
+void abs_hal_posix_set_virtual_time_us(uint32_t t_us)
+{
+    hal_virtual_us = t_us;
+}
+
+void abs_hal_posix_counters(abs_hal_posix_counters_t *counters)
+{
+    *counters = hal_counters;
+}
+
 uint32_t abs_hal_time_us(void)
 {
+    if (hal_virtual_clock) {
+        return hal_virtual_us;
+    }
     return (uint32_t)(abs_hal_posix_now_ns() / 1000u); /* modulo 2^32, as a board's 32-bit timer */
 }
 
@@ -234,6 +290,7 @@ abs_hal_tx_status_t abs_hal_can_send(const abs_can_frame_t *frame)
     struct can_frame cf;
     ssize_t n;
     if (hal_can.state == ABS_HAL_CAN_BUS_OFF || hal_can.state == ABS_HAL_CAN_RECOVERING) {
+        hal_counters.tx_refused++;
         return ABS_HAL_TX_BUS_OFF;
     }
     memset(&cf, 0, sizeof cf);
@@ -242,8 +299,10 @@ abs_hal_tx_status_t abs_hal_can_send(const abs_can_frame_t *frame)
     memcpy(cf.data, frame->data, sizeof cf.data);
     n = write(hal_socket, &cf, sizeof cf);
     if (n == (ssize_t)sizeof cf) {
+        hal_counters.frames_tx++;
         return ABS_HAL_TX_OK;
     }
+    hal_counters.tx_refused++;
     if (n < 0 && errno == ENETDOWN) {
         hal_can.state = ABS_HAL_CAN_BUS_OFF; /* the interface went down under us */
         return ABS_HAL_TX_BUS_OFF;

@@ -2,8 +2,8 @@
  * abs_hal_posix.h - the Linux "board" under controller/c/abs_hal.h: SocketCAN raw sockets, the
  * monotonic clock, absolute-deadline sleeps, SCHED_FIFO where permitted, SIGINT/SIGTERM (C99 + POSIX).
  *
- * For the future abs-ecu-c executable (issue 12): the node's C port on a PC or an embedded Linux box. This
- * file is the board side only; the node side (abs_node_*) is not ported yet, so there is no executable.
+ * The board under the abs-ecu-c executable (controller/c/posix/abs_ecu_main.c): the node's C port on a PC or
+ * an embedded Linux box. This file is the board side only; the node side (abs_node_*) is controller/c.
  *
  * One HAL per process (a board's peripherals are global; so is this one's socket): abs_hal_posix_open()
  * once, then the abs_hal_* calls of abs_hal.h. How a main loop uses it (single-threaded, deterministic):
@@ -55,6 +55,27 @@ const char *abs_hal_posix_error(void);
 /* Read every frame waiting on the socket and hand each data frame to rx (abs_node_can_rx); error frames
  * update the controller state instead. Returns the number of data frames handed over, or -errno. */
 int abs_hal_posix_drain(bool (*rx)(const abs_can_frame_t *frame));
+/* Read at most one frame: 1 and *frame filled (timestamp_us = abs_hal_time_us()) for a standard data
+ * frame, 0 when nothing is waiting, -errno on a socket error. Error frames update the controller state and
+ * extended / remote frames are skipped, both without returning (the next frame is read). */
+int abs_hal_posix_read(abs_can_frame_t *frame);
+/* Block until a frame is waiting, at most timeout_ms (poll()): 1 readable, 0 timeout or a stop request
+ * (SIGINT/SIGTERM), -errno on failure. For lockstep, which has no timer. */
+int abs_hal_posix_wait_readable(int timeout_ms);
+
+/* Lockstep: abs_hal_time_us() returns the value set here instead of the monotonic clock (the ECU time is
+ * k*T, so a run and the replay of its log are deterministic, as controller/runtime.py's lockstep). */
+void abs_hal_posix_use_virtual_clock(bool on);
+void abs_hal_posix_set_virtual_time_us(uint32_t t_us);
+
+/* Frames handed to the node (data frames read), frames sent, sends refused (TX_FULL / TX_BUS_OFF). */
+typedef struct {
+    uint32_t frames_rx;
+    uint32_t frames_tx;
+    uint32_t tx_refused;
+    uint32_t error_frames;
+} abs_hal_posix_counters_t;
+void abs_hal_posix_counters(abs_hal_posix_counters_t *counters);
 
 /* CLOCK_MONOTONIC in nanoseconds (the schedule's clock; abs_hal_time_us() is its microseconds mod 2^32). */
 uint64_t abs_hal_posix_now_ns(void);
