@@ -110,11 +110,33 @@ def core_extension(name: str, real_float: bool) -> Extension:
 
 
 # abs-ecu-c: same files and order as controller.ecu_c.C_SOURCES (tests/test_ecu_c.py checks the built hash).
-ECU_C_SOURCES = ("controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.h",
-                 "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h",
-                 "controller/c/abs_hal.h", "common/c/abs_rx_ring.c", "common/c/abs_rx_ring.h",
-                 "common/c/abs_time.h")
-ECU_C_INCLUDES = ("controller/c", "controller/c/posix", "common/c")
+ECU_C_SOURCES = (
+    # the executable, the POSIX board and the adapter onto the board node
+    "controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.c",
+    "controller/c/posix/abs_ecu_node.h",
+    "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h",
+    "controller/c/posix/abs_safety_params.h", "controller/c/posix/abs_core_params.h",
+    "controller/c/abs_hal.h",
+    # the node (abs_node_board.c is compiled inside abs_ecu_node.c)
+    "controller/c/abs_node_board.c", "controller/c/abs_node.c", "controller/c/abs_node.h",
+    "controller/c/abs_shell.c", "controller/c/abs_shell.h",
+    "controller/safety/c/abs_rx.c", "controller/safety/c/abs_rx.h", "controller/safety/c/abs_dtc.c",
+    "controller/safety/c/abs_dtc.h", "controller/safety/c/abs_monitors.c",
+    "controller/safety/c/abs_monitors.h",
+    "controller/safety/c/abs_modes.c", "controller/safety/c/abs_modes.h",
+    "controller/safety/c/abs_supervisor.c",
+    "controller/safety/c/abs_supervisor.h",
+    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
+    "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c", "dbc/c/abs_piezo_tables.h",
+    "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h",
+    "common/c/abs_rx_ring.c", "common/c/abs_rx_ring.h", "common/c/abs_time.h",
+)
+# controller/c/posix first: its abs_core_params.h / abs_safety_params.h (abs-ecu's default calibration,
+# tools.board.node) win over controller/core/c/abs_core_params.h (the board's)
+ECU_C_INCLUDES = ("controller/c/posix", "controller/c", "controller/safety/c", "controller/core/c", "dbc/c",
+                  "common/c")
+# compiled: every .c but the board node file, which abs_ecu_node.c includes (docs/porting.md section 7)
+ECU_C_COMPILED = [s for s in ECU_C_SOURCES if s.endswith(".c") and not s.endswith("abs_node_board.c")]
 # C99 + POSIX, warnings as errors (a warning in the executable is a failed build, said by pip -v), no FMA
 # contraction and IEEE comparisons as in the extensions: the node is the same double build.
 ECU_C_FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-Wconversion",
@@ -146,7 +168,7 @@ class BuildExtWithEcuC(build_ext):
             dest = Path(self.build_lib) / "controller" / "_bin"
         dest.mkdir(parents=True, exist_ok=True)
         cc = self.compiler
-        objects = cc.compile([s for s in ECU_C_SOURCES if s.endswith(".c")],
+        objects = cc.compile(ECU_C_COMPILED,
                              output_dir=str(Path(self.build_temp) / "abs-ecu-c"),
                              macros=[("ABS_ECU_C_SOURCE_HASH", f'"{digest}"')],
                              include_dirs=list(ECU_C_INCLUDES), extra_postargs=ECU_C_FLAGS)

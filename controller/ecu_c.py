@@ -32,12 +32,28 @@ BINARY = Path(__file__).resolve().parent / "_bin" / PROG
 #: the executable's C sources, relative to the repository, in setup.py's order (ECU_C_SOURCES there; the
 #: hash of these, each its name then its bytes, is compiled in and checked here)
 C_SOURCES = (
-    "controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.h",
-    "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h", "controller/c/abs_hal.h",
+    # the executable, the POSIX board and the adapter onto the board node
+    "controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.c",
+    "controller/c/posix/abs_ecu_node.h",
+    "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h",
+    "controller/c/posix/abs_safety_params.h", "controller/c/posix/abs_core_params.h",
+    "controller/c/abs_hal.h",
+    # the node (abs_node_board.c is compiled inside abs_ecu_node.c)
+    "controller/c/abs_node_board.c", "controller/c/abs_node.c", "controller/c/abs_node.h",
+    "controller/c/abs_shell.c", "controller/c/abs_shell.h",
+    "controller/safety/c/abs_rx.c", "controller/safety/c/abs_rx.h", "controller/safety/c/abs_dtc.c",
+    "controller/safety/c/abs_dtc.h", "controller/safety/c/abs_monitors.c",
+    "controller/safety/c/abs_monitors.h",
+    "controller/safety/c/abs_modes.c", "controller/safety/c/abs_modes.h",
+    "controller/safety/c/abs_supervisor.c",
+    "controller/safety/c/abs_supervisor.h",
+    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
+    "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c", "dbc/c/abs_piezo_tables.h",
+    "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h",
     "common/c/abs_rx_ring.c", "common/c/abs_rx_ring.h", "common/c/abs_time.h",
 )  # fmt: skip
-BUILD_HINT = ("build it with a C compiler and the Linux SocketCAN headers (gcc, linux-libc-dev): "
-              "pip install -e . (add -v to see compiler errors)")
+BUILD_HINT = ("pip install -e . with a C compiler and the Linux SocketCAN headers installed (gcc, "
+              "linux-libc-dev; add -v to see compiler errors)")
 
 
 def current_hash() -> str:
@@ -48,9 +64,9 @@ def current_hash() -> str:
 def binary_problem(binary: Path = BINARY) -> str:
     """Why ``binary`` cannot run (``""`` if it can): not built, not executable, built from other sources."""
     if not binary.is_file():
-        return f"the C executable is not built ({binary} does not exist): {BUILD_HINT}"
+        return f"the C executable is not built ({binary} does not exist); build it: {BUILD_HINT}"
     if not os.access(binary, os.X_OK):
-        return f"{binary} is not executable: {BUILD_HINT}"
+        return f"{binary} is not executable; rebuild: {BUILD_HINT}"
     try:
         expected = current_hash()
     except OSError:

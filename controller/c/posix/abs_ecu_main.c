@@ -21,8 +21,8 @@
  * stdout, --stats PATH too) and the process exits 0. Bad arguments or an interface that cannot be opened:
  * one line on stderr, exit 2. A socket failure while running: safe state, exit 1.
  *
- * What the node needs beyond abs_hal.h's three entry points (the heartbeat and the safe-state cycle) goes
- * through abs_ecu_node.h, the adapter onto the node's own API.
+ * What the node needs beyond abs_hal.h's three entry points (the heartbeat and the stopping cycle) goes
+ * through abs_ecu_node.h, the adapter onto the board node (abs_node_board.c).
  */
 #define _GNU_SOURCE 1
 
@@ -315,8 +315,6 @@ static int run_realtime(const options_t *o)
             }
             run_stats.overruns += skipped;
             next += (skipped + 1u) * PERIOD_NS;
-            abs_ecu_node_report_timing((uint32_t)run_stats.deadline_misses, (uint32_t)run_stats.overruns,
-                                       (uint32_t)run_stats.stalls);
         }
         release = next;
         if (release >= end) {
@@ -343,8 +341,6 @@ static int run_lockstep(const options_t *o)
     uint64_t last_hb = wall0 - HEARTBEAT_NS;
     uint32_t k = 0u; /* sets stepped: ECU time k*T */
     int idle_safe_sent = 0, rc = 0;
-    abs_hal_posix_use_virtual_clock(true);
-    abs_hal_posix_set_virtual_time_us(0u);
     while (!abs_hal_posix_stop_requested()) {
         uint64_t wall = abs_hal_posix_now_ns();
         abs_can_frame_t f;
@@ -453,6 +449,10 @@ int main(int argc, char **argv)
         }
     } else {
         (void)snprintf(run_stats.sched_note, sizeof run_stats.sched_note, "default scheduler");
+    }
+    if (o.lockstep) {
+        abs_hal_posix_use_virtual_clock(true); /* ECU time k*T from the node's start */
+        abs_hal_posix_set_virtual_time_us(0u);
     }
     abs_node_init();
     if (!o.quiet) {

@@ -1,8 +1,13 @@
 /*
  * abs_ecu_node.h - what abs-ecu-c (abs_ecu_main.c) needs from the ECU node beyond abs_hal.h's three
- * board entry points (abs_node_init, abs_node_can_rx, abs_node_tick). A thin adapter onto the node's own
- * API (controller/c/abs_node.h); a board needs none of it: it has no lockstep heartbeat, its safe state
- * is abs_hal_piezo_safe_state() and its tick measures its own lateness.
+ * board entry points (abs_node_init, abs_node_can_rx, abs_node_tick): the lockstep heartbeat and the
+ * stopping cycle. A thin adapter (abs_ecu_node.c) onto the board node's one static instance
+ * (controller/c/abs_node_board.c); a board needs neither: it has no lockstep, and its safe state is
+ * abs_hal_piezo_safe_state() and the watchdog.
+ *
+ * The node measures its own lateness (abs_node_tick: a tick more than 1.5 periods after the previous one
+ * is a deadline miss, 10 ms a stall), so the executable's own timing statistics are a second, independent
+ * measurement of the same loop, not an input of the node.
  *
  * All calls: the executable's single thread, between ticks (never concurrently with abs_node_tick).
  */
@@ -19,12 +24,9 @@ uint32_t abs_ecu_node_set_trigger_id(void);
 /* Lockstep, before the first set: send one ABS_Status (EcuNode.heartbeat) so the plant sees the ECU. */
 void abs_ecu_node_heartbeat(void);
 
-/* One stopping cycle at abs_hal_time_us(): PASS_THROUGH, discharge request, voltage slewed to 0 V, the
- * frames sent (EcuRuntime.send_safe's cycle). True once every sent voltage is 0 V. */
+/* One tick at abs_hal_time_us() with the node stopping (EcuNode.cycle(now, stopping=True): PASSIVE, the
+ * safe command slewed to 0 V, the discharge request, ABS_Status every period), its frames sent, as
+ * EcuRuntime.send_safe's cycle. True once every voltage sent in ABS_PiezoCmd is 0 V. */
 bool abs_ecu_node_safe_cycle(void);
-
-/* The loop's timing so far (realtime): deadline misses and overruns for ABS_Status, stalls (a cycle ending
- * >= 10 ms late) for the supervisor's DEADLINE check, as EcuRuntime feeds EcuNode. */
-void abs_ecu_node_report_timing(uint32_t deadline_misses, uint32_t overruns, uint32_t stalls);
 
 #endif /* ABS_ECU_NODE_H */

@@ -1,0 +1,222 @@
+"""The whole ECU node (controller/c) on the emulated board, and its calibration headers.
+
+``abs_node_board.c`` (the node's side of abs_hal.h around one static ``abs_node_t``) includes two
+generated ``const`` headers: ``abs_core_params.h`` (:mod:`controller.core.gen_params`) and
+``abs_safety_params.h``, the monitors' calibration and the receive timeouts from the DBC cycle times
+(:func:`render_safety_params_header`, hexadecimal literals: exact for ``real_t`` = double, rounded to
+nearest for float, as the core's header). ``abs-ecu-c`` (the host build, double) is built with both headers
+for ``abs-ecu``'s default calibration (:func:`posix_calibration`: dry asphalt, realistic sensing, adaptive
+target), kept in the tree in ``controller/c/posix/`` (``python -m tools.board.node`` rewrites them,
+tests/test_ecu_c.py checks they are current); the tree's ``controller/core/c/abs_core_params.h`` is the
+board's default (paper target) and is not the one abs-ecu runs.
+
+:func:`build_node` builds the node in the board configuration (``real_t`` = float) with the integrated
+board's HAL (``firmware/board_hal.c``, the amplifier side's safety behind ``abs_hal_piezo_write``) and
+``firmware/board_node.c`` (CAN RX ISR and 1 kHz tick) around it. :func:`cycle_instructions` replays the
+plant frames of recorded stops through the image in Unicorn: per period, every frame through the RX ISR,
+then the tick (drain, supervision, step, encode, transmit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import struct
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from controller.core import gen_params
+from controller.core.params import ControllerParams
+from controller.safety.backend import PARAM_FIELDS, param_values
+from tools.board.build import FIRMWARE_DIR, REPO, BoardBuild, Firmware, build
+from tools.board.safety import rx_timeouts_ns
+
+NODE_DIR = REPO / "controller" / "c"
+POSIX_SAFETY_HEADER = NODE_DIR / "posix" / "abs_safety_params.h"
+POSIX_CORE_HEADER = NODE_DIR / "posix" / "abs_core_params.h"
+SAFETY_DIR = REPO / "controller" / "safety" / "c"
+CORE_DIR = REPO / "controller" / "core" / "c"
+DBC_DIR = REPO / "dbc" / "c"
+COMMON_DIR = REPO / "common" / "c"
+AMP_DIR = REPO / "piezo_amp" / "c"
+#: the node's library: what the board links for the ECU node (measured: flash, static RAM, stack)
+NODE_SOURCES = (
+    NODE_DIR / "abs_node_board.c", NODE_DIR / "abs_node.c", NODE_DIR / "abs_shell.c",
+    *(SAFETY_DIR / f"{m}.c" for m in ("abs_rx", "abs_dtc", "abs_monitors", "abs_modes", "abs_supervisor")),
+    CORE_DIR / "abs_core.c", CORE_DIR / "abs_expf.c",
+    DBC_DIR / "abs_codec.c", DBC_DIR / "abs_piezo_tables.c", DBC_DIR / "abs_e2e.c",
+    COMMON_DIR / "abs_rx_ring.c",
+)  # fmt: skip
+#: the integrated board around it: its HAL (with the amplifier side's own safety) and the application
+HARNESS = (FIRMWARE_DIR / "board_node.c", FIRMWARE_DIR / "board_hal.c", AMP_DIR / "amp_safety.c")
+BOARD_DEFINES = ("ABS_CORE_REAL_FLOAT", "ABS_CODEC_REAL_FLOAT", "AMP_SAFETY_REAL_FLOAT")
+TICK = "board_tick_isr"
+RX_ISR = "board_can_rx_isr"
+FRAME_FMT = "<IIB8s3x"  # abs_can_frame_t on the M4F: id, timestamp_us, dlc, data[8], padding (20 bytes)
+
+
+# ----------------------------------------------------------------------------- calibration header
+def _literals(params: ControllerParams, real_float: bool) -> list[str]:
+    out = []
+    for name, value in zip(PARAM_FIELDS, param_values(params), strict=True):
+        lit = gen_params._literal(name, value, real_float)  # the core header's literals: one rounding rule
+        out.append(f"    {lit}, /* {name} */")
+    return out
+
+
+def render_safety_params_header(params: ControllerParams, command: str) -> str:
+    """``abs_safety_params.h`` for both builds: ``ABS_SAFETY_PARAMS`` (the monitors' calibration, in
+    :data:`controller.safety.backend.PARAM_FIELDS` order) and ``ABS_SAFETY_RX_TIMEOUT_NS`` (ns per slot)."""
+    timeouts = ", ".join(str(t) for t in rx_timeouts_ns())
+    return "\n".join([
+        "/*",
+        " * abs_safety_params.h - calibration of the monitors, receive timeouts. GENERATED, do not edit:",
+        f" * {command}",
+        " *",
+        " * From controller.core.params.ControllerParams through controller.safety.backend.param_values, and",
+        " * the DBC cycle times (controller.safety.rx.timeout_for_cycle_s): hexadecimal literals, exact for",
+        " * real_t = double, rounded to nearest for real_t = float (ABS_CORE_REAL_FLOAT).",
+        " * Include in the one C file that sets up the node (abs_node_board.c).",
+        " */",
+        "#ifndef ABS_SAFETY_PARAMS_H",
+        "#define ABS_SAFETY_PARAMS_H",
+        "",
+        '#include "abs_monitors.h"',
+        '#include "abs_rx.h"',
+        "",
+        "#if ABS_CORE_REAL_IS_FLOAT",
+        "static const abs_safety_params_t ABS_SAFETY_PARAMS = {",
+        *_literals(params, True),
+        "};",
+        "#else",
+        "static const abs_safety_params_t ABS_SAFETY_PARAMS = {",
+        *_literals(params, False),
+        "};",
+        "#endif",
+        "",
+        f"static const int64_t ABS_SAFETY_RX_TIMEOUT_NS[ABS_RX_MAX_SLOTS] = {{{timeouts}}};",
+        "",
+        "#endif /* ABS_SAFETY_PARAMS_H */",
+        "",
+    ])  # fmt: skip
+
+
+POSIX_COMMAND = ("python -m tools.board.node (abs-ecu's default calibration: EcuConfig().params_for(dry "
+                 "asphalt, realistic sensing), adaptive target, 1 kHz)")
+
+
+def posix_calibration() -> ControllerParams:
+    """The calibration ``abs-ecu-c`` is built with: what ``abs-ecu`` (``EcuConfig()``, adaptive target)
+    uses on dry asphalt with realistic sensing, SIM_Control's defaults."""
+    from controller.core.params import Road
+    from controller.node import EcuConfig
+    from dbc.codes import SensingMode
+
+    return EcuConfig().params_for(int(Road.DRY_ASPHALT), int(SensingMode.REALISTIC))
+
+
+def posix_headers() -> dict[Path, str]:
+    """What ``controller/c/posix/abs_core_params.h`` and ``abs_safety_params.h`` must hold."""
+    p = posix_calibration()
+    return {POSIX_CORE_HEADER: gen_params.render(p, POSIX_COMMAND),
+            POSIX_SAFETY_HEADER: render_safety_params_header(p, POSIX_COMMAND)}
+
+
+# ----------------------------------------------------------------------------- board image
+def node_firmware(gen_dir: Path) -> Firmware:
+    return Firmware(
+        name="node",
+        library=NODE_SOURCES,
+        harness=HARNESS,
+        # gen_dir first: its abs_core_params.h / abs_safety_params.h win over the tree's defaults
+        include_dirs=(gen_dir, NODE_DIR, SAFETY_DIR, CORE_DIR, DBC_DIR, COMMON_DIR, AMP_DIR, FIRMWARE_DIR),
+        defines=BOARD_DEFINES,
+        entry=TICK,
+        # the node's array clears stay loops: a memset call would be newlib code outside the stack bound
+        library_flags=("-fno-tree-loop-distribute-patterns",),
+    )
+
+
+def build_node(params: ControllerParams, out_dir: Path) -> BoardBuild:
+    """Build the board image of the ECU node calibrated with ``params`` into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    what = "tools.board.node.build_node (calibration of the image)"
+    (out_dir / "abs_core_params.h").write_text(gen_params.render(params, what))
+    (out_dir / "abs_safety_params.h").write_text(render_safety_params_header(params, what))
+    return build(node_firmware(out_dir), out_dir)
+
+
+@dataclass(slots=True)
+class Period:
+    """One emulated period: instructions of the RX ISR calls, of the tick, and what the tick sent."""
+
+    rx_instructions: int
+    tick_instructions: int
+    sent: list[tuple[int, bytes]]
+
+    @property
+    def instructions(self) -> int:
+        return self.rx_instructions + self.tick_instructions
+
+
+class NodeBoard:
+    """The node image in the emulator: frames into the RX ISR, ticks, the frames the tick queued."""
+
+    def __init__(self, image: BoardBuild) -> None:
+        from tools.board.emulator import Board
+
+        self.image = image
+        self.board = Board(image.elf, {n: s.address for n, s in image.symbols.items()})
+        self.board.reset()
+        self.addr = image.address
+        self.now_us = 0
+
+    def period(self, frames: list[tuple[int, bytes, int]], period_us: int = 1000) -> Period:
+        """Frames ``(id, data, dlc)`` through the RX ISR at the period's time, then the tick."""
+        b, addr = self.board, self.addr
+        b.write(addr("board_hal_time_us"), struct.pack("<I", self.now_us & 0xFFFFFFFF))
+        rx = 0
+        for fid, data, dlc in frames:
+            b.write(addr("board_node_rx_frame"),
+                    struct.pack(FRAME_FMT, fid, self.now_us & 0xFFFFFFFF, dlc, bytes(data).ljust(8, b"\0")))
+            rx += b.call(RX_ISR)[1]
+        b.write(addr("board_hal_mailbox_used"), struct.pack("<I", 0))  # the bus took last period's frames
+        tick = b.call(TICK)[1]
+        used = struct.unpack("<I", b.read(addr("board_hal_mailbox_used"), 4))[0]
+        raw = b.read(addr("board_hal_mailbox"), 20 * used)
+        sent = []
+        for i in range(used):
+            fid, _, dlc, data = struct.unpack_from(FRAME_FMT, raw, 20 * i)
+            sent.append((fid, bytes(data[:dlc])))
+        self.now_us += period_us
+        return Period(rx, tick, sent)
+
+
+def record_frames(road: str, speed_mps: float, sensing: str = "realistic", seed: int = 0,
+                  max_periods: int | None = None) -> list[list[tuple[int, bytes, int]]]:
+    """The plant's frames of every period of a stop closed over the Python ECU (:mod:`sim.codec_loop`)."""
+    from plant_sim.runtime import Scenario
+    from sim import codec_loop
+
+    periods: list[list[tuple[int, bytes, int]]] = []
+
+    def keep(_k: int, _node: object, plant_run: object) -> None:
+        if max_periods is None or len(periods) < max_periods:
+            periods.append(plant_run.outgoing())  # type: ignore[attr-defined]
+
+    codec_loop.run(Scenario(road=road, initial_speed_mps=speed_mps, sensing=sensing, seed=seed),
+                   observer=keep)
+    return periods
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m tools.board.node``: rewrite abs-ecu-c's calibration headers in controller/c/posix."""
+    argparse.ArgumentParser(prog="python -m tools.board.node", description=main.__doc__).parse_args(argv)
+    for path, text in posix_headers().items():
+        path.write_text(text)
+        print(f"wrote {path.relative_to(REPO)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
