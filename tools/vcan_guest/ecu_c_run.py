@@ -118,6 +118,22 @@ def run_realtime(out: Path, frames: list[tuple[int, str]], ecu_c: list[str], env
     return rec
 
 
+def wait_quiet(path: Path, quiet_s: float = 0.5, timeout_s: float = 20.0) -> None:
+    """Until ``path`` has not grown for ``quiet_s``: candump has written what is queued on its socket.
+
+    Under TCG, with the real-time ECU at SCHED_FIFO, candump can fall a second or more behind the bus; a
+    SIGTERM then would lose the frames still in its socket buffer (seen: the last 0.4 s of a run missing)."""
+    end = time.monotonic() + timeout_s
+    size, since = -1, time.monotonic()
+    while time.monotonic() < end:
+        now_size = path.stat().st_size if path.exists() else 0
+        if now_size != size:
+            size, since = now_size, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
+        time.sleep(0.05)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m tools.vcan_guest.ecu_c_run OUT_DIR [--run ROAD:SPEED[:SENSING[:SEED]]]``."""
     ap = argparse.ArgumentParser(prog="python -m tools.vcan_guest.ecu_c_run", description=__doc__,
@@ -152,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             summary["errors"].append("lockstep run failed: " + "; ".join(lock.errors))
     finally:
-        time.sleep(0.3)
+        wait_quiet(out / "candump.log")
         summary["candump_rc"] = _stop(candump, signal.SIGTERM)
     rt = summary.get("realtime", {})
     summary["ok"] = (not summary["errors"] and summary["lockstep"]["ok"] and rt.get("ok", False)
