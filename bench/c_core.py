@@ -24,6 +24,21 @@ Board (Cortex-M4F, ``arm-none-eabi-gcc -O2``, ``real_t`` = float; :mod:`tools.bo
 * ``m4f_host_f32_identical_periods`` of ``m4f_periods``: periods in which the emulated board and the host
   float32 extension produce the same output bits on the same inputs.
 
+The whole ECU node on the board (controller/c, :mod:`tools.board.node`: the integrated board's image, one
+per road with ``abs-ecu``'s calibration of that road, realistic sensing; the plant frames of the road's
+recorded stop from 20 m/s, closed over the Python ECU, fed period by period):
+
+* ``m4f_node_instructions_per_cycle_max`` / ``_median``: one period = that period's frames through the CAN
+  RX ISR + ``abs_node_tick`` (drain, E2E and receive state machine, monitors, supervision, core step,
+  encode, transmit, piezo outputs, watchdog); goal <= 20,000 (12 % of 1 ms at 168 MHz);
+* ``m4f_node_text_bytes``: flash of the node's library in the link (node, shell, safety, core, codec and
+  tables, E2E, ring; goal <= 32 KiB); ``m4f_node_static_ram_bytes``: its ``.data`` + ``.bss`` (the one
+  static node of abs_node_board.c, its receive ring and calibration; goal <= 8 KiB);
+* ``m4f_node_stack_bytes``: stack high water of the RX ISR and tick calls over every period, painted
+  stack in the emulator (goal <= 1 KiB; the static call-graph bound of the tick is not available: the
+  node's transmit schedule calls libgcc's ``__aeabi_ldivmod``, whose frame the tool does not know);
+  ``m4f_node_rx_isr_stack_bytes``: the RX ISR's static bound.
+
 Exit status 2 with a one-line reason where the extensions are not built or a board tool is missing.
 """
 
@@ -51,6 +66,10 @@ DISTANCE_REL_GOAL = 1e-3
 SLIP_RMS_GOAL = 5e-4
 INSTRUCTIONS_GOAL = 3000
 STACK_GOAL_BYTES = 256
+NODE_INSTRUCTIONS_GOAL = 20_000
+NODE_TEXT_GOAL_BYTES = 32 * 1024
+NODE_RAM_GOAL_BYTES = 8 * 1024
+NODE_STACK_GOAL_BYTES = 1024
 SENSINGS = ("ideal", "realistic")
 BOARD_SPEED_MPS = 20.0
 
@@ -100,7 +119,8 @@ def _bits(snap: Snapshot) -> bytes:
     )
 
 
-def board(roads: tuple[str, ...], speed_mps: float, max_periods: int | None) -> dict[str, Any]:
+def board(roads: tuple[str, ...], speed_mps: float, max_periods: int | None,
+          node_speed_mps: float = BOARD_SPEED_MPS) -> dict[str, Any]:
     """Board build of the core: size, stack, and emulated instructions over recorded stops."""
     toolchain.check_board_tools()
     toolchain.check_unicorn()
@@ -151,6 +171,9 @@ def board(roads: tuple[str, ...], speed_mps: float, max_periods: int | None) -> 
             "m4f_host_f32_identical_periods": identical if f32 is not None else None,
             "m4f_stops": per_stop,
         }
+    from tools.board import node
+
+    res.update(node.metrics(roads, node_speed_mps))
     return res
 
 
@@ -158,7 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = cli.ArgumentParser(prog="python -m bench.c_core", description=__doc__.splitlines()[0])
     p.add_argument("--json", type=output_file((".json",)), help="write the result as JSON")
     p.add_argument("--quick", action="store_true",
-                   help="2 host runs (dry asphalt, 10 m/s) and one 1500-period board replay")  # fmt: skip
+                   help="2 host runs (dry asphalt, 10 m/s), one 1500-period board replay of the core and "
+                        "one of the node (a 10 m/s stop)")  # fmt: skip
     return p
 
 
@@ -173,7 +197,8 @@ def _main(argv: list[str] | None) -> int:
     t0 = time.perf_counter()
     try:
         host = host_parity(roads, speeds)
-        brd = board(roads, BOARD_SPEED_MPS, 1500 if args.quick else None)
+        brd = board(roads, BOARD_SPEED_MPS, 1500 if args.quick else None,
+                    node_speed_mps=10.0 if args.quick else BOARD_SPEED_MPS)
     except (RuntimeError, toolchain.ToolMissingError) as exc:
         raise cli.UsageError(str(exc)) from None
     result: dict[str, Any] = {
@@ -198,6 +223,13 @@ def _main(argv: list[str] | None) -> int:
                  "instr", False),
         goal_row("M4F worst stack", brd["m4f_stack_bytes"], STACK_GOAL_BYTES, "B", False),
         goal_row("M4F double helpers in the image", len(brd["m4f_double_helpers"]), 0, "", False),
+        goal_row("M4F node instructions per period, max", brd["m4f_node_instructions_per_cycle_max"],
+                 NODE_INSTRUCTIONS_GOAL, "instr", False),
+        goal_row("M4F node flash", brd["m4f_node_text_bytes"], NODE_TEXT_GOAL_BYTES, "B", False),
+        goal_row("M4F node static RAM", brd["m4f_node_static_ram_bytes"], NODE_RAM_GOAL_BYTES, "B", False),
+        goal_row("M4F node stack (high water)", brd["m4f_node_stack_bytes"], NODE_STACK_GOAL_BYTES, "B",
+                 False),
+        goal_row("M4F node double helpers in the image", len(brd["m4f_node_double_helpers"]), 0, "", False),
     ]  # fmt: skip
     write_json(args.json, result)
     print(f"host: {host['double_bit_identical_runs']}/{host['runs']} runs bit-identical in double; float32 "
@@ -207,6 +239,10 @@ def _main(argv: list[str] | None) -> int:
           f"step median {brd['m4f_instructions_per_step_median']:.0f} / max "
           f"{brd['m4f_instructions_per_step_max']} over {brd['m4f_periods']} periods; board == host float32 "
           f"in {brd['m4f_host_f32_identical_periods']} periods")
+    print(f"M4F node: {brd['m4f_node_text_bytes']} B flash, {brd['m4f_node_static_ram_bytes']} B static RAM, "
+          f"{brd['m4f_node_stack_bytes']} B stack, instructions per period median "
+          f"{brd['m4f_node_instructions_per_cycle_median']} / max "
+          f"{brd['m4f_node_instructions_per_cycle_max']} over {brd['m4f_node_periods']} periods")
     print(format_goals(result["goals"]))
     return 0
 

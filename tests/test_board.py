@@ -580,6 +580,13 @@ def test_bench_c_core_quick(tmp_path: Path) -> None:
     median, worst = r["m4f_instructions_per_step_median"], r["m4f_instructions_per_step_max"]
     assert 0 < median <= worst <= INSTRUCTIONS_LIMIT
     assert r["m4f_host_f32_identical_periods"] == r["m4f_periods"] == 1500
+    # the whole node (tests/test_board_node.py has its behaviour): a 10 m/s stop, within the goals
+    assert r["m4f_node_periods"] > 500 and r["m4f_node_double_helpers"] == []
+    node_median = r["m4f_node_instructions_per_cycle_median"]
+    node_max = r["m4f_node_instructions_per_cycle_max"]
+    assert 0 < node_median <= node_max <= 20_000
+    assert 0 < r["m4f_node_text_bytes"] <= 32 * 1024 and 0 < r["m4f_node_static_ram_bytes"] <= 8 * 1024
+    assert 0 < r["m4f_node_stack_bytes"] <= 1024
 
 
 def test_cli_build_emulate_misra(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -51,6 +51,7 @@ NODE_SOURCES = (
 HARNESS = (FIRMWARE_DIR / "board_node.c", FIRMWARE_DIR / "board_hal.c", AMP_DIR / "amp_safety.c")
 BOARD_DEFINES = ("ABS_CORE_REAL_FLOAT", "ABS_CODEC_REAL_FLOAT", "AMP_SAFETY_REAL_FLOAT")
 TICK = "board_tick_isr"
+NODE_TICK = "abs_node_tick"
 RX_ISR = "board_can_rx_isr"
 FRAME_FMT = "<IIB8s3x"  # abs_can_frame_t on the M4F: id, timestamp_us, dlc, data[8], padding (20 bytes)
 
@@ -148,7 +149,7 @@ def build_node(params: ControllerParams, out_dir: Path) -> BoardBuild:
 
 @dataclass(slots=True)
 class Period:
-    """One emulated period: instructions of the RX ISR calls, of the tick, and what the tick sent."""
+    """One emulated period: instructions of the RX ISR calls and of the node's tick, the frames queued."""
 
     rx_instructions: int
     tick_instructions: int
@@ -156,57 +157,136 @@ class Period:
 
     @property
     def instructions(self) -> int:
+        """The node's period: its frames received (ISR), supervision, step, encode, transmit."""
         return self.rx_instructions + self.tick_instructions
 
 
 class NodeBoard:
-    """The node image in the emulator: frames into the RX ISR, ticks, the frames the tick queued."""
+    """The node image in the emulator: frames into the RX ISR, ticks, the frames the tick queued.
+
+    Per period: ``board_hal_time_us`` = the period's time, each frame written into the controller's
+    receive register and ``board_can_rx_isr`` called, then ``abs_node_tick`` (the node's whole cycle),
+    then ``board_hal_amp_tick`` (the output stages' own timer, not counted: not the node's work). The
+    mailboxes are emptied before each tick (the bus sent last period's frames).
+    """
 
     def __init__(self, image: BoardBuild) -> None:
         from tools.board.emulator import Board
 
         self.image = image
         self.board = Board(image.elf, {n: s.address for n, s in image.symbols.items()})
-        self.board.reset()
         self.addr = image.address
         self.now_us = 0
+        self._set_time()
+        self.board.reset()
+
+    def _set_time(self) -> None:
+        self.board.write(self.addr("board_hal_time_us"), struct.pack("<I", self.now_us & 0xFFFFFFFF))
 
     def period(self, frames: list[tuple[int, bytes, int]], period_us: int = 1000) -> Period:
         """Frames ``(id, data, dlc)`` through the RX ISR at the period's time, then the tick."""
         b, addr = self.board, self.addr
-        b.write(addr("board_hal_time_us"), struct.pack("<I", self.now_us & 0xFFFFFFFF))
+        self._set_time()
         rx = 0
         for fid, data, dlc in frames:
-            b.write(addr("board_node_rx_frame"),
-                    struct.pack(FRAME_FMT, fid, self.now_us & 0xFFFFFFFF, dlc, bytes(data).ljust(8, b"\0")))
+            frame = struct.pack(FRAME_FMT, fid, 0, dlc, bytes(data).ljust(8, b"\0"))  # the ISR stamps it
+            b.write(addr("board_node_rx_frame"), frame)
             rx += b.call(RX_ISR)[1]
-        b.write(addr("board_hal_mailbox_used"), struct.pack("<I", 0))  # the bus took last period's frames
-        tick = b.call(TICK)[1]
+        b.write(addr("board_hal_mailbox_used"), struct.pack("<I", 0))
+        tick = b.call(NODE_TICK)[1]
         used = struct.unpack("<I", b.read(addr("board_hal_mailbox_used"), 4))[0]
         raw = b.read(addr("board_hal_mailbox"), 20 * used)
         sent = []
         for i in range(used):
             fid, _, dlc, data = struct.unpack_from(FRAME_FMT, raw, 20 * i)
             sent.append((fid, bytes(data[:dlc])))
+        b.call("board_hal_amp_tick")
         self.now_us += period_us
         return Period(rx, tick, sent)
 
 
-def record_frames(road: str, speed_mps: float, sensing: str = "realistic", seed: int = 0,
-                  max_periods: int | None = None) -> list[list[tuple[int, bytes, int]]]:
-    """The plant's frames of every period of a stop closed over the Python ECU (:mod:`sim.codec_loop`)."""
+@dataclass(slots=True)
+class RecordedStop:
+    """A stop closed over the Python ECU (:mod:`sim.codec_loop`): per period the plant's frames, and the
+    reference node's ``ABS_PiezoCmd`` payload and mode."""
+
+    road: str
+    speed_mps: float
+    frames: list[list[tuple[int, bytes, int]]]
+    cmds: list[bytes]
+    modes: list[int]
+
+
+def record_stop(road: str, speed_mps: float, sensing: str = "realistic", seed: int = 0) -> RecordedStop:
+    """Run the stop in-process through the codec and keep what the board replay needs."""
     from plant_sim.runtime import Scenario
     from sim import codec_loop
 
-    periods: list[list[tuple[int, bytes, int]]] = []
+    frames: list[list[tuple[int, bytes, int]]] = []
+    modes: list[int] = []
+    cmds: list[bytes] = []
 
-    def keep(_k: int, _node: object, plant_run: object) -> None:
-        if max_periods is None or len(periods) < max_periods:
-            periods.append(plant_run.outgoing())  # type: ignore[attr-defined]
+    def keep(_k: int, node: object, plant_run: object) -> None:
+        frames.append(plant_run.outgoing())  # type: ignore[attr-defined]  # the period's frames, still held
+        modes.append(int(node.mode))  # type: ignore[attr-defined]
 
-    codec_loop.run(Scenario(road=road, initial_speed_mps=speed_mps, sensing=sensing, seed=seed),
+    codec_loop.run(Scenario(road=road, initial_speed_mps=speed_mps, sensing=sensing, seed=seed), trace=cmds,
                    observer=keep)
-    return periods
+    return RecordedStop(road, speed_mps, frames, cmds, modes)
+
+
+def replay_stop(image: BoardBuild, stop: RecordedStop) -> tuple[list[Period], int]:
+    """Every period of ``stop`` through the image; returns the periods and the stack high water (bytes
+    below the initial SP written by any RX ISR or tick call: each call starts on a fresh stack)."""
+    nb = NodeBoard(image)
+    nb.board.paint_stack()
+    periods = [nb.period(f) for f in stop.frames]
+    return periods, nb.board.stack_high_water()
+
+
+def metrics(roads: tuple[str, ...] = ("dry_asphalt",), speed_mps: float = 20.0,
+            out_dir: Path | None = None) -> dict[str, object]:
+    """``m4f_node_*`` of bench.c_core: one image per road (its calibration: ``abs-ecu``'s for the road,
+    realistic sensing), the recorded stop of that road replayed through it."""
+    import tempfile
+
+    from controller.core.params import Road
+    from controller.node import EcuConfig
+    from dbc.codes import SensingMode
+
+    per_stop = []
+    counts: list[int] = []
+    high_water = 0
+    image = None
+    with tempfile.TemporaryDirectory(prefix="board-node-") as tmp:
+        root = out_dir or Path(tmp)
+        for road in roads:
+            params = EcuConfig().params_for(int(Road[road.upper()]), int(SensingMode.REALISTIC))
+            image = build_node(params, root / road)
+            stop = record_stop(road, speed_mps)
+            periods, hw = replay_stop(image, stop)
+            high_water = max(high_water, hw)
+            n = [p.instructions for p in periods]
+            counts += n
+            per_stop.append({"road": road, "v0_mps": speed_mps, "periods": len(n),
+                             "instructions_median": sorted(n)[len(n) // 2], "instructions_max": max(n),
+                             "rx_isr_instructions_max": max(p.rx_instructions for p in periods),
+                             "tick_instructions_max": max(p.tick_instructions for p in periods)})
+        assert image is not None
+        rx_stack, _ = image.worst_stack(RX_ISR)
+        return {
+            "m4f_node_instructions_per_cycle_max": max(counts),
+            "m4f_node_instructions_per_cycle_median": sorted(counts)[len(counts) // 2],
+            "m4f_node_text_bytes": image.library_text_bytes(),
+            "m4f_node_static_ram_bytes": image.library_ram_bytes(),
+            "m4f_node_stack_bytes": high_water,
+            "m4f_node_rx_isr_stack_bytes": rx_stack,
+            "m4f_node_image_text_bytes": image.image_text_bytes(),
+            "m4f_node_double_helpers": image.double_helpers(),
+            "m4f_node_forbidden_symbols": image.forbidden_symbols(),
+            "m4f_node_periods": len(counts),
+            "m4f_node_stops": per_stop,
+        }
 
 
 def main(argv: list[str] | None = None) -> int:

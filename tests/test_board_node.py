@@ -1,0 +1,104 @@
+"""The whole ECU node (controller/c) on the emulated integrated board: the Cortex-M4F float build links
+clean (no software double, no heap, stdio or errno), fits the issue's budgets (flash <= 32 KiB, static
+RAM <= 8 KiB, stack <= 1 KiB, <= 20,000 instructions per period), has no fused multiply-add, and, fed the
+plant frames of a recorded stop period by period, runs the reference's schedule and modes with commands
+within the float32 rounding of the Python node's.
+
+Numbers are printed (``-s``); docs/porting.md section 7 has them. Board tools missing: skipped, except in
+CI (as in test_board.py).
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from test_board import _need
+
+from controller.core.types import Mode
+from dbc import load_database
+from tools.board import toolchain
+from tools.board.build import BoardBuild
+
+TEXT_GOAL_BYTES = 32 * 1024
+RAM_GOAL_BYTES = 8 * 1024
+STACK_GOAL_BYTES = 1024
+INSTRUCTIONS_GOAL = 20_000
+DB = load_database()
+CMD, STATUS, DTC, DIAG = (DB.get_message_by_name(n) for n in ("ABS_PiezoCmd", "ABS_Status", "ABS_StatusDtc",
+                                                              "ABS_Diag"))
+WHEELS = ("FL", "FR", "RL", "RR")
+
+
+@pytest.fixture(scope="module")
+def node_image(tmp_path_factory: pytest.TempPathFactory) -> BoardBuild:
+    _need(toolchain.check_board_tools)
+    from tools.board.node import build_node, posix_calibration
+
+    return build_node(posix_calibration(), tmp_path_factory.mktemp("board-node"))
+
+
+@pytest.fixture(scope="module")
+def replay(node_image: BoardBuild) -> tuple:
+    _need(toolchain.check_unicorn)
+    from tools.board.node import record_stop, replay_stop
+
+    stop = record_stop("dry_asphalt", 20.0)
+    periods, high_water = replay_stop(node_image, stop)
+    return stop, periods, high_water
+
+
+def test_node_image_links_clean_within_budget(node_image: BoardBuild) -> None:
+    assert node_image.double_helpers() == []
+    assert node_image.forbidden_symbols() == []
+    text, ram = node_image.library_text_bytes(), node_image.library_ram_bytes()
+    print(f"node library: {text} B flash, {ram} B static RAM (image {node_image.image_text_bytes()} B)")
+    assert 10_000 < text <= TEXT_GOAL_BYTES
+    assert 0 < ram <= RAM_GOAL_BYTES  # the one static node, its ring and calibration (abs_node_board.c)
+
+
+def test_node_code_has_no_fused_multiply_add(node_image: BoardBuild) -> None:
+    ops = [op for func in ("abs_core_step", "abs_shell_encode_cmd", "abs_monitors_check_pressure_model")
+           for op in node_image.mnemonics(func)]
+    assert {"vmul.f32"} <= set(ops)
+    assert [op for op in ops if re.match(r"^vf[mn]", op)] == []
+
+
+def test_rx_isr_stack_is_bounded_and_non_recursive(node_image: BoardBuild) -> None:
+    stack, chain = node_image.worst_stack("board_can_rx_isr")
+    print(f"RX ISR stack {stack} B ({' -> '.join(chain)})")
+    assert chain[:2] == ("board_can_rx_isr", "abs_node_can_rx") and 0 < stack <= 128
+
+
+def test_emulated_stop_runs_the_reference_schedule(replay: tuple) -> None:
+    """Every period: one ABS_PiezoCmd; ABS_Status + ABS_StatusDtc every 10th (ABS_Diag every 20th goes to
+    a fourth mailbox the board does not have: it is refused and counted, see docs/porting.md); the
+    reported mode is the Python node's in every status frame; commands within 1.5 V (3 codec steps) of
+    the double reference with the same valve modes, instructions and stack within the issue's goals."""
+    stop, periods, high_water = replay
+    assert len(periods) == len(stop.cmds) > 1000
+    for k, p in enumerate(periods):
+        ids = [fid for fid, _ in p.sent]
+        expected = [CMD.frame_id] + ([STATUS.frame_id, DTC.frame_id] if k % 10 == 0 else [])
+        assert ids == expected, k
+        if k % 10 == 0:
+            st = DB.decode_message(STATUS.frame_id, p.sent[1][1], decode_choices=False)
+            assert st["EcuMode"] == stop.modes[k], k
+    modes = {m for k, m in enumerate(stop.modes) if k % 10 == 0}
+    assert int(Mode.ACTIVE) in modes
+    worst_v = 0.0
+    identical = 0
+    for k, (p, ref) in enumerate(zip(periods, stop.cmds, strict=True)):
+        got = DB.decode_message(CMD.frame_id, p.sent[0][1], decode_choices=False)
+        want = DB.decode_message(CMD.frame_id, ref, decode_choices=False)
+        assert [got[f"VlvMode_{w}"] for w in WHEELS] == [want[f"VlvMode_{w}"] for w in WHEELS], k
+        dv = max(abs(got[f"PzCmdVolt_{w}"] - want[f"PzCmdVolt_{w}"]) for w in WHEELS)
+        worst_v = max(worst_v, dv)
+        identical += dv == 0.0
+    n = [p.instructions for p in periods]
+    print(f"board node over {len(periods)} periods: voltages identical in {identical}, worst {worst_v} V; "
+          f"instructions per period median {sorted(n)[len(n) // 2]}, max {max(n)} (RX ISR max "
+          f"{max(p.rx_instructions for p in periods)}); stack high water {high_water} B")
+    assert worst_v <= 1.5
+    assert max(n) <= INSTRUCTIONS_GOAL
+    assert 0 < high_water <= STACK_GOAL_BYTES
