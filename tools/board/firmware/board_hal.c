@@ -9,9 +9,8 @@
  * task, overrun, crashed in a way the watchdog has not caught yet) gets PASS_THROUGH and discharged
  * stacks, the same fallback as the split deployment's PIEZO_AMP node on a silent bus.
  *
- * Not an image on its own: the node's side (abs_node_init/_can_rx/_tick) is not ported yet, so this file is
- * compiled for the M4F and checked with MISRA (tests/test_board.py) and driven on the host through ctypes
- * (tests/test_board_utils.py), not linked into an emulated ECU.
+ * Linked into the emulated integrated ECU board (board_node.c, tools/board/node.py, tests/test_board_node.py),
+ * checked with MISRA (tests/test_board.py) and driven on the host through ctypes (tests/test_board_utils.py).
  */
 #include <stdbool.h>
 #include <stdint.h>
