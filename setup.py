@@ -11,6 +11,8 @@
   tests against piezo_amp/safety.py.
 * ``controller.safety._csafety``: the ECU's safety logic in the board's C (controller/safety/c), with
   real_t = double.
+* ``controller._cnode``: the whole ECU node in the board's C (controller/c/abs_node.c, abs_shell.c over the
+  safety, core and codec C), real_t = double: the default ``EcuNode`` backend where built (controller.cnode).
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -69,7 +71,8 @@ AMP_EXTENSION = Extension(
 # checks the built hash); the core's header is listed too: the safety code reads abs_core_inputs_t.
 SAFETY_C_SOURCES = ("_csafety.c", "c/abs_rx.c", "c/abs_rx.h", "c/abs_dtc.c", "c/abs_dtc.h",
                     "c/abs_monitors.c", "c/abs_monitors.h", "c/abs_modes.c", "c/abs_modes.h",
-                    "c/abs_supervisor.c", "c/abs_supervisor.h", "../core/c/abs_core.h")
+                    "c/abs_supervisor.c", "c/abs_supervisor.h", "../core/c/abs_core.h",
+                    "../c/_pyarg.h")
 SAFETY_EXTENSION = Extension(
     "controller.safety._csafety",
     sources=["controller/safety/_csafety.c",
@@ -81,6 +84,30 @@ SAFETY_EXTENSION = Extension(
                     f'"{sources_hash(ROOT / "controller" / "safety", SAFETY_C_SOURCES)}"')],
     # bit-identical to the Python reference: no FMA contraction, IEEE comparisons (NaN guards)
     extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+    optional=True,
+)
+
+
+# controller._cnode: the whole ECU node in the board's C (controller/c/abs_node.c + abs_shell.c over the
+# safety, core and codec C), real_t = double. Same files and order as controller.ecu_backend.C_SOURCES (paths
+# from the repository root; tests/test_cnode.py checks the built hash).
+CNODE_C_SOURCES = ("controller/c/_cnode.c", "controller/c/_pyarg.h", "controller/c/abs_node.c",
+                   "controller/c/abs_node.h",
+                   "controller/c/abs_shell.c", "controller/c/abs_shell.h",
+                   *(f"controller/safety/{n}" for n in SAFETY_C_SOURCES if n.startswith("c/")),
+                   "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
+                   "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c",
+                   "dbc/c/abs_piezo_tables.h",
+                   "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h")
+CNODE_EXTENSION = Extension(
+    "controller._cnode",
+    sources=[s for s in CNODE_C_SOURCES if s.endswith(".c")],
+    include_dirs=["controller/c", "controller/safety/c", "controller/core/c", "dbc/c", "common/c"],
+    depends=[s for s in CNODE_C_SOURCES if s.endswith(".h")],
+    define_macros=[("ABS_CNODE_SOURCE_HASH", f'"{sources_hash(ROOT, CNODE_C_SOURCES)}"')],
+    # bit-identical to the Python node: no FMA contraction, IEEE comparisons, glibc exp() as math.exp
+    extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+    libraries=["m"],
     optional=True,
 )
 
@@ -136,5 +163,6 @@ setup(
         ),
         AMP_EXTENSION,
         SAFETY_EXTENSION,
+        CNODE_EXTENSION,
     ]
 )

@@ -52,8 +52,10 @@ PLAUSIBLE = {
 class Fuzzer:
     """One seeded fuzz campaign (reusable from tests with a small frame count)."""
 
-    def __init__(self, seed: int = 0) -> None:
+    def __init__(self, seed: int = 0, ecu_backend: str | None = None) -> None:
+        """``ecu_backend``: the node's backend (controller.ecu_backend; None = ABS_ECU_BACKEND)."""
         self.rng = random.Random(seed)
+        self.ecu_backend = ecu_backend
         self.ecu_codec = Codec.from_path()
         self.tx = Codec.from_path()  # the "plant": its own E2E sender counters
         self.msgs = [self.tx.message(n) for n in RX_MESSAGES]
@@ -72,7 +74,8 @@ class Fuzzer:
 
     def _new_node(self) -> EcuNode:
         self.ecu_codec.reset_e2e()
-        node = EcuNode(EcuConfig(), self.ecu_codec)
+        node = EcuNode(EcuConfig(ecu_backend=self.ecu_backend), self.ecu_codec)
+        self.backend = node.backend
         self._max_step = node._max_step_v
         self._prev = [0.0] * 4
         return node
@@ -122,13 +125,13 @@ class Fuzzer:
         node = self.node
         sent = node.shell.sent_v
         safe = node.mode in (Mode.INIT, Mode.PASSIVE, Mode.FAILSAFE)
-        v = node.shell.cmd.values
+        mod = node.shell.sent_mod  # the valve mode just encoded into ABS_PiezoCmd (1 MODULATE)
         for i in range(4):
             x = sent[i]
             ax = abs(x)
             if not math.isfinite(x) or ax > 350.0 or abs(x - self._prev[i]) > self._max_step + 1e-9:
                 self.violations += 1
-            if safe and v[node.shell._i_mode[i]] != ValveMode.PASS_THROUGH:
+            if safe and mod[i] != ValveMode.PASS_THROUGH:
                 self.violations += 1
             if ax > self.max_abs_v:
                 self.max_abs_v = ax
@@ -157,7 +160,8 @@ class Fuzzer:
                 self.node = self._new_node()
 
     def result(self) -> dict[str, Any]:
-        return {"frames": self.frames, "crashes": self.crashes, "max_abs_voltage_v": self.max_abs_v,
+        return {"backend": self.backend, "frames": self.frames, "crashes": self.crashes,
+                "max_abs_voltage_v": self.max_abs_v,
                 "modes_seen": sorted(self.modes, key=lambda n: Mode[n].value), "violations": self.violations,
                 "cycles": self.cycles, "crash_examples": self.crash_examples}
 
@@ -166,13 +170,15 @@ def build_parser() -> argparse.ArgumentParser:
     ap = cli.ArgumentParser(prog="python -m bench.fuzz", description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=cli.number(1, 10**9, integer=True), default=1_000_000)
     ap.add_argument("--seed", type=cli.number(0, 2**63 - 1, integer=True), default=0)
+    ap.add_argument("--backend", choices=("auto", "c", "python"), default=None,
+                    help="the ECU node's backend (default: ABS_ECU_BACKEND, the C node where built)")
     ap.add_argument("--json", type=output_file((".json",)), default=None, help="write the result as JSON")
     return ap
 
 
 def _main(argv: list[str] | None) -> int:
     ns = build_parser().parse_args(argv)
-    fz = Fuzzer(ns.seed)
+    fz = Fuzzer(ns.seed, ns.backend)
     t0 = time.perf_counter()
     fz.run(ns.frames)
     dt = time.perf_counter() - t0

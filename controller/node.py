@@ -17,8 +17,9 @@ until the ECU has started.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Final
 
+from controller import ecu_backend
 from controller.core import backend
 from controller.core.params import ROAD_CALIBRATIONS, ControllerParams, Road
 from controller.core.types import Mode
@@ -26,6 +27,21 @@ from controller.io.shell import EcuShell
 from controller.safety import backend as safety_backend
 from dbc.codec import Codec, MessageCodec
 from dbc.codes import SensingMode, WarnLamp
+
+#: CAN controller states (controller/c/abs_hal.h abs_hal_can_state_t) the node's CAN monitor tells apart
+CAN_ACTIVE: Final = 0
+CAN_WARNING: Final = 1
+CAN_PASSIVE: Final = 2
+CAN_BUS_OFF: Final = 3
+CAN_RECOVERING: Final = 4
+#: time the node stays off the bus after a bus-off before it asks for recovery (ABS_NODE_BUS_OFF_WAIT_NS)
+BUS_OFF_WAIT_NS: Final = 100_000_000
+
+CALIBRATION_REFUSED: Final = (
+    "the harness reports a custom road (SIM_Control SimSurface = CUSTOM: a surface file, "
+    "segments or split-mu), whose target slip the ECU is not told; paper target mode needs one "
+    "of the calibrated roads (--road dry_asphalt|wet_asphalt|wet_jennite) -- or use --target "
+    "adaptive")
 
 
 class CalibrationRefusedError(ValueError):
@@ -52,24 +68,26 @@ class EcuConfig:
     #: safety backend (controller.safety.backend): None = the process default (ABS_SAFETY_BACKEND, C if built)
     safety_backend: str | None = None
     target_mode: str = "adaptive"  # "adaptive" | "paper"
+    #: node backend (controller.ecu_backend): None = the process default (ABS_ECU_BACKEND, C node if built)
+    ecu_backend: str | None = None
+
+    def calibration(self, road: Road, ideal: bool) -> ControllerParams:
+        """The calibration of a calibrated ``road`` and sensing (the entries of the C node's table)."""
+        p = replace(ControllerParams(period_s=self.period_s).for_road(road), ideal_sensing=ideal,
+                    target_mode=self.target_mode)
+        p.validate()
+        return p
 
     def params_for(self, road: int, sensing: int) -> ControllerParams:
         """Calibration for a ``SIM_Control`` road / sensing value (-1 = unknown)."""
         if self.road is not None:
             r = self.road
         elif road == Road.CUSTOM and self.target_mode == "paper":
-            raise CalibrationRefusedError(
-                "the harness reports a custom road (SIM_Control SimSurface = CUSTOM: a surface file, "
-                "segments or split-mu), whose target slip the ECU is not told; paper target mode needs one "
-                "of the calibrated roads (--road dry_asphalt|wet_asphalt|wet_jennite) -- or use --target "
-                "adaptive")
+            raise CalibrationRefusedError(CALIBRATION_REFUSED)
         else:
             r = Road(road) if road in ROAD_CALIBRATIONS else Road.DRY_ASPHALT
         ideal = self.sensing == "ideal" if self.sensing is not None else sensing == SensingMode.IDEAL
-        p = replace(ControllerParams(period_s=self.period_s).for_road(r), ideal_sensing=ideal,
-                    target_mode=self.target_mode)
-        p.validate()
-        return p
+        return self.calibration(r, ideal)
 
 
 def core_step(core: backend.Core, params: Any, state: Any, inputs: Any, outputs: Any) -> None:
@@ -88,7 +106,24 @@ class EcuNode:
     (:class:`controller.safety.supervisor.Supervisor`, on ``params`` too), ``safety_in`` / ``safety_out``
     its per-period inputs and decision; ``safety_impl`` the safety backend
     (:func:`controller.safety.backend.safety` of ``config.safety_backend``) they come from.
+
+    ``EcuNode(config)`` builds the node of ``config.ecu_backend`` (:mod:`controller.ecu_backend`): this
+    class, the readable reference, or :class:`controller.cnode.CEcuNode`, the board's C node with the same
+    interface (the default where built).
+
+    CAN controller state (:meth:`can_status`, the board's or runtime's report before each cycle): error
+    passive lights the lamp; bus-off (and the recovery after it) takes the safe state and reports PASSIVE.
     """
+
+    backend: Final = "python"
+
+    def __new__(cls, config: EcuConfig, codec: Codec | None = None) -> Any:
+        if cls is EcuNode and ecu_backend.resolve_backend(config.ecu_backend, config.core_backend,
+                                                          config.safety_backend) == "c":
+            from controller.cnode import CEcuNode
+
+            return CEcuNode(config, codec)
+        return super().__new__(cls)
 
     def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:
         self.config = config
@@ -118,10 +153,33 @@ class EcuNode:
         self.deadline_misses = 0
         self.overruns = 0
         self.stalls = 0  # cycles that ended >= STALL_MAX_S after their deadline (supervisor: DEADLINE)
+        self.can_state = CAN_ACTIVE
+        self.bus_off_since_ns = -1
+        self.bus_off_count = 0
 
     def on_frame(self, frame_id: int, data: bytes | bytearray, dlc: int, now_ns: int) -> int:
         """Decode one frame (see :meth:`EcuShell.on_frame`); returns its slot."""
         return self.shell.on_frame(frame_id, data, dlc, now_ns)
+
+    def can_status(self, state: int, now_ns: int) -> bool:
+        """The CAN controller's state at ``now_ns`` (``CAN_*``), once per period before :meth:`cycle`; True
+        when the board should start bus-off recovery now (``BUS_OFF_WAIT_NS`` after the bus-off, then again
+        one wait later while it stays off): the node decides, so a babbling node does not rejoin at full rate.
+        """
+        if not CAN_ACTIVE <= state <= CAN_RECOVERING:
+            raise ValueError(f"CAN state must be 0..4 (abs_hal_can_state_t), got {state}")
+        recover = False
+        if state == CAN_BUS_OFF:
+            if self.bus_off_since_ns < 0:
+                self.bus_off_since_ns = now_ns
+                self.bus_off_count += 1
+            elif now_ns - self.bus_off_since_ns >= BUS_OFF_WAIT_NS:
+                recover = True
+                self.bus_off_since_ns = now_ns
+        elif state != CAN_RECOVERING:
+            self.bus_off_since_ns = -1
+        self.can_state = state
+        return recover
 
     def _maybe_reconfigure(self) -> None:
         sh = self.shell
@@ -145,6 +203,7 @@ class EcuNode:
         if sh.sim_road != self._params_key[0] or sh.sim_sensing != self._params_key[1]:
             self._maybe_reconfigure()
         si, so = self.safety_in, self.safety_out
+        bus_off = self.can_state == CAN_BUS_OFF or self.can_state == CAN_RECOVERING
         si.now_ns = now_ns
         si.ready = sh.refresh(now_ns)
         si.deadline_misses = self.deadline_misses
@@ -153,22 +212,23 @@ class EcuNode:
         if mode != Mode.INIT and not self.started:
             self.started = True
         self._apply_decision(so, sh.inputs)
-        safe = stopping or mode == Mode.INIT or mode == Mode.PASSIVE or mode == Mode.FAILSAFE
+        safe = stopping or bus_off or mode == Mode.INIT or mode == Mode.PASSIVE or mode == Mode.FAILSAFE
         if self.started:
             try:
                 core_step(self.core, self.core_params, self.state, sh.inputs, self.out)
             except Exception:  # any failure of the core is a latched FAILSAFE
                 self.safety.internal_error = 1
                 safe = True
-        self.mode = int(Mode.PASSIVE) if stopping and mode != Mode.FAILSAFE else mode
-        discharge = stopping or so.discharge != 0
+        self.mode = int(Mode.PASSIVE) if (stopping or bus_off) and mode != Mode.FAILSAFE else mode
+        discharge = stopping or bus_off or so.discharge != 0
         n = 0
         self.tx[n] = sh.encode_cmd(self.out, safe, self._max_step_v, self._limit_v)
         n += 1
         k = self.k
         if stopping or k % self._div_status == 0:
+            lamp = WarnLamp.ON if stopping or self.can_state >= CAN_PASSIVE else so.lamp
             self.tx[n] = sh.encode_status(self.mode, self.out, discharge, self.deadline_misses, self.overruns,
-                                          WarnLamp.ON if stopping else so.lamp)
+                                          lamp)
             self.tx[n + 1] = sh.encode_dtc(so)
             n += 2
         if k % self._div_diag == 0:

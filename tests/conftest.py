@@ -4,10 +4,15 @@
 (``real_t`` = double, bit-identical) where the extension is built (otherwise that case is skipped with
 the reason). One set of tests for both forms of the law, as panda runs its safety tests against the C.
 
-``safety_backend`` runs a test once per safety backend (controller.safety.backend): every
-:class:`controller.node.EcuNode` the test builds -- directly, through tests/ecu_bench.py or inside the
-runtime -- reads ``ABS_SAFETY_BACKEND`` at construction, so the behaviour tests of the supervision run
-unchanged on the Python reference and on the board's C (skipped with the reason where it is not built).
+``safety_backend`` runs a test once per form of the supervised node: the Python node on the Python
+safety (``safety_python``), the Python node on the board's C safety (``safety_c``), and the board's whole C
+node (``ecu_c``, controller._cnode: shell, supervision and core in C). Every :class:`controller.node.EcuNode`
+the test builds -- directly, through tests/ecu_bench.py or inside the runtime -- reads ``ABS_SAFETY_BACKEND``
+and ``ABS_ECU_BACKEND`` at construction, so the behaviour tests of the supervision run unchanged on all three
+(a compiled form is skipped with the reason where it is not built).
+
+``ecu_backend`` runs a test once per node backend (controller.ecu_backend): the Python node (``ecu_python``)
+and the C node (``ecu_c``).
 
 ``fake_clock``: the fake time source of the real-time loops (tests/fakes.py, the one fake clock the
 runtime tests share).
@@ -18,6 +23,7 @@ from __future__ import annotations
 import pytest
 from fakes import FakeClock
 
+from controller import ecu_backend as ecu_backend_mod
 from controller.core import backend
 from controller.safety import backend as safety_backend_mod
 
@@ -35,18 +41,32 @@ def core(request: pytest.FixtureRequest) -> backend.Core:
     return backend.core(request.param)
 
 
-#: Backends a behavioural safety test runs on (the C one where its extension is built from the tree).
+_NO_CNODE = pytest.mark.skipif(not ecu_backend_mod.available(), reason=ecu_backend_mod.unavailable_reason())
+#: Forms of the supervised node a behavioural safety test runs on: (safety backend, node backend).
 SAFETY_BACKENDS = [
-    pytest.param("python", id="safety_python"),
-    pytest.param("c", id="safety_c", marks=pytest.mark.skipif(not safety_backend_mod.available(),
-                                                               reason=safety_backend_mod.unavailable_reason())),
+    pytest.param(("python", "python"), id="safety_python"),
+    pytest.param(("c", "python"), id="safety_c", marks=pytest.mark.skipif(
+        not safety_backend_mod.available(), reason=safety_backend_mod.unavailable_reason())),
+    pytest.param(("c", "c"), id="ecu_c", marks=_NO_CNODE),
 ]
+#: Node backends a node-level test runs on.
+ECU_BACKENDS = [pytest.param("python", id="ecu_python"), pytest.param("c", id="ecu_c", marks=_NO_CNODE)]
 
 
 @pytest.fixture(params=SAFETY_BACKENDS)
 def safety_backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
-    """The safety backend of every node built in the test (``ABS_SAFETY_BACKEND`` for the test's duration)."""
-    monkeypatch.setenv(safety_backend_mod.BACKEND_ENV, request.param)
+    """The safety backend of every node built in the test (``ABS_SAFETY_BACKEND`` and ``ABS_ECU_BACKEND`` for
+    the test's duration); returns the safety backend's name."""
+    safety, node = request.param
+    monkeypatch.setenv(safety_backend_mod.BACKEND_ENV, safety)
+    monkeypatch.setenv(ecu_backend_mod.BACKEND_ENV, node)
+    return str(safety)
+
+
+@pytest.fixture(params=ECU_BACKENDS)
+def ecu_backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """The node backend of every node built in the test (``ABS_ECU_BACKEND`` for the test's duration)."""
+    monkeypatch.setenv(ecu_backend_mod.BACKEND_ENV, request.param)
     return str(request.param)
 
 

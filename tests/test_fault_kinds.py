@@ -372,10 +372,16 @@ def test_an_exception_in_the_core_is_internal_failsafe(monkeypatch: pytest.Monke
             raise FloatingPointError("injected")
         real(*args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(runtime, "core_step", step)
-    b.run(5)
+    def flag(x: EcuBench) -> None:  # the C node's core step cannot raise: the latch the runtime / board sets
+        if x.k == k_fail:
+            x.node.safety.internal_error = 1
+
+    c_node = b.node.backend == "c"
+    if not c_node:
+        monkeypatch.setattr(runtime, "core_step", step)
+    b.run(5, before_cycle=flag if c_node else None)
     assert not b.ever_failed()
-    b.run(2)
+    b.run(2, before_cycle=flag if c_node else None)
     assert failed(b, "INTERNAL")
     to_status(b)
     assert_reaction(b, "INTERNAL", 0)

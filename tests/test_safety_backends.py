@@ -32,6 +32,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from controller import ecu_backend
 from controller.core import backend as core_backend
 from controller.core.params import ControllerParams, Road
 from controller.core.types import Inputs
@@ -127,7 +128,7 @@ def test_backend_is_reported_and_explicit_c_is_honoured(monkeypatch: pytest.Monk
     assert backend.BACKEND in ("c", "python") and backend.BACKEND_REASON
     monkeypatch.setenv(backend.BACKEND_ENV, "python")
     assert EcuNode(EcuConfig()).safety_impl.name == "python"
-    assert EcuNode(EcuConfig(safety_backend="c")).safety_impl.name == "c"
+    assert EcuNode(EcuConfig(safety_backend="c", ecu_backend="python")).safety_impl.name == "c"
     with pytest.raises(ValueError, match="safety backend"):
         backend.resolve_backend("fortran")
 
@@ -355,6 +356,26 @@ def _compare_nodes(where: str, py: EcuNode, c: EcuNode) -> None:
     assert _valid_flags(py.shell.inputs) == _valid_flags(c.shell.inputs), where
 
 
+def _compare_core(where: str, py: EcuNode, c: EcuNode) -> None:
+    """The core's state and outputs, the shell's decoded inputs as IEEE bits; the sent command, counters."""
+    for name, a, b in (("state", py.state, c.state), ("out", py.out, c.out), ("inputs", py.shell.inputs,
+                                                                                c.shell.inputs)):
+        for field, _off, _kind, count in core_backend.core("c").module.layout()[
+                {"state": "state", "out": "outputs", "inputs": "inputs"}[name]][1]:
+            x, y = getattr(a, field), getattr(b, field)
+            xs = list(x) if count > 1 else [x]
+            ys = list(y) if count > 1 else [y]
+            assert [_bits(v) for v in xs] == [_bits(v) for v in ys], f"{where}: {name}.{field} {xs} != {ys}"
+    assert list(py.shell.sent_v) == list(c.shell.sent_v) and list(py.shell.sent_mod) == list(c.shell.sent_mod)
+    for counter in ("frames_rejected", "frames_unknown", "error_frames", "alive_counter", "sim_road"):
+        assert getattr(py.shell, counter) == getattr(c.shell, counter), f"{where}: {counter}"
+    assert (py.k, py.started, py.params) == (c.k, c.started, c.params), where
+
+
+def _bits(v: float | int) -> object:
+    return struct.pack("<d", v) if isinstance(v, float) else int(v)
+
+
 @pytest.mark.parametrize(("faults", "road", "expect"), [
     ((), "dry_asphalt", {1}),
     ((FaultSpec("sensor_dropout", 0.4, wheel=0),), "dry_asphalt", {2}),
@@ -362,11 +383,18 @@ def _compare_nodes(where: str, py: EcuNode, c: EcuNode) -> None:
     ((FaultSpec("corrupt_crc", 0.4, message="PIEZO_BrakePressure", rate=0.7),), "dry_asphalt", {3}),
     ((FaultSpec("frame_loss", 0.4, message="VEH_Sensors"),), "wet_asphalt", {3}),
 ], ids=["clean", "dropout", "amp_short", "corrupt_crc", "frame_loss"])
+@pytest.mark.parametrize("other", [
+    pytest.param("python", id="safety_c"),
+    pytest.param("c", id="ecu_c", marks=pytest.mark.skipif(not ecu_backend.available(),
+                                                           reason=ecu_backend.unavailable_reason())),
+])
 def test_recorded_stops_same_frames_and_state_every_period(monkeypatch: pytest.MonkeyPatch,
                                                            faults: tuple[FaultSpec, ...], road: str,
-                                                           expect: set[int]) -> None:
+                                                           expect: set[int], other: str) -> None:
     """A stop in the codec loop against the plant (reference safety), recorded; its frames replayed into a
-    reference node and a C-safety node side by side: the same frames out and safety state every period."""
+    reference node and a C-safety node side by side -- the Python node on the C safety (``safety_c``) or the
+    whole C node (``ecu_c``): the same frames out and safety state every period (and for the C node the
+    core's state and outputs, bit for bit)."""
     _RecordingNode.made.clear()
     monkeypatch.setattr(codec_loop, "EcuNode", _RecordingNode)
     scenario = Scenario(road=road, sensing="realistic", initial_speed_mps=20.0, seed=3, faults=faults)
@@ -374,8 +402,8 @@ def test_recorded_stops_same_frames_and_state_every_period(monkeypatch: pytest.M
     assert result.stopped
     (recorded,) = _RecordingNode.made
     pynode = EcuNode(EcuConfig(safety_backend="python"))
-    cnode = EcuNode(EcuConfig(safety_backend="c"))
-    assert (pynode.safety_impl.name, cnode.safety_impl.name) == ("python", "c")
+    cnode = EcuNode(EcuConfig(safety_backend="c", ecu_backend=other))
+    assert (pynode.safety_impl.name, cnode.safety_impl.name, cnode.backend) == ("python", "c", other)
     modes: set[int] = set()
     k = 0
     for event in recorded.log:
@@ -387,6 +415,8 @@ def test_recorded_stops_same_frames_and_state_every_period(monkeypatch: pytest.M
         assert cnode.cycle(*event) == n
         assert [bytes(pynode.tx[j].buf) for j in range(n)] == [bytes(cnode.tx[j].buf) for j in range(n)], k
         _compare_nodes(f"period {k}", pynode, cnode)
+        if other == "c":
+            _compare_core(f"period {k}", pynode, cnode)
         modes.add(pynode.mode)
         k += 1
     assert k > 500 and pynode.mode == recorded.mode

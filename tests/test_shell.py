@@ -16,6 +16,14 @@ from dbc.codec import Codec
 
 DB = load_database()
 MS = 1_000_000
+#: every test once on the Python node and once on the board's C node (tests/conftest.py)
+pytestmark = pytest.mark.usefixtures("ecu_backend")
+
+
+def new_shell() -> EcuShell:
+    """A shell on its own: EcuShell on the Python backend, the C node's shell (abs_shell_t) on the C one."""
+    node = EcuNode(EcuConfig(), Codec(DB))
+    return node.shell if node.backend == "c" else EcuShell(Codec(DB))
 
 
 class Sender:
@@ -54,7 +62,7 @@ def is_safe(cmd: dict[str, float]) -> bool:
 
 
 def test_decode_converts_units_and_sets_valid() -> None:
-    shell, tx = EcuShell(Codec(DB)), Sender()
+    shell, tx = new_shell(), Sender()
     for f in full_set(tx, 25.0, 12.5):
         assert shell.on_frame(*f, 0) >= 0
     assert shell.refresh(0)
@@ -67,7 +75,7 @@ def test_decode_converts_units_and_sets_valid() -> None:
 
 
 def test_corrupted_frame_is_rejected_and_not_applied() -> None:
-    shell, tx = EcuShell(Codec(DB)), Sender()
+    shell, tx = new_shell(), Sender()
     for f in full_set(tx, 20.0):
         shell.on_frame(*f, 0)
     fid, data, dlc = tx.frame("WSS_WhlSpdFront", WhlSpd_FL=5.0, WhlSpd_FR=5.0)
@@ -81,7 +89,7 @@ def test_corrupted_frame_is_rejected_and_not_applied() -> None:
 
 
 def test_sna_invalidates_only_that_wheel() -> None:
-    shell, tx = EcuShell(Codec(DB)), Sender()
+    shell, tx = new_shell(), Sender()
     for f in full_set(tx):
         shell.on_frame(*f, 0)
     shell.on_frame(*tx.frame("WSS_WhlSpdFront", WhlSpd_FL=math.nan, WhlSpd_FR=30.0), MS)
@@ -90,7 +98,7 @@ def test_sna_invalidates_only_that_wheel() -> None:
 
 
 def test_timeout_from_dbc_cycle_time() -> None:
-    shell, tx = EcuShell(Codec(DB)), Sender()
+    shell, tx = new_shell(), Sender()
     for f in full_set(tx):
         shell.on_frame(*f, 0)
     t_prs = timeout_for_cycle_s(0.001)
@@ -156,7 +164,7 @@ def test_status_counters_saturate_and_e2e_is_valid() -> None:
 
 
 def test_trigger_is_the_pressure_frame() -> None:
-    shell, tx = EcuShell(Codec(DB)), Sender()
+    shell, tx = new_shell(), Sender()
     assert shell.on_frame(*full_set(tx)[-1], 0) == SLOT_PRESSURE
     assert shell.on_frame(0x7FF, b"\0" * 8, 8, 0) == -1
 

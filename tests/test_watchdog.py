@@ -274,9 +274,23 @@ def test_long_periods_do_not_count_as_stalls() -> None:
 
 def _raise_once_in_core(rt: EcuRuntime, monkeypatch: pytest.MonkeyPatch) -> None:
     # Seam: controller.runtime's module-level ``core_step`` (the name EcuNode.cycle calls); there is no
-    # public hook for the core step.
-    real = runtime.core_step
+    # public hook for the core step. The C node's core step is inside its one C cycle call, whose Python
+    # binding (``_c_cycle``) is the seam there: the exception then leaves node.cycle and the runtime's guard
+    # takes it (internal error, safe command).
     node = rt.node
+    if node.backend == "c":
+        real_cycle = node._c_cycle
+
+        def cycle(now_ns: int, stopping: bool) -> int:
+            k = node.k
+            n = real_cycle(now_ns, stopping)  # the period ran (k advanced), then failed: its frames not sent
+            if k == FAULT_AT:
+                raise ZeroDivisionError("injected core fault")
+            return n
+
+        monkeypatch.setattr(node, "_c_cycle", cycle)
+        return
+    real = runtime.core_step
 
     def step(*args: object) -> None:
         if node.k == FAULT_AT:
@@ -287,10 +301,11 @@ def _raise_once_in_core(rt: EcuRuntime, monkeypatch: pytest.MonkeyPatch) -> None
 
 
 def _raise_once_in_decode(rt: EcuRuntime, monkeypatch: pytest.MonkeyPatch) -> None:
-    # Seam: the shell's public decode ``EcuShell.on_frame``, replaced on this instance only.
-    shell = rt.node.shell
-    real = shell.on_frame
+    # Seam: the shell's public decode ``EcuShell.on_frame``, replaced on this instance only (on the C node the
+    # node's on_frame is the shell's C decode itself: replaced there).
     node = rt.node
+    shell = node if node.backend == "c" else node.shell
+    real = shell.on_frame
     done = []
 
     def on_frame(frame_id: int, data: bytes | bytearray, dlc: int, now_ns: int) -> int:

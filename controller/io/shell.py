@@ -56,7 +56,7 @@ WHEELS: Final = ("FL", "FR", "RL", "RR")
 # Receive slots (SLOT_* in controller.safety.rx, re-exported here) in this message order.
 __all__ = ["COM_SLOTS", "RX_MESSAGES", "SET_TRIGGER_SLOT", "SLOT_AMP_FAULT", "SLOT_AMP_STATUS",
            "SLOT_PRESSURE", "SLOT_SIM_CONTROL", "SLOT_TRUTH_SLIP", "SLOT_TRUTH_SPEED", "SLOT_VEH",
-           "SLOT_WSS_FRONT", "SLOT_WSS_REAR", "TX_MESSAGES", "EcuShell"]
+           "SLOT_WSS_FRONT", "SLOT_WSS_REAR", "TX_MESSAGES", "EcuShell", "ShellNames"]
 RX_MESSAGES: Final = (
     "PIEZO_BrakePressure",
     "WSS_WhlSpdFront",
@@ -81,7 +81,28 @@ _VALVE_MODULATE: Final = float(ValveMode.MODULATE)
 _VALVE_PASS_THROUGH: Final = float(ValveMode.PASS_THROUGH)
 
 
-class EcuShell:
+class ShellNames:
+    """The old names of a shell's two receive-side objects, for both shell forms (this one and the C node's,
+    :class:`controller.cnode.CShell`)."""
+
+    rx_check: Any
+    safety: Any
+
+    # Old names of the two receive-side objects, which said the opposite of what they are (the E2E
+    # checker was ``supervisor``, the supervisor ``monitor``).  Kept read-only for the existing tests;
+    # new code uses ``rx_check`` / ``safety``.
+    @property
+    def supervisor(self) -> RxChecker:
+        """Deprecated name of :attr:`rx_check`."""
+        return self.rx_check
+
+    @property
+    def monitor(self) -> Supervisor:
+        """Deprecated name of :attr:`safety`."""
+        return self.safety
+
+
+class EcuShell(ShellNames):
     """Decode/check received frames into ``inputs``; encode outputs into the ECU's frames."""
 
     def __init__(self, codec: Codec, period_s: float = 1.0e-3, inputs: Inputs | None = None,
@@ -168,19 +189,6 @@ class EcuShell:
         self.frames_rejected = 0
         self.frames_unknown = 0  # IDs this ECU does not read (and extended IDs): ignored, counted
         self.error_frames = 0  # CAN error frames and remote frames: ignored, counted
-
-    # Old names of the two receive-side objects, which said the opposite of what they are (the E2E
-    # checker was ``supervisor``, the supervisor ``monitor``).  Kept read-only for the existing tests;
-    # new code uses ``rx_check`` / ``safety``.
-    @property
-    def supervisor(self) -> RxChecker:
-        """Deprecated name of :attr:`rx_check`."""
-        return self.rx_check
-
-    @property
-    def monitor(self) -> Supervisor:
-        """Deprecated name of :attr:`safety`."""
-        return self.safety
 
     # ------------------------------------------------------------------ receive
     def slot_of(self, frame_id: int) -> int:

@@ -25,6 +25,7 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "../c/_pyarg.h"
 #include "c/abs_dtc.h"
 #include "c/abs_modes.h"
 #include "c/abs_monitors.h"
@@ -454,25 +455,6 @@ static int index_arg(PyObject *obj, Py_ssize_t n, const char *what, uint32_t *ou
     return 0;
 }
 
-static int i64_arg(PyObject *obj, int64_t *out)
-{
-    const long long x = PyLong_AsLongLong(obj);
-    if (x == -1 && PyErr_Occurred()) {
-        return -1;
-    }
-    *out = (int64_t)x;
-    return 0;
-}
-
-static int real_arg(PyObject *obj, real_t *out)
-{
-    const double d = PyFloat_AsDouble(obj);
-    if (d == -1.0 && PyErr_Occurred()) {
-        return -1;
-    }
-    *out = d;
-    return 0;
-}
 
 /* n values of format fmt (itemsize bytes) from a buffer, else from a sequence of numbers. */
 static int read_items(PyObject *obj, Py_ssize_t n, char fmt, void *out)
@@ -573,7 +555,7 @@ static int copy_inputs(PyObject *obj, abs_core_inputs_t *in, int with_flags)
     real_t *sdst[] = {&in->accel_mps2, &in->master_pressure_pa};
     for (int k = 0; k < 2; k++) {
         a = PyObject_GetAttr(obj, NAMES[scalars[k]]);
-        if (a == NULL || real_arg(a, sdst[k]) < 0) {
+        if (a == NULL || pyarg_double(a, sdst[k]) < 0) {
             Py_XDECREF(a);
             return -1;
         }
@@ -694,7 +676,7 @@ static int rx_slot_time(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
     if (index_arg(args[0], (Py_ssize_t)RX(self)->n_slots, "slot", slot) < 0) {
         return -1;
     }
-    return i64_arg(args[nargs - 1], now_ns);
+    return pyarg_i64(args[nargs - 1], now_ns);
 }
 
 static PyObject *rx_on_status(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -757,7 +739,7 @@ static PyObject *mon_wheel_sample(PyObject *self, PyObject *const *args, Py_ssiz
         PyErr_Format(PyExc_TypeError, "wheel_sample() takes 3 arguments, got %zd", nargs);
         return NULL;
     }
-    if (index_arg(args[0], 4, "wheel", &wheel) < 0 || real_arg(args[1], &w) < 0 || i64_arg(args[2], &now_ns) < 0) {
+    if (index_arg(args[0], 4, "wheel", &wheel) < 0 || pyarg_double(args[1], &w) < 0 || pyarg_i64(args[2], &now_ns) < 0) {
         return NULL;
     }
     abs_monitors_wheel_sample(MON(self), wheel, w, now_ns);
@@ -772,7 +754,7 @@ static PyObject *mon_amp_sample(PyObject *self, PyObject *const *args, Py_ssize_
         PyErr_Format(PyExc_TypeError, "amp_sample() takes 2 arguments, got %zd", nargs);
         return NULL;
     }
-    if (index_arg(args[0], 4, "wheel", &wheel) < 0 || real_arg(args[1], &v) < 0) {
+    if (index_arg(args[0], 4, "wheel", &wheel) < 0 || pyarg_double(args[1], &v) < 0) {
         return NULL;
     }
     abs_monitors_amp_sample(MON(self), wheel, v);
@@ -825,7 +807,7 @@ static int params_arg(PyObject *values, abs_safety_params_t *p)
     }
     real_t v[N_PARAMS];
     for (Py_ssize_t i = 0; i < N_PARAMS; i++) {
-        if (real_arg(PySequence_Fast_GET_ITEM(seq, i), &v[i]) < 0) {
+        if (pyarg_double(PySequence_Fast_GET_ITEM(seq, i), &v[i]) < 0) {
             Py_DECREF(seq);
             return -1;
         }
@@ -835,6 +817,27 @@ static int params_arg(PyObject *values, abs_safety_params_t *p)
     if (!(p->period_s > 0.0)) {
         PyErr_SetString(PyExc_ValueError, "period_s must be > 0");
         return -1;
+    }
+    return 0;
+}
+
+/* The views of a supervisor's monitors, DTC memory and mode manager (sub-structs of its storage). */
+static int make_subs(StructObject *self)
+{
+    abs_supervisor_t *sup = SUP(self);
+    PyTypeObject *types[3] = {&MonitorsType, &DtcMemoryType, &ModeManagerType};
+    char *bases[3] = {(char *)&sup->monitors, (char *)&sup->dtcs, (char *)&sup->modes};
+    for (int k = 0; k < 3; k++) {
+        Py_CLEAR(self->sub[k]);
+        StructObject *v = alloc_struct(types[k], self->storage, bases[k]);
+        if (v == NULL) {
+            return -1;
+        }
+        v->ready = 1;
+        self->sub[k] = (PyObject *)v;
+        if (make_views(v) < 0) {
+            return -1;
+        }
     }
     return 0;
 }
@@ -855,21 +858,9 @@ static int sup_init(StructObject *self, PyObject *args, PyObject *kwds)
     if (params_arg(values, &p) < 0) {
         return -1;
     }
-    abs_supervisor_t *sup = SUP(self);
-    (void)abs_supervisor_init(sup, &p, (uint32_t)n_slots);
-    PyTypeObject *types[3] = {&MonitorsType, &DtcMemoryType, &ModeManagerType};
-    char *bases[3] = {(char *)&sup->monitors, (char *)&sup->dtcs, (char *)&sup->modes};
-    for (int k = 0; k < 3; k++) {
-        Py_CLEAR(self->sub[k]);
-        StructObject *v = alloc_struct(types[k], self->storage, bases[k]);
-        if (v == NULL) {
-            return -1;
-        }
-        v->ready = 1;
-        self->sub[k] = (PyObject *)v;
-        if (make_views(v) < 0) {
-            return -1;
-        }
+    (void)abs_supervisor_init(SUP(self), &p, (uint32_t)n_slots);
+    if (make_subs(self) < 0) {
+        return -1;
     }
     self->ready = 1;
     return 0;
@@ -977,9 +968,56 @@ static PyObject *py_apply_decision(PyObject *Py_UNUSED(module), PyObject *const 
     Py_RETURN_NONE;
 }
 
+/* _view(type, storage, offset): an object of type (RxChecker, RxStatus, SafetyInputs, SafetyOutputs,
+ * Supervisor, or a Python subclass of one) over the struct at offset in the bytearray storage, which its
+ * owner already initialised (controller._cnode's node holds these structs inside abs_node_t): no copy, no
+ * initialisation; the view keeps storage alive. */
+static PyObject *py_view(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 3) {
+        PyErr_Format(PyExc_TypeError, "_view(type, storage, offset) takes 3 arguments, got %zd", nargs);
+        return NULL;
+    }
+    if (!PyType_Check(args[0]) || !(PyType_IsSubtype((PyTypeObject *)args[0], &RxCheckerType) ||
+                                    PyType_IsSubtype((PyTypeObject *)args[0], &RxStatusType) ||
+                                    PyType_IsSubtype((PyTypeObject *)args[0], &SafetyInputsType) ||
+                                    PyType_IsSubtype((PyTypeObject *)args[0], &SafetyOutputsType) ||
+                                    PyType_IsSubtype((PyTypeObject *)args[0], &SupervisorType))) {
+        PyErr_SetString(PyExc_TypeError, "_view: type must be one of the owning struct types of " MODNAME);
+        return NULL;
+    }
+    if (!PyByteArray_CheckExact(args[1])) {
+        PyErr_SetString(PyExc_TypeError, "_view: storage must be a bytearray");
+        return NULL;
+    }
+    PyTypeObject *type = (PyTypeObject *)args[0];
+    const Py_ssize_t offset = PyNumber_AsSsize_t(args[2], PyExc_OverflowError);
+    if (offset == -1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    const spec_t *spec = spec_of(type);
+    if (offset < 0 || offset + (Py_ssize_t)spec->size > PyByteArray_GET_SIZE(args[1])) {
+        PyErr_Format(PyExc_ValueError, "_view: a %s at %zd does not fit in %zd bytes", spec->name, offset,
+                     PyByteArray_GET_SIZE(args[1]));
+        return NULL;
+    }
+    StructObject *self = alloc_struct(type, args[1], PyByteArray_AS_STRING(args[1]) + offset);
+    if (self == NULL) {
+        return NULL;
+    }
+    if (make_views(self) < 0 || (spec == &SUP_SPEC && make_subs(self) < 0)) {
+        Py_DECREF(self);
+        return NULL;
+    }
+    self->ready = 1;
+    return (PyObject *)self;
+}
+
 static PyMethodDef module_methods[] = {
     {"apply_decision", (PyCFunction)(void (*)(void))py_apply_decision, METH_FASTCALL,
      "apply_decision(out, inp): faulty wheels and safe modes -> the core's *_valid flags cleared."},
+    {"_view", (PyCFunction)(void (*)(void))py_view, METH_FASTCALL,
+     "_view(type, storage, offset): a view of a struct another extension owns (controller._cnode)."},
     {NULL, NULL, 0, NULL},
 };
 

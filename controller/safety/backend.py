@@ -41,7 +41,8 @@ __all__ = ["BACKEND", "BACKEND_ENV", "BACKEND_REASON", "C_SOURCES", "PARAM_FIELD
 #: C sources of the extension, as setup.py hashes them (paths below controller/safety).
 C_SOURCES: Final = ("_csafety.c", "c/abs_rx.c", "c/abs_rx.h", "c/abs_dtc.c", "c/abs_dtc.h",
                     "c/abs_monitors.c", "c/abs_monitors.h", "c/abs_modes.c", "c/abs_modes.h",
-                    "c/abs_supervisor.c", "c/abs_supervisor.h", "../core/c/abs_core.h")
+                    "c/abs_supervisor.c", "c/abs_supervisor.h", "../core/c/abs_core.h",
+                    "../c/_pyarg.h")
 
 #: The calibration the monitors read, in the order of the C struct ``abs_safety_params_t`` (attribute paths
 #: of a ControllerParams; checked against the extension's own table).
@@ -145,6 +146,18 @@ def _c_safety(mod: ModuleType) -> Safety:
 
         def __init__(self, params: ControllerParams, n_slots: int = py_rx.N_SLOTS) -> None:
             super().__init__(param_values(params), n_slots)
+            self._bind(params, n_slots)
+
+        @classmethod
+        def view(cls, storage: bytearray, offset: int, params: ControllerParams,
+                 n_slots: int = py_rx.N_SLOTS) -> Supervisor:
+            """The ``abs_supervisor_t`` another extension owns at ``storage[offset:]`` (the C node's), with
+            these diagnostics; nothing is initialised or copied."""
+            self: Supervisor = mod._view(cls, storage, offset)
+            self._bind(params, n_slots)
+            return self
+
+        def _bind(self, params: ControllerParams, n_slots: int) -> None:
             ref = DtcMemory(n_slots, params.period_s)  # the entry table (built once; its state is unused)
             self.entries: tuple[DtcEntry, ...] = ref.entries
             self._base = [ref.base(k) for k in range(max(FaultKind) + 1)]
