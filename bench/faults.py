@@ -26,7 +26,7 @@ from bench.common import write_json
 from common import cli
 from common.outputs import check_output_file, output_file
 from controller.core.types import Mode
-from controller.node import EcuNode
+from controller.node import EcuConfig, EcuNode
 from plant_sim.faults import FaultSpec
 from plant_sim.runtime import PlantRun, Scenario
 from sim import codec_loop
@@ -60,14 +60,20 @@ CASES: list[tuple[str, tuple[FaultSpec, ...]]] = [
 ]
 
 
-def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: int = 1) -> dict[str, Any]:
-    """One case; returns the row of the table (times in ms relative to the fault start)."""
-    st: dict[str, Any] = {"detect_ns": None, "safe_ns": None, "max_v": 0.0, "modes": [], "dtcs": []}
+def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: int = 1,
+             ecu_backend: str | None = None) -> dict[str, Any]:
+    """One case; returns the row of the table (times in ms relative to the fault start).
+
+    ``ecu_backend``: the ECU node's backend (controller.ecu_backend; None = ``ABS_ECU_BACKEND``), in the row's
+    ``backend``; the table is the same on every backend (tests/test_fault_table.py)."""
+    st: dict[str, Any] = {"detect_ns": None, "safe_ns": None, "max_v": 0.0, "modes": [], "dtcs": [],
+                          "backend": ""}
     t0_ns = round(FAULT_AT_S * 1e9)
 
     def obs(k: int, node: EcuNode, pr: PlantRun) -> None:
         sh = node.shell
         mon = node.safety
+        st["backend"] = node.backend
         st["max_v"] = max(st["max_v"], *(abs(x) for x in sh.sent_v))
         if not st["modes"] or st["modes"][-1] != node.mode:
             st["modes"].append(node.mode)
@@ -88,9 +94,11 @@ def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: i
 
     t = time.perf_counter()
     crashed = ""
+    scenario = Scenario(road="dry_asphalt", sensing="realistic", initial_speed_mps=v0, seed=seed,
+                        faults=faults)
     try:
-        r = codec_loop.run(Scenario(road="dry_asphalt", sensing="realistic", initial_speed_mps=v0, seed=seed,
-                                    faults=faults), observer=obs)
+        r = codec_loop.run(scenario, EcuConfig(period_s=scenario.period_s, ecu_backend=ecu_backend),
+                           observer=obs)
     except Exception as exc:  # a crash is a result, not the end of the benchmark
         crashed = f"{type(exc).__name__}: {exc}"
         r = None
@@ -100,6 +108,7 @@ def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: i
         safe = (st["safe_ns"] - st["detect_ns"]) / 1e6
     return {
         "fault": name,
+        "backend": st["backend"],
         "detection_ms": det,
         "safe_after_detection_ms": safe,
         "dtcs": st["dtcs"],
@@ -158,6 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap = cli.ArgumentParser(prog="python -m bench.faults", description=__doc__.split("\n")[0])
     ap.add_argument("--json", type=output_file((".json",)), default=None, help="write the rows as JSON")
     ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/reliability.md")
+    ap.add_argument("--backend", choices=("auto", "c", "python"), default=None,
+                    help="the ECU node's backend (default: ABS_ECU_BACKEND, the C node where built)")
     return ap
 
 
@@ -165,7 +176,7 @@ def _main(argv: list[str] | None) -> int:
     ns = build_parser().parse_args(argv)
     if not ns.no_doc:
         check_output_file(DOC, "document")
-    rows = [run_case(name, f) for name, f in CASES]
+    rows = [run_case(name, f, ecu_backend=ns.backend) for name, f in CASES]
     md = render(rows)
     print(md)
     write_json(ns.json, rows)

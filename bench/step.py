@@ -12,14 +12,17 @@ are recorded.  The benchmark then replays them (fresh state each repetition, so 
   region); ``python_step`` the same on the Python reference (:func:`controller.core.step.step`), in the
   same run;
 * ``cycle``: our ECU cycle, :class:`controller.node.EcuNode` ``on_frame`` for each frame of the period
-  (fast codec: DLC + E2E + decode into preallocated arrays) and ``cycle`` (validity, step, encode
-  ``ABS_PiezoCmd`` and, at their rates, ``ABS_Status``/``ABS_StatusDtc``/``ABS_Diag``);
+  (fast codec: DLC + E2E + decode into preallocated arrays) and ``cycle`` (validity, supervision, step,
+  encode ``ABS_PiezoCmd`` and, at their rates, ``ABS_Status``/``ABS_StatusDtc``/``ABS_Diag``) on the default
+  node backend (``ecu_backend``: the board's C node where built); ``python_cycle`` the same on the Python node
+  (its core and safety on their default backends), in the same run;
 * ``naive_cycle``: the same work written the obvious way: cantools ``decode`` into dicts, the E2E check
   with :class:`dbc.e2e.P11Receiver`, dicts copied into ``Inputs``, the same core step, output dicts,
   cantools ``encode`` and :func:`dbc.e2e.p11_protect`.  It is the in-run baseline of the ratio.
 
 Goals: core step on the default backend <= 1 us median (issue 11; the Python reference's goal was 5 us,
-issue 7), full cycle >= 10x faster than the naive one.  Times in us; ``gc`` disabled while timing, as in
+issue 7), decode + step + encode >= 10x faster than the naive one (issue 7), and the full supervised cycle
+of the default node >= 10x faster than the naive one (issue 12).  Times in us; ``gc`` disabled while timing, as in
 the real-time processes.
 """
 
@@ -36,6 +39,7 @@ import cantools
 from bench.common import format_goals, goal_row, machine, percentile, write_json
 from common import cli
 from common.outputs import output_file
+from controller import ecu_backend
 from controller.core import backend
 from controller.core.backend import Core
 from controller.core.params import ControllerParams
@@ -116,12 +120,13 @@ def time_step(core: Core, params: ControllerParams, snaps: list[tuple[Any, ...]]
     return samples
 
 
-def time_cycle(frames: list[Frames], repeat: int) -> list[int]:
-    """Per-period ns of our ECU cycle (all frames of the period decoded, then ``EcuNode.cycle``)."""
+def time_cycle(frames: list[Frames], repeat: int, ecu_backend: str | None = None) -> list[int]:
+    """Per-period ns of our ECU cycle (all frames of the period decoded, then ``EcuNode.cycle``) on the node
+    of ``ecu_backend`` (None: the default, the C node where built)."""
     clock = time.perf_counter_ns
     samples: list[int] = []
     for _ in range(repeat):
-        node = EcuNode(EcuConfig(), Codec.from_path())
+        node = EcuNode(EcuConfig(ecu_backend=ecu_backend), Codec.from_path())
         on_frame, cycle = node.on_frame, node.cycle
         for k, period in enumerate(frames):
             now = k * 1_000_000
@@ -137,12 +142,13 @@ def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
     """Per-period ns of decode + step + encode alone: ``EcuNode.cycle`` without the supervisor.
 
     The naive cycle has no supervision (monitors, DTC debounce, mode manager), so this is the
-    like-for-like figure for the issue's ratio; ``cycle - this`` is what the supervision costs.
+    like-for-like figure for issue 7's ratio; ``python_cycle - this`` is what the supervision costs. On the
+    Python node (its shell's calls taken apart; the C node's cycle is one call).
     """
     clock = time.perf_counter_ns
     samples: list[int] = []
     for _ in range(repeat):
-        node = EcuNode(EcuConfig(), Codec.from_path())
+        node = EcuNode(EcuConfig(ecu_backend="python"), Codec.from_path())
         sh, on_frame = node.shell, node.on_frame
         step, cp = node.core.step, node.core_params
         st, out = node.core.State(), node.core.Outputs()
@@ -279,6 +285,7 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         step_ns = time_step(default, params, snaps, repeat)
         py_step_ns = time_step(backend.core("python"), params, snaps, repeat)
         cycle_ns = time_cycle(frames, repeat)
+        py_cycle_ns = time_cycle(frames, repeat, "python")
         io_ns = time_cycle_unsupervised(frames, repeat)
         naive_ns = time_naive(frames, params, naive_repeat)
     finally:
@@ -294,8 +301,12 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         "step_max_us": max(step_ns) * us,
         "python_step_median_us": percentile(py_step_ns, 50) * us,
         "python_step_p99_us": percentile(py_step_ns, 99) * us,
+        "ecu_backend": ecu_backend.BACKEND,
+        "ecu_backend_reason": ecu_backend.BACKEND_REASON,
         "cycle_median_us": percentile(cycle_ns, 50) * us,
         "cycle_p99_us": percentile(cycle_ns, 99) * us,
+        "python_cycle_median_us": percentile(py_cycle_ns, 50) * us,
+        "python_cycle_p99_us": percentile(py_cycle_ns, 99) * us,
         "io_cycle_median_us": percentile(io_ns, 50) * us,
         "io_cycle_p99_us": percentile(io_ns, 99) * us,
         "naive_cycle_median_us": percentile(naive_ns, 50) * us,
@@ -310,7 +321,7 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
     res["cycle_ratio"] = res["naive_cycle_median_us"] / res["cycle_median_us"]
     # like for like: the naive cycle has no supervision either
     res["io_cycle_ratio"] = res["naive_cycle_median_us"] / res["io_cycle_median_us"]
-    res["supervision_median_us"] = res["cycle_median_us"] - res["io_cycle_median_us"]
+    res["supervision_median_us"] = res["python_cycle_median_us"] - res["io_cycle_median_us"]
     # Both cycles run the same core step, so the ratio is bounded by naive/step (Amdahl); the I/O-only
     # ratio shows what the codec itself buys.
     step_med = res["step_median_us"]
@@ -321,6 +332,8 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         goal_row(f"core step median ({default.name} backend)", res["step_median_us"], STEP_GOAL_US, "us",
                  False),
         goal_row("naive / fast decode+step+encode", res["io_cycle_ratio"], CYCLE_RATIO_GOAL, "x", True),
+        goal_row(f"naive / full supervised cycle ({res['ecu_backend']} node)", res["cycle_ratio"],
+                 CYCLE_RATIO_GOAL, "x", True),
     ]
     return res
 
@@ -334,7 +347,10 @@ def format_table(r: dict[str, Any]) -> str:
         f"{'core step (4 wheels), ' + r['backend']:34s} {r['step_median_us']:9.2f} {r['step_p99_us']:9.2f}",
         f"{'core step (4 wheels), python':34s} {r['python_step_median_us']:9.2f} "
         f"{r['python_step_p99_us']:9.2f}",
-        f"{'cycle: full ECU (with supervision)':34s} {r['cycle_median_us']:9.2f} {r['cycle_p99_us']:9.2f}",
+        f"{'cycle: full ECU, ' + r['ecu_backend'] + ' node':34s} {r['cycle_median_us']:9.2f} "
+        f"{r['cycle_p99_us']:9.2f}",
+        f"{'cycle: full ECU, python node':34s} {r['python_cycle_median_us']:9.2f} "
+        f"{r['python_cycle_p99_us']:9.2f}",
         f"{'cycle: decode + E2E + step + encode':34s} {r['io_cycle_median_us']:9.2f} "
         f"{r['io_cycle_p99_us']:9.2f}",
         f"{'cycle: cantools + dicts (naive)':34s} {r['naive_cycle_median_us']:9.2f} "

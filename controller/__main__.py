@@ -27,6 +27,7 @@ from common import cli
 from common.canbus import open_bus, open_log
 from common.outputs import CAN_LOG_SUFFIXES, atomic_write_text, output_file
 from common.realtime import request_realtime_priority
+from controller import ecu_backend
 from controller.core.params import Road
 from controller.runtime import (
     CalibrationRefusedError,
@@ -110,7 +111,9 @@ def _main(argv: list[str] | None) -> int:
         signal.signal(signal.SIGINT, rt.request_stop)
         signal.signal(signal.SIGTERM, rt.request_stop)
         request_realtime_priority(PROG, ns.rt_priority)
-        print(f"{PROG}: {ns.mode} on {bus.channel_info}, period {ns.period * 1e3:g} ms", flush=True)
+        # the node's form, as ABS_ECU_BACKEND chose it (controller.ecu_backend: the C node where built)
+        print(f"{PROG}: {ns.mode} on {bus.channel_info}, period {ns.period * 1e3:g} ms, node {node.backend} "
+              f"({ecu_backend.BACKEND_REASON})", flush=True)
         try:
             stats = rt.run_lockstep(ns.duration) if ns.mode == "lockstep" else rt.run_realtime(ns.duration)
         except CalibrationRefusedError as exc:

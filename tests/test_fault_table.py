@@ -13,6 +13,7 @@ from typing import Any
 import pytest
 
 from bench import faults as bench_faults
+from controller import ecu_backend
 from plant_sim.faults import FAULT_KINDS
 
 #: case -> (mode reached, regular expression every one of its first DTCs matches; None: no DTC)
@@ -144,3 +145,18 @@ def test_a_flood_starves_the_plant_only_beyond_the_bus_capacity(n_flood: int, st
         assert sent[0x020] >= 990  # the highest-priority plant frame still gets through
     else:
         assert lost == 0 and sent == {0x020: 1000, 0x030: 500, 0x031: 500, 0x040: 200, 0x080: 100, 0x081: 100}
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not ecu_backend.available(), reason=ecu_backend.unavailable_reason())
+def test_the_fault_table_is_the_same_on_both_node_backends(rows: list[dict[str, Any]]) -> None:
+    """Every case on the other node backend (the Python node where the C one ran, and back): the same row,
+    detection and safe times, DTCs, modes, distances, voltages, field for field."""
+    assert {r["backend"] for r in rows} == {ecu_backend.BACKEND}
+    other = "python" if ecu_backend.BACKEND == "c" else "c"
+    others = [bench_faults.run_case(name, f, ecu_backend=other) for name, f in bench_faults.CASES]
+    assert {r["backend"] for r in others} == {other}
+    for a, b in zip(rows, others, strict=True):
+        assert {k: v for k, v in a.items() if k not in ("backend", "wall_s")} == \
+            {k: v for k, v in b.items() if k not in ("backend", "wall_s")}, a["fault"]
+    assert bench_faults.table(rows) == bench_faults.table(others)

@@ -25,6 +25,7 @@ from pathlib import Path
 import can
 import pytest
 
+from controller import ecu_backend
 from controller.runtime import EcuConfig, replay
 from dbc import load_database
 from plant_sim.runtime import Scenario
@@ -143,6 +144,8 @@ def status(msg: can.Message) -> dict:
     return DB.decode_message(STATUS_ID, bytes(msg.data), decode_choices=False)
 
 
+#: node backends a lockstep log is replayed into (both forms reproduce the log byte for byte)
+NODE_BACKENDS = ("python", "c") if ecu_backend.available() else ("python",)
 SC_IDEAL = Scenario(road="dry_asphalt", initial_speed_mps=10.0, sensing="ideal")
 SC_REAL = Scenario(road="dry_asphalt", initial_speed_mps=10.0, sensing="realistic", seed=3)
 
@@ -160,8 +163,9 @@ def test_lockstep_two_processes_bit_identical(procs: Procs, hub: Hub, tmp_path: 
     assert res["periods"] == ref.periods and res["cmds_rejected"] == 0
 
     # replay of the plant's log (its own frames + the ECU's) into a fresh ECU: same commands, byte for byte
-    produced, logged = replay(str(tmp_path / "plant.log"), EcuConfig())
-    assert len(logged) == res["periods"] and produced == logged
+    for backend in NODE_BACKENDS:
+        produced, logged = replay(str(tmp_path / "plant.log"), EcuConfig(ecu_backend=backend))
+        assert len(logged) == res["periods"] and produced == logged, backend
 
     # clean start: every command sent before the first rear wheel-speed frame (the last input to become
     # valid) is the safe one
@@ -288,8 +292,11 @@ def test_log_formats_and_replay(tmp_path: Path, ext: str) -> None:
     assert res.stopped
     msgs = list(can.LogReader(str(tmp_path / f"plant{ext}")))
     assert msgs[-1].arbitration_id == 0x700  # the final SIM_Control (run state STOPPED) made it to disk
-    produced, logged = replay(str(tmp_path / f"plant{ext}"), EcuConfig())
-    assert len(logged) == res.periods and produced == logged
+    # the log's ECU ran on the default node backend (the C node where built); a fresh ECU of each backend
+    # reproduces its commands byte for byte
+    for backend in NODE_BACKENDS:
+        produced, logged = replay(str(tmp_path / f"plant{ext}"), EcuConfig(ecu_backend=backend))
+        assert len(logged) == res.periods and produced == logged, backend
 
 
 def test_sim_cli_virtual_bus(tmp_path: Path) -> None:
