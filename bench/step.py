@@ -22,8 +22,8 @@ are recorded.  The benchmark then replays them (fresh state each repetition, so 
 
 Goals: core step on the default backend <= 1 us median (issue 11; the Python reference's goal was 5 us,
 issue 7), decode + step + encode >= 10x faster than the naive one (issue 7), and the full supervised cycle
-of the default node >= 10x faster than the naive one (issue 12).  Times in us; ``gc`` disabled while timing, as in
-the real-time processes.
+of the default node >= 10x faster than the naive one (issue 12).  Times in us; ``gc`` disabled while
+timing, as in the real-time processes.
 """
 
 from __future__ import annotations

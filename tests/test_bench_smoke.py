@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from controller import ecu_backend
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -26,7 +28,8 @@ def test_step(tmp_path: Path) -> None:
     args = ["--json", str(out), "--repeat", "1", "--naive-repeat", "1", "--max-periods", "60"]
     assert step.main(args) == 0
     r = _load(out, ("step_median_us", "step_p99_us", "cycle_median_us", "naive_cycle_median_us", "backend",
-                    "python_step_median_us"))
+                    "python_step_median_us", "python_cycle_median_us", "cycle_ratio"))
+    assert r["ecu_backend"] == ecu_backend.BACKEND
     assert r["periods"] == 60 and r["steps_timed"] == 60
     from controller.core.backend import BACKEND
 
@@ -65,8 +68,9 @@ def test_ecu_cycle(tmp_path: Path) -> None:
 
     out = tmp_path / "ecu_cycle.json"
     assert ecu_cycle.main(["--json", str(out), "--repeat", "1", "--max-periods", "60"]) == 0
-    r = _load(out, ("cycle_median_us", "cycle_p99_us"))
+    r = _load(out, ("cycle_median_us", "cycle_p99_us", "python_cycle_median_us"))
     assert r["cycles_timed"] == 60 and r["tx_frames_per_cycle"] >= 1.0  # every cycle sends ABS_PiezoCmd
+    assert r["backend"] == ecu_backend.BACKEND and r["goals"][0]["goal"] == 25.0
 
 
 def test_sim_speed(tmp_path: Path) -> None:
