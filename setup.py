@@ -142,8 +142,7 @@ ECU_C_SOURCES = (
     "controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.c",
     "controller/c/posix/abs_ecu_node.h",
     "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h",
-    "controller/c/posix/abs_safety_params.h", "controller/c/posix/abs_core_params.h",
-    "controller/c/abs_hal.h",
+    "controller/c/posix/abs_safety_params.h", "controller/c/abs_hal.h",
     # the node (abs_node_board.c is compiled inside abs_ecu_node.c)
     "controller/c/abs_node_board.c", "controller/c/abs_node.c", "controller/c/abs_node.h",
     "controller/c/abs_shell.c", "controller/c/abs_shell.h",
@@ -154,12 +153,12 @@ ECU_C_SOURCES = (
     "controller/safety/c/abs_supervisor.c",
     "controller/safety/c/abs_supervisor.h",
     "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
+    "controller/core/c/abs_core_params.h",
     "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c", "dbc/c/abs_piezo_tables.h",
     "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h",
     "common/c/abs_rx_ring.c", "common/c/abs_rx_ring.h", "common/c/abs_time.h",
 )
-# controller/c/posix first: its abs_core_params.h / abs_safety_params.h (abs-ecu's default calibration,
-# tools.board.node) win over controller/core/c/abs_core_params.h (the board's)
+# controller/c/posix: abs_safety_params.h, abs-ecu's default calibration of the monitors (tools.board.node)
 ECU_C_INCLUDES = ("controller/c/posix", "controller/c", "controller/safety/c", "controller/core/c", "dbc/c",
                   "common/c")
 # compiled: every .c but the board node file, which abs_ecu_node.c includes (docs/porting.md section 7)

@@ -46,6 +46,8 @@ def test_posix_calibration_headers_are_current() -> None:
         assert path.read_text() == text, f"{path} is stale: regenerate with python -m tools.board.node"
     p = board_node.posix_calibration()
     assert p.target_mode == "adaptive" and not p.ideal_sensing  # abs-ecu's defaults (EcuConfig())
+    # the core's: the board header with the adaptive target (abs_ecu_node.c) is exactly abs-ecu's
+    assert board_node.posix_core_matches_board_header()
 
 
 @need_binary

@@ -4,11 +4,11 @@
 generated ``const`` headers: ``abs_core_params.h`` (:mod:`controller.core.gen_params`) and
 ``abs_safety_params.h``, the monitors' calibration and the receive timeouts from the DBC cycle times
 (:func:`render_safety_params_header`, hexadecimal literals: exact for ``real_t`` = double, rounded to
-nearest for float, as the core's header). ``abs-ecu-c`` (the host build, double) is built with both headers
-for ``abs-ecu``'s default calibration (:func:`posix_calibration`: dry asphalt, realistic sensing, adaptive
-target), kept in the tree in ``controller/c/posix/`` (``python -m tools.board.node`` rewrites them,
-tests/test_ecu_c.py checks they are current); the tree's ``controller/core/c/abs_core_params.h`` is the
-board's default (paper target) and is not the one abs-ecu runs.
+nearest for float, as the core's header). ``abs-ecu-c`` (the host build, double) runs ``abs-ecu``'s default
+calibration (:func:`posix_calibration`: dry asphalt, realistic sensing, adaptive target): the monitors' from
+``controller/c/posix/abs_safety_params.h`` (kept in the tree, ``python -m tools.board.node`` rewrites it,
+tests/test_ecu_c.py checks it is current), the core's from the tree's ``controller/core/c/abs_core_params.h``
+(the board's default, paper target) with the adaptive target set by ``abs_ecu_node.c``.
 
 :func:`build_node` builds the node in the board configuration (``real_t`` = float) with the integrated
 board's HAL (``firmware/board_hal.c``, the amplifier side's safety behind ``abs_hal_piezo_write``) and
@@ -33,7 +33,6 @@ from tools.board.safety import rx_timeouts_ns
 
 NODE_DIR = REPO / "controller" / "c"
 POSIX_SAFETY_HEADER = NODE_DIR / "posix" / "abs_safety_params.h"
-POSIX_CORE_HEADER = NODE_DIR / "posix" / "abs_core_params.h"
 SAFETY_DIR = REPO / "controller" / "safety" / "c"
 CORE_DIR = REPO / "controller" / "core" / "c"
 DBC_DIR = REPO / "dbc" / "c"
@@ -117,10 +116,20 @@ def posix_calibration() -> ControllerParams:
 
 
 def posix_headers() -> dict[Path, str]:
-    """What ``controller/c/posix/abs_core_params.h`` and ``abs_safety_params.h`` must hold."""
-    p = posix_calibration()
-    return {POSIX_CORE_HEADER: gen_params.render(p, POSIX_COMMAND),
-            POSIX_SAFETY_HEADER: render_safety_params_header(p, POSIX_COMMAND)}
+    """What ``controller/c/posix/abs_safety_params.h`` must hold (the core's calibration of abs-ecu-c is the
+    board header's with the adaptive target: ``abs_ecu_node.c``, :func:`posix_core_matches_board_header`)."""
+    return {POSIX_SAFETY_HEADER: render_safety_params_header(posix_calibration(), POSIX_COMMAND)}
+
+
+def posix_core_matches_board_header() -> bool:
+    """abs-ecu-c takes the tree's ``controller/core/c/abs_core_params.h`` (the board's default, paper target)
+    and sets ``derived.adaptive`` to 1 (``abs_ecu_node.c``): true when that is exactly abs-ecu's calibration,
+    i.e. the header generated for :func:`posix_calibration` differs from the tree's only there."""
+    def body(text: str) -> list[str]:
+        return [ln for ln in text.split("\n") if not ln.startswith(" * ")]  # the comment names the command
+
+    tree = gen_params.DEFAULT_HEADER.read_text().replace(".adaptive = 0u,", ".adaptive = 1u,")
+    return body(tree) == body(gen_params.render(posix_calibration(), POSIX_COMMAND))
 
 
 # ----------------------------------------------------------------------------- board image
@@ -290,7 +299,7 @@ def metrics(roads: tuple[str, ...] = ("dry_asphalt",), speed_mps: float = 20.0,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m tools.board.node``: rewrite abs-ecu-c's calibration headers in controller/c/posix."""
+    """``python -m tools.board.node``: rewrite abs-ecu-c's calibration header in controller/c/posix."""
     argparse.ArgumentParser(prog="python -m tools.board.node", description=main.__doc__).parse_args(argv)
     for path, text in posix_headers().items():
         path.write_text(text)

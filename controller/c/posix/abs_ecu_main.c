@@ -113,35 +113,39 @@ static double hist_quantile_us(const histogram_t *h, double q)
     return (double)h->max_ns / 1000.0;
 }
 
+/* --help: one row per option (an empty option continues the row above) */
+static const struct {
+    const char *option;
+    const char *help;
+} HELP_ROWS[] = {
+    {"-h, --help", "show this help and exit"},
+    {"-i, --interface socketcan", "the only bus type (accepted for abs-ecu's command line)"},
+    {"-c, --channel CHANNEL", "SocketCAN interface (default vcan0)"},
+    {"--mode {realtime,lockstep}", "realtime: own 1 kHz schedule on absolute deadlines; lockstep: one"},
+    {"", "step per received sensor set, ECU time k*T (default realtime)"},
+    {"--duration S", "stop after S seconds (default: until SIGINT/SIGTERM)"},
+    {"--idle S", "lockstep: command the safe state after S s without a frame (default 3)"},
+    {"--rt-priority N", "realtime: SCHED_FIFO priority 1..99 and mlockall where permitted (default"},
+    {"", "80; without CAP_SYS_NICE the default scheduler, said at start-up)"},
+    {"--no-rt", "do not ask for SCHED_FIFO"},
+    {"--stats PATH", "also write the exit statistics as JSON to PATH (alias --stats-json)"},
+    {"--quiet", "no start-up line (the statistics are still printed at exit)"},
+    {"--version", "print the source hash of this build and exit"},
+};
+
 static void usage(FILE *out)
 {
-    fprintf(out,
-            "usage: " PROG " [-h] [-i socketcan] [-c CHANNEL] [--mode {realtime,lockstep}] [--duration S]\n"
-            "                 [--idle S] [--rt-priority N | --no-rt] [--stats PATH] [--quiet] [--version]\n"
-            "\n"
-            "The ABS ECU node in C (controller/c) on a Linux SocketCAN interface, 1 kHz.\n"
-            "\n"
-            "options:\n"
-            "  -h, --help            show this help and exit\n"
-            "  -i, --interface socketcan\n"
-            "                        the only bus type (accepted for abs-ecu's command line)\n"
-            "  -c, --channel CHANNEL SocketCAN interface (default vcan0)\n"
-            "  --mode {realtime,lockstep}\n"
-            "                        realtime: own 1 kHz schedule (absolute deadlines); lockstep: one step\n"
-            "                        per received sensor set, ECU time k*T (default realtime)\n"
-            "  --duration S          stop after S seconds (default: until SIGINT/SIGTERM)\n"
-            "  --idle S              lockstep: command the safe state after S s without a frame (default 3)\n"
-            "  --rt-priority N       realtime: SCHED_FIFO priority 1..99 and mlockall where permitted\n"
-            "                        (default 80; without CAP_SYS_NICE the default scheduler, said once)\n"
-            "  --no-rt               do not ask for SCHED_FIFO\n"
-            "  --stats PATH          also write the statistics as JSON to PATH (alias --stats-json)\n"
-            "  --quiet               no start-up line (the statistics are still printed at exit)\n"
-            "  --version             print the source hash of this build and exit\n"
-            "\n"
-            "At exit (SIGINT/SIGTERM, --duration, lockstep idle) the safe state is commanded: ABS_PiezoCmd\n"
-            "PASS_THROUGH at 0 V and ABS_Status with the discharge request. Statistics: one text line and one\n"
-            "JSON line (\"" PROG " stats: {...}\") on stdout. Exit status 0; 2 for bad arguments or an\n"
-            "interface that cannot be opened; 1 for a socket failure while running.\n");
+    size_t i;
+    fprintf(out, "usage: " PROG " [-h] [-i socketcan] [-c CHANNEL] [--mode {realtime,lockstep}] [--duration S]\n"
+                 "                 [--idle S] [--rt-priority N | --no-rt] [--stats PATH] [--quiet] [--version]\n\n"
+                 "The ABS ECU node in C (controller/c) on a Linux SocketCAN interface, 1 kHz.\n\noptions:\n");
+    for (i = 0u; i < sizeof HELP_ROWS / sizeof HELP_ROWS[0]; i++) {
+        fprintf(out, "  %-28s %s\n", HELP_ROWS[i].option, HELP_ROWS[i].help);
+    }
+    fprintf(out, "\nAt exit (SIGINT/SIGTERM, --duration) the safe state is commanded: ABS_PiezoCmd PASS_THROUGH\n"
+                 "at 0 V and ABS_Status with the discharge request. Statistics: a text line and a JSON line\n"
+                 "(\"" PROG " stats: {...}\") on stdout. Exit status 0; 2 for bad arguments or an interface that\n"
+                 "cannot be opened; 1 for a socket failure while running.\n");
 }
 
 static int bad_usage(const char *fmt, const char *arg)

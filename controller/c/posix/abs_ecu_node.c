@@ -7,12 +7,23 @@
  * this file *instead of* abs_node_board.c) with one change: the tick's abs_node_cycle(..., 0u) call goes
  * through ecu_node_cycle(), which ORs in the stopping flag set by abs_ecu_node_safe_cycle(). Everything
  * else (clock, lateness, receive ring, CAN state, transmit order, piezo outputs, watchdog) is the board's
- * code as it is. The day abs_node_board.c exports a heartbeat and a stopping tick, this file shrinks to
+ * code as it is. Second change: the board's core calibration with the adaptive target (below). The day abs_node_board.c exports a heartbeat and a stopping tick, this file shrinks to
  * calls of them (docs/porting.md section 7).
  */
 #include "abs_ecu_node.h"
 
-#include "abs_node.h" /* first: its include guard keeps the declarations below out of the renaming */
+#include "abs_core_params.h" /* first: the include guards keep the declarations below out of the renaming */
+#include "abs_node.h"
+
+/* The calibration: abs-ecu's default (adaptive target) is the board header's (controller/core/c, paper
+ * target) with the friction-peak search on; nothing else differs (tests/test_ecu_c.py checks this against
+ * controller.node.EcuConfig). abs_node_board.c reads ABS_CORE_PARAMS at run time only (abs_node_init). */
+static abs_core_params_t ecu_node_core_params(void)
+{
+    abs_core_params_t p = ABS_CORE_PARAMS;
+    p.derived.adaptive = 1u;
+    return p;
+}
 
 static uint8_t ecu_node_stopping;
 
@@ -22,7 +33,9 @@ static int32_t ecu_node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping
 }
 
 #define abs_node_cycle ecu_node_cycle
+#define ABS_CORE_PARAMS (ecu_node_core_params())
 #include "abs_node_board.c"
+#undef ABS_CORE_PARAMS
 #undef abs_node_cycle
 
 static void ecu_node_send(uint32_t tx)
