@@ -34,10 +34,10 @@ recorded stop from 20 m/s, closed over the Python ECU, fed period by period):
 * ``m4f_node_text_bytes``: flash of the node's library in the link (node, shell, safety, core, codec and
   tables, E2E, ring; goal <= 32 KiB); ``m4f_node_static_ram_bytes``: its ``.data`` + ``.bss`` (the one
   static node of abs_node_board.c, its receive ring and calibration; goal <= 8 KiB);
-* ``m4f_node_stack_bytes``: stack high water of the RX ISR and tick calls over every period, painted
-  stack in the emulator (goal <= 1 KiB; the static call-graph bound of the tick is not available: the
-  node's transmit schedule calls libgcc's ``__aeabi_ldivmod``, whose frame the tool does not know);
-  ``m4f_node_rx_isr_stack_bytes``: the RX ISR's static bound.
+* ``m4f_node_stack_bytes``: worst stack of ``abs_node_tick`` along its call graph (``-fstack-usage``, and
+  the libgcc helpers it reaches bounded from their disassembly; goal <= 1 KiB), ``_chain`` its deepest
+  chain; ``m4f_node_stack_high_water_bytes``: the painted stack's high water over every period in the
+  emulator; ``m4f_node_rx_isr_stack_bytes``: the RX ISR's static bound.
 
 Exit status 2 with a one-line reason where the extensions are not built or a board tool is missing.
 """
@@ -227,8 +227,7 @@ def _main(argv: list[str] | None) -> int:
                  NODE_INSTRUCTIONS_GOAL, "instr", False),
         goal_row("M4F node flash", brd["m4f_node_text_bytes"], NODE_TEXT_GOAL_BYTES, "B", False),
         goal_row("M4F node static RAM", brd["m4f_node_static_ram_bytes"], NODE_RAM_GOAL_BYTES, "B", False),
-        goal_row("M4F node stack (high water)", brd["m4f_node_stack_bytes"], NODE_STACK_GOAL_BYTES, "B",
-                 False),
+        goal_row("M4F node worst stack", brd["m4f_node_stack_bytes"], NODE_STACK_GOAL_BYTES, "B", False),
         goal_row("M4F node double helpers in the image", len(brd["m4f_node_double_helpers"]), 0, "", False),
     ]  # fmt: skip
     write_json(args.json, result)

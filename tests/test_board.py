@@ -586,7 +586,7 @@ def test_bench_c_core_quick(tmp_path: Path) -> None:
     node_max = r["m4f_node_instructions_per_cycle_max"]
     assert 0 < node_median <= node_max <= 20_000
     assert 0 < r["m4f_node_text_bytes"] <= 32 * 1024 and 0 < r["m4f_node_static_ram_bytes"] <= 8 * 1024
-    assert 0 < r["m4f_node_stack_bytes"] <= 1024
+    assert 0 < r["m4f_node_stack_high_water_bytes"] <= r["m4f_node_stack_bytes"] <= 1024
 
 
 def test_cli_build_emulate_misra(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -64,10 +64,35 @@ def test_node_code_has_no_fused_multiply_add(node_image: BoardBuild) -> None:
     assert [op for op in ops if re.match(r"^vf[mn]", op)] == []
 
 
-def test_rx_isr_stack_is_bounded_and_non_recursive(node_image: BoardBuild) -> None:
-    stack, chain = node_image.worst_stack("board_can_rx_isr")
-    print(f"RX ISR stack {stack} B ({' -> '.join(chain)})")
-    assert chain[:2] == ("board_can_rx_isr", "abs_node_can_rx") and 0 < stack <= 128
+def test_worst_stack_is_bounded_and_non_recursive(node_image: BoardBuild) -> None:
+    """Static bounds from -fstack-usage and the call graph (libgcc's 64-bit division helpers included,
+    bounded from their disassembly): the tick and the RX ISR that can preempt it, within 1 KiB together."""
+    tick, tick_chain = node_image.worst_stack("abs_node_tick")
+    rx, rx_chain = node_image.worst_stack("board_can_rx_isr")
+    print(f"stack: tick {tick} B ({' -> '.join(tick_chain)}), RX ISR {rx} B ({' -> '.join(rx_chain)})")
+    assert tick_chain[0] == "abs_node_tick" and rx_chain[:2] == ("board_can_rx_isr", "abs_node_can_rx")
+    # + the exception frames of the two interrupt entries (26 words each with the FPU state)
+    assert 0 < tick + rx + 2 * 104 <= STACK_GOAL_BYTES
+
+
+def test_libgcc_helper_frames_are_read_from_the_disassembly() -> None:
+    from tools.board.stack import StackError, helper_frame
+
+    text = """
+08003e4c <__aeabi_ldivmod>:
+ 8003e6a:	b.w	80041a8 <__aeabi_idiv0>
+ 8003e6e:	sub.w	ip, sp, #8
+ 8003e72:	strd	ip, lr, [sp, #-16]!
+ 8003e7e:	bl	8003eec <__udivmoddi4>
+ 8003e8a:	add	sp, #16
+ 8003e90:	blt.n	8003e8e <__aeabi_ldivmod+0x42>
+ 8003eec:	stmdb	sp!, {r4, r5, r6, r7, r8, r9, sl, lr}
+ 8003ef0:	vpush	{d8-d9}
+ 8003ef4:	sub	sp, #24
+"""
+    assert helper_frame("__aeabi_ldivmod", text) == (16 + 32 + 16 + 24, {"__aeabi_idiv0", "__udivmoddi4"})
+    with pytest.raises(StackError, match="SP written"):
+        helper_frame("__x", " 8000000:\tmov\tsp, r3\n")
 
 
 def test_emulated_stop_runs_the_reference_schedule(replay: tuple) -> None:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tools.board import toolchain
-from tools.board.stack import CallGraph
+from tools.board.stack import CallGraph, helper_frame
 
 REPO = Path(__file__).resolve().parents[2]
 FIRMWARE_DIR = Path(__file__).resolve().parent / "firmware"
@@ -104,7 +104,20 @@ class BoardBuild:
         return [self.objects[s].with_suffix(".ci") for s in src]
 
     def call_graph(self) -> CallGraph:
-        return CallGraph.from_files(self.su_files(), self.ci_files())
+        """Frames and edges of the image's sources, plus the compiler run-time helpers they reach (names
+        starting ``__`` defined in the image, bounded from their disassembly: :func:`stack.helper_frame`)."""
+        g = CallGraph.from_files(self.su_files(), self.ci_files())
+        todo = sorted({c for cs in g.callees.values() for c in cs} - set(g.frame_bytes))
+        while todo:
+            name = todo.pop()
+            if not name.startswith("__") or name not in self.symbols or name in g.frame_bytes:
+                continue  # unknown: worst() says so with the chain
+            text = _run([toolchain.require("arm-none-eabi-objdump"), "-d", "--no-show-raw-insn",
+                         f"--disassemble={name}", str(self.elf)])  # fmt: skip
+            frame, callees = helper_frame(name, text)
+            g.add_helper(name, frame, callees, "libgcc (linked image)")
+            todo += sorted(callees - set(g.frame_bytes))
+        return g
 
     def worst_stack(self, entry: str | None = None) -> tuple[int, tuple[str, ...]]:
         """Worst stack bytes (and the chain) of the tick entry: the library's call tree from ``entry``."""

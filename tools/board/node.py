@@ -283,12 +283,15 @@ def metrics(roads: tuple[str, ...] = ("dry_asphalt",), speed_mps: float = 20.0,
                              "tick_instructions_max": max(p.tick_instructions for p in periods)})
         assert image is not None
         rx_stack, _ = image.worst_stack(RX_ISR)
+        tick_stack, tick_chain = image.worst_stack(NODE_TICK)
         return {
             "m4f_node_instructions_per_cycle_max": max(counts),
             "m4f_node_instructions_per_cycle_median": sorted(counts)[len(counts) // 2],
             "m4f_node_text_bytes": image.library_text_bytes(),
             "m4f_node_static_ram_bytes": image.library_ram_bytes(),
-            "m4f_node_stack_bytes": high_water,
+            "m4f_node_stack_bytes": tick_stack,
+            "m4f_node_stack_chain": list(tick_chain),
+            "m4f_node_stack_high_water_bytes": high_water,
             "m4f_node_rx_isr_stack_bytes": rx_stack,
             "m4f_node_image_text_bytes": image.image_text_bytes(),
             "m4f_node_double_helpers": image.double_helpers(),

@@ -11,6 +11,12 @@ The worst stack of an entry function is the largest sum of frames along any call
 graph must be a tree we can bound: no recursion (a cycle), no indirect call, no callee whose frame is
 unknown (a library function compiled without ``-fstack-usage``).  Each of those raises
 :class:`StackError` with the chain that shows it.
+
+The compiler's run-time helpers (libgcc: ``__aeabi_ldivmod`` for an ``int64_t`` division, ...) have no
+``.su`` record; :func:`helper_frame` bounds one from its disassembly in the linked image instead: every
+instruction that lowers SP (``push``, ``stmdb sp!``, ``vpush``, a pre-indexed store to ``[sp, #-N]!``,
+``sub sp``) is summed, whatever the path (an upper bound), and its ``bl`` / tail-branch targets are its
+callees.  An instruction that writes SP any other way raises :class:`StackError`.
 """
 
 from __future__ import annotations
@@ -31,6 +37,53 @@ class StackError(ValueError):
     """The call graph cannot be bounded (recursion, indirect call, unknown or dynamic frame)."""
 
 
+_INSN = re.compile(r"^\s*[0-9a-f]+:\s+(?P<op>[a-z][\w.]*)\s*(?P<args>.*?)\s*(@.*)?$")
+_TARGET = re.compile(r"<(?P<name>[^>+]+)(\+0x[0-9a-f]+)?>")
+_REG_LIST = re.compile(r"\{(?P<regs>[^}]*)\}")
+_PRE_INDEXED = re.compile(r"\[sp,\s*#-(?P<n>\d+)\]!$")
+_SUB_SP = re.compile(r"^sp,\s*(sp,\s*)?#(?P<n>\d+)$")
+
+
+def _list_bytes(regs: str) -> int:
+    """Bytes a register list takes: r/s registers 4 each, d registers 8 (ranges ``r4-r7``, ``d8-d9``)."""
+    total = 0
+    for part in (p.strip() for p in regs.split(",") if p.strip()):
+        lo, _, hi = part.partition("-")
+        size = 8 if lo.startswith("d") else 4
+        if hi:
+            total += size * (int(hi.lstrip("rsd")) - int(lo.lstrip("rsd")) + 1)
+        else:
+            total += size
+    return total
+
+
+def helper_frame(name: str, disassembly: str) -> tuple[int, set[str]]:
+    """(stack bytes, callees) of function ``name`` from its ``objdump -d --no-show-raw-insn`` text."""
+    frame = 0
+    callees: set[str] = set()
+    for line in disassembly.splitlines():
+        m = _INSN.match(line)
+        if m is None:
+            continue
+        op, args = m["op"], m["args"]
+        base = op.split(".")[0]
+        if base in ("push", "vpush") or (base.startswith("stmdb") and args.startswith("sp!")):
+            frame += _list_bytes(_REG_LIST.search(args)["regs"])  # type: ignore[index]
+        elif base.startswith("str") and _PRE_INDEXED.search(args):
+            frame += int(_PRE_INDEXED.search(args)["n"])  # type: ignore[index]
+        elif base == "sub" and _SUB_SP.match(args):
+            frame += int(_SUB_SP.match(args)["n"])  # type: ignore[index]
+        elif re.match(r"^sp\b", args) and base not in ("add", "ldr", "cmp", "ldmia", "pop", "vpop"):
+            raise StackError(f"{name}: SP written by '{op} {args}', no bound from the disassembly")
+        if base in ("bl", "blx", "b") or (base.startswith("b") and len(base) == 3):  # b, bl, b<cond>
+            t = _TARGET.search(args)
+            if t is not None and t["name"] != name:
+                callees.add(t["name"])
+            elif base == "blx" and t is None:
+                callees.add(INDIRECT)
+    return frame, callees
+
+
 @dataclass(slots=True)
 class CallGraph:
     """Frame size per function (bytes) and its callees, merged over all translation units."""
@@ -39,6 +92,13 @@ class CallGraph:
     qualifier: dict[str, str] = field(default_factory=dict)
     location: dict[str, str] = field(default_factory=dict)
     callees: dict[str, set[str]] = field(default_factory=dict)
+
+    def add_helper(self, name: str, frame: int, callees: set[str], where: str) -> None:
+        """A function without a ``.su`` record, bounded another way (:func:`helper_frame`)."""
+        self.frame_bytes[name] = frame
+        self.qualifier[name] = "static"
+        self.location[name] = where
+        self.callees[name] = set(callees)
 
     @classmethod
     def from_files(cls, su_files: Iterable[Path], ci_files: Iterable[Path]) -> CallGraph:
