@@ -1,0 +1,262 @@
+"""The ECU node in C (controller/c: abs_shell, abs_node, abs_node_board) against the Python node.
+
+* the host extension ``controller._cnode`` is built from the tree and selected by ``ABS_ECU_BACKEND``;
+* the same traffic gives the same frames on both node backends, every period: a fuzz campaign, the CAN
+  controller state (error passive, bus-off, the node-decided recovery), a refused calibration;
+* the board entry points of abs_hal.h (abs_node_init / abs_node_can_rx / abs_node_tick in
+  abs_node_board.c) on a fake HAL (tests/c/test_node_board.c): bus-off -> the safe state at once, recovery
+  requested by the node 100 ms later, the COM-timeout DTCs, back to ACTIVE; a starved tick -> FAILSAFE with
+  the DEADLINE DTC, latched; error passive -> the lamp; the watchdog kicked after every passing cycle;
+* the node's C builds warning-free (-Werror, double and float) and, for the Cortex-M4F, without software
+  double arithmetic.
+
+The behaviour tests (test_shell.py, test_safety.py, test_watchdog.py, test_fault_kinds.py,
+test_supervision_spec.py) run on the C node through the fixtures of tests/conftest.py; the recorded stops
+are compared bit for bit in test_safety_backends.py, the fault table in test_fault_table.py and the
+lockstep log replay in test_processes.py.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from ecu_bench import BRAKING, ROLLING, EcuBench
+
+from bench.fuzz import Fuzzer
+from controller import ecu_backend
+from controller.core.params import ControllerParams, Road
+from controller.core.types import Mode
+from controller.io.shell import RX_MESSAGES
+from controller.node import (
+    BUS_OFF_WAIT_NS,
+    CAN_BUS_OFF,
+    CAN_PASSIVE,
+    CalibrationRefusedError,
+    EcuConfig,
+    EcuNode,
+)
+from controller.safety.dtc import DtcMemory, FaultKind
+from tools.board.safety import render_params_header
+
+ROOT = Path(__file__).resolve().parents[1]
+MS = 1_000_000
+GCC = shutil.which("gcc")
+ARM_GCC = shutil.which("arm-none-eabi-gcc")
+NODE_C = [ROOT / "controller" / "c" / f for f in ("abs_shell.c", "abs_node.c")]
+LIB_C = [ROOT / p for p in ("common/c/abs_rx_ring.c", "dbc/c/abs_codec.c", "dbc/c/abs_piezo_tables.c",
+                            "dbc/c/abs_e2e.c", "controller/core/c/abs_core.c")] + \
+    sorted((ROOT / "controller" / "safety" / "c").glob("*.c"))
+INCLUDES = [f"-I{ROOT / d}" for d in ("controller/c", "common/c", "dbc/c", "controller/core/c",
+                                      "controller/safety/c")]
+WARNINGS = ["-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wconversion", "-Wdouble-promotion",
+            "-Wpedantic", "-Werror"]
+FLOAT = ["-DABS_CORE_REAL_FLOAT", "-DABS_CODEC_REAL_FLOAT"]
+
+needs_cnode = pytest.mark.skipif(not ecu_backend.available(), reason=ecu_backend.unavailable_reason())
+needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc not found on PATH")
+
+
+# ------------------------------------------------------------------------------------ the extension
+@needs_cnode
+def test_the_extension_is_built_from_the_tree_and_is_the_default() -> None:
+    mod = ecu_backend.module()
+    assert ecu_backend.c_sources_hash() == mod.SOURCE_HASH and mod.REAL == "float64"
+    setup = (ROOT / "setup.py").read_text()
+    assert all(f'"{s}"' in setup or s.startswith("controller/safety/c/") for s in ecu_backend.C_SOURCES)
+    assert ecu_backend.BACKEND in ("c", "python") and ecu_backend.BACKEND_REASON
+    node = EcuNode(EcuConfig(ecu_backend="c"))
+    assert node.backend == "c" and type(node).__name__ == "CEcuNode"
+    assert EcuNode(EcuConfig(ecu_backend="python")).backend == "python"
+
+
+@needs_cnode
+def test_backend_choice(monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(ValueError, match="ECU backend"):
+        ecu_backend.resolve_backend("fortran")
+    monkeypatch.setenv("ABS_SAFETY_BACKEND", "python")  # auto keeps a Python safety asked for
+    assert EcuNode(EcuConfig()).backend == "python"
+    with pytest.raises(RuntimeError, match="C core and the C safety"):
+        EcuNode(EcuConfig(ecu_backend="c"))
+    monkeypatch.delenv("ABS_SAFETY_BACKEND")
+    with pytest.raises(RuntimeError, match="C core and the C safety"):
+        EcuNode(EcuConfig(ecu_backend="c", core_backend="python"))
+    monkeypatch.setenv(ecu_backend.BACKEND_ENV, "python")
+    assert EcuNode(EcuConfig()).backend == "python"
+
+
+@needs_cnode
+def test_calibration_table_and_switch_follow_the_reference() -> None:
+    """SIM_Control picks the same calibration on both before the start; paper mode refuses CUSTOM on both,
+    and both keep the previous calibration and go on with the same frames."""
+    for cfg in (EcuConfig(), EcuConfig(target_mode="paper"), EcuConfig(road=Road.WET_JENNITE),
+                EcuConfig(sensing="ideal", target_mode="paper")):
+        for road in (0, 1, 2, 3, 7):
+            nodes = [EcuNode(replace(cfg, ecu_backend=b)) for b in ("python", "c")]
+            bench = EcuBench(ROLLING)
+            bench.set("SIM_Control", SimSurface=float(road), SimSensingMode=1.0)
+            frame = bench.make_frame("SIM_Control")
+            outcomes = []
+            for n in nodes:
+                n.on_frame(*frame, 0)
+                try:
+                    n.cycle(0)
+                    outcomes.append(("ok", n.params, bytes(n.shell.cmd.buf)))
+                except CalibrationRefusedError:
+                    n.cycle(MS)  # the next period runs on the previous calibration
+                    outcomes.append(("refused", n.params, bytes(n.shell.cmd.buf)))
+            assert outcomes[0] == outcomes[1], (cfg, road)
+            refused = road == 3 and cfg.target_mode == "paper" and cfg.road is None
+            assert (outcomes[0][0] == "refused") == refused
+
+
+@needs_cnode
+def test_fuzz_campaign_is_the_same_on_both_backends() -> None:
+    """bench.fuzz's traffic mix (bit flips, wrong DLCs, counters, random ids and payloads, restarts) into
+    both node backends: the same modes, voltages and invariant checks, no crash."""
+    results = []
+    for backend in ("python", "c"):
+        fz = Fuzzer(seed=1, ecu_backend=backend)
+        fz.run(40_000)
+        results.append(fz.result())
+    py, c = results
+    assert (py.pop("backend"), c.pop("backend")) == ("python", "c")
+    assert py == c
+    assert c["crashes"] == 0 and c["violations"] == 0 and {"INIT", "ACTIVE"} <= set(c["modes_seen"])
+
+
+@needs_cnode
+def test_can_controller_state_same_frames_on_both_backends() -> None:
+    """Braking, then error passive (lamp on, ABS continues), bus-off (safe state at once, PASSIVE, nothing
+    received; recovery asked for every BUS_OFF_WAIT_NS), back on the bus: the same recovery requests and the
+    same frames every period on both nodes."""
+    benches = [EcuBench(BRAKING, EcuConfig(ecu_backend=b)) for b in ("python", "c")]
+    for b in benches:
+        b.start()
+    states = [0] * 30 + [CAN_PASSIVE] * 30 + [CAN_BUS_OFF] * 230 + [0] * 200
+    recoveries: list[list[int]] = [[], []]
+    seen: list[list[tuple[bytes, ...]]] = [[], []]
+    for k, state in enumerate(states):
+        for j, b in enumerate(benches):
+            def report(x: EcuBench, state: int = state, j: int = j) -> None:
+                if x.node.can_status(state, x.k * MS):
+                    recoveries[j].append(x.k)
+
+            b.run(1, drop=tuple(RX_MESSAGES) if state == CAN_BUS_OFF else (), before_cycle=report)
+            sh = b.node.shell
+            seen[j].append((bytes(sh.cmd.buf), bytes(sh.status.buf), bytes(sh.dtc.buf)))
+        c = benches[1]
+        assert seen[0][-1] == seen[1][-1], k
+        if state == CAN_PASSIVE and k % 10 == 9:
+            assert c.lamp == 1 and c.mode in (Mode.ACTIVE, Mode.DEGRADED)
+        if state == CAN_BUS_OFF:
+            assert all(c.valve(i) == 0 for i in range(4)) and c.node.mode == Mode.PASSIVE
+    assert recoveries[0] == recoveries[1] and len(recoveries[1]) == 2
+    start = benches[1].k - 200 - 230
+    assert [r - start for r in recoveries[1]] == [BUS_OFF_WAIT_NS // MS, 2 * BUS_OFF_WAIT_NS // MS]
+    assert benches[1].node.bus_off_count == benches[0].node.bus_off_count == 1
+    assert benches[1].mode == Mode.ACTIVE  # the COM timeouts of the bus-off healed
+
+
+# ------------------------------------------------------------------------------------ the board C
+def _board_program(tmp_path: Path, extra: list[str] | None = None) -> Path:
+    gen = tmp_path / "gen"
+    gen.mkdir(exist_ok=True)
+    (gen / "abs_safety_params.h").write_text(render_params_header(ControllerParams(), "tests/test_cnode.py"))
+    exe = tmp_path / ("node_board" + ("_f32" if extra else ""))
+    srcs = [ROOT / "tests" / "c" / "test_node_board.c", *NODE_C,
+            ROOT / "controller" / "c" / "abs_node_board.c", *LIB_C]
+    if extra:
+        srcs.append(ROOT / "controller" / "core" / "c" / "abs_expf.c")  # the float core's own expf
+    r = subprocess.run([GCC or "gcc", "-O2", *WARNINGS, *(extra or []), *INCLUDES, f"-I{gen}",
+                        *map(str, srcs), "-lm", "-o", str(exe)], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    return exe
+
+
+def _run(exe: Path, scenario: str) -> list[list[float]]:
+    out = subprocess.run([str(exe), scenario], capture_output=True, text=True, check=True, timeout=60).stdout
+    return [[float(x) for x in line.split()] for line in out.splitlines()]
+
+
+COLS = {n: i for i, n in enumerate(("tick", "can", "mode", "lamp", "disch", "n_dtc", "last_dtc", "v0", "v1",
+                                    "v2", "v3", "m0", "m1", "m2", "m3", "piezo_disch", "kicks", "recover",
+                                    "sent"))}
+
+
+def _col(rows: list[list[float]], name: str, tick: int) -> float:
+    return rows[tick][COLS[name]]
+
+
+def _dtc_numbers(kind: FaultKind) -> set[int]:
+    return {e.number for e in DtcMemory(len(RX_MESSAGES), 1e-3).entries if e.kind == kind}
+
+
+@needs_gcc
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_board_node_bus_off_safe_state_dtc_and_recovery(tmp_path: Path, precision: str) -> None:
+    rows = _run(_board_program(tmp_path, FLOAT if precision == "float" else None), "bus_off")
+    assert len(rows) == 700
+    assert _col(rows, "mode", 199) == Mode.ACTIVE and _col(rows, "piezo_disch", 199) == 0
+    # bus-off at tick 200: the safe state in that very tick (pass-through, discharge), nothing sent
+    assert _col(rows, "piezo_disch", 200) == 1 and all(_col(rows, f"m{i}", 200) == 0 for i in range(4))
+    assert all(_col(rows, "piezo_disch", t) == 1 for t in range(200, 450))
+    assert _col(rows, "sent", 449) == _col(rows, "sent", 199)
+    # the node asks for recovery 100 ms after the bus-off, once (the controller then reads RECOVERING)
+    assert _col(rows, "recover", 299) == 0 and _col(rows, "recover", 300) == 1
+    assert _col(rows, "recover", 699) == 1
+    # back on the bus at 450: PASSIVE with the COM timeouts of every supervised message, healing to ACTIVE
+    assert _col(rows, "mode", 455) == Mode.PASSIVE and _col(rows, "n_dtc", 455) == 6
+    assert int(_col(rows, "last_dtc", 455)) in _dtc_numbers(FaultKind.COM_TIMEOUT)
+    assert _col(rows, "mode", 699) == Mode.ACTIVE and _col(rows, "n_dtc", 699) == 0
+    # every cycle completed and passed: one watchdog kick per tick
+    assert [r[COLS["kicks"]] for r in rows] == [t + 1 for t in range(700)]
+
+
+@needs_gcc
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_board_node_starved_tick_is_failsafe_with_the_deadline_dtc(tmp_path: Path, precision: str) -> None:
+    rows = _run(_board_program(tmp_path, FLOAT if precision == "float" else None), "starve")
+    assert _col(rows, "mode", 299) == Mode.ACTIVE and _col(rows, "n_dtc", 299) == 0
+    # tick 300 comes 20 ms late: a stall -> DEADLINE, FAILSAFE at once, latched, lamp on, stacks discharged
+    assert _col(rows, "mode", 300) == Mode.FAILSAFE and int(_col(rows, "last_dtc", 300)) in \
+        _dtc_numbers(FaultKind.DEADLINE)
+    for t in range(300, 700):
+        assert _col(rows, "mode", t) == Mode.FAILSAFE and _col(rows, "lamp", t) == 1, t
+        assert _col(rows, "piezo_disch", t) == 1 and all(_col(rows, f"m{i}", t) == 0 for i in range(4))
+
+
+@needs_gcc
+def test_board_node_error_passive_lights_the_lamp(tmp_path: Path) -> None:
+    rows = _run(_board_program(tmp_path), "passive")
+    assert _col(rows, "lamp", 199) == 0
+    assert all(_col(rows, "lamp", t) == 1 and _col(rows, "mode", t) == Mode.ACTIVE for t in range(201, 260))
+    assert _col(rows, "lamp", 270) == 0 and _col(rows, "n_dtc", 699) == 0
+
+
+@needs_gcc
+@pytest.mark.parametrize("extra", [[], FLOAT], ids=["double", "float"])
+def test_node_c_is_warning_free(tmp_path: Path, extra: list[str]) -> None:
+    for src in NODE_C:
+        r = subprocess.run([GCC or "gcc", "-O2", *WARNINGS, *extra, *INCLUDES, "-c", str(src), "-o",
+                            str(tmp_path / (src.stem + ".o"))], capture_output=True, text=True, check=False)
+        assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.skipif(ARM_GCC is None, reason="arm-none-eabi-gcc not found (.ci/board-tools installs it)")
+def test_node_c_on_the_cortex_m4f_has_no_double_arithmetic(tmp_path: Path) -> None:
+    gen = tmp_path / "gen"
+    gen.mkdir()
+    (gen / "abs_safety_params.h").write_text(render_params_header(ControllerParams(), "tests/test_cnode.py"))
+    for src in [*NODE_C, ROOT / "controller" / "c" / "abs_node_board.c"]:
+        obj = tmp_path / (src.stem + ".o")
+        r = subprocess.run([ARM_GCC or "", "-O2", "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16",
+                            "-mfloat-abi=hard", *WARNINGS, *FLOAT, *INCLUDES, f"-I{gen}", "-c", str(src),
+                            "-o", str(obj)], capture_output=True, text=True, check=False)
+        assert r.returncode == 0, r.stderr
+        nm = subprocess.run([shutil.which("arm-none-eabi-nm") or "nm", "-u", str(obj)], capture_output=True,
+                            text=True, check=True).stdout
+        assert "__aeabi_d" not in nm and "malloc" not in nm, (src.name, nm)
