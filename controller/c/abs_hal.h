@@ -6,8 +6,8 @@
  *                  node. Non-blocking, bounded time, callable from the contexts listed per function.
  *   - abs_node_* : provided by the node (the C port of controller/node.py's EcuNode), called by the
  *                  board's start-up code and interrupt handlers. Declared here so that a board can be
- *                  written against this header alone. (Not yet implemented: the node's C port of
- *                  controller/node.py + controller/safety; docs/porting.md, "What of issue 12 exists".)
+ *                  written against this header alone. Implemented in controller/c/abs_node_board.c around
+ *                  the node of controller/c/abs_node.h (docs/porting.md section 7, "The node in C").
  *
  * Time base: abs_hal_time_us(), a free-running uint32_t microsecond clock that wraps every 71.6 min;
  * every comparison goes through common/c/abs_time.h (wrap-safe). Units: SI with the unit in the name.
