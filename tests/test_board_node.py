@@ -11,6 +11,7 @@ CI (as in test_board.py).
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import pytest
 from test_board import _need
@@ -127,3 +128,20 @@ def test_emulated_stop_runs_the_reference_schedule(replay: tuple) -> None:
     assert worst_v <= 1.5
     assert max(n) <= INSTRUCTIONS_GOAL
     assert 0 < high_water <= STACK_GOAL_BYTES
+
+
+def test_misra_findings_are_the_node_files_own(tmp_path: Path) -> None:
+    """cppcheck's MISRA addon over the board's C *with* the node's three files: the node's files are not in
+    the CI list yet (their findings are open, docs/porting.md section 7, ``python -m tools.board.node
+    --misra``), but adding them changes nothing elsewhere: every finding is in ``abs_node*`` / ``abs_shell*``
+    or the generated calibration headers they include, none in the board C that is checked clean."""
+    from test_board import _need_cppcheck
+
+    _need_cppcheck()
+    from tools.board.node import misra_findings
+
+    found = misra_findings(tmp_path)
+    own = ("controller/c/abs_node", "controller/c/abs_shell")
+    elsewhere = [str(f) for f in found if not (f.file.startswith(own) or str(tmp_path) in f.file)]
+    print(f"{len(found)} MISRA findings in the node's files")
+    assert not elsewhere, elsewhere

@@ -301,9 +301,37 @@ def metrics(roads: tuple[str, ...] = ("dry_asphalt",), speed_mps: float = 20.0,
         }
 
 
+def misra_findings(gen_dir: Path) -> list[object]:
+    """cppcheck + MISRA C:2012 over the node's own files (``abs_node.c``, ``abs_shell.c``,
+    ``abs_node_board.c``) together with the board C already in the CI list (so cross-file checks such as
+    2.5 see every user), in the board configuration, against the project's deviations; every finding
+    (the generated headers it includes are written into ``gen_dir``)."""
+    from tools.board import misra
+
+    gen_dir.mkdir(parents=True, exist_ok=True)
+    params = posix_calibration()
+    what = "tools.board.node.misra_findings"
+    (gen_dir / "abs_core_params.h").write_text(gen_params.render(params, what))
+    (gen_dir / "abs_safety_params.h").write_text(render_safety_params_header(params, what))
+    own = [NODE_DIR / n for n in ("abs_node.c", "abs_shell.c", "abs_node_board.c")]
+    return list(misra.run([*misra.SOURCES, *own], (gen_dir, *misra.INCLUDES, NODE_DIR), misra.DEFINES))
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m tools.board.node``: rewrite abs-ecu-c's calibration header in controller/c/posix."""
-    argparse.ArgumentParser(prog="python -m tools.board.node", description=main.__doc__).parse_args(argv)
+    """``python -m tools.board.node [--misra]``: rewrite abs-ecu-c's calibration header in controller/c/posix;
+    ``--misra``: instead, list cppcheck's MISRA findings in the node's files (not in the CI list yet)."""
+    ap = argparse.ArgumentParser(prog="python -m tools.board.node", description=main.__doc__)
+    ap.add_argument("--misra", action="store_true", help="list the node's MISRA findings and exit 1 if any")
+    args = ap.parse_args(argv)
+    if args.misra:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="node-misra-") as tmp:
+            found = misra_findings(Path(tmp))
+            for f in found:
+                print(str(f).replace(tmp, "<generated>"))
+        print(f"{len(found)} finding(s) in the node's files")
+        return 1 if found else 0
     for path, text in posix_headers().items():
         path.write_text(text)
         print(f"wrote {path.relative_to(REPO)}")
