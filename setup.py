@@ -136,7 +136,8 @@ def core_extension(name: str, real_float: bool) -> Extension:
     )
 
 
-# abs-ecu-c: same files and order as controller.ecu_c.C_SOURCES (tests/test_ecu_c.py checks the built hash).
+# abs-ecu-c: its sources, hashed in this order into the binary; controller.ecu_c reads the list from here
+# (parsed, not run) to recompute the hash and refuse a stale build (tests/test_ecu_c.py checks the hash).
 ECU_C_SOURCES = (
     # the executable, the POSIX board and the adapter onto the board node
     "controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.c",
@@ -153,7 +154,7 @@ ECU_C_SOURCES = (
     "controller/safety/c/abs_supervisor.c",
     "controller/safety/c/abs_supervisor.h",
     "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
-    "controller/core/c/abs_core_params.h",
+    "controller/core/c/abs_core_params.h", "controller/core/c/abs_expf.h",
     "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c", "dbc/c/abs_piezo_tables.h",
     "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h",
     "common/c/abs_rx_ring.c", "common/c/abs_rx_ring.h", "common/c/abs_time.h",

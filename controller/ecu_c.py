@@ -17,6 +17,7 @@ Examples::
 
 from __future__ import annotations
 
+import ast
 import os
 import sys
 from pathlib import Path
@@ -29,36 +30,25 @@ PROG = "abs-ecu-c"
 ROOT = Path(__file__).resolve().parents[1]
 #: where setup.py puts the executable (next to this module, in the source tree or the installed package)
 BINARY = Path(__file__).resolve().parent / "_bin" / PROG
-#: the executable's C sources, relative to the repository, in setup.py's order (ECU_C_SOURCES there; the
-#: hash of these, each its name then its bytes, is compiled in and checked here)
-C_SOURCES = (
-    # the executable, the POSIX board and the adapter onto the board node
-    "controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.c",
-    "controller/c/posix/abs_ecu_node.h",
-    "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h",
-    "controller/c/posix/abs_safety_params.h", "controller/c/abs_hal.h",
-    # the node (abs_node_board.c is compiled inside abs_ecu_node.c)
-    "controller/c/abs_node_board.c", "controller/c/abs_node.c", "controller/c/abs_node.h",
-    "controller/c/abs_shell.c", "controller/c/abs_shell.h",
-    "controller/safety/c/abs_rx.c", "controller/safety/c/abs_rx.h", "controller/safety/c/abs_dtc.c",
-    "controller/safety/c/abs_dtc.h", "controller/safety/c/abs_monitors.c",
-    "controller/safety/c/abs_monitors.h",
-    "controller/safety/c/abs_modes.c", "controller/safety/c/abs_modes.h",
-    "controller/safety/c/abs_supervisor.c",
-    "controller/safety/c/abs_supervisor.h",
-    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
-    "controller/core/c/abs_core_params.h",
-    "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c", "dbc/c/abs_piezo_tables.h",
-    "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h",
-    "common/c/abs_rx_ring.c", "common/c/abs_rx_ring.h", "common/c/abs_time.h",
-)  # fmt: skip
+SETUP = ROOT / "setup.py"
+
+
+def c_sources(setup: Path = SETUP) -> tuple[str, ...]:
+    """The executable's C sources (setup.py's ``ECU_C_SOURCES``, paths from the repository, the order it
+    hashes them in), read from setup.py without running it; OSError where there is no source tree."""
+    tree = ast.parse(setup.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "ECU_C_SOURCES"
+                                                for t in node.targets):
+            return tuple(ast.literal_eval(node.value))
+    raise OSError(f"{setup}: no ECU_C_SOURCES")
 BUILD_HINT = ("pip install -e . with a C compiler and the Linux SocketCAN headers installed (gcc, "
               "linux-libc-dev; add -v to see compiler errors)")
 
 
 def current_hash() -> str:
-    """SHA-256 of :data:`C_SOURCES` as they are in the tree (OSError: not shipped, e.g. a wheel)."""
-    return sources_hash(ROOT, C_SOURCES)
+    """SHA-256 of :func:`c_sources` as they are in the tree (OSError: not shipped, e.g. a wheel)."""
+    return sources_hash(ROOT, c_sources())
 
 
 def binary_problem(binary: Path = BINARY) -> str:

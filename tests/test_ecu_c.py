@@ -1,7 +1,7 @@
 """``abs-ecu-c`` on the host (no kernel CAN here: the runs on vcan0 are tests/test_vcan_ecu_c.py).
 
 Checked: the install built the executable from the tree's sources (the SHA-256 of
-``controller.ecu_c.C_SOURCES`` is compiled in, so setup.py's list and the wrapper's agree), the console
+setup.py's ``ECU_C_SOURCES``, which the wrapper reads, is compiled in), the console
 script and the binary give ``--help``, refuse bad arguments and an interface that cannot be opened with one
 line and exit status 2, refuse a ``--stats`` path that cannot be written before opening the bus, and the
 wrapper says how to build a missing or stale binary.  The calibration headers it is built with
@@ -11,7 +11,6 @@ wrapper says how to build a missing or stale binary.  The calibration headers it
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -95,13 +94,20 @@ def test_wrapper_explains_a_missing_or_stale_build(tmp_path: Path) -> None:
     assert "is stale" in ecu_c.binary_problem(missing)
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
-def test_setup_and_wrapper_list_the_same_sources() -> None:
-    """setup.py hashes ECU_C_SOURCES into the binary; the wrapper recomputes controller.ecu_c.C_SOURCES."""
-    import ast
+def test_the_source_list_is_read_from_setup_and_complete() -> None:
+    """The wrapper hashes setup.py's ECU_C_SOURCES (parsed, not run): every file exists, and every C file
+    the executable's translation units include from the tree is listed (an unlisted header edit would
+    not make the build stale)."""
+    import re
 
-    tree = ast.parse((ROOT / "setup.py").read_text())
-    listed = next(ast.literal_eval(n.value) for n in ast.walk(tree) if isinstance(n, ast.Assign)
-                  and any(isinstance(t, ast.Name) and t.id == "ECU_C_SOURCES" for t in n.targets))
-    assert tuple(listed) == ecu_c.C_SOURCES
-    assert all((ROOT / s).is_file() for s in listed)
+    listed = ecu_c.c_sources()
+    assert listed[0] == "controller/c/posix/abs_ecu_main.c" and all((ROOT / s).is_file() for s in listed)
+    names = {Path(s).name for s in listed}
+    todo, seen = [s for s in listed if s.endswith(".c")], set()
+    while todo:
+        text = (ROOT / todo.pop()).read_text()
+        for inc in re.findall(r'^#include "([^"]+)"', text, re.MULTILINE):
+            if inc not in seen:
+                seen.add(inc)
+                assert inc in names, f"{inc} is included but not in setup.py's ECU_C_SOURCES"
+                todo.append(next(s for s in listed if Path(s).name == inc))
