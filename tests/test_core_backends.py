@@ -475,7 +475,7 @@ def test_own_expf_is_accurate_and_handles_special_values() -> None:
 # ------------------------------------------------------------------------------------------------ node
 
 def test_ecu_node_runs_the_selected_backend(core: backend.Core) -> None:
-    node = EcuNode(EcuConfig(core_backend=core.name))
+    node = EcuNode(EcuConfig(core_backend=core.name, ecu_backend="python"))  # the C node runs its own core
     assert node.core is core or node.core.name == core.name
     assert type(node.state) is core.State and type(node.out) is core.Outputs
     assert type(node.shell.inputs) is core.Inputs

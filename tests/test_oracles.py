@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dbc.codec as codec_mod
-from controller.runtime import EcuNode
+from controller.runtime import EcuConfig, EcuNode
 from dbc import DBC_PATH, e2e, load_database
 from dbc.codec import Codec
 from plant_sim.runtime import Scenario
@@ -65,8 +65,9 @@ def recorded_stop() -> list[tuple[int, bytes, int]]:
 
     EcuNode.on_frame = on_frame  # type: ignore[method-assign]
     try:
-        r = codec_loop.run(Scenario(road="dry_asphalt", sensing="realistic", initial_speed_mps=10.0, seed=3),
-                           observer=observer)
+        sc = Scenario(road="dry_asphalt", sensing="realistic", initial_speed_mps=10.0, seed=3)
+        # the Python node: its on_frame is the seam that records the plant's frames
+        r = codec_loop.run(sc, EcuConfig(period_s=sc.period_s, ecu_backend="python"), observer=observer)
     finally:
         EcuNode.on_frame = real_on_frame  # type: ignore[method-assign]
     assert r.stopped
