@@ -11,8 +11,9 @@
   tests against piezo_amp/safety.py.
 * ``controller.safety._csafety``: the ECU's safety logic in the board's C (controller/safety/c), with
   real_t = double.
-* ``controller._cnode``: the whole ECU node in the board's C (controller/c/abs_node.c, abs_shell.c over the
-  safety, core and codec C), real_t = double: the default ``EcuNode`` backend where built (controller.cnode).
+* ``controller._cnode`` and ``controller._cnode_f32``: the whole ECU node in the board's C
+  (controller/c/abs_node.c, abs_shell.c over the safety, core and codec C), real_t = double (the default
+  ``EcuNode`` backend where built, controller.cnode) and = float (the board's arithmetic, ``c_f32``).
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -98,18 +99,29 @@ CNODE_C_SOURCES = ("controller/c/_cnode.c", "controller/c/_pyarg.h", "controller
                    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
                    "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c",
                    "dbc/c/abs_piezo_tables.h",
-                   "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h")
-CNODE_EXTENSION = Extension(
-    "controller._cnode",
-    sources=[s for s in CNODE_C_SOURCES if s.endswith(".c")],
-    include_dirs=["controller/c", "controller/safety/c", "controller/core/c", "dbc/c", "common/c"],
-    depends=[s for s in CNODE_C_SOURCES if s.endswith(".h")],
-    define_macros=[("ABS_CNODE_SOURCE_HASH", f'"{sources_hash(ROOT, CNODE_C_SOURCES)}"')],
-    # bit-identical to the Python node: no FMA contraction, IEEE comparisons, glibc exp() as math.exp
-    extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
-    libraries=["m"],
-    optional=True,
-)
+                   "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h", "controller/core/c/abs_expf.c",
+                   "controller/core/c/abs_expf.h")
+
+
+def cnode_extension(name: str, real_float: bool) -> Extension:
+    """``controller._cnode`` (real_t = double) or ``controller._cnode_f32`` (float, the board's)."""
+    macros = [("ABS_CNODE_SOURCE_HASH", f'"{sources_hash(ROOT, CNODE_C_SOURCES)}"')]
+    sources = [s for s in CNODE_C_SOURCES if s.endswith(".c") and not s.endswith("abs_expf.c")]
+    if real_float:
+        macros += [("ABS_CORE_REAL_FLOAT", "1"), ("ABS_CODEC_REAL_FLOAT", "1")]
+        sources.append("controller/core/c/abs_expf.c")
+    return Extension(
+        name,
+        sources=sources,
+        include_dirs=["controller/c", "controller/safety/c", "controller/core/c", "dbc/c", "common/c"],
+        depends=[s for s in CNODE_C_SOURCES if s.endswith(".h")],
+        define_macros=macros,
+        # double: bit-identical to the Python node (no FMA contraction, IEEE comparisons, glibc exp() as
+        # math.exp); float: the project's own expf, no libm in the node
+        extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+        libraries=["m"],
+        optional=True,
+    )
 
 
 def core_extension(name: str, real_float: bool) -> Extension:
@@ -163,6 +175,7 @@ setup(
         ),
         AMP_EXTENSION,
         SAFETY_EXTENSION,
-        CNODE_EXTENSION,
+        cnode_extension("controller._cnode", real_float=False),
+        cnode_extension("controller._cnode_f32", real_float=True),
     ]
 )

@@ -67,13 +67,14 @@ def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: i
     ``ecu_backend``: the ECU node's backend (controller.ecu_backend; None = ``ABS_ECU_BACKEND``), in the row's
     ``backend``; the table is the same on every backend (tests/test_fault_table.py)."""
     st: dict[str, Any] = {"detect_ns": None, "safe_ns": None, "max_v": 0.0, "modes": [], "dtcs": [],
-                          "backend": ""}
+                          "backend": ""}  # + "node": the run's node, for the DTCs it ever raised
     t0_ns = round(FAULT_AT_S * 1e9)
 
     def obs(k: int, node: EcuNode, pr: PlantRun) -> None:
         sh = node.shell
         mon = node.safety
         st["backend"] = node.backend
+        st["node"] = node
         st["max_v"] = max(st["max_v"], *(abs(x) for x in sh.sent_v))
         if not st["modes"] or st["modes"][-1] != node.mode:
             st["modes"].append(node.mode)
@@ -112,6 +113,7 @@ def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: i
         "detection_ms": det,
         "safe_after_detection_ms": safe,
         "dtcs": st["dtcs"],
+        "dtcs_all": [] if "node" not in st else [e.text for e in st["node"].safety.ever_failed()],
         "modes": [Mode(m).name for m in st["modes"]],
         "mode_reached": Mode(max(st["modes"], key=lambda m: (m != Mode.INIT, m))).name if st["modes"] else "",
         "stop_distance_m": None if r is None else r.stop_distance_m,

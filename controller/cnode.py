@@ -33,13 +33,16 @@ from controller.node import CALIBRATION_REFUSED, CalibrationRefusedError, EcuCon
 from controller.safety import backend as safety_backend
 from controller.safety.rx import timeout_for_cycle_s
 from dbc.codec import Codec
+from dbc.codes import SensingMode
 
-__all__ = ["CEcuNode", "CShell", "TxFrame"]
+__all__ = ["CEcuNode", "CEcuNodeF32", "CShell", "SupervisorView", "TxFrame"]
 
 _MOD: Final = ecu_backend.module() if ecu_backend.available() else None
-_FORMATS: Final = {"r": "d", "B": "B", "I": "I"}  # controller.core._ccore layout kinds -> struct formats
+_MOD32: Final = ecu_backend.module("c_f32") if ecu_backend.available("c_f32") else None
+#: controller.core._ccore(_f32) layout kinds -> struct formats, per real_t format ("d" or "f")
+_KINDS: Final = {"B": "B", "I": "I"}
 _ROADS: Final = (Road.DRY_ASPHALT, Road.WET_ASPHALT, Road.WET_JENNITE)  # the C table's road index order
-_SENSING: Final = {None: -1, "ideal": 0, "realistic": 1}
+_SENSING: Final = {None: -1, "ideal": int(SensingMode.IDEAL), "realistic": int(SensingMode.REALISTIC)}
 
 
 class TxFrame:
@@ -85,27 +88,52 @@ def _view_class(name: str, fields: Iterable[tuple[str, int, str, int]]) -> type[
     return type(name, (_View,), ns)
 
 
-def _core_views() -> dict[str, type[_View]]:
-    layout = core_backend.core("c").module.layout()
+def _core_views(core: str, real: str) -> dict[str, type[_View]]:
+    """View classes of the core's inputs / state / outputs from the field table of core backend ``core``."""
+    layout = core_backend.core(core).module.layout()
     return {kind: _view_class(f"C{kind.capitalize()}View",
-                              ((n, off, _FORMATS[k], c) for n, off, k, c in layout[kind][1]))
+                              ((n, off, _KINDS.get(k, real), c) for n, off, k, c in layout[kind][1]))
             for kind in ("inputs", "state", "outputs")}
 
 
-def _pack_calibration(buf: bytearray, at: int, p: ControllerParams, layout: dict[str, Any]) -> None:
-    """``p`` as one abs_node_calibration_t at ``buf[at:]``: the core's abs_core_params_t by its field table,
-    then the monitors' abs_safety_params_t (real_t values in PARAM_FIELDS order)."""
+def _pack_calibration(buf: bytearray, at: int, p: ControllerParams, layout: dict[str, Any], core: str,
+                      real: str) -> None:
+    """``p`` as one abs_node_calibration_t at ``buf[at:]``: the core's abs_core_params_t by the field table
+    of core backend ``core``, then the monitors' abs_safety_params_t (real_t values in PARAM_FIELDS order);
+    a float build gets the values rounded to float as C's cast does (struct's "f")."""
     size, core_at, safety_at, safety_size, _n = layout["calibration"]
-    core_size, fields = core_backend.core("c").module.layout()["params"]
+    core_size, fields = core_backend.core(core).module.layout()["params"]
     values = dict(zip(core_backend.PARAM_FIELDS, core_backend.param_values(p), strict=True))
     if core_at + core_size > size or set(values) != {f[0] for f in fields}:
-        raise RuntimeError("controller._cnode and controller.core._ccore disagree on abs_core_params_t")
+        raise RuntimeError("the C node and the C core disagree on abs_core_params_t")
     for name, off, kind, _count in fields:
-        struct.pack_into(_FORMATS[kind], buf, at + core_at + off, values[name])
+        struct.pack_into(_KINDS.get(kind, real), buf, at + core_at + off, values[name])
     sv = safety_backend.param_values(p)
-    if safety_size != 8 * len(sv):
-        raise RuntimeError("controller._cnode's abs_safety_params_t differs from safety backend.PARAM_FIELDS")
-    struct.pack_into(f"{len(sv)}d", buf, at + safety_at, *sv)
+    if safety_size != struct.calcsize(real) * len(sv):
+        raise RuntimeError("the C node's abs_safety_params_t differs from safety backend.PARAM_FIELDS")
+    struct.pack_into(f"{len(sv)}{real}", buf, at + safety_at, *sv)
+
+
+class SupervisorView(safety_backend.DtcDiagnostics):
+    """The float node's supervisor as far as a double-build view can read it: its DTC memory and mode
+    manager (structs without real_t, the same in both builds) with the reference's diagnostics, and the
+    internal-error latch; the monitors' state (real_t in float) is not exposed."""
+
+    def __init__(self, storage: bytearray, layout: dict[str, Any], params: ControllerParams, n_slots: int,
+                 csafety: Any) -> None:
+        structs = layout["structs"]
+        self.dtcs = csafety._view(csafety.DtcMemory, storage, structs["safety.dtcs"][0])
+        self.modes = csafety._view(csafety.ModeManager, storage, structs["safety.modes"][0])
+        self._internal = memoryview(storage)[layout["items"]["safety.internal_error"][0]:][:1]
+        safety_backend.bind_diagnostics(self, self.dtcs, params, n_slots, "controller._cnode_f32")
+
+    @property
+    def internal_error(self) -> int:
+        return self._internal[0]
+
+    @internal_error.setter
+    def internal_error(self, value: int) -> None:
+        self._internal[0] = value
 
 
 class CShell(ShellNames):
@@ -190,42 +218,47 @@ class CShell(ShellNames):
         return self.diag
 
 
-_Base: Any = _MOD.Node if _MOD is not None else object
 
 
 def _node_item(name: str, writable: bool = False) -> property:
     """A property over one scalar of the node's struct (``layout()["items"]``)."""
 
-    def get(self: CEcuNode) -> int:
+    def get(self: Any) -> int:
         return self._items[name][0]
 
-    def put(self: CEcuNode, value: int) -> None:
+    def put(self: Any, value: int) -> None:
         self._items[name][0] = value
 
     return property(get, put if writable else None)
 
 
-class CEcuNode(_Base):  # type: ignore[misc, valid-type]
-    """The board's C node with :class:`controller.node.EcuNode`'s interface (module docstring)."""
+class _NodeGlue:
+    """:class:`controller.node.EcuNode`'s interface over one compiled node (``_EXT``: its module; ``_CORE``:
+    the core backend of the same precision, whose field table describes the core's structs; ``_REAL``: the
+    struct format of real_t). The concrete classes put the extension's ``Node`` type after this one."""
 
-    backend: Final = "c"
-    _VIEWS: ClassVar[dict[str, type[_View]]] = {}
+    backend: ClassVar[str]
+    _EXT: ClassVar[Any]
+    _CORE: ClassVar[str]
+    _REAL: ClassVar[str]
+    _VIEWS: ClassVar[dict[str, type[_View]]]
 
     def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:
-        if _MOD is None:
-            raise RuntimeError(ecu_backend.unavailable_reason())
+        ext = self._EXT
+        if ext is None:
+            raise RuntimeError(ecu_backend.unavailable_reason(self.backend))
         codec = codec or Codec.from_path()
         self.config = config
-        self.core = core_backend.core("c")
+        self.core = core_backend.core(self._CORE)
         self.safety_impl = safety_backend.safety("c")
-        layout = _MOD.layout()
+        layout = ext.layout()
         size, _core_at, _safety_at, _safety_size, n_roads = layout["calibration"]
         table = bytearray(size * n_roads * 2)
         self._calibrations: list[ControllerParams] = []
         for r, road in enumerate(_ROADS[:n_roads]):
             for ideal in (0, 1):
                 p = config.calibration(road, bool(ideal))
-                _pack_calibration(table, (2 * r + ideal) * size, p, layout)
+                _pack_calibration(table, (2 * r + ideal) * size, p, layout, self._CORE, self._REAL)
                 self._calibrations.append(p)
         self._initial = config.params_for(-1, -1)
         self._params: dict[tuple[int, int], ControllerParams] = {(-1, -1): self._initial}
@@ -234,7 +267,7 @@ class CEcuNode(_Base):  # type: ignore[misc, valid-type]
         self._limit_v = max(-self._initial.voltage_min_v, self._initial.voltage_max_v)
         period = config.period_s
         rx = [codec.message(n) for n in RX_MESSAGES]
-        super().__init__(
+        super().__init__(  # type: ignore[call-arg]
             calibration=bytes(table),
             road=-1 if config.road is None else int(config.road),
             sensing=_SENSING[config.sensing],
@@ -245,13 +278,16 @@ class CEcuNode(_Base):  # type: ignore[misc, valid-type]
             div_diag=max(1, round(codec.message("ABS_Diag").cycle_time_s / period)),
             timeouts_ns=[round(timeout_for_cycle_s(m.cycle_time_s) * 1e9) for m in rx],
         )
-        if not CEcuNode._VIEWS:
-            CEcuNode._VIEWS.update(_core_views())
-        self._views = CEcuNode._VIEWS
+        if not self._VIEWS:
+            self._VIEWS.update(_core_views(self._CORE, self._REAL))
+        self._views = self._VIEWS
         st = self.storage
         structs = layout["structs"]
         csafety = self.safety_impl.module
-        self.safety = self.safety_impl.Supervisor.view(st, structs["safety"][0], self._initial, len(rx))
+        if self._REAL == "d":
+            self.safety = self.safety_impl.Supervisor.view(st, structs["safety"][0], self._initial, len(rx))
+        else:
+            self.safety = SupervisorView(st, layout, self._initial, len(rx), csafety)
         self.safety_in = csafety._view(csafety.SafetyInputs, st, structs["safety_in"][0])
         self.safety_out = csafety._view(csafety.SafetyOutputs, st, structs["safety_out"][0])
         self.state = self._views["state"](st, structs["state"][0])
@@ -264,8 +300,8 @@ class CEcuNode(_Base):  # type: ignore[misc, valid-type]
         self._msgs = self.shell.messages
         self.tx: list[Any] = [self.shell.cmd] * 4  # preallocated send list, first n_tx used
         self.n_tx = 0
-        self._c_cycle = _MOD.Node.cycle.__get__(self)
-        self._c_heartbeat = _MOD.Node.heartbeat.__get__(self)
+        self._c_cycle = ext.Node.cycle.__get__(self)
+        self._c_heartbeat = ext.Node.heartbeat.__get__(self)
 
     # the node's counters and state words, in the C struct
     k = _node_item("k")
@@ -310,3 +346,25 @@ class CEcuNode(_Base):  # type: ignore[misc, valid-type]
     def heartbeat(self) -> TxFrame:
         """``ABS_Status`` outside the cycle (lockstep start-up)."""
         return self._msgs[self._c_heartbeat()]
+
+
+class CEcuNode(_NodeGlue, _MOD.Node if _MOD is not None else object):  # type: ignore[misc]
+    """The board's C node (real_t = double, bit-identical to the Python node) with :class:`EcuNode`'s
+    interface (module docstring)."""
+
+    backend: ClassVar[str] = "c"
+    _EXT: ClassVar[Any] = _MOD
+    _CORE: ClassVar[str] = "c"
+    _REAL: ClassVar[str] = "d"
+    _VIEWS: ClassVar[dict[str, type[_View]]] = {}
+
+
+class CEcuNodeF32(_NodeGlue, _MOD32.Node if _MOD32 is not None else object):  # type: ignore[misc]
+    """The board's C node in the board's arithmetic (real_t = float: core, monitors and codec), for the
+    float32 tests; ``safety`` is a :class:`SupervisorView` (DTCs and mode, not the monitors' state)."""
+
+    backend: ClassVar[str] = "c_f32"
+    _EXT: ClassVar[Any] = _MOD32
+    _CORE: ClassVar[str] = "c_f32"
+    _REAL: ClassVar[str] = "f"
+    _VIEWS: ClassVar[dict[str, type[_View]]] = {}

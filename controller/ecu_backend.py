@@ -37,11 +37,14 @@ C_SOURCES: Final = ("controller/c/_cnode.c", "controller/c/_pyarg.h", "controlle
                     "controller/c/abs_shell.c", "controller/c/abs_shell.h", *_SAFETY_C,
                     "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
                     "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c",
-                    "dbc/c/abs_piezo_tables.h", "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h")
+                    "dbc/c/abs_piezo_tables.h", "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h",
+                    "controller/core/c/abs_expf.c", "controller/core/c/abs_expf.h")
 
 BACKEND_ENV: Final = "ABS_ECU_BACKEND"
 _CHOICES: Final = ("auto", "c", "python")
 _MODULE: Final = "controller._cnode"
+#: the compiled builds: real_t = double (the default where built) and = float (the board's arithmetic)
+_MODULES: Final = {"c": _MODULE, "c_f32": "controller._cnode_f32"}
 _ROOT: Final = Path(__file__).resolve().parents[1]
 
 
@@ -50,42 +53,54 @@ def c_sources_hash(root: Path | None = None) -> str:
     return sources_hash(root if root is not None else _ROOT, C_SOURCES)
 
 
-_EXT: Final = import_checked(_MODULE, c_sources_hash, "the compiled ECU node")
+_EXTS: Final = {name: import_checked(mod, c_sources_hash, "the compiled ECU node")
+                for name, mod in _MODULES.items()}
+_EXT: Final = _EXTS["c"]
 
 
-def available() -> bool:
-    """True if the compiled node was built from these sources."""
-    return _EXT[0] is not None
+def available(name: str = "c") -> bool:
+    """True if the compiled node ``name`` (``"c"``, ``"c_f32"``) was built from these sources."""
+    return _EXTS[name][0] is not None
 
 
-def unavailable_reason() -> str:
-    """Why the compiled node is not available (empty if it is)."""
-    return _EXT[1]
+def unavailable_reason(name: str = "c") -> str:
+    """Why the compiled node ``name`` is not available (empty if it is)."""
+    return _EXTS[name][1]
 
 
-def module() -> ModuleType:
-    """The compiled node (``RuntimeError`` with the reason where it is not available)."""
-    if _EXT[0] is None:
-        raise RuntimeError(_EXT[1])
-    return _EXT[0]
+def module(name: str = "c") -> ModuleType:
+    """The compiled node ``name`` (``RuntimeError`` with the reason where it is not available)."""
+    mod, why = _EXTS[name]
+    if mod is None:
+        raise RuntimeError(why)
+    return mod
+
+
+def _requested(backend: str | None) -> str:
+    """The asked-for backend, normalised (``ABS_ECU_BACKEND`` when ``backend`` is None); ``ValueError`` for an
+    unknown one."""
+    raw = os.environ.get(BACKEND_ENV, "auto") if backend is None else backend
+    want = raw.strip().lower() or "auto"
+    if want in _CHOICES or want == "c_f32":
+        return want
+    raise ValueError(f"ECU backend must be one of {', '.join(_CHOICES)} (or c_f32), got {want!r}")
 
 
 def resolve_backend(backend: str | None = None, core: str | None = None, safety: str | None = None) -> str:
-    """``"c"`` or ``"python"`` for a requested node backend (``None``: ``ABS_ECU_BACKEND``).
+    """``"c"``, ``"c_f32"`` or ``"python"`` for a requested node backend (``None``: ``ABS_ECU_BACKEND``).
 
     ``core`` / ``safety``: the node's requested core and safety backends (``EcuConfig.core_backend`` /
-    ``safety_backend``; ``None``: their environment variables).
+    ``safety_backend``; ``None``: their environment variables). ``c_f32`` (the float build) is only ever
+    explicit: it is not bit-identical to the Python node.
     """
-    want = (backend if backend is not None else os.environ.get(BACKEND_ENV, "auto")).strip().lower() or "auto"
-    if want not in _CHOICES:
-        raise ValueError(f"ECU backend must be one of {', '.join(_CHOICES)}, got {want!r}")
-    if want == "python":
-        return "python"
+    want = _requested(backend)
+    if want not in ("auto", "python") and not available(want):  # an explicit compiled node that is not there
+        raise RuntimeError(unavailable_reason(want))
+    if want in ("python", "c_f32"):
+        return want
     parts_c = core_backend.resolve_backend(core) == "c" and safety_backend.resolve_backend(safety) == "c"
     if want == "auto":
         return "c" if available() and parts_c else "python"
-    if not available():
-        raise RuntimeError(_EXT[1])
     if not parts_c:
         raise RuntimeError("the C node runs the C core and the C safety; a Python core or safety backend was "
                            f"asked for ({core_backend.BACKEND_ENV} / {safety_backend.BACKEND_ENV} or the "

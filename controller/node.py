@@ -118,11 +118,13 @@ class EcuNode:
     backend: Final = "python"
 
     def __new__(cls, config: EcuConfig, codec: Codec | None = None) -> Any:
-        if cls is EcuNode and ecu_backend.resolve_backend(config.ecu_backend, config.core_backend,
-                                                          config.safety_backend) == "c":
-            from controller.cnode import CEcuNode
+        if cls is EcuNode:
+            chosen = ecu_backend.resolve_backend(config.ecu_backend, config.core_backend,
+                                                 config.safety_backend)
+            if chosen != "python":
+                from controller.cnode import CEcuNode, CEcuNodeF32
 
-            return CEcuNode(config, codec)
+                return (CEcuNode if chosen == "c" else CEcuNodeF32)(config, codec)
         return super().__new__(cls)
 
     def __init__(self, config: EcuConfig, codec: Codec | None = None) -> None:

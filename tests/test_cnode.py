@@ -26,6 +26,7 @@ from pathlib import Path
 import pytest
 from ecu_bench import BRAKING, ROLLING, EcuBench
 
+from bench import faults as bench_faults
 from bench.fuzz import Fuzzer
 from controller import ecu_backend
 from controller.core.params import ControllerParams, Road
@@ -65,6 +66,10 @@ needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc not found on PATH")
 def test_the_extension_is_built_from_the_tree_and_is_the_default() -> None:
     mod = ecu_backend.module()
     assert ecu_backend.c_sources_hash() == mod.SOURCE_HASH and mod.REAL == "float64"
+    if ecu_backend.available("c_f32"):  # the float build, from the same sources
+        f32 = ecu_backend.module("c_f32")
+        assert f32.SOURCE_HASH == mod.SOURCE_HASH and f32.REAL == "float32"
+        assert EcuNode(EcuConfig(ecu_backend="c_f32")).backend == "c_f32"
     setup = (ROOT / "setup.py").read_text()
     assert all(f'"{s}"' in setup or s.startswith("controller/safety/c/") for s in ecu_backend.C_SOURCES)
     assert ecu_backend.BACKEND in ("c", "python") and ecu_backend.BACKEND_REASON
@@ -260,3 +265,40 @@ def test_node_c_on_the_cortex_m4f_has_no_double_arithmetic(tmp_path: Path) -> No
         nm = subprocess.run([shutil.which("arm-none-eabi-nm") or "nm", "-u", str(obj)], capture_output=True,
                             text=True, check=True).stdout
         assert "__aeabi_d" not in nm and "malloc" not in nm, (src.name, nm)
+
+
+# ------------------------------------------------------------------------------------ the float build
+def _doc_detection_ms() -> dict[str, float | None]:
+    """Fault -> detection (ms) of the table in docs/reliability.md."""
+    out: dict[str, float | None] = {}
+    for line in bench_faults.doc_block().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) >= 2 and cells[0] in {name for name, _ in bench_faults.CASES}:
+            out[cells[0]] = None if cells[1] == "-" else float(cells[1])
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not ecu_backend.available("c_f32"), reason=ecu_backend.unavailable_reason("c_f32"))
+def test_float32_node_gives_the_fault_table_of_the_double_build() -> None:
+    """Every bench.faults case on the float build of the node (core, monitors and codec in float) and on the
+    double build: the same mode sequence, the same DTCs over the run, detection within +-1 ms of the double
+    build and of docs/reliability.md's table. Measured difference: in "ECU silent" the amplifier-tracking
+    DTCs of FL and RR fail one PIEZO_AmpStatus frame (10 ms) apart from the double build (the decaying
+    measured voltage crosses the tracking bound in float one frame earlier / later), so the first DTCs at
+    the detection instant differ there; the detection time (the first wheel) is the same."""
+    doc = _doc_detection_ms()
+    assert len(doc) == len(bench_faults.CASES)
+    for name, faults in bench_faults.CASES:
+        f32 = bench_faults.run_case(name, faults, ecu_backend="c_f32")
+        f64 = bench_faults.run_case(name, faults, ecu_backend="c")
+        assert (f32["backend"], f64["backend"]) == ("c_f32", "c")
+        assert f32["modes"] == f64["modes"] and f32["mode_reached"] == f64["mode_reached"], name
+        assert sorted(f32["dtcs_all"]) == sorted(f64["dtcs_all"]), name
+        if name != "ECU silent (plant side)":
+            assert f32["dtcs"] == f64["dtcs"], name
+        for ref in (f64["detection_ms"], doc[name]):
+            assert (f32["detection_ms"] is None) == (ref is None), name
+            if ref is not None:
+                assert abs(f32["detection_ms"] - ref) <= 1.0, (name, f32["detection_ms"], ref)
+        assert not f32["crash"] and f32["max_abs_voltage_v"] <= 350.0, name

@@ -23,16 +23,22 @@
 #include "_pyarg.h"
 #include "abs_node.h"
 
-#ifdef ABS_CORE_REAL_FLOAT
-#error "the host node extension is the double build (real_t = double): bit-identical to the reference"
-#endif
-
 #ifndef ABS_CNODE_SOURCE_HASH
 #define ABS_CNODE_SOURCE_HASH ""
 #endif
+/* Built twice by setup.py, as the core's extension: real_t = double (the default node, bit-identical to the
+ * Python node) and real_t = float (-DABS_CORE_REAL_FLOAT -DABS_CODEC_REAL_FLOAT: the board's arithmetic). */
+#ifdef ABS_CORE_REAL_FLOAT
+#define MODNAME "controller._cnode_f32"
+#define CNODE_INIT PyInit__cnode_f32
+#define REAL_NAME "float32"
+#define REAL_FORMAT "f"
+#else
 #define MODNAME "controller._cnode"
-
+#define CNODE_INIT PyInit__cnode
 #define REAL_NAME "float64"
+#define REAL_FORMAT "d"
+#endif
 
 /* The node and what it points to, in one allocation. */
 typedef struct {
@@ -272,8 +278,8 @@ static PyObject *node_refresh(PyObject *self, PyObject *arg)
 
 static PyObject *node_encode_cmd(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    real_t max_step_v;
-    real_t limit_v;
+    double max_step_v;
+    double limit_v;
     if (!nargs_is(nargs, 3, "encode_cmd(safe, max_step_v, limit_v)") || !ready(self) ||
         pyarg_double(args[1], &max_step_v) < 0 || pyarg_double(args[2], &limit_v) < 0) {
         return NULL;
@@ -283,7 +289,8 @@ static PyObject *node_encode_cmd(PyObject *self, PyObject *const *args, Py_ssize
         return NULL;
     }
     abs_node_t *n = NODE(self);
-    abs_shell_encode_cmd(&n->shell, &n->safety.monitors, &n->out, safe ? 1u : 0u, max_step_v, limit_v);
+    abs_shell_encode_cmd(&n->shell, &n->safety.monitors, &n->out, safe ? 1u : 0u, (real_t)max_step_v,
+                         (real_t)limit_v);
     Py_RETURN_NONE;
 }
 
@@ -405,7 +412,8 @@ static const item_t ITEMS[] = {
     {"started", NODE_AT(started), "B", 1},
     {"safe", NODE_AT(safe), "B", 1},
     {"discharge", NODE_AT(discharge), "B", 1},
-    {"shell.sent_v", SHELL_AT(sent_v), "d", 4},
+    {"safety.internal_error", NODE_AT(safety) + (Py_ssize_t)offsetof(abs_supervisor_t, internal_error), "B", 1},
+    {"shell.sent_v", SHELL_AT(sent_v), REAL_FORMAT, 4},
     {"shell.sent_mod", SHELL_AT(sent_mod), "b", 4},
     {"shell.pedal_pressed", SHELL_AT(pedal_pressed), "B", 1},
     {"shell.sim_road", SHELL_AT(sim_road), "i", 1},
@@ -425,6 +433,10 @@ static const item_t STRUCTS[] = {
     {"rx_check", SHELL_AT(rx_check), "abs_rx_checker_t", (Py_ssize_t)sizeof(abs_rx_checker_t)},
     {"rx", SHELL_AT(rx), "abs_rx_status_t", (Py_ssize_t)sizeof(abs_rx_status_t)},
     {"safety", NODE_AT(safety), "abs_supervisor_t", (Py_ssize_t)sizeof(abs_supervisor_t)},
+    {"safety.dtcs", NODE_AT(safety) + (Py_ssize_t)offsetof(abs_supervisor_t, dtcs), "abs_dtc_memory_t",
+     (Py_ssize_t)sizeof(abs_dtc_memory_t)},
+    {"safety.modes", NODE_AT(safety) + (Py_ssize_t)offsetof(abs_supervisor_t, modes), "abs_mode_manager_t",
+     (Py_ssize_t)sizeof(abs_mode_manager_t)},
     {"safety_in", NODE_AT(safety_in), "abs_safety_inputs_t", (Py_ssize_t)sizeof(abs_safety_inputs_t)},
     {"safety_out", NODE_AT(safety_out), "abs_safety_outputs_t", (Py_ssize_t)sizeof(abs_safety_outputs_t)},
     {"state", NODE_AT(state), "abs_core_state_t", (Py_ssize_t)sizeof(abs_core_state_t)},
@@ -470,11 +482,11 @@ static PyMethodDef module_methods[] = {
 
 static struct PyModuleDef module_def = {
     PyModuleDef_HEAD_INIT, MODNAME,
-    "The ECU node in the board's C (controller/c/abs_node.c), real_t = double; see controller.cnode.",
+    "The ECU node in the board's C (controller/c/abs_node.c), real_t = " REAL_NAME "; see controller.cnode.",
     -1, module_methods, NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC PyInit__cnode(void)
+PyMODINIT_FUNC CNODE_INIT(void)
 {
     if (PyType_Ready(&NodeType) < 0) {
         return NULL;

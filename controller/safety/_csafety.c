@@ -969,9 +969,10 @@ static PyObject *py_apply_decision(PyObject *Py_UNUSED(module), PyObject *const 
 }
 
 /* _view(type, storage, offset): an object of type (RxChecker, RxStatus, SafetyInputs, SafetyOutputs,
- * Supervisor, or a Python subclass of one) over the struct at offset in the bytearray storage, which its
- * owner already initialised (controller._cnode's node holds these structs inside abs_node_t): no copy, no
- * initialisation; the view keeps storage alive. */
+ * Supervisor, DtcMemory, ModeManager, or a Python subclass of one) over the struct at offset in the
+ * bytearray storage, which its owner already initialised (controller._cnode's node holds these structs inside
+ * abs_node_t): no copy, no initialisation; the view keeps storage alive. DtcMemory, ModeManager, RxChecker,
+ * RxStatus, SafetyInputs and SafetyOutputs hold no real_t, so they view the float build's structs too. */
 static PyObject *py_view(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
 {
     if (nargs != 3) {
@@ -982,8 +983,10 @@ static PyObject *py_view(PyObject *Py_UNUSED(module), PyObject *const *args, Py_
                                     PyType_IsSubtype((PyTypeObject *)args[0], &RxStatusType) ||
                                     PyType_IsSubtype((PyTypeObject *)args[0], &SafetyInputsType) ||
                                     PyType_IsSubtype((PyTypeObject *)args[0], &SafetyOutputsType) ||
-                                    PyType_IsSubtype((PyTypeObject *)args[0], &SupervisorType))) {
-        PyErr_SetString(PyExc_TypeError, "_view: type must be one of the owning struct types of " MODNAME);
+                                    PyType_IsSubtype((PyTypeObject *)args[0], &SupervisorType) ||
+                                    PyType_IsSubtype((PyTypeObject *)args[0], &DtcMemoryType) ||
+                                    PyType_IsSubtype((PyTypeObject *)args[0], &ModeManagerType))) {
+        PyErr_SetString(PyExc_TypeError, "_view: type must be a struct type of " MODNAME " (not Monitors)");
         return NULL;
     }
     if (!PyByteArray_CheckExact(args[1])) {

@@ -35,7 +35,8 @@ from controller.safety import rx as py_rx
 from controller.safety import supervisor as py_supervisor
 from controller.safety.dtc import ST_FAILED_THIS_CYCLE, ST_TEST_FAILED, DtcEntry, DtcMemory, FaultKind
 
-__all__ = ["BACKEND", "BACKEND_ENV", "BACKEND_REASON", "C_SOURCES", "PARAM_FIELDS", "Safety", "available",
+__all__ = ["BACKEND", "BACKEND_ENV", "BACKEND_REASON", "C_SOURCES", "PARAM_FIELDS", "DtcDiagnostics",
+           "Safety", "available", "bind_diagnostics",
            "c_sources_hash", "param_values", "resolve_backend", "safety", "unavailable_reason"]
 
 #: C sources of the extension, as setup.py hashes them (paths below controller/safety).
@@ -139,8 +140,64 @@ _PYTHON: Final = Safety("python", py_rx.RxChecker, py_rx.RxStatus, py_supervisor
                         py_supervisor.SafetyInputs, py_modes.SafetyOutputs, py_modes.apply_decision, None)
 
 
+class DtcDiagnostics:
+    """The reference's diagnostics lookups (:class:`controller.safety.dtc.DtcMemory`'s) over a C
+    ``abs_dtc_memory_t`` view: ``entries``, ``status``, ``latched``, ``fdc``, ``first_failed_ns`` and the
+    entry bases, set by :func:`bind_diagnostics`; ``modes``: the ``abs_mode_manager_t`` view."""
+
+    entries: tuple[DtcEntry, ...]
+    _base: list[int]
+    status: Any
+    latched: Any
+    modes: Any
+
+    @property
+    def mode(self) -> int:
+        """The current :class:`controller.core.types.Mode` value."""
+        return int(self.modes.mode)
+
+    @property
+    def failsafe_latched(self) -> int:
+        return int(self.modes.failsafe_latched)
+
+    # deliberate duplicate: the C backend's DtcMemory view answers controller.safety.dtc.DtcMemory's
+    # diagnostics lookups over the C arrays (the same queries, other storage)
+    def entry_index(self, kind: FaultKind, index: int = 0) -> int:
+        """Index of the DTC entry of ``kind`` for wheel / slot ``index``."""
+        return self._base[kind] + index
+
+    def failed(self, kind: FaultKind, index: int = 0) -> bool:
+        """testFailed (or latched) for that entry."""
+        e = self._base[kind] + index
+        return (self.status[e] & ST_TEST_FAILED) != 0 or self.latched[e] != 0
+
+    def active(self) -> list[DtcEntry]:
+        """Entries with testFailed or latched (diagnostics; allocates)."""
+        status, latched = self.status, self.latched
+        return [e for i, e in enumerate(self.entries) if status[i] & ST_TEST_FAILED or latched[i]]
+
+    def ever_failed(self) -> list[DtcEntry]:
+        """Entries that failed in this operation cycle (diagnostics; allocates)."""
+        return [e for i, e in enumerate(self.entries) if self.status[i] & ST_FAILED_THIS_CYCLE]
+
+
+
+def bind_diagnostics(obj: Any, dtcs: Any, params: ControllerParams, n_slots: int, source: str) -> None:
+    """Give a :class:`DtcDiagnostics` its entry table and the arrays of the C DTC memory ``dtcs`` (a
+    ``DtcMemory`` view), after checking that the C table is the reference's."""
+    ref = DtcMemory(n_slots, params.period_s)  # the entry table (built once; its state is unused)
+    obj.entries = ref.entries
+    obj._base = [ref.base(k) for k in range(max(FaultKind) + 1)]
+    if list(dtcs.number) != [e.number for e in ref.entries]:
+        raise RuntimeError(f"{source}: the C DTC table differs from controller.safety.dtc")
+    obj.fdc = dtcs.fdc
+    obj.status = dtcs.status
+    obj.latched = dtcs.latched
+    obj.first_failed_ns = dtcs.first_failed_ns
+
+
 def _c_safety(mod: ModuleType) -> Safety:
-    class Supervisor(mod.Supervisor):  # type: ignore[misc, name-defined]
+    class Supervisor(DtcDiagnostics, mod.Supervisor):  # type: ignore[misc, name-defined]
         """The board's ``abs_supervisor_t`` with the reference's diagnostics
         (:class:`controller.safety.supervisor.Supervisor`): the same lookups over the same entry table."""
 
@@ -158,49 +215,11 @@ def _c_safety(mod: ModuleType) -> Safety:
             return self
 
         def _bind(self, params: ControllerParams, n_slots: int) -> None:
-            ref = DtcMemory(n_slots, params.period_s)  # the entry table (built once; its state is unused)
-            self.entries: tuple[DtcEntry, ...] = ref.entries
-            self._base = [ref.base(k) for k in range(max(FaultKind) + 1)]
-            d = self.dtcs
-            if list(d.number) != [e.number for e in ref.entries]:
-                raise RuntimeError(f"{mod.__name__}: the C DTC table differs from controller.safety.dtc")
-            self.fdc = d.fdc
-            self.status = d.status
-            self.latched = d.latched
-            self.first_failed_ns = d.first_failed_ns
+            bind_diagnostics(self, self.dtcs, params, n_slots, mod.__name__)
 
         def set_params(self, params: ControllerParams) -> None:
             """The node switched its calibration (before the start): monitors use the new one."""
             super().set_params(param_values(params))
-
-        @property
-        def mode(self) -> int:
-            """The current :class:`controller.core.types.Mode` value."""
-            return int(self.modes.mode)
-
-        @property
-        def failsafe_latched(self) -> int:
-            return int(self.modes.failsafe_latched)
-
-        # deliberate duplicate: the C backend's DtcMemory view answers controller.safety.dtc.DtcMemory's
-        # diagnostics lookups over the C arrays (the same queries, other storage)
-        def entry_index(self, kind: FaultKind, index: int = 0) -> int:
-            """Index of the DTC entry of ``kind`` for wheel / slot ``index``."""
-            return self._base[kind] + index
-
-        def failed(self, kind: FaultKind, index: int = 0) -> bool:
-            """testFailed (or latched) for that entry."""
-            e = self._base[kind] + index
-            return (self.status[e] & ST_TEST_FAILED) != 0 or self.latched[e] != 0
-
-        def active(self) -> list[DtcEntry]:
-            """Entries with testFailed or latched (diagnostics; allocates)."""
-            status, latched = self.status, self.latched
-            return [e for i, e in enumerate(self.entries) if status[i] & ST_TEST_FAILED or latched[i]]
-
-        def ever_failed(self) -> list[DtcEntry]:
-            """Entries that failed in this operation cycle (diagnostics; allocates)."""
-            return [e for i, e in enumerate(self.entries) if self.status[i] & ST_FAILED_THIS_CYCLE]
 
     Supervisor.__module__ = __name__
     Supervisor.__qualname__ = "CSupervisor"
