@@ -92,8 +92,10 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
                  f"{f(r['step_median_us'], 2)} / {f(r['step_p99_us'], 2)} us"),
                 ("core step, 4 wheels, Python reference, median / p99",
                  f"{f(r['python_step_median_us'], 2)} / {f(r['python_step_p99_us'], 2)} us"),
-                ("full ECU cycle (with supervision), median / p99",
+                (f"full ECU cycle (with supervision), {r['ecu_backend']} node, median / p99",
                  f"{f(r['cycle_median_us'], 2)} / {f(r['cycle_p99_us'], 2)} us"),
+                ("full ECU cycle (with supervision), Python node, median",
+                 f"{f(r['python_cycle_median_us'], 2)} us"),
                 ("decode + E2E + step + encode (no supervision), median / p99",
                  f"{f(r['io_cycle_median_us'], 2)} / {f(r['io_cycle_p99_us'], 2)} us"),
                 ("cycle, cantools + dicts (naive, no supervision), median",
@@ -108,6 +110,8 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
         rows = [("cycle median / p99 / max", f"{f(r['cycle_median_us'])} / {f(r['cycle_p99_us'])} / "
                                              f"{f(r['cycle_max_us'], 0)} us"),
                 ("drain + decode + E2E, median", f"{f(r['drain_decode_median_us'])} us"),
+                ("node backend; the Python node's cycle median",
+                 f"{r['backend']}; {f(r['python_cycle_median_us'])} us"),
                 ("frames per cycle in / out",
                  f"{f(r['rx_frames_per_cycle'])} / {f(r['tx_frames_per_cycle'])}")]
     elif name == "realtime":
@@ -193,8 +197,9 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
 DESCRIPTIONS = {
     "step": "ECU core step for 4 wheels and the full decode + step + encode cycle, replaying a recorded "
             "stop; baseline: the same cycle with cantools and dicts.",
-    "ecu_cycle": "One full ECU cycle of the runtime (drain, decode, E2E, step, encode, send) over "
-                 "python-can's virtual bus.",
+    "ecu_cycle": "One full ECU cycle of the runtime (drain, decode, E2E, supervision, step, encode, send) "
+                 "over python-can's virtual bus, on the default node (the C node where built) and the Python "
+                 "node.",
     "realtime": "ECU runtime at 1 kHz against the plant process (local python-can-remote hub), next to a "
                 "naive `time.sleep(period)` loop.",
     "sim_speed": "The 18 runs of the paper's Table 2 offline, and the same closed loop with "

@@ -113,7 +113,8 @@ static void advance_clock(abs_node_board_t *b, uint32_t now_us)
     }
     if (elapsed_us > (ABS_HAL_TICK_PERIOD_US + (ABS_HAL_TICK_PERIOD_US / 2u))) {
         b->node.deadline_misses++;
-        b->node.overruns += (int64_t)((elapsed_us - (ABS_HAL_TICK_PERIOD_US / 2u)) / ABS_HAL_TICK_PERIOD_US) - 1;
+        /* the ticks that did not happen: the elapsed periods, rounded, less this one */
+        b->node.overruns += (int64_t)((elapsed_us + (ABS_HAL_TICK_PERIOD_US / 2u)) / ABS_HAL_TICK_PERIOD_US) - 1;
         if (elapsed_us >= ABS_NODE_BOARD_STALL_US) {
             b->node.stalls++;
         }
