@@ -189,7 +189,7 @@ def _run(exe: Path, scenario: str) -> list[list[float]]:
 
 COLS = {n: i for i, n in enumerate(("tick", "can", "mode", "lamp", "disch", "n_dtc", "last_dtc", "v0", "v1",
                                     "v2", "v3", "m0", "m1", "m2", "m3", "piezo_disch", "kicks", "recover",
-                                    "sent"))}
+                                    "sent", "dl_miss", "overruns"))}
 
 
 def _col(rows: list[list[float]], name: str, tick: int) -> float:
@@ -226,9 +226,12 @@ def test_board_node_bus_off_safe_state_dtc_and_recovery(tmp_path: Path, precisio
 def test_board_node_starved_tick_is_failsafe_with_the_deadline_dtc(tmp_path: Path, precision: str) -> None:
     rows = _run(_board_program(tmp_path, FLOAT if precision == "float" else None), "starve")
     assert _col(rows, "mode", 299) == Mode.ACTIVE and _col(rows, "n_dtc", 299) == 0
-    # tick 300 comes 20 ms late: a stall -> DEADLINE, FAILSAFE at once, latched, lamp on, stacks discharged
+    # tick 300 comes 20 ms late: a stall -> DEADLINE, FAILSAFE at once, latched, lamp on, stacks discharged;
+    # ABS_Status counts one deadline miss and the 19 ticks that did not happen
     assert _col(rows, "mode", 300) == Mode.FAILSAFE and int(_col(rows, "last_dtc", 300)) in \
         _dtc_numbers(FaultKind.DEADLINE)
+    assert (_col(rows, "dl_miss", 299), _col(rows, "overruns", 299)) == (0, 0)
+    assert (_col(rows, "dl_miss", 300), _col(rows, "overruns", 300)) == (1, 19)
     for t in range(300, 700):
         assert _col(rows, "mode", t) == Mode.FAILSAFE and _col(rows, "lamp", t) == 1, t
         assert _col(rows, "piezo_disch", t) == 1 and all(_col(rows, f"m{i}", t) == 0 for i in range(4))

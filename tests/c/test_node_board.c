@@ -13,7 +13,7 @@
  * "starve" (ACTIVE, then one tick 20 ms late: the node's own watchdog of a starved tick) or "passive"
  * (error passive from tick 200 to 260). One line per tick on stdout:
  *   tick can_state mode lamp discharge n_dtc last_dtc v0 v1 v2 v3 m0 m1 m2 m3 piezo_discharge kicks
- *   recover_calls sent_frames
+ *   recover_calls sent_frames deadline_misses overruns
  * with mode .. last_dtc decoded from the last ABS_Status / ABS_StatusDtc the node sent (-1 before any),
  * v / m / piezo_discharge the last abs_hal_piezo_write() (volts, valve modes, discharge).
  */
@@ -151,7 +151,7 @@ static void plant_send(void)
 
 static void report(long tick)
 {
-    printf("%ld %d %d %d %d %d %d %.6g %.6g %.6g %.6g %d %d %d %d %d %ld %ld %ld\n", tick, (int)can_state,
+    printf("%ld %d %d %d %d %d %d %.6g %.6g %.6g %.6g %d %d %d %d %d %ld %ld %ld %d %d\n", tick, (int)can_state,
            have_status ? (int)status_values[ABS_PIEZO_ABS_STATUS_ECUMODE] : -1,
            have_status ? (int)status_values[ABS_PIEZO_ABS_STATUS_WARNLAMP] : -1,
            have_status ? (int)status_values[ABS_PIEZO_ABS_STATUS_PZDISCHREQ] : -1,
@@ -159,7 +159,8 @@ static void report(long tick)
            have_status ? (int)dtc_values[ABS_PIEZO_ABS_STATUSDTC_LASTDTC] : -1, (double)piezo.voltage_v[0],
            (double)piezo.voltage_v[1], (double)piezo.voltage_v[2], (double)piezo.voltage_v[3], (int)piezo.mode[0],
            (int)piezo.mode[1], (int)piezo.mode[2], (int)piezo.mode[3], piezo.discharge ? 1 : 0, kicks,
-           recover_calls, sent_frames);
+           recover_calls, sent_frames, have_status ? (int)status_values[ABS_PIEZO_ABS_STATUS_DLMISSCNT] : -1,
+           have_status ? (int)status_values[ABS_PIEZO_ABS_STATUS_OVERRUNCNT] : -1);
 }
 
 int main(int argc, char **argv)
