@@ -35,6 +35,7 @@ FAULTS: Final[dict[str, tuple[str, bool, tuple[str, ...] | str, str]]] = {
     "WSS_SPREAD": ("WHEEL", True, WHEEL_DTC["WSS"], "64"),
     "PRS_SIGNAL": ("WHEEL", False, WHEEL_DTC["PRS"], "29"),
     "PRS_PLAUSIBILITY": ("WHEEL", True, WHEEL_DTC["PRS"], "64"),
+    "PRS_STUCK": ("WHEEL", True, WHEEL_DTC["PRS"], "26"),
     "MC_SIGNAL": ("PASSIVE", False, "C0136", "29"),
     "ACC_SIGNAL": ("SENSOR", False, "C0190", "29"),
     "AMP_TRACKING": ("WHEEL", True, WHEEL_DTC["AMP"], "92"),

@@ -294,6 +294,84 @@ def test_pressure_offset_below_the_residual_bound_is_no_fault() -> None:
     assert not b.ever_failed()
 
 
+# ---------------------------------------------------------------------------------- stuck pressure reading
+STUCK_SWING_BAR = 20.0  # docs/reliability.md: the command-driven valve model swings beyond 20 bar ...
+STUCK_BAND_BAR = 0.5  # ... while the reading stays inside 0.5 bar ...
+STUCK_PERIODS = 100  # ... for 0.1 s after that
+
+
+def _reapply(b: EcuBench, wheel: int) -> None:
+    """A front wheel that stops slipping (45 -> 60 rad/s, the rears' speed): the core takes its channel
+    from -350 V to +350 V, the nominal valve from ~0 to ~129 bar."""
+    b.set("WSS_WhlSpdFront", **{f"WhlSpd_{WHEELS[wheel]}": 60.0})
+
+
+@pytest.mark.parametrize("wheel", [0, 1])
+def test_a_reading_frozen_through_a_valve_change_is_prs_stuck_0_1_s_after_a_20_bar_swing(wheel: int) -> None:
+    """PRS_STUCK: the reading frozen at its value, then the command swings the valve by far more than 20 bar:
+    failed 0.1 s after the valve pressure (the bench's nominal hydraulics behind the frozen reading) first
+    lies 20 bar beyond the frozen value, not before (+-1 period: the bench's valve runs one period ahead of
+    the monitor's model of it). PRS_PLAUSIBILITY (40 bar + 0.3 K_v |V| = 64 bar at 350 V) would need 0.1 s
+    beyond 64 bar: PRS_STUCK is first."""
+    b = started()
+    b.run(100)  # the slipping front channels settle near 0 bar
+    frozen = b.get("PIEZO_BrakePressure", f"BrkPrs_{WHEELS[wheel]}")
+    b.pressure_fixed_bar[wheel] = frozen
+    _reapply(b, wheel)
+    b.run(200, until=lambda x: x._p_bar[wheel] > frozen + STUCK_SWING_BAR)
+    k_swing = b.k
+    assert not b.ever_failed()
+    periods_until(b, "PRS_STUCK", wheel, 200)
+    assert abs(first_failed_k(b, "PRS_STUCK", wheel) - (k_swing + STUCK_PERIODS)) <= 1
+    assert b.ever_failed() == {dtc_text("PRS_STUCK", wheel)}
+    to_status(b)
+    assert_reaction(b, "PRS_STUCK", wheel)
+    b.pressure_fixed_bar[wheel] = None
+    assert_clearing(b, "PRS_STUCK", wheel)
+
+
+def test_a_live_reading_through_the_same_valve_change_is_no_fault() -> None:
+    b = started()
+    b.run(100)
+    _reapply(b, 1)
+    b.run(500)
+    assert b.node.mode == runtime.Mode.ACTIVE and not b.ever_failed(), b.ever_failed()
+
+
+def test_a_frozen_reading_of_a_steady_valve_is_no_fault() -> None:
+    """Without a valve change a frozen reading equals the true pressure: nothing to detect, nothing wrong."""
+    b = started()
+    b.run(100)
+    for w in range(4):
+        b.pressure_fixed_bar[w] = b.get("PIEZO_BrakePressure", f"BrkPrs_{WHEELS[w]}")
+    b.run(1000)
+    assert not b.ever_failed(), b.ever_failed()
+
+
+@pytest.mark.parametrize(("step_bar", "stuck"), [(STUCK_BAND_BAR - 0.1, True), (STUCK_BAND_BAR + 0.1, False)])
+def test_a_reading_that_moves_beyond_the_band_is_not_stuck(step_bar: float, stuck: bool) -> None:
+    """The frozen reading toggles by ``step_bar`` every 50 ms through the same valve change: inside the
+    0.5 bar band it is still stuck, beyond it each move restarts the band (and the 0.1 s): no PRS_STUCK.
+    The reading is ~125 bar wrong either way, so PRS_PLAUSIBILITY follows (0.1 s beyond 64 bar)."""
+    b = started()
+    b.run(100)
+    frozen = b.get("PIEZO_BrakePressure", "BrkPrs_FR")
+    _reapply(b, 1)
+
+    def toggle(x: EcuBench) -> None:
+        x.pressure_fixed_bar[1] = frozen + (step_bar if (x.k // 50) % 2 else 0.0)
+
+    for _ in range(400):
+        toggle(b)
+        b.run(1)
+    assert failed(b, "PRS_STUCK", 1) is stuck, b.ever_failed()
+    assert b.ever_failed() <= {dtc_text("PRS_STUCK", 1), dtc_text("PRS_PLAUSIBILITY", 1)}
+    if stuck:
+        assert first_failed_k(b, "PRS_STUCK", 1) < first_failed_k(b, "PRS_PLAUSIBILITY", 1)
+    else:
+        assert failed(b, "PRS_PLAUSIBILITY", 1)
+
+
 # ---------------------------------------------------------------------------------- amplifier
 @pytest.mark.parametrize("meas_v", [0.0, SNA["PzMeasVolt"]])
 def test_measured_stack_voltage_far_from_the_command_for_3_frames_is_amp_tracking(meas_v: float) -> None:

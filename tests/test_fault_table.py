@@ -27,11 +27,11 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "WSS stuck RL": ("DEGRADED", r"C0045-64"),
     "WSS jump +40 rad/s FR": ("DEGRADED", r"C0040-0F"),
     "WSS noise burst 15 rad/s RR 0.2 s": ("DEGRADED", r"C0050-0F"),
-    "pressure dropout FL": ("DEGRADED", r"C0131-64"),
-    # not detected at all (no stuck-signal monitor: xfail test below). Until the adaptive target's lock
-    # release (issue 14) the FR wheel went erratic 1.6 s later and the fault was blamed on its speed sensor
-    # (C0040-0F); now ABS keeps that wheel out of lock on the wrong pressure reading: the stop costs 1.8 %
-    "pressure stuck FR": ("ACTIVE", None),
+    # a reading at 0 bar through the ABS's valve changes is a frozen reading: PRS_STUCK (C013x-26) finds it
+    # before PRS_PLAUSIBILITY's residual does (C013x-64, 282 ms before PRS_STUCK existed)
+    "pressure dropout FL": ("DEGRADED", r"C0131-26"),
+    # inside PRS_PLAUSIBILITY's residual bound the whole stop: only PRS_STUCK finds it (docs/reliability.md)
+    "pressure stuck FR": ("DEGRADED", r"C0132-26"),
     "amplifier open FL": ("DEGRADED", r"C1001-13"),
     "amplifier short FR": ("FAILSAFE", r"C1002-11"),
     "amplifier saturation 50 V RL": ("DEGRADED", r"C1003-1C"),
@@ -40,7 +40,7 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "replay of frames 0.2 s old": ("PASSIVE", r"U110[0-5]-8[23]"),
     "ECU silent (plant side)": ("PASSIVE", r"C100[1-4]-92"),  # the plant discharges: measured V != command
 }
-UNDETECTED = {"pressure stuck FR"}  # real faults the ECU does not find (they may cost distance)
+UNDETECTED: set[str] = set()  # real faults the ECU does not find (they may cost distance): none today
 FAULT_AT_MS = 1000.0 * bench_faults.FAULT_AT_S
 MESSAGE_TIMEOUT_MS = 40.0  # the longest supervised timeout (10 ms messages, tests/expectations.py)
 
@@ -82,16 +82,13 @@ def test_faults_cost_distance_and_the_fault_free_runs_do_not(rows: list[dict[str
             assert r["stop_distance_m"] > ref * 1.05, r["fault"]  # conventional braking for part of the stop
 
 
-STUCK_PRESSURE_BUG = ("a pressure sensor stuck from 0.5 s raises no DTC during the stop "
-                      "(controller/safety/monitors.py has no stuck-signal monitor)")
-
-
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=STUCK_PRESSURE_BUG)
 def test_a_stuck_pressure_sensor_is_found_as_a_pressure_fault(rows: list[dict[str, Any]]) -> None:
+    """PRS_STUCK: the frozen FR reading found as FR's pressure sensor (not its wheel-speed sensor, as before
+    the monitor existed), within 0.1 s of the first 20 bar valve swing plus that swing's build-up."""
     r = next(x for x in rows if x["fault"] == "pressure stuck FR")
     assert r["dtcs"] and r["dtcs"][0].startswith("C0132-"), r["dtcs"]
-    assert r["detection_ms"] is not None and r["detection_ms"] <= 500.0, r
+    assert r["detection_ms"] is not None and r["detection_ms"] <= 250.0, r
 
 
 @pytest.mark.slow

@@ -361,7 +361,9 @@ def _compare_nodes(where: str, py: EcuNode, c: EcuNode) -> None:
     ((FaultSpec("amp_short", 0.4, wheel=1),), "dry_asphalt", {4}),
     ((FaultSpec("corrupt_crc", 0.4, message="PIEZO_BrakePressure", rate=0.7),), "dry_asphalt", {3}),
     ((FaultSpec("frame_loss", 0.4, message="VEH_Sensors"),), "wet_asphalt", {3}),
-], ids=["clean", "dropout", "amp_short", "corrupt_crc", "frame_loss"])
+    # PRS_STUCK: the command-driven pressure model and its band, through to the wheel's DEGRADED reaction
+    ((FaultSpec("sensor_stuck", 0.4, wheel=1, signal="pressure"),), "dry_asphalt", {2}),
+], ids=["clean", "dropout", "amp_short", "corrupt_crc", "frame_loss", "pressure_stuck"])
 def test_recorded_stops_same_frames_and_state_every_period(monkeypatch: pytest.MonkeyPatch,
                                                            faults: tuple[FaultSpec, ...], road: str,
                                                            expect: set[int]) -> None:

@@ -17,6 +17,7 @@ import pytest
 from fakes import PERIOD_NS, TICK_NS, FakeClock, FakeClockBus
 
 import controller.node as runtime
+from controller.core.params import ControllerParams
 from controller.core.types import Mode
 from controller.io.shell import RX_MESSAGES
 from controller.runtime import EcuConfig, EcuNode, EcuRuntime, LoopStats
@@ -29,6 +30,7 @@ from dbc.codec import Codec
 pytestmark = pytest.mark.usefixtures("safety_backend")
 
 DB = load_database()
+NOMINAL = ControllerParams()  # the ECU's nominal valve: the fake plant's hydraulics
 PERIOD = PERIOD_NS
 TICK = TICK_NS  # each clock read of the fake clock advances 1 us, so spinning terminates
 LATE = int(1.1 * PERIOD)  # work of a late cycle: a deadline miss, 0.1 T of drift, no overrun
@@ -53,6 +55,7 @@ class PlantBus(FakeClockBus):
         self.codec = Codec(DB)
         self._values("VEH_Sensors", BrkPedalSw=1.0, MstCylPrs=100.0, VehAccLong=0.0)
         self._values("PIEZO_BrakePressure", **{f"BrkPrs_{w}": 80.0 for w in WHEELS})
+        self.p_pa = [80.0e5] * 4
         self._values("WSS_WhlSpdFront", WhlSpd_FL=40.0, WhlSpd_FR=60.0)  # FL slipping: ABS is working
         self._values("WSS_WhlSpdRear", WhlSpd_RL=60.0, WhlSpd_RR=60.0)
         self._values("PIEZO_AmpStatus", PzAmpState=2.0)
@@ -84,9 +87,26 @@ class PlantBus(FakeClockBus):
         self.sent.append((self.cmds, msg))
         cmd = DB.decode_message("ABS_PiezoCmd", bytes(msg.data), decode_choices=False)
         self._values("PIEZO_AmpStatus", **{f"PzMeasVolt_{w}": cmd[f"PzCmdVolt_{w}"] for w in WHEELS})
+        self._hydraulics(cmd)
         self.clock.t += self.slow.get(self.cmds, 0)
         self.cmds += 1
         self._queue_period(self.cmds)
+
+    def _hydraulics(self, cmd: dict[str, float]) -> None:
+        """Wheel pressures follow the command through the nominal valve (first order, one period): a live
+        pressure, or PRS_STUCK would rightly find the readings frozen while the valves are told to move."""
+        n = NOMINAL.plant
+        pmc = 100.0e5
+        for i, w in enumerate(WHEELS):
+            if cmd[f"VlvMode_{w}"]:
+                v = cmd[f"PzCmdVolt_{w}"]
+                target = max(n.valve_gain_pa_per_v * v + n.valve_offset_pa + n.eta_b * pmc, 0.0)
+                tau = n.valve_tau_s
+            else:
+                target, tau = pmc, 0.005
+            self.p_pa[i] += NOMINAL.period_s / (tau + NOMINAL.period_s) * (target - self.p_pa[i])
+        bar = {f"BrkPrs_{w}": p / 1e5 for w, p in zip(WHEELS, self.p_pa, strict=True)}
+        self._values("PIEZO_BrakePressure", **bar)
 
     def decoded(self, frame_id: int, name: str) -> list[tuple[int, dict]]:
         return [(c, DB.decode_message(name, bytes(m.data), decode_choices=False))

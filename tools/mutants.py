@@ -139,6 +139,11 @@ MUTANTS: Final[tuple[Mutant, ...]] = (
            "DTC healing -4 per period instead of -2 (passes after 64 ms)",
            "controller/safety/dtc.py", "FDC_STEP_DOWN: Final = 2", "FDC_STEP_DOWN: Final = 4",
            ("tests/test_supervision_spec.py",)),
+    Mutant("no-prs-stuck", "supervision", "PRS_STUCK monitor never fails (a frozen pressure reading trusted)",
+           "controller/safety/monitors.py",
+           "raw[b_stk + i] = 1 if now_ns - stk_since[i] >= PRS_STUCK_S * 1e9 else -1",
+           "raw[b_stk + i] = -1",
+           ("tests/test_fault_kinds.py",)),
     # --- plant
     Mutant("frame-loss-ignores-rate", "plant", "frame_loss drops every frame whatever its rate",
            "plant_sim/faults.py", 'if s.kind == "frame_loss" and self.rng.random() < s.rate:',

@@ -114,7 +114,9 @@ static const field_t MON_FIELDS[] = {
     M(a_mod, K_REAL, 1), M(a_pt, K_REAL, 1),
     M(ws_prev, K_REAL, 4), M(ws_prev_ns, K_I64, 4), M(erratic_n, K_I8, 4), M(erratic_last_ns, K_I64, 4),
     M(erratic_hit, K_I8, 4), M(zero_since_ns, K_I64, 4), M(fast_since_ns, K_I64, 4),
-    M(prs_bad_since_ns, K_I64, 4), M(p_hat, K_REAL, 4), M(p_init, K_I8, 1), M(track_bad, K_I8, 4),
+    M(prs_bad_since_ns, K_I64, 4), M(p_hat, K_REAL, 4), M(p_init, K_I8, 1), M(p_cmd, K_REAL, 4),
+    M(stk_ref_pa, K_REAL, 4), M(stk_lo_pa, K_REAL, 4), M(stk_hi_pa, K_REAL, 4), M(stk_since_ns, K_I64, 4),
+    M(track_bad, K_I8, 4),
     M(track_fail, K_I8, 4), M(cmd_hist, K_REAL, 4 * ABS_MON_CMD_HISTORY), M(cmd_mod, K_I8, 4),
     M(cmd_idx, K_I32, 1), M(dl_prev, K_I64, 1), M(dl_run, K_I64, 1), M(stalls_prev, K_I64, 1),
 };

@@ -50,6 +50,7 @@ class FaultKind(IntEnum):
     WSS_SPREAD = 17  #: wheel faster than all the others beyond the braking spread (stuck / offset)
     PRS_SIGNAL = 7  #: brake pressure SNA or out of range
     PRS_PLAUSIBILITY = 8  #: brake pressure disagrees with the valve model of the command
+    PRS_STUCK = 18  #: brake pressure does not move while the valve model swings (frozen sensor)
     MC_SIGNAL = 9  #: master-cylinder pressure SNA or out of range
     ACC_SIGNAL = 10  #: longitudinal acceleration SNA or out of range
     AMP_TRACKING = 11  #: measured stack voltage far from the command (or SNA)
@@ -94,6 +95,8 @@ FAULT_TABLE: Final[dict[FaultKind, FaultClass]] = {
     FaultKind.WSS_SPREAD: FaultClass(Reaction.WHEEL, True, FDC_MAX, "C", _WSS, 0x64),
     FaultKind.PRS_SIGNAL: FaultClass(Reaction.WHEEL, False, FDC_STEP_SAMPLE, "C", _PRS, 0x29),
     FaultKind.PRS_PLAUSIBILITY: FaultClass(Reaction.WHEEL, True, FDC_MAX, "C", _PRS, 0x64),
+    # SAE J2012 failure type 0x26: "signal rate of change below threshold"
+    FaultKind.PRS_STUCK: FaultClass(Reaction.WHEEL, True, FDC_MAX, "C", _PRS, 0x26),
     FaultKind.MC_SIGNAL: FaultClass(Reaction.PASSIVE, False, FDC_STEP_SAMPLE, "C", (0x0136,), 0x29),
     FaultKind.ACC_SIGNAL: FaultClass(Reaction.SENSOR, False, FDC_STEP_SAMPLE, "C", (0x0190,), 0x29),
     FaultKind.AMP_TRACKING: FaultClass(Reaction.WHEEL, True, FDC_MAX, "C", _AMP, 0x92),

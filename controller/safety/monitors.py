@@ -50,6 +50,12 @@ PRS_RESIDUAL_PA: Final = 40.0e5  # fixed part: offset uncertainty, sensor, model
 PRS_RESIDUAL_GAIN: Final = 0.3  # + this share of |K_v*V| (stack gain uncertainty is 20 %)
 PRS_RESIDUAL_S: Final = 0.10  # continuous disagreement needed
 PASS_THROUGH_TAU_S: Final = 0.005  # nominal bypass time constant (hydraulics, calibration)
+# Stuck brake-pressure reading (docs/reliability.md, "Stuck pressure sensor"): while the wheel modulates, the
+# reading stays inside a band of a few sensor quanta while the nominal valve model driven by the *command*
+# swings by far more, and the swing is older than ~5 valve time constants (a live pressure has followed).
+PRS_STUCK_BAND_PA: Final = 0.5e5  # 10 x the sensor noise (0.05 bar) and 5 quanta (0.1 bar)
+PRS_STUCK_SWING_PA: Final = 20.0e5  # command model's swing: 3.3 x the largest with a live reading flat
+PRS_STUCK_S: Final = 0.10  # ~5 x the valve time constant (22 ms): a live pressure has moved by then
 # Stack voltage: measured (PIEZO_AmpStatus, 10 ms) against the last commands.
 AMP_TRACK_V: Final = 40.0
 AMP_TRACK_FRAMES: Final = 3  # consecutive AmpStatus frames (30 ms)
@@ -73,6 +79,7 @@ _WSS_DROPOUT: Final = int(FaultKind.WSS_DROPOUT)
 _WSS_SPREAD: Final = int(FaultKind.WSS_SPREAD)
 _PRS_SIGNAL: Final = int(FaultKind.PRS_SIGNAL)
 _PRS_PLAUSIBILITY: Final = int(FaultKind.PRS_PLAUSIBILITY)
+_PRS_STUCK: Final = int(FaultKind.PRS_STUCK)
 _MC_SIGNAL: Final = int(FaultKind.MC_SIGNAL)
 _ACC_SIGNAL: Final = int(FaultKind.ACC_SIGNAL)
 _AMP_TRACKING: Final = int(FaultKind.AMP_TRACKING)
@@ -94,7 +101,7 @@ class Monitors:
         self._b_timeout, self._b_e2e, self._b_counter = b(_COM_TIMEOUT), b(_COM_E2E), b(_COM_COUNTER)
         self._b_wss, self._b_erratic, self._b_prs = b(_WSS_SIGNAL), b(_WSS_ERRATIC), b(_PRS_SIGNAL)
         self._b_spread, self._b_dropout = b(_WSS_SPREAD), b(_WSS_DROPOUT)
-        self._b_prs_model = b(_PRS_PLAUSIBILITY)
+        self._b_prs_model, self._b_prs_stuck = b(_PRS_PLAUSIBILITY), b(_PRS_STUCK)
         self._b_mc, self._b_acc, self._b_tracking = b(_MC_SIGNAL), b(_ACC_SIGNAL), b(_AMP_TRACKING)
         self._b_open, self._b_short, self._b_degraded = b(_AMP_OPEN_LOAD), b(_AMP_SHORT), b(_AMP_DEGRADED)
         self._b_deadline, self._b_internal = b(_DEADLINE), b(_INTERNAL)
@@ -112,6 +119,13 @@ class Monitors:
         # nominal pressure model
         self._p_hat = array("d", [0.0] * 4)
         self._p_init = 0
+        # stuck reading: the command-driven model, the measurement the band is around, that model's
+        # extremes since the band was taken, and since when they differ by more than PRS_STUCK_SWING_PA
+        self._p_cmd = array("d", [0.0] * 4)
+        self._stk_ref_pa = array("d", [0.0] * 4)
+        self._stk_lo_pa = array("d", [0.0] * 4)
+        self._stk_hi_pa = array("d", [0.0] * 4)
+        self._stk_since_ns = array("q", [-1] * 4)
         # stack-voltage tracking and the command history it compares with
         self._track_bad = array("b", [0] * 4)
         self._track_fail = array("b", [0] * 4)
@@ -295,31 +309,53 @@ class Monitors:
 
     def check_pressure_model(self, now_ns: int, signals: Inputs) -> None:
         """PRS_PLAUSIBILITY: measured brake pressure against the nominal valve model driven by the
-        measured stack voltage (the last command where the measurement is SNA)."""
+        measured stack voltage (the last command where the measurement is SNA).
+
+        PRS_STUCK: while the wheel modulates, the same nominal model driven by the *command* (what the valve
+        is told now; the measured voltage arrives every 10 ms and lags it) swings by more than
+        :data:`PRS_STUCK_SWING_PA` and the reading stays inside :data:`PRS_STUCK_BAND_PA` for
+        :data:`PRS_STUCK_S` after that: a live pressure follows a valve change within a few time constants,
+        a frozen reading inside the residual bound does not (docs/reliability.md).
+        """
         n = self.params.plant
         raw = self.raw
         b_prs = self._b_prs_model
+        b_stk = self._b_prs_stuck
         a_mod = self._a_mod
         a_pt = self._a_pt
         p_hat = self._p_hat
+        p_cmd = self._p_cmd
+        ref = self._stk_ref_pa
+        lo = self._stk_lo_pa
+        hi = self._stk_hi_pa
+        stk_since = self._stk_since_ns
         bad_since = self._prs_bad_since_ns
         newest = 4 * ((self._cmd_idx + CMD_HISTORY - 1) % CMD_HISTORY)
         pmc = signals.master_pressure_pa
+        level = n.valve_offset_pa + n.eta_b * pmc
         for i in range(4):
             pm = signals.brake_pressure_pa[i]
             if not self._p_init:
                 p_hat[i] = pm
+                p_cmd[i] = pm
+            vc = self._cmd_hist[newest + i]
             v = signals.stack_voltage_v[i]
             if v != v:
-                v = self._cmd_hist[newest + i]
+                v = vc
             kv = n.valve_gain_pa_per_v * v
-            if self._cmd_mod[i]:
-                target = kv + n.valve_offset_pa + n.eta_b * pmc
+            mod = self._cmd_mod[i]
+            if mod:
+                target = kv + level
                 if target < 0.0:
                     target = 0.0
                 p_hat[i] += a_mod * (target - p_hat[i])
+                target = n.valve_gain_pa_per_v * vc + level
+                if target < 0.0:
+                    target = 0.0
+                p_cmd[i] += a_mod * (target - p_cmd[i])
             else:
                 p_hat[i] += a_pt * (pmc - p_hat[i])
+                p_cmd[i] += a_pt * (pmc - p_cmd[i])
             r = pm - p_hat[i]
             if r < 0.0:
                 r = -r
@@ -332,6 +368,31 @@ class Monitors:
             else:
                 bad_since[i] = -1
                 raw[b_prs + i] = -1
+            pc = p_cmd[i]
+            d = pm - ref[i]
+            if d < 0.0:
+                d = -d
+            if not mod or not self._p_init or d > PRS_STUCK_BAND_PA:
+                # a new band around the reading: it moved, the model restarted, or the wheel is in
+                # pass-through (the master cylinder's pressure: no valve change to follow, and the real
+                # bypass is faster than the nominal one, so the model trails a live reading; not tested)
+                ref[i] = pm
+                lo[i] = pc
+                hi[i] = pc
+                stk_since[i] = -1
+                if mod:
+                    raw[b_stk + i] = -1
+                continue
+            if pc < lo[i]:
+                lo[i] = pc
+            if pc > hi[i]:
+                hi[i] = pc
+            if hi[i] - lo[i] > PRS_STUCK_SWING_PA:
+                if stk_since[i] < 0:
+                    stk_since[i] = now_ns
+                raw[b_stk + i] = 1 if now_ns - stk_since[i] >= PRS_STUCK_S * 1e9 else -1
+            else:
+                raw[b_stk + i] = -1
         self._p_init = 1
 
     def reset_pressure_model(self) -> None:
@@ -339,6 +400,7 @@ class Monitors:
         self._p_init = 0
         for i in range(4):
             self._prs_bad_since_ns[i] = -1
+            self._stk_since_ns[i] = -1
 
     def check_amplifier_tracking(self) -> None:
         """AMP_TRACKING from the per-frame comparison (PIEZO_AmpStatus usable)."""

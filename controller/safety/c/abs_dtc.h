@@ -60,8 +60,9 @@ extern "C" {
 #define ABS_FK_DEADLINE (15u)
 #define ABS_FK_INTERNAL (16u)
 #define ABS_FK_WSS_SPREAD (17u)
-#define ABS_FK_MAX (17u)
-#define ABS_FK_COUNT (17u) /* rows of ABS_FAULT_TABLE */
+#define ABS_FK_PRS_STUCK (18u)
+#define ABS_FK_MAX (18u)
+#define ABS_FK_COUNT (18u) /* rows of ABS_FAULT_TABLE */
 
 /* Reactions (controller.safety.dtc.Reaction values): the worst active one wins. */
 #define ABS_REACTION_WHEEL (1)
@@ -85,8 +86,8 @@ typedef struct {
 /* The fault table, in controller.safety.dtc.FAULT_TABLE order (which is the order of the entries). */
 extern const abs_fault_class_t ABS_FAULT_TABLE[ABS_FK_COUNT];
 
-/* Entries: 3 COM kinds x slots + 10 wheel kinds x 4 + 4 single ones. */
-#define ABS_DTC_MAX_ENTRIES ((3u * ABS_RX_MAX_SLOTS) + (10u * 4u) + 4u)
+/* Entries: 3 COM kinds x slots + 11 wheel kinds x 4 + 4 single ones. */
+#define ABS_DTC_MAX_ENTRIES ((3u * ABS_RX_MAX_SLOTS) + (11u * 4u) + 4u)
 
 typedef struct {
     uint8_t n_entries;

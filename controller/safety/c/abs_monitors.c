@@ -24,6 +24,9 @@
 #define PRS_RESIDUAL_PA ABS_R(40.0e5)
 #define PRS_RESIDUAL_GAIN ABS_R(0.3)
 #define PASS_THROUGH_TAU_S ABS_R(0.005)
+/* Stuck reading: band of 10 x the sensor noise / 5 quanta; swing 3.3 x the largest fault-free one */
+#define PRS_STUCK_BAND_PA ABS_R(0.5e5)
+#define PRS_STUCK_SWING_PA ABS_R(20.0e5)
 #define AMP_TRACK_V ABS_R(40.0)
 #define ERRATIC_COUNT_CAP (100)
 
@@ -41,6 +44,11 @@ void abs_monitors_init(abs_monitors_t *mon, const abs_safety_params_t *p)
         mon->fast_since_ns[i] = -1;
         mon->prs_bad_since_ns[i] = -1;
         mon->p_hat[i] = ABS_R(0.0);
+        mon->p_cmd[i] = ABS_R(0.0);
+        mon->stk_ref_pa[i] = ABS_R(0.0);
+        mon->stk_lo_pa[i] = ABS_R(0.0);
+        mon->stk_hi_pa[i] = ABS_R(0.0);
+        mon->stk_since_ns[i] = -1;
         mon->track_bad[i] = 0;
         mon->track_fail[i] = 0;
         mon->cmd_mod[i] = 0;
@@ -277,29 +285,42 @@ void abs_monitors_check_pressure_model(abs_monitors_t *mon, abs_dtc_memory_t *dt
 {
     const abs_safety_params_t *n = &mon->params;
     const uint32_t b_prs = dtcs->base[ABS_FK_PRS_PLAUSIBILITY];
+    const uint32_t b_stk = dtcs->base[ABS_FK_PRS_STUCK];
     const uint32_t newest = N_WHEELS * (((uint32_t)mon->cmd_idx + ABS_MON_CMD_HISTORY - 1u) % ABS_MON_CMD_HISTORY);
     const real_t pmc = signals->master_pressure_pa;
+    const real_t level = n->valve_offset_pa + (n->eta_b * pmc);
     uint32_t i;
     for (i = 0u; i < N_WHEELS; i++) {
         const real_t pm = signals->brake_pressure_pa[i];
+        const real_t vc = mon->cmd_hist[newest + i];
+        const int8_t mod = mon->cmd_mod[i];
         real_t v = signals->stack_voltage_v[i];
         real_t kv;
         real_t r;
+        real_t pc;
+        real_t d;
         if (mon->p_init == 0) {
             mon->p_hat[i] = pm;
+            mon->p_cmd[i] = pm;
         }
         if (v != v) { /* SNA: the last command instead */
-            v = mon->cmd_hist[newest + i];
+            v = vc;
         }
         kv = n->valve_gain_pa_per_v * v;
-        if (mon->cmd_mod[i] != 0) {
-            real_t target = (kv + n->valve_offset_pa) + (n->eta_b * pmc);
+        if (mod != 0) {
+            real_t target = kv + level;
             if (target < ABS_R(0.0)) {
                 target = ABS_R(0.0);
             }
             mon->p_hat[i] += mon->a_mod * (target - mon->p_hat[i]);
+            target = (n->valve_gain_pa_per_v * vc) + level;
+            if (target < ABS_R(0.0)) {
+                target = ABS_R(0.0);
+            }
+            mon->p_cmd[i] += mon->a_mod * (target - mon->p_cmd[i]);
         } else {
             mon->p_hat[i] += mon->a_pt * (pmc - mon->p_hat[i]);
+            mon->p_cmd[i] += mon->a_pt * (pmc - mon->p_cmd[i]);
         }
         r = pm - mon->p_hat[i];
         if (r < ABS_R(0.0)) {
@@ -318,6 +339,37 @@ void abs_monitors_check_pressure_model(abs_monitors_t *mon, abs_dtc_memory_t *dt
             mon->prs_bad_since_ns[i] = -1;
             dtcs->raw[b_prs + i] = -1;
         }
+        pc = mon->p_cmd[i];
+        d = pm - mon->stk_ref_pa[i];
+        if (d < ABS_R(0.0)) {
+            d = -d;
+        }
+        if ((mod == 0) || (mon->p_init == 0) || (d > PRS_STUCK_BAND_PA)) {
+            /* a new band around the reading: it moved, the model restarted, or pass-through (not tested) */
+            mon->stk_ref_pa[i] = pm;
+            mon->stk_lo_pa[i] = pc;
+            mon->stk_hi_pa[i] = pc;
+            mon->stk_since_ns[i] = -1;
+            if (mod != 0) {
+                dtcs->raw[b_stk + i] = -1;
+            }
+        } else {
+            if (pc < mon->stk_lo_pa[i]) {
+                mon->stk_lo_pa[i] = pc;
+            }
+            if (pc > mon->stk_hi_pa[i]) {
+                mon->stk_hi_pa[i] = pc;
+            }
+            if ((mon->stk_hi_pa[i] - mon->stk_lo_pa[i]) > PRS_STUCK_SWING_PA) {
+                if (mon->stk_since_ns[i] < 0) {
+                    mon->stk_since_ns[i] = now_ns;
+                }
+                dtcs->raw[b_stk + i] = ((now_ns - mon->stk_since_ns[i]) >= ABS_MON_PRS_STUCK_NS) ? (int8_t)1
+                                                                                                 : (int8_t)-1;
+            } else {
+                dtcs->raw[b_stk + i] = -1;
+            }
+        }
     }
     mon->p_init = 1;
 }
@@ -328,6 +380,7 @@ void abs_monitors_reset_pressure_model(abs_monitors_t *mon)
     mon->p_init = 0;
     for (i = 0u; i < N_WHEELS; i++) {
         mon->prs_bad_since_ns[i] = -1;
+        mon->stk_since_ns[i] = -1;
     }
 }
 

@@ -38,6 +38,7 @@ extern "C" {
 #define ABS_MON_WSS_SPREAD_NS (300000000)          /* WSS_SPREAD_S = 0.3 s */
 #define ABS_MON_WSS_DROPOUT_NS (200000000)         /* WSS_DROPOUT_S = 0.2 s */
 #define ABS_MON_PRS_RESIDUAL_NS (100000000)        /* PRS_RESIDUAL_S = 0.1 s */
+#define ABS_MON_PRS_STUCK_NS (100000000)           /* PRS_STUCK_S = 0.1 s */
 
 /* PIEZO_AmpFault codes (dbc.codes.AmpFault); codes above OVER_CURRENT are AMP_DEGRADED. */
 #define ABS_AMP_CODE_OPEN (1)
@@ -86,9 +87,16 @@ typedef struct {
     int64_t zero_since_ns[4];
     int64_t fast_since_ns[4];
     int64_t prs_bad_since_ns[4];
-    /* nominal pressure model */
+    /* nominal pressure model (driven by the measured stack voltage) */
     real_t p_hat[4];
     int8_t p_init;
+    /* stuck reading: the nominal model driven by the command, the measurement the band is around, that
+     * model's extremes since the band was taken, and since when they differ by more than the swing bound */
+    real_t p_cmd[4];
+    real_t stk_ref_pa[4];
+    real_t stk_lo_pa[4];
+    real_t stk_hi_pa[4];
+    int64_t stk_since_ns[4];
     /* stack-voltage tracking and the command history it compares with */
     int8_t track_bad[4];
     int8_t track_fail[4];
@@ -135,7 +143,9 @@ void abs_monitors_check_wheel_speeds(abs_monitors_t *mon, abs_dtc_memory_t *dtcs
 uint8_t abs_monitors_check_vehicle_signals(const abs_monitors_t *mon, abs_dtc_memory_t *dtcs,
                                            const abs_rx_status_t *status, const abs_core_inputs_t *signals);
 
-/* PRS_PLAUSIBILITY: measured brake pressure against the nominal valve model. */
+/* PRS_PLAUSIBILITY: measured brake pressure against the nominal valve model (measured stack voltage);
+ * PRS_STUCK: while modulating, the model driven by the command swings beyond 20 bar and the reading stays
+ * inside a 0.5 bar band for 0.1 s after that (a frozen sensor inside the residual bound). */
 void abs_monitors_check_pressure_model(abs_monitors_t *mon, abs_dtc_memory_t *dtcs, int64_t now_ns,
                                        const abs_core_inputs_t *signals);
 
