@@ -37,6 +37,8 @@ BENCHES: dict[str, tuple[list[str], list[str]]] = {
     "codec": (["--frames", "3000"], []),
     "busload": ([], []),
     "c_core": (["--quick"], []),
+    # the quick subset's figure goes to the output folder (bench/figures/adaptive.png is the full list's)
+    "adaptive": (["--quick"], []),
 }
 
 
@@ -51,6 +53,8 @@ def run_all(out_dir: Path, quick: bool, only: list[str] | None = None) -> dict[s
         args = [sys.executable, "-m", f"bench.{name}", "--json", str(path), *(q if quick else full)]
         if name == "monte_carlo":
             args += ["--plot", str(FIGURE)]
+        if name == "adaptive" and quick:
+            args += ["--figure", str(out_dir / "adaptive_quick.png")]
         print(f"== bench.{name} {' '.join(args[4:])}", flush=True)
         t0 = time.perf_counter()
         proc = subprocess.run(args, cwd=ROOT, text=True, capture_output=True)
@@ -207,6 +211,9 @@ DESCRIPTIONS = {
     "codec": "Codec vs cantools per frame, E2E included (issue 3): the compiled backend dbc._ccodec, and "
              "the generated pure-Python fallback in the same run.",
     "busload": "Worst-case CAN bus load of the DBC schedule (issue 3).",
+    "adaptive": "The adaptive slip target (issue 14) against the oracle (paper mode told each wheel's true "
+                "peak slip) and locked wheels: per-goal case counts (distance <= 1.05 x oracle, <= locked, "
+                "no lock > 0.1 s above 1 m/s) and Table 2 in adaptive mode; --quick: a subset.",
     "c_core": "The controller core in C (issue 11): the host builds against the Python reference on the 18 "
               "paper runs, and the Cortex-M4F build (arm-none-eabi-gcc -O2, float) run in Unicorn on "
               "recorded stops.",

@@ -80,9 +80,9 @@ class RunConfig:
     # slip target when ``ecu`` is None: "paper" (the road told: the calibration of the surface under the
     # front-left wheel at onset) or "adaptive" (the peak search, controller.core.estimator.peak_search)
     target_mode: str = "paper"
-    # paper mode told the road as it changes: the calibration follows the surface under the front-left wheel
-    # (all wheels get its target; the rear ones a wheelbase early). The oracle of bench.adaptive; not
-    # defined for split-mu (one target for all wheels), where run() refuses it.
+    # paper mode told the road under each wheel as it changes (the oracle of bench.adaptive): one paper-mode
+    # core per wheel, each calibrated for the surface under its wheel at every instant and recalibrated when
+    # that surface changes; wheel i's command is core i's. Split-mu included.
     oracle: bool = False
 
     def controller_params(self) -> ControllerParams:
@@ -207,11 +207,15 @@ def run(cfg: RunConfig) -> RunResult:
     )
     core = backend.core(cfg.core_backend)
     core_params = core.params(ecu)
-    if cfg.oracle and (ecu.target_mode != "paper" or as_profile(cfg.surface).is_split):
-        raise ValueError("the oracle is paper mode on a road that is the same left and right")
-    told = plant.wheel_surface[0]
+    if cfg.oracle and ecu.target_mode != "paper":
+        raise ValueError("the oracle is paper mode (told the road), not target_mode 'adaptive'")
     controller_step = core.step
     inp, out, st = core.Inputs(), core.Outputs(), core.State()
+    # the oracle's per-wheel cores: (surface told, params, state, outputs) of wheel i; wheel 0's are the above
+    told = [plant.wheel_surface[i] for i in range(4)]
+    oracles = [(core.params(ecu.for_road(road_calibration(told[i]))), core.State(), core.Outputs())
+               for i in range(4)] if cfg.oracle else []
+    composed = ("slip", "target_slip", "peak_slip_estimate", "mu_estimate")  # recorded: wheel i from core i
     cmd = PlantCommand()
     sample = PlantSample()
     rec: dict[str, list] = {k: [] for k in SERIES}
@@ -224,11 +228,25 @@ def run(cfg: RunConfig) -> RunResult:
     pending: list[tuple[list[float], list[bool]]] = [([0.0] * 4, [False] * 4) for _ in range(delay)]
     for _ in range(n_max):
         plant.sample(sample)
-        if cfg.oracle and plant.wheel_surface[0] is not told:
-            told = plant.wheel_surface[0]
-            ecu = ecu.for_road(road_calibration(told))
-            core_params = core.params(ecu)
-        if cfg.controller:
+        if cfg.controller and oracles:
+            fill_inputs(sample, inp, truth)
+            for i in range(4):
+                if plant.wheel_surface[i] is not told[i]:
+                    told[i] = plant.wheel_surface[i]
+                    oracles[i] = (core.params(ecu.for_road(road_calibration(told[i]))), *oracles[i][1:])
+                controller_step(*oracles[i][0:2], inp, oracles[i][2])
+                for name in composed:
+                    getattr(out, name)[i] = getattr(oracles[i][2], name)[i]
+            out.speed_estimate_mps = oracles[0][2].speed_estimate_mps
+            volts = [oracles[i][2].voltage_v[i] for i in range(4)]
+            mods = [oracles[i][2].modulate[i] != 0 for i in range(4)]
+            if delay:
+                pending.append((volts, mods))
+                volts, mods = pending.pop(0)
+            for i in range(4):
+                cmd.voltage_v[i] = volts[i]
+                cmd.modulate[i] = mods[i]
+        elif cfg.controller:
             fill_inputs(sample, inp, truth)
             controller_step(core_params, st, inp, out)
             if delay:

@@ -107,6 +107,50 @@ def test_lock_release_keeps_wheels_out_of_lock_at_walking_speed(road: str, v0: f
     assert longest_lock_s(_stop(road, v0)) <= 0.1
 
 
+@pytest.mark.parametrize("road", ["dry_asphalt|wet_jennite", "wet_jennite,dry_asphalt@18"])
+def test_the_oracle_is_told_each_wheels_true_peak_slip_at_every_instant(road: str) -> None:
+    """bench.adaptive's oracle: every period, each wheel's target slip is the peak slip of the surface under
+    that wheel (the plant's), left and right on split-mu, and each axle as it crosses a change; the stop is
+    shorter than with locked wheels."""
+    r = run(RunConfig(parse_road(road), 20.0, sensing="realistic", oracle=True))
+    s = r.series
+    assert np.array_equal(s["target_slip"], s["surface_slip_peak"])
+    assert set(np.unique(s["target_slip"])) == {0.05, 0.2}
+    locked = run(RunConfig(parse_road(road), 20.0, controller=False, record=False))
+    assert r.stop_distance_m < locked.stop_distance_m
+
+
+def test_the_oracle_is_paper_mode() -> None:
+    with pytest.raises(ValueError, match="oracle is paper mode"):
+        run(RunConfig(parse_road("snow"), 10.0, target_mode="adaptive", oracle=True, record=False))
+
+
+LOW_SPEED_NOT_MET = ("issue 14's low-speed goal not met with realistic sensing on high mu (docs/model.md "
+                     "section 7): the tone-ring slip lags the wheel by a tooth interval (11 ms at 3.5 m/s)")
+LOW_SPEED_NO_ARMING = "ABS arms only above abs_on_speed_mps = 3 m/s: from 3 m/s it brakes with locked wheels"
+NOT_MET = pytest.mark.xfail(strict=True, reason=LOW_SPEED_NOT_MET)
+NO_ARMING = pytest.mark.xfail(strict=True, reason=LOW_SPEED_NO_ARMING)
+
+
+@pytest.mark.parametrize(("road", "v0", "sensing"), [
+    ("dry_asphalt", 3.5, "ideal"), ("dry_asphalt", 5.0, "ideal"), ("wet_jennite", 4.0, "ideal"),
+    ("dry_asphalt", 6.0, "realistic"), ("wet_jennite", 5.0, "realistic"), ("snow", 4.0, "realistic"),
+    pytest.param("dry_asphalt", 4.0, "realistic", marks=NOT_MET),
+    pytest.param("wet_asphalt", 3.5, "realistic", marks=NOT_MET),
+    pytest.param("wet_jennite", 3.0, "ideal", marks=NO_ARMING),
+])
+def test_a_low_speed_start_is_not_longer_than_locked_wheels_nor_locks_beyond_0_1_s(road: str, v0: float,
+                                                                                   sensing: str) -> None:
+    """Issue 14's low-speed goals on representative starts from 3-6 m/s: no longer than locked wheels, no
+    wheel standing still longer than 0.1 s above the hand-back speed (1 m/s)."""
+    from bench.adaptive import longest_lock_s
+
+    r = _stop(road, v0, sensing)
+    locked = run(RunConfig(parse_road(road), v0, controller=False, record=False))
+    assert r.stop_distance_m <= locked.stop_distance_m, (r.stop_distance_m, locked.stop_distance_m)
+    assert longest_lock_s(r) <= 0.1
+
+
 def test_paper_mode_refuses_a_custom_road_over_can() -> None:
     cfg = EcuConfig(target_mode="paper")
     with pytest.raises(CalibrationRefusedError, match=r"custom road.*--target adaptive"):

@@ -121,10 +121,10 @@ def test_adaptive(tmp_path: Path) -> None:
 
     out = tmp_path / "adaptive.json"
     assert adaptive.main(["--json", str(out), "--figure", str(tmp_path / "a.png"), "--workers", "1",
-                          "--only", "low speed dry_asphalt 5 m/s"]) == 0
+                          "--only", "low speed dry_asphalt 5 m/s realistic s0"]) == 0
     r = _load(out, ("cases", "paper_reductions_adaptive", "goals"))
     (case,) = r["cases"]
-    assert set(case) >= {"name", "surfaces", "v0_mps", "sensing", "seed", "distance_m", "oracle_distance_m",
-                         "locked_distance_m", "longest_lock_s", "peak_yaw_moment_nm"}
+    assert set(case) == {"name", "surfaces", "v0_mps", "sensing", "seed", "distance_m", "oracle_distance_m",
+                         "locked_distance_m", "longest_lock_s", "peak_yaw_moment_nm"}  # the fields
     assert case["surfaces"] == "dry_asphalt" and case["oracle_distance_m"] > 0.0
     assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
