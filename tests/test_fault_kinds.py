@@ -225,6 +225,20 @@ def test_erratic_needs_three_gm_jumps_within_0_2_s() -> None:
     assert_reaction(b, "WSS_ERRATIC", 0)
 
 
+@pytest.mark.parametrize(("low", "erratic"), [(2.0, False), (45.0, True)])
+def test_a_rise_from_a_low_reading_is_judged_over_the_tooth_interval(low: float, erratic: bool) -> None:
+    """Jumps of +-8 rad/s three times within 0.2 s. From 2 rad/s (a wheel spinning up after a lock) the
+    tooth interval is 2 pi / 48 / 2 = 65 ms > two 2-ms frames: the reading may be that old, so the limit is
+    taken over WSS_GAP_S (1852 rad/s^2 * 50 ms + 3 = 96 rad/s): no erratic. At 45 rad/s the interval is
+    2.9 ms < 4 ms: the GM limit over the 2 ms frame (6.7 rad/s) applies and the third jump trips."""
+    b = started()
+    _wheel_frames(b, 0, _ramp(45.0, low, 5.0) if low < 45.0 else [])
+    b.run(300)
+    assert not b.ever_failed()
+    _wheel_frames(b, 0, [low + 8.0, low, low + 8.0, low, low + 8.0])
+    assert failed(b, "WSS_ERRATIC", 0) is erratic, b.ever_failed()
+
+
 def _ramp(start: float, stop: float, step: float) -> list[float]:
     n = int(abs(stop - start) / step)
     sign = 1.0 if stop > start else -1.0

@@ -111,6 +111,7 @@ static const field_t SUP_FIELDS[] = {
 #define M(field, kind, count) F(abs_monitors_t, field, #field, kind, count)
 static const field_t MON_FIELDS[] = {
     M(wheel_accel_max_radps2, K_REAL, 1), M(wheel_erratic_radps2, K_REAL, 1), M(w_max_radps, K_REAL, 1),
+    M(pitch_rad, K_REAL, 1),
     M(a_mod, K_REAL, 1), M(a_pt, K_REAL, 1),
     M(ws_prev, K_REAL, 4), M(ws_prev_ns, K_I64, 4), M(erratic_n, K_I8, 4), M(erratic_last_ns, K_I64, 4),
     M(erratic_hit, K_I8, 4), M(zero_since_ns, K_I64, 4), M(fast_since_ns, K_I64, 4),
@@ -143,7 +144,7 @@ static const char *const PARAM_NAMES[] = {
     "period_s", "max_pressure_pa", "max_speed_mps", "max_accel_mps2", "plant.mass_kg", "plant.l_front_m",
     "plant.l_rear_m", "plant.h_cg_m", "plant.g_mps2", "plant.wheel_radius_m", "plant.wheel_inertia_kgm2",
     "plant.brake_gain_nm_per_pa", "plant.valve_gain_pa_per_v", "plant.valve_offset_pa", "plant.eta_b",
-    "plant.valve_tau_s",
+    "plant.valve_tau_s", "wss_teeth",
 };
 #define N_PARAMS ((Py_ssize_t)(sizeof(PARAM_NAMES) / sizeof(PARAM_NAMES[0])))
 _Static_assert(sizeof(abs_safety_params_t) == sizeof(PARAM_NAMES) / sizeof(PARAM_NAMES[0]) * sizeof(real_t),

@@ -49,7 +49,7 @@ PARAM_FIELDS: Final = (
     "period_s", "max_pressure_pa", "max_speed_mps", "max_accel_mps2", "plant.mass_kg", "plant.l_front_m",
     "plant.l_rear_m", "plant.h_cg_m", "plant.g_mps2", "plant.wheel_radius_m", "plant.wheel_inertia_kgm2",
     "plant.brake_gain_nm_per_pa", "plant.valve_gain_pa_per_v", "plant.valve_offset_pa", "plant.eta_b",
-    "plant.valve_tau_s",
+    "plant.valve_tau_s", "wss_teeth",
 )
 
 #: Environment variable that selects the default backend: ``auto`` (C if built), ``c`` or ``python``.

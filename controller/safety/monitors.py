@@ -34,6 +34,11 @@ WSS_ERRATIC_MPS2: Final = (20.0 / 3.6) / 0.010
 WSS_ERRATIC_COUNT: Final = 3
 WSS_ERRATIC_WINDOW_S: Final = 0.2
 WSS_GAP_S: Final = 0.05  # after a gap this long the previous sample is no reference for a jump
+# A tone-ring reading is the mean speed over the last tooth interval, held (or decaying as pitch / time since
+# the edge) while no edge comes: once that interval is longer than two sample spacings, a reading can carry
+# information a tooth interval old, and the wheel may have changed speed over all of it (a wheel spinning up
+# after a lock at 2 rad/s: a tooth interval of 65 ms, then an edge reports 10 rad/s 2 ms later).
+TWO_PI: Final = 6.283185307179586  # 2 pi (the C port's literal)
 # Spread: a wheel faster than every other wheel by more than 2 m/s + 30 % of their fastest for 0.3 s
 # (a braked wheel cannot be faster than the vehicle; stuck or offset sensors are).
 WSS_SPREAD_MPS: Final = 2.0
@@ -148,6 +153,7 @@ class Monitors:
         self.wheel_accel_max_radps2 = torque / n.wheel_inertia_kgm2
         self.wheel_erratic_radps2 = WSS_ERRATIC_MPS2 / n.wheel_radius_m
         self._w_max_radps = params.max_speed_mps / n.wheel_radius_m
+        self._pitch_rad = TWO_PI / params.wss_teeth if params.wss_teeth > 0 else 0.0
         dt = params.period_s
         self._a_mod = dt / (n.valve_tau_s + dt)  # nominal modulator lag, one period (Euler)
         self._a_pt = dt / (PASS_THROUGH_TAU_S + dt)
@@ -159,8 +165,12 @@ class Monitors:
         if prev_ns >= 0 and now_ns > prev_ns:
             dt = (now_ns - prev_ns) * 1e-9
             if dt < WSS_GAP_S:
-                limit = self.wheel_erratic_radps2 * dt + WSS_JUMP_MARGIN_RADPS
-                jump = w_radps - self._ws_prev[wheel]
+                prev = self._ws_prev[wheel]
+                age = dt  # how old the information of the previous reading can be (WSS_GAP_S comment)
+                if prev * (dt + dt) < self._pitch_rad:
+                    age = WSS_GAP_S if prev * WSS_GAP_S <= self._pitch_rad else self._pitch_rad / prev
+                limit = self.wheel_erratic_radps2 * age + WSS_JUMP_MARGIN_RADPS
+                jump = w_radps - prev
                 if jump < 0.0:
                     jump = -jump
                 if jump > limit:
@@ -169,7 +179,7 @@ class Monitors:
                     self._erratic_last_ns[wheel] = now_ns
                     if self._erratic_n[wheel] < 100:
                         self._erratic_n[wheel] += 1
-                    big = jump > self.wheel_accel_max_radps2 * dt + WSS_JUMP_MARGIN_RADPS
+                    big = jump > self.wheel_accel_max_radps2 * age + WSS_JUMP_MARGIN_RADPS
                     if big or self._erratic_n[wheel] >= WSS_ERRATIC_COUNT:
                         self._erratic_hit[wheel] = 1
         self._ws_prev[wheel] = w_radps

@@ -16,6 +16,7 @@
 /* GM "erratic": >= 20 km/h within 10 ms (folded at compile time, as Python folds it at import) */
 #define WSS_ERRATIC_MPS2 ((real_t)((20.0 / 3.6) / 0.010))
 #define WSS_GAP_S ABS_R(0.05)
+#define TWO_PI ABS_R(6.283185307179586) /* the reference's literal */
 #define WSS_SPREAD_MPS ABS_R(2.0)
 #define WSS_SPREAD_RATIO ABS_R(0.3)
 #define WSS_ZERO_MPS ABS_R(0.1)
@@ -75,6 +76,7 @@ void abs_monitors_set_params(abs_monitors_t *mon, const abs_safety_params_t *p)
     mon->wheel_accel_max_radps2 = torque / p->wheel_inertia_kgm2;
     mon->wheel_erratic_radps2 = WSS_ERRATIC_MPS2 / p->wheel_radius_m;
     mon->w_max_radps = p->max_speed_mps / p->wheel_radius_m;
+    mon->pitch_rad = (p->wss_teeth > ABS_R(0.0)) ? (TWO_PI / p->wss_teeth) : ABS_R(0.0);
     mon->a_mod = dt / (p->valve_tau_s + dt);
     mon->a_pt = dt / (PASS_THROUGH_TAU_S + dt);
 }
@@ -88,8 +90,17 @@ void abs_monitors_wheel_sample(abs_monitors_t *mon, uint32_t wheel, real_t w_rad
         const int32_t dt_ns = (int32_t)(now_ns - prev_ns);
         const real_t dt = (real_t)dt_ns * ABS_R(1e-9);
         if (dt < WSS_GAP_S) {
-            const real_t limit = (mon->wheel_erratic_radps2 * dt) + WSS_JUMP_MARGIN_RADPS;
-            real_t jump = w_radps - mon->ws_prev[wheel];
+            const real_t prev = mon->ws_prev[wheel];
+            /* how old the information of the previous reading can be: a tooth interval once that is longer
+             * than two sample spacings (held / decaying tone-ring reading), at most WSS_GAP_S */
+            real_t age = dt;
+            real_t limit;
+            real_t jump;
+            if ((prev * (dt + dt)) < mon->pitch_rad) {
+                age = ((prev * WSS_GAP_S) <= mon->pitch_rad) ? WSS_GAP_S : (mon->pitch_rad / prev);
+            }
+            limit = (mon->wheel_erratic_radps2 * age) + WSS_JUMP_MARGIN_RADPS;
+            jump = w_radps - prev;
             if (jump < ABS_R(0.0)) {
                 jump = -jump;
             }
@@ -102,7 +113,7 @@ void abs_monitors_wheel_sample(abs_monitors_t *mon, uint32_t wheel, real_t w_rad
                 if (mon->erratic_n[wheel] < ERRATIC_COUNT_CAP) {
                     mon->erratic_n[wheel] = (int8_t)(mon->erratic_n[wheel] + 1);
                 }
-                big = (jump > ((mon->wheel_accel_max_radps2 * dt) + WSS_JUMP_MARGIN_RADPS)) ? 1u : 0u;
+                big = (jump > ((mon->wheel_accel_max_radps2 * age) + WSS_JUMP_MARGIN_RADPS)) ? 1u : 0u;
                 if ((big != 0u) || (mon->erratic_n[wheel] >= ABS_MON_WSS_ERRATIC_COUNT)) {
                     mon->erratic_hit[wheel] = 1;
                 }

@@ -67,6 +67,7 @@ typedef struct {
     real_t valve_offset_pa;
     real_t eta_b;
     real_t valve_tau_s;
+    real_t wss_teeth; /* tone-ring teeth (0: none): the age of a low-speed reading (WSS_ERRATIC) */
 } abs_safety_params_t;
 
 typedef struct {
@@ -75,6 +76,7 @@ typedef struct {
     real_t wheel_accel_max_radps2;
     real_t wheel_erratic_radps2;
     real_t w_max_radps;
+    real_t pitch_rad; /* tone-ring tooth pitch, 2 pi / teeth (0: no tone ring known) */
     real_t a_mod; /* nominal modulator lag, one period (Euler) */
     real_t a_pt;  /* nominal pass-through lag */
     /* per-frame wheel-speed jump check */
