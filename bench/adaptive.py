@@ -13,12 +13,13 @@ cases). JSON::
                 "locked_distance_m", "longest_lock_s", "peak_yaw_moment_nm"}],
      "paper_reductions_adaptive": [{"road", "v0_mps", "reduction_percent", "paper_percent",
                                     "difference_points"}],
-     "goals": [...], "machine": {...}}
+     "goals": [...], "rear_select_low": [...], "machine": {...}}
 
 Goals per case: adaptive distance <= 1.05 x oracle and <= locked; longest lock <= 0.1 s while the vehicle is
 above the hand-back speed (1 m/s); ``goals`` counts the cases meeting each. Paper's Table 2 in adaptive mode:
-every reduction within 3 points. A stop that does not end within sim.offline's 60 s (ice from 45 m/s, every
-controller) is compared at that cut-off (distance travelled in 60 s).
+every reduction within 3 points. ``rear_select_low``: the split-mu roads from 20 m/s with the rear axle's
+select-low on and off (distance, peak yaw moment, longest lock). A stop that does not end within
+sim.offline's 60 s (ice from 45 m/s, every controller) is compared at that cut-off (distance in 60 s).
 
 Cases (the issue's list): every shipped surface x 5, 10, 20, 30, 45 m/s x ideal sensing (seed 0) and
 realistic sensing (seeds 0, 1, 2); surface changes between dry asphalt, wet asphalt, wet jennite and snow,
@@ -187,6 +188,24 @@ def goals(rows: list[dict[str, Any]], table: list[dict[str, Any]]) -> list[dict[
     return out
 
 
+def select_low_case(key: tuple[str, str]) -> dict[str, Any]:
+    """Rear-axle select-low (``ControllerParams.rear_select_low``) against the default on one split-mu road,
+    adaptive mode, 20 m/s, seed 0: distance and peak yaw moment of each."""
+    from dataclasses import replace
+
+    road, sensing = key
+    profile = parse_road(road)
+    out: dict[str, Any] = {"surfaces": road, "v0_mps": 20.0, "sensing": sensing}
+    for tag, on in (("", False), ("select_low_", True)):
+        base = RunConfig(profile, 20.0, target_mode="adaptive").controller_params()
+        ecu = replace(base, rear_select_low=on)
+        r = run(RunConfig(profile, 20.0, sensing=sensing, ecu=ecu))
+        out[f"{tag}distance_m"] = r.stop_distance_m
+        out[f"{tag}peak_yaw_moment_nm"] = r.peak_yaw_moment_nm
+        out[f"{tag}longest_lock_s"] = longest_lock_s(r)
+    return out
+
+
 def paper_table_adaptive(workers: int) -> list[dict[str, Any]]:
     keys = sorted(DISTANCES)
     with ProcessPoolExecutor(workers) as ex:
@@ -287,6 +306,10 @@ def _main(argv: list[str] | None) -> int:
         rows = list(tqdm(ex.map(_run_case, [(c, locked[(c.road, c.v0_mps)]) for c in todo]), total=len(todo),
                          desc="bench.adaptive", unit="case", file=sys.stderr))
     table = paper_table_adaptive(workers) if args.only is None else []
+    low = []
+    if args.only is None:
+        with ProcessPoolExecutor(workers) as ex:
+            low = list(ex.map(select_low_case, [(r, s) for r in SPLITS for s in ("ideal", "realistic")]))
     for r in rows:
         missed = [n for n, f in zip(("oracle", "locked", "lock"), goal_flags(r), strict=True) if not f]
         print(f"{r['name']:48s} {r['distance_m']:8.2f} m  oracle {r['oracle_distance_m']:8.2f}  "
@@ -295,13 +318,17 @@ def _main(argv: list[str] | None) -> int:
     for t in table:
         print(f"Table 2 adaptive {t['road']:12s} {t['v0_mps']:4.0f} m/s: {t['reduction_percent']:5.1f} % "
               f"(paper {t['paper_percent']:.1f} %, {t['difference_points']:+.1f} points)")
+    for x in low:
+        print(f"select-low {x['surfaces']:24s} {x['sensing']:9s}: {x['distance_m']:6.2f} -> "
+              f"{x['select_low_distance_m']:6.2f} m, peak yaw {x['peak_yaw_moment_nm']:5.0f} -> "
+              f"{x['select_low_peak_yaw_moment_nm']:5.0f} N m")
     goal_list = goals(rows, table)
     print(format_goals(goal_list))
     fig = figure(rows, args.figure)
     print(f"figure: {fig}")
     cases_out = [{k: r[k] for k in CASE_FIELDS} for r in rows]
     write_json(args.json, {"cases": cases_out, "paper_reductions_adaptive": table, "goals": goal_list,
-                           "machine": machine()})
+                           "rear_select_low": low, "machine": machine()})
     return 0
 
 

@@ -120,6 +120,25 @@ def test_the_oracle_is_told_each_wheels_true_peak_slip_at_every_instant(road: st
     assert r.stop_distance_m < locked.stop_distance_m
 
 
+def test_rear_select_low_gives_both_rear_wheels_the_lower_command() -> None:
+    """ControllerParams.rear_select_low on split-mu dry | jennite: while both rear wheels modulate they get
+    the same command (the lower one: the high-mu rear brakes like the low-mu one), except the period or two
+    after one of them comes back under ABS, when the slew limit starts them from different voltages (7 of
+    3570 periods); off, they differ in nearly every period."""
+    from dataclasses import replace
+
+    road = parse_road("dry_asphalt|wet_jennite")
+    series = {}
+    for on in (False, True):
+        ecu = replace(RunConfig(road, 20.0, target_mode="adaptive").controller_params(), rear_select_low=on)
+        series[on] = run(RunConfig(road, 20.0, sensing="realistic", ecu=ecu)).series
+    for on, s in series.items():
+        both = (s["modulate"][:, 2] > 0) & (s["modulate"][:, 3] > 0)
+        assert both.sum() > 1000
+        same = np.mean(s["voltage_cmd_v"][both, 2] == s["voltage_cmd_v"][both, 3])
+        assert (same > 0.995) if on else (same < 0.01), same
+
+
 def test_the_oracle_is_paper_mode() -> None:
     with pytest.raises(ValueError, match="oracle is paper mode"):
         run(RunConfig(parse_road("snow"), 10.0, target_mode="adaptive", oracle=True, record=False))

@@ -149,13 +149,14 @@ class Shadow:
         assert_same(st_py, self.state, _fields(State), f"{where}, step {self.steps}: state")
 
 
-def lockstep_run(road: str, v0: float, sensing: str, target_mode: str = "paper") -> int:
+def lockstep_run(road: str, v0: float, sensing: str, target_mode: str = "paper",
+                 select_low: bool = False) -> int:
     """The sim.offline closed loop driven by the Python core, the C core shadowing it; returns periods.
 
     ``road`` in the text form of plant_sim.road (segments, split-mu); paper mode is told its first surface.
     """
     cfg = RunConfig(parse_road(road), v0, sensing=sensing, record=False)
-    p = replace(cfg.controller_params(), target_mode=target_mode)
+    p = replace(cfg.controller_params(), target_mode=target_mode, rear_select_low=select_low)
     plant = Plant(cfg.plant, cfg.surface, v0, cfg.maneuver, period_s=p.period_s, seed=cfg.seed,
                   ideal_sensors=sensing == "ideal")
     py = backend.core("python")
@@ -318,6 +319,13 @@ def test_double_build_is_bit_identical_in_adaptive_mode(road: str, v0: float, se
 
 
 @needs_c
+@pytest.mark.parametrize("mode", ["paper", "adaptive"])
+def test_double_build_is_bit_identical_with_rear_select_low(mode: str) -> None:
+    """The rear axle's lower command on both rear wheels (split-mu: the high-mu rear follows the low-mu)."""
+    assert lockstep_run("dry_asphalt|wet_jennite", 12.0, "realistic", mode, select_low=True) > 500
+
+
+@needs_c
 @pytest.mark.parametrize(("name", "faults"),
                          [pytest.param(n, f, id=n, marks=() if n in QUICK_FAULTS else pytest.mark.slow)
                           for n, f in CASES])
@@ -363,10 +371,11 @@ _PERIOD = st.fixed_dictionaries({
     "accel_valid": _FLAG, "master_valid": _FLAG, "pedal_pressed": _FLAG, "truth_valid": _FLAG,
 })
 _PARAMS = st.builds(
-    lambda road, ideal, valve, timeout: replace(ControllerParams().for_road(road), ideal_sensing=ideal,
-                                                valve_error_filter_s=valve, underbrake_timeout_s=timeout),
+    lambda road, ideal, valve, timeout, select_low: replace(
+        ControllerParams().for_road(road), ideal_sensing=ideal, valve_error_filter_s=valve,
+        underbrake_timeout_s=timeout, rear_select_low=select_low),
     st.sampled_from([Road.DRY_ASPHALT, Road.WET_ASPHALT, Road.WET_JENNITE]), st.booleans(),
-    st.sampled_from([0.0, 0.03]), st.sampled_from([0.0, 0.003, 0.25]))
+    st.sampled_from([0.0, 0.03]), st.sampled_from([0.0, 0.003, 0.25]), st.booleans())
 SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 

@@ -82,7 +82,7 @@ static const field_t PARAM_FIELDS[] = {
     P(search_max_slip, K_REAL), P(search_drop_ratio, K_REAL), P(search_drop_min, K_REAL),
     P(search_track_ratio, K_REAL), P(search_mu_min, K_REAL), P(search_min_speed_mps, K_REAL),
     P(release_slip_margin, K_REAL), P(search_jump_ratio, K_REAL), P(search_jump_min, K_REAL),
-    P(ideal_sensing, K_U8),
+    P(ideal_sensing, K_U8), P(rear_select_low, K_U8),
     P(road.target_slip, K_REAL), P(road.c1, K_REAL), P(road.c2, K_REAL), P(road.c3, K_REAL),
     P(plant.wheel_radius_m, K_REAL), P(plant.g_mps2, K_REAL), P(plant.l_front_m, K_REAL),
     P(plant.l_rear_m, K_REAL), P(plant.h_cg_m, K_REAL), P(plant.brake_gain_nm_per_pa, K_REAL),

@@ -54,7 +54,7 @@ PARAM_FIELDS: Final = (
     "abs_off_speed_mps", "underbrake_slip_ratio", "max_pressure_pa", "max_accel_mps2", "max_speed_mps",
     "min_model_speed_mps", "valve_error_max_pa", "search_initial_slip", "search_min_slip", "search_max_slip",
     "search_drop_ratio", "search_drop_min", "search_track_ratio", "search_mu_min", "search_min_speed_mps",
-    "release_slip_margin", "search_jump_ratio", "search_jump_min", "ideal_sensing",
+    "release_slip_margin", "search_jump_ratio", "search_jump_min", "ideal_sensing", "rear_select_low",
     "road.target_slip", "road.c1", "road.c2", "road.c3",
     "plant.wheel_radius_m", "plant.g_mps2", "plant.l_front_m", "plant.l_rear_m", "plant.h_cg_m",
     "plant.brake_gain_nm_per_pa", "plant.valve_gain_pa_per_v", "plant.valve_offset_pa", "plant.eta_b",
@@ -65,7 +65,8 @@ PARAM_FIELDS: Final = (
     "derived.search_k", "derived.search_hold_ticks", "derived.inv_road_mu_peak",
 )
 #: Fields that are integers in C (uint8_t / uint32_t); all others are real_t.
-INT_FIELDS: Final = frozenset({"ideal_sensing", "derived.underbrake_timeout_ticks", "derived.adaptive",
+INT_FIELDS: Final = frozenset({"ideal_sensing", "rear_select_low", "derived.underbrake_timeout_ticks",
+                               "derived.adaptive",
                                "derived.search_hold_ticks"})
 
 #: Environment variable that selects the default backend: ``auto`` (C if built), ``c`` or ``python``.

@@ -217,6 +217,9 @@ class ControllerParams:
     # adaptive mode: a wheel whose slip estimate is this far above its target gets the full release command
     # (voltage_min_v) instead of the sliding-mode voltage (step.py, "lock release")
     release_slip_margin: float = 0.2
+    # rear-axle select-low (step.py): both rear wheels get the lower of their two commands while both are
+    # under ABS (split-mu: the high-mu rear wheel brakes like the low-mu one; less yaw moment, more distance)
+    rear_select_low: bool = False
     derived: Derived = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

@@ -17,6 +17,9 @@ line to C (docs/porting.md).  Order of work in one period:
    about 3 m/s the tone-ring speed lags the wheel by a tooth interval (25 ms at 1.6 m/s), the wheel is
    locked before the estimate shows it, and the sliding-mode voltage, whose model terms grow as 1/V,
    held 25-30 bar on a locked wheel (snow, 1.6 m/s: locked for 0.42 s) or even raised it;
+   With ``rear_select_low`` (off by default) both rear wheels get the lower of their two commands while
+   both are under ABS (split-mu: the high-mu rear wheel brakes like the low-mu one; docs/model.md section 7
+   has its measured cost);
 4. output invariant, whatever the inputs: the command is finite, within
    [voltage_min_v, voltage_max_v], and moves at most ``slew_rate_vps*T`` per period.
 
@@ -130,6 +133,8 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     driver_share = n.eta_b * p_mc
     w_max = d.w_max_radps
     p_max = p.max_pressure_pa
+    select_low = p.rear_select_low
+    target_rl = 0.0  # rear-left's command, held until rear-right's is known (select-low)
 
     for i in range(4):
         w = inp.wheel_speed_radps[i]
@@ -170,5 +175,16 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
                 target = p.voltage_min_v  # lock release: see the module docstring
         else:
             target = 0.0
+        if select_low:
+            if i == 2:
+                target_rl = target
+                continue
+            if i == 3:
+                if active and s.abs_active[2] != 0:
+                    if target_rl < target:
+                        target = target_rl
+                    else:
+                        target_rl = target
+                out.voltage_v[2] = output_invariant(p, s, 2, target_rl)
         out.voltage_v[i] = output_invariant(p, s, i, target)
     s.master_prev_pa = p_mc

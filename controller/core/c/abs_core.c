@@ -543,6 +543,7 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
     real_t p_mc;
     real_t driver_share;
     uint8_t estimate_valve;
+    real_t target_rl = ABS_R(0.0); /* rear-left's command, held until rear-right's is known (select-low) */
     uint32_t i;
     if (!((-p->max_accel_mps2 <= ax) && (ax <= p->max_accel_mps2))) { /* also catches NaN */
         ax = ABS_R(0.0);
@@ -611,6 +612,22 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
             }
         } else {
             target = ABS_R(0.0);
+        }
+        if (p->rear_select_low != 0u) {
+            if (i == 2u) {
+                target_rl = target;
+                continue;
+            }
+            if (i == 3u) {
+                if ((active != 0u) && (s->abs_active[2] != 0u)) {
+                    if (target_rl < target) {
+                        target = target_rl;
+                    } else {
+                        target_rl = target;
+                    }
+                }
+                out->voltage_v[2] = output_invariant(p, s, 2u, target_rl);
+            }
         }
         out->voltage_v[i] = output_invariant(p, s, i, target);
     }

@@ -150,6 +150,7 @@ typedef struct {
     real_t search_jump_ratio; /* peak search: a rise of mu this far above mu_ref going down -> search up */
     real_t search_jump_min;
     uint8_t ideal_sensing;
+    uint8_t rear_select_low; /* both rear wheels get the lower of their two commands (controller/core/step.py) */
     abs_core_road_t road;
     abs_core_plant_t plant;
     abs_core_derived_t derived;
