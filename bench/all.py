@@ -37,6 +37,8 @@ BENCHES: dict[str, tuple[list[str], list[str]]] = {
     "codec": (["--frames", "3000"], []),
     "busload": ([], []),
     "c_core": (["--quick"], []),
+    # the quick subset's figure goes to the output folder (bench/figures/adaptive.png is the full list's)
+    "adaptive": (["--quick"], []),
 }
 
 
@@ -51,6 +53,8 @@ def run_all(out_dir: Path, quick: bool, only: list[str] | None = None) -> dict[s
         args = [sys.executable, "-m", f"bench.{name}", "--json", str(path), *(q if quick else full)]
         if name == "monte_carlo":
             args += ["--plot", str(FIGURE)]
+        if name == "adaptive" and quick:
+            args += ["--figure", str(out_dir / "adaptive_quick.png")]
         print(f"== bench.{name} {' '.join(args[4:])}", flush=True)
         t0 = time.perf_counter()
         proc = subprocess.run(args, cwd=ROOT, text=True, capture_output=True)
@@ -92,8 +96,10 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
                  f"{f(r['step_median_us'], 2)} / {f(r['step_p99_us'], 2)} us"),
                 ("core step, 4 wheels, Python reference, median / p99",
                  f"{f(r['python_step_median_us'], 2)} / {f(r['python_step_p99_us'], 2)} us"),
-                ("full ECU cycle (with supervision), median / p99",
+                (f"full ECU cycle (with supervision), {r['ecu_backend']} node, median / p99",
                  f"{f(r['cycle_median_us'], 2)} / {f(r['cycle_p99_us'], 2)} us"),
+                ("full ECU cycle (with supervision), Python node, median",
+                 f"{f(r['python_cycle_median_us'], 2)} us"),
                 ("decode + E2E + step + encode (no supervision), median / p99",
                  f"{f(r['io_cycle_median_us'], 2)} / {f(r['io_cycle_p99_us'], 2)} us"),
                 ("cycle, cantools + dicts (naive, no supervision), median",
@@ -108,6 +114,8 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
         rows = [("cycle median / p99 / max", f"{f(r['cycle_median_us'])} / {f(r['cycle_p99_us'])} / "
                                              f"{f(r['cycle_max_us'], 0)} us"),
                 ("drain + decode + E2E, median", f"{f(r['drain_decode_median_us'])} us"),
+                ("node backend; the Python node's cycle median",
+                 f"{r['backend']}; {f(r['python_cycle_median_us'])} us"),
                 ("frames per cycle in / out",
                  f"{f(r['rx_frames_per_cycle'])} / {f(r['tx_frames_per_cycle'])}")]
     elif name == "realtime":
@@ -193,8 +201,9 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
 DESCRIPTIONS = {
     "step": "ECU core step for 4 wheels and the full decode + step + encode cycle, replaying a recorded "
             "stop; baseline: the same cycle with cantools and dicts.",
-    "ecu_cycle": "One full ECU cycle of the runtime (drain, decode, E2E, step, encode, send) over "
-                 "python-can's virtual bus.",
+    "ecu_cycle": "One full ECU cycle of the runtime (drain, decode, E2E, supervision, step, encode, send) "
+                 "over python-can's virtual bus, on the default node (the C node where built) and the Python "
+                 "node.",
     "realtime": "ECU runtime at 1 kHz against the plant process (local python-can-remote hub), next to a "
                 "naive `time.sleep(period)` loop.",
     "sim_speed": "The 18 runs of the paper's Table 2 offline, and the same closed loop with "
@@ -207,6 +216,9 @@ DESCRIPTIONS = {
     "codec": "Codec vs cantools per frame, E2E included (issue 3): the compiled backend dbc._ccodec, and "
              "the generated pure-Python fallback in the same run.",
     "busload": "Worst-case CAN bus load of the DBC schedule (issue 3).",
+    "adaptive": "The adaptive slip target (issue 14) against the oracle (paper mode told each wheel's true "
+                "peak slip) and locked wheels: per-goal case counts (distance <= 1.05 x oracle, <= locked, "
+                "no lock > 0.1 s above 1 m/s) and Table 2 in adaptive mode; --quick: a subset.",
     "c_core": "The controller core in C (issue 11): the host builds against the Python reference on the 18 "
               "paper runs, and the Cortex-M4F build (arm-none-eabi-gcc -O2, float) run in Unicorn on "
               "recorded stops.",

@@ -382,7 +382,9 @@ def _bits(v: float | int) -> object:
     ((FaultSpec("amp_short", 0.4, wheel=1),), "dry_asphalt", {4}),
     ((FaultSpec("corrupt_crc", 0.4, message="PIEZO_BrakePressure", rate=0.7),), "dry_asphalt", {3}),
     ((FaultSpec("frame_loss", 0.4, message="VEH_Sensors"),), "wet_asphalt", {3}),
-], ids=["clean", "dropout", "amp_short", "corrupt_crc", "frame_loss"])
+    # PRS_STUCK: the command-driven pressure model and its band, through to the wheel's DEGRADED reaction
+    ((FaultSpec("sensor_stuck", 0.4, wheel=1, signal="pressure"),), "dry_asphalt", {2}),
+], ids=["clean", "dropout", "amp_short", "corrupt_crc", "frame_loss", "pressure_stuck"])
 @pytest.mark.parametrize("other", [
     pytest.param("python", id="safety_c"),
     pytest.param("c", id="ecu_c", marks=pytest.mark.skipif(not ecu_backend.available(),

@@ -16,6 +16,7 @@
 /* GM "erratic": >= 20 km/h within 10 ms (folded at compile time, as Python folds it at import) */
 #define WSS_ERRATIC_MPS2 ((real_t)((20.0 / 3.6) / 0.010))
 #define WSS_GAP_S ABS_R(0.05)
+#define TWO_PI ABS_R(6.283185307179586) /* the reference's literal */
 #define WSS_SPREAD_MPS ABS_R(2.0)
 #define WSS_SPREAD_RATIO ABS_R(0.3)
 #define WSS_ZERO_MPS ABS_R(0.1)
@@ -24,6 +25,9 @@
 #define PRS_RESIDUAL_PA ABS_R(40.0e5)
 #define PRS_RESIDUAL_GAIN ABS_R(0.3)
 #define PASS_THROUGH_TAU_S ABS_R(0.005)
+/* Stuck reading: band of 10 x the sensor noise / 5 quanta; swing 3.3 x the largest fault-free one */
+#define PRS_STUCK_BAND_PA ABS_R(0.5e5)
+#define PRS_STUCK_SWING_PA ABS_R(20.0e5)
 #define AMP_TRACK_V ABS_R(40.0)
 #define ERRATIC_COUNT_CAP (100)
 
@@ -41,6 +45,11 @@ void abs_monitors_init(abs_monitors_t *mon, const abs_safety_params_t *p)
         mon->fast_since_ns[i] = -1;
         mon->prs_bad_since_ns[i] = -1;
         mon->p_hat[i] = ABS_R(0.0);
+        mon->p_cmd[i] = ABS_R(0.0);
+        mon->stk_ref_pa[i] = ABS_R(0.0);
+        mon->stk_lo_pa[i] = ABS_R(0.0);
+        mon->stk_hi_pa[i] = ABS_R(0.0);
+        mon->stk_since_ns[i] = -1;
         mon->track_bad[i] = 0;
         mon->track_fail[i] = 0;
         mon->cmd_mod[i] = 0;
@@ -67,6 +76,7 @@ void abs_monitors_set_params(abs_monitors_t *mon, const abs_safety_params_t *p)
     mon->wheel_accel_max_radps2 = torque / p->wheel_inertia_kgm2;
     mon->wheel_erratic_radps2 = WSS_ERRATIC_MPS2 / p->wheel_radius_m;
     mon->w_max_radps = p->max_speed_mps / p->wheel_radius_m;
+    mon->pitch_rad = (p->wss_teeth > ABS_R(0.0)) ? (TWO_PI / p->wss_teeth) : ABS_R(0.0);
     mon->a_mod = dt / (p->valve_tau_s + dt);
     mon->a_pt = dt / (PASS_THROUGH_TAU_S + dt);
 }
@@ -80,8 +90,17 @@ void abs_monitors_wheel_sample(abs_monitors_t *mon, uint32_t wheel, real_t w_rad
         const int32_t dt_ns = (int32_t)(now_ns - prev_ns);
         const real_t dt = (real_t)dt_ns * ABS_R(1e-9);
         if (dt < WSS_GAP_S) {
-            const real_t limit = (mon->wheel_erratic_radps2 * dt) + WSS_JUMP_MARGIN_RADPS;
-            real_t jump = w_radps - mon->ws_prev[wheel];
+            const real_t prev = mon->ws_prev[wheel];
+            /* how old the information of the previous reading can be: a tooth interval once that is longer
+             * than two sample spacings (held / decaying tone-ring reading), at most WSS_GAP_S */
+            real_t age = dt;
+            real_t limit;
+            real_t jump;
+            if ((prev * (dt + dt)) < mon->pitch_rad) {
+                age = ((prev * WSS_GAP_S) <= mon->pitch_rad) ? WSS_GAP_S : (mon->pitch_rad / prev);
+            }
+            limit = (mon->wheel_erratic_radps2 * age) + WSS_JUMP_MARGIN_RADPS;
+            jump = w_radps - prev;
             if (jump < ABS_R(0.0)) {
                 jump = -jump;
             }
@@ -94,7 +113,7 @@ void abs_monitors_wheel_sample(abs_monitors_t *mon, uint32_t wheel, real_t w_rad
                 if (mon->erratic_n[wheel] < ERRATIC_COUNT_CAP) {
                     mon->erratic_n[wheel] = (int8_t)(mon->erratic_n[wheel] + 1);
                 }
-                big = (jump > ((mon->wheel_accel_max_radps2 * dt) + WSS_JUMP_MARGIN_RADPS)) ? 1u : 0u;
+                big = (jump > ((mon->wheel_accel_max_radps2 * age) + WSS_JUMP_MARGIN_RADPS)) ? 1u : 0u;
                 if ((big != 0u) || (mon->erratic_n[wheel] >= ABS_MON_WSS_ERRATIC_COUNT)) {
                     mon->erratic_hit[wheel] = 1;
                 }
@@ -277,29 +296,42 @@ void abs_monitors_check_pressure_model(abs_monitors_t *mon, abs_dtc_memory_t *dt
 {
     const abs_safety_params_t *n = &mon->params;
     const uint32_t b_prs = dtcs->base[ABS_FK_PRS_PLAUSIBILITY];
+    const uint32_t b_stk = dtcs->base[ABS_FK_PRS_STUCK];
     const uint32_t newest = N_WHEELS * (((uint32_t)mon->cmd_idx + ABS_MON_CMD_HISTORY - 1u) % ABS_MON_CMD_HISTORY);
     const real_t pmc = signals->master_pressure_pa;
+    const real_t level = n->valve_offset_pa + (n->eta_b * pmc);
     uint32_t i;
     for (i = 0u; i < N_WHEELS; i++) {
         const real_t pm = signals->brake_pressure_pa[i];
+        const real_t vc = mon->cmd_hist[newest + i];
+        const int8_t mod = mon->cmd_mod[i];
         real_t v = signals->stack_voltage_v[i];
         real_t kv;
         real_t r;
+        real_t pc;
+        real_t d;
         if (mon->p_init == 0) {
             mon->p_hat[i] = pm;
+            mon->p_cmd[i] = pm;
         }
         if (v != v) { /* SNA: the last command instead */
-            v = mon->cmd_hist[newest + i];
+            v = vc;
         }
         kv = n->valve_gain_pa_per_v * v;
-        if (mon->cmd_mod[i] != 0) {
-            real_t target = (kv + n->valve_offset_pa) + (n->eta_b * pmc);
+        if (mod != 0) {
+            real_t target = kv + level;
             if (target < ABS_R(0.0)) {
                 target = ABS_R(0.0);
             }
             mon->p_hat[i] += mon->a_mod * (target - mon->p_hat[i]);
+            target = (n->valve_gain_pa_per_v * vc) + level;
+            if (target < ABS_R(0.0)) {
+                target = ABS_R(0.0);
+            }
+            mon->p_cmd[i] += mon->a_mod * (target - mon->p_cmd[i]);
         } else {
             mon->p_hat[i] += mon->a_pt * (pmc - mon->p_hat[i]);
+            mon->p_cmd[i] += mon->a_pt * (pmc - mon->p_cmd[i]);
         }
         r = pm - mon->p_hat[i];
         if (r < ABS_R(0.0)) {
@@ -318,6 +350,37 @@ void abs_monitors_check_pressure_model(abs_monitors_t *mon, abs_dtc_memory_t *dt
             mon->prs_bad_since_ns[i] = -1;
             dtcs->raw[b_prs + i] = -1;
         }
+        pc = mon->p_cmd[i];
+        d = pm - mon->stk_ref_pa[i];
+        if (d < ABS_R(0.0)) {
+            d = -d;
+        }
+        if ((mod == 0) || (mon->p_init == 0) || (d > PRS_STUCK_BAND_PA)) {
+            /* a new band around the reading: it moved, the model restarted, or pass-through (not tested) */
+            mon->stk_ref_pa[i] = pm;
+            mon->stk_lo_pa[i] = pc;
+            mon->stk_hi_pa[i] = pc;
+            mon->stk_since_ns[i] = -1;
+            if (mod != 0) {
+                dtcs->raw[b_stk + i] = -1;
+            }
+        } else {
+            if (pc < mon->stk_lo_pa[i]) {
+                mon->stk_lo_pa[i] = pc;
+            }
+            if (pc > mon->stk_hi_pa[i]) {
+                mon->stk_hi_pa[i] = pc;
+            }
+            if ((mon->stk_hi_pa[i] - mon->stk_lo_pa[i]) > PRS_STUCK_SWING_PA) {
+                if (mon->stk_since_ns[i] < 0) {
+                    mon->stk_since_ns[i] = now_ns;
+                }
+                dtcs->raw[b_stk + i] = ((now_ns - mon->stk_since_ns[i]) >= ABS_MON_PRS_STUCK_NS) ? (int8_t)1
+                                                                                                 : (int8_t)-1;
+            } else {
+                dtcs->raw[b_stk + i] = -1;
+            }
+        }
     }
     mon->p_init = 1;
 }
@@ -328,6 +391,7 @@ void abs_monitors_reset_pressure_model(abs_monitors_t *mon)
     mon->p_init = 0;
     for (i = 0u; i < N_WHEELS; i++) {
         mon->prs_bad_since_ns[i] = -1;
+        mon->stk_since_ns[i] = -1;
     }
 }
 
