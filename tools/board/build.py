@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tools.board import toolchain
-from tools.board.stack import CallGraph, helper_frame
+from tools.board.stack import INDIRECT, CallGraph, helper_frame
 
 REPO = Path(__file__).resolve().parents[2]
 FIRMWARE_DIR = Path(__file__).resolve().parent / "firmware"
@@ -104,18 +104,19 @@ class BoardBuild:
         return [self.objects[s].with_suffix(".ci") for s in src]
 
     def call_graph(self) -> CallGraph:
-        """Frames and edges of the image's sources, plus the compiler run-time helpers they reach (names
-        starting ``__`` defined in the image, bounded from their disassembly: :func:`stack.helper_frame`)."""
+        """Frames and edges of the image's sources, plus the library code they reach (libgcc's run-time
+        helpers, newlib's ``memcpy`` for a struct copy: defined in the image but compiled without
+        ``-fstack-usage``), bounded from its disassembly (:func:`stack.helper_frame`)."""
         g = CallGraph.from_files(self.su_files(), self.ci_files())
         todo = sorted({c for cs in g.callees.values() for c in cs} - set(g.frame_bytes))
         while todo:
             name = todo.pop()
-            if not name.startswith("__") or name not in self.symbols or name in g.frame_bytes:
-                continue  # unknown: worst() says so with the chain
+            if name not in self.symbols or name in g.frame_bytes or name == INDIRECT:
+                continue  # not in the image: worst() says so with the chain
             text = _run([toolchain.require("arm-none-eabi-objdump"), "-d", "--no-show-raw-insn",
                          f"--disassemble={name}", str(self.elf)])  # fmt: skip
             frame, callees = helper_frame(name, text)
-            g.add_helper(name, frame, callees, "libgcc (linked image)")
+            g.add_helper(name, frame, callees, "library (linked image)")
             todo += sorted(callees - set(g.frame_bytes))
         return g
 

@@ -12,11 +12,12 @@ graph must be a tree we can bound: no recursion (a cycle), no indirect call, no 
 unknown (a library function compiled without ``-fstack-usage``).  Each of those raises
 :class:`StackError` with the chain that shows it.
 
-The compiler's run-time helpers (libgcc: ``__aeabi_ldivmod`` for an ``int64_t`` division, ...) have no
-``.su`` record; :func:`helper_frame` bounds one from its disassembly in the linked image instead: every
-instruction that lowers SP (``push``, ``stmdb sp!``, ``vpush``, a pre-indexed store to ``[sp, #-N]!``,
-``sub sp``) is summed, whatever the path (an upper bound), and its ``bl`` / tail-branch targets are its
-callees.  An instruction that writes SP any other way raises :class:`StackError`.
+Library code in the image (libgcc's run-time helpers: ``__aeabi_ldivmod`` for an ``int64_t`` division;
+newlib's ``memcpy`` for a large struct copy) has no ``.su`` record; :func:`helper_frame` bounds it from its
+disassembly in the linked image instead: every instruction that lowers SP (``push``, ``stmdb sp!``,
+``vpush``, a pre-indexed store to ``[sp, #-N]!``, ``sub sp``) is summed, whatever the path (an upper
+bound), and its ``bl`` / tail-branch targets are its callees.  An instruction that writes SP any other way
+raises :class:`StackError`.
 """
 
 from __future__ import annotations

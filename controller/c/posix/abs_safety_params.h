@@ -31,6 +31,7 @@ static const abs_safety_params_t ABS_SAFETY_PARAMS = {
     0x0.0p+0f, /* plant.valve_offset_pa */
     0x1.0p-1f, /* plant.eta_b */
     0x1.6872bp-6f, /* plant.valve_tau_s */
+    0x1.8p+5f, /* wss_teeth */
 };
 #else
 static const abs_safety_params_t ABS_SAFETY_PARAMS = {
@@ -50,6 +51,7 @@ static const abs_safety_params_t ABS_SAFETY_PARAMS = {
     0x0.0p+0, /* plant.valve_offset_pa */
     0x1.0p-1, /* plant.eta_b */
     0x1.6872b020c49bap-6, /* plant.valve_tau_s */
+    0x1.8p+5, /* wss_teeth */
 };
 #endif
 
