@@ -34,6 +34,7 @@ C_SOURCES = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
 CORE_C_SOURCES = ("_ccore.c", "c/abs_core.c", "c/abs_core.h", "c/abs_expf.c", "c/abs_expf.h")
 # Same as sim.batch.C_SOURCES (paths from the repository root; tests/test_batch.py checks the built hash).
 BATCH_C_SOURCES = ("sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
+                   "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h",
                    "plant_sim/c/abs_batch_plant.c", "plant_sim/c/abs_batch_plant.h",
                    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h")
 WARNINGS = ["-Wall", "-Wextra"]
@@ -120,10 +121,10 @@ setup(
         core_extension("controller.core._ccore_f32", real_float=True),
         Extension(
             "sim._cbatch",
-            sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "plant_sim/c/abs_batch_plant.c",
-                     "controller/core/c/abs_core.c"],
+            sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_noise.c",
+                     "plant_sim/c/abs_batch_plant.c", "controller/core/c/abs_core.c"],
             include_dirs=["."],
-            depends=["sim/c/abs_batch_loop.h", "plant_sim/c/abs_batch_plant.h",
+            depends=["sim/c/abs_batch_loop.h", "sim/c/abs_batch_noise.h", "plant_sim/c/abs_batch_plant.h",
                      "controller/core/c/abs_core.h"],
             define_macros=[("ABS_CBATCH_SOURCE_HASH", f'"{sources_hash(ROOT, BATCH_C_SOURCES)}"')],
             # bit-identical to plant_sim.batch / sim.batch and to the scalar core: no FMA, libm exp().

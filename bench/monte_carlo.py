@@ -124,7 +124,7 @@ LAYERS = (("sim/sweep/", "sweep layer (sampling, columns)"),
 #: Cython, so its time counts as the caller's)
 FUNCTIONS = (("sim._cbatch.run_block", "C batch loop: plant + control law + figures (sim._cbatch)"),
              ("step_batch", "C core over the batch (controller.core._ccore.step_batch)"),
-             ("_draw_noise", "measurement noise draws (numpy Generator)"))
+             ("normals", "measurement noise, numpy reference (sim.batch_noise)"))
 
 
 def _layer(file: str, fn: str) -> str:

@@ -21,6 +21,7 @@
 #include <stdint.h>
 
 #include "sim/c/abs_batch_loop.h"
+#include "sim/c/abs_batch_noise.h"
 
 #ifndef ABS_CBATCH_SOURCE_HASH
 #define ABS_CBATCH_SOURCE_HASH ""
@@ -64,7 +65,14 @@ static const field_t VEHICLE_FIELDS[] = {
 static const field_t FIGURE_FIELDS[] = {
     GF(sq_err, NW), GF(count, 1), GF(margin_per_s2, 1), GF(peak_voltage_v, 1), GF(lock_run, NW),
     GF(lock_max, NW), GF(dg, NW), GF(df_v, NW), GF(inv_1_dg, NW), GF(noise_scale, 1),
-    F(abs_batch_figures_t, modulated, 'B', 1),
+    F(abs_batch_figures_t, noise_key, 'I', 2), F(abs_batch_figures_t, modulated, 'B', 1),
+};
+
+#define NL ((Py_ssize_t)ABS_BATCH_NOISE_LAYERS)
+static const field_t NOISE_TABLE_FIELDS[] = {
+    F(abs_batch_noise_tables_t, ki, 'I', NL), F(abs_batch_noise_tables_t, wi, 'd', NL),
+    F(abs_batch_noise_tables_t, fi, 'd', NL), F(abs_batch_noise_tables_t, r, 'd', 1),
+    F(abs_batch_noise_tables_t, inv_r, 'd', 1),
 };
 
 #define N_OF(a) ((Py_ssize_t)(sizeof(a) / sizeof((a)[0])))
@@ -93,11 +101,13 @@ static PyObject *fields_tuple(const field_t *fields, Py_ssize_t n)
 static PyObject *cbatch_layout(PyObject *Py_UNUSED(module), PyObject *Py_UNUSED(ignored))
 {
     return Py_BuildValue(
-        "{s(nN)s(nN)s(nN)s(nN)s{snsnsnsn}}", "plant_params", (Py_ssize_t)sizeof(abs_batch_plant_params_t),
+        "{s(nN)s(nN)s(nN)s(nN)s(nN)s{snsnsnsn}}", "plant_params", (Py_ssize_t)sizeof(abs_batch_plant_params_t),
         fields_tuple(PLANT_PARAM_FIELDS, N_OF(PLANT_PARAM_FIELDS)), "loop_params",
         (Py_ssize_t)sizeof(abs_batch_loop_params_t), fields_tuple(LOOP_PARAM_FIELDS, N_OF(LOOP_PARAM_FIELDS)),
         "vehicle", (Py_ssize_t)sizeof(abs_batch_vehicle_t), fields_tuple(VEHICLE_FIELDS, N_OF(VEHICLE_FIELDS)),
         "figures", (Py_ssize_t)sizeof(abs_batch_figures_t), fields_tuple(FIGURE_FIELDS, N_OF(FIGURE_FIELDS)),
+        "noise_tables", (Py_ssize_t)sizeof(abs_batch_noise_tables_t),
+        fields_tuple(NOISE_TABLE_FIELDS, N_OF(NOISE_TABLE_FIELDS)),
         "core_sizes", "params", (Py_ssize_t)sizeof(abs_core_params_t), "state", (Py_ssize_t)sizeof(abs_core_state_t),
         "inputs", (Py_ssize_t)sizeof(abs_core_inputs_t), "outputs", (Py_ssize_t)sizeof(abs_core_outputs_t));
 }
@@ -132,25 +142,30 @@ static void release_all(Py_buffer *views, int n)
     }
 }
 
-/* run_block(loop_params, plant_params, core_params, vehicles, figures, states, inputs, outputs, noise,
- *           periods, t0_s) -> number of vehicles that stopped in the block.
- * noise: None, or a float32 array of N x periods x ABS_BATCH_NOISE_ROWS. */
+/* run_block(loop_params, plant_params, core_params, vehicles, figures, states, inputs, outputs, noise_tables,
+ *           k0, periods, t0_s) -> number of vehicles that stopped in the block.
+ * noise_tables: None (noise-free) or the one-element abs_batch_noise_tables_t record; k0: the batch's period
+ * index at the block's start (the noise's counter). */
 static PyObject *cbatch_run_block(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
 {
     static const char fn[] = "run_block";
-    if (nargs != 11) {
-        PyErr_Format(PyExc_TypeError, "%s takes 11 arguments, got %zd", fn, nargs);
+    if (nargs != 12) {
+        PyErr_Format(PyExc_TypeError, "%s takes 12 arguments, got %zd", fn, nargs);
         return NULL;
     }
-    const unsigned long periods_l = PyLong_AsUnsignedLong(args[9]);
+    const unsigned long k0_l = PyLong_AsUnsignedLong(args[9]);
+    if (k0_l == (unsigned long)-1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    const unsigned long periods_l = PyLong_AsUnsignedLong(args[10]);
     if (periods_l == (unsigned long)-1 && PyErr_Occurred()) {
         return NULL;
     }
-    if (periods_l > UINT32_MAX) {
-        PyErr_Format(PyExc_OverflowError, "%s: periods must fit uint32_t", fn);
+    if (periods_l > UINT32_MAX || k0_l > UINT32_MAX - periods_l) {
+        PyErr_Format(PyExc_OverflowError, "%s: k0 + periods must fit uint32_t", fn);
         return NULL;
     }
-    const double t0 = PyFloat_AsDouble(args[10]);
+    const double t0 = PyFloat_AsDouble(args[11]);
     if (t0 == -1.0 && PyErr_Occurred()) {
         return NULL;
     }
@@ -174,14 +189,13 @@ static PyObject *cbatch_run_block(PyObject *Py_UNUSED(module), PyObject *const *
         }
         got++;
     }
-    const float *noise = NULL;
+    const abs_batch_noise_tables_t *noise = NULL;
     if (args[8] != Py_None) {
-        if (get_records(args[8], &v[got], sizeof(float), 0, fn, "noise",
-                        n * (Py_ssize_t)periods_l * ABS_BATCH_NOISE_ROWS) < 0) {
+        if (get_records(args[8], &v[got], sizeof(abs_batch_noise_tables_t), 0, fn, "noise_tables", 1) < 0) {
             release_all(v, got);
             return NULL;
         }
-        noise = (const float *)v[got].buf;
+        noise = (const abs_batch_noise_tables_t *)v[got].buf;
         got++;
     }
     const abs_batch_loop_params_t *lp = (const abs_batch_loop_params_t *)v[0].buf;
@@ -193,13 +207,13 @@ static PyObject *cbatch_run_block(PyObject *Py_UNUSED(module), PyObject *const *
     abs_core_inputs_t *in = (abs_core_inputs_t *)v[6].buf;
     abs_core_outputs_t *out = (abs_core_outputs_t *)v[7].buf;
     const uint32_t periods = (uint32_t)periods_l;
-    const size_t stride = (size_t)periods * ABS_BATCH_NOISE_ROWS;
+    const uint32_t k0 = (uint32_t)k0_l;
     Py_ssize_t stopped = 0;
     Py_BEGIN_ALLOW_THREADS
     for (Py_ssize_t j = 0; j < n; j++) {
         if (veh[j].stopped == 0u) {
-            (void)abs_batch_loop_run(lp, pp, cp, &veh[j], &fig[j], &st[j], &in[j], &out[j],
-                                     (noise != NULL) ? &noise[(size_t)j * stride] : NULL, periods, t0);
+            (void)abs_batch_loop_run(lp, pp, cp, &veh[j], &fig[j], &st[j], &in[j], &out[j], noise, k0, periods,
+                                     t0);
             stopped += (veh[j].stopped != 0u) ? 1 : 0;
         }
     }
@@ -253,12 +267,93 @@ static PyObject *cbatch_plant_step(PyObject *Py_UNUSED(module), PyObject *const 
     return PyFloat_FromDouble(t);
 }
 
+/* noise_period(noise_tables, key, period) -> the ABS_BATCH_NOISE_ROWS normals (abs_batch_noise_period);
+ * noise_normal(noise_tables, key, period, row, word) -> one normal, slow path included; splitmix64(seed, i).
+ * For the parity tests of sim.batch_noise. */
+static int noise_args(PyObject *const *args, Py_ssize_t nargs, Py_ssize_t want, const char *fn, Py_buffer *view,
+                      unsigned long long *ints)
+{
+    if (nargs != want) {
+        PyErr_Format(PyExc_TypeError, "%s takes %zd arguments, got %zd", fn, want, nargs);
+        return -1;
+    }
+    for (Py_ssize_t i = 1; i < want; i++) {
+        ints[i - 1] = PyLong_AsUnsignedLongLong(args[i]);
+        if (ints[i - 1] == (unsigned long long)-1 && PyErr_Occurred()) {
+            return -1;
+        }
+        if (i >= 2 && ints[i - 1] > UINT32_MAX) {
+            PyErr_Format(PyExc_OverflowError, "%s: argument %zd must fit uint32_t", fn, i + 1);
+            return -1;
+        }
+    }
+    return get_records(args[0], view, sizeof(abs_batch_noise_tables_t), 0, fn, "noise_tables", 1);
+}
+
+static PyObject *cbatch_noise_period(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer view;
+    unsigned long long a[2];
+    if (noise_args(args, nargs, 3, "noise_period", &view, a) < 0) {
+        return NULL;
+    }
+    double out[ABS_BATCH_NOISE_ROWS];
+    abs_batch_noise_period((const abs_batch_noise_tables_t *)view.buf, (uint64_t)a[0], (uint32_t)a[1], out);
+    PyBuffer_Release(&view);
+    PyObject *res = PyTuple_New(ABS_BATCH_NOISE_ROWS);
+    for (Py_ssize_t i = 0; res != NULL && i < ABS_BATCH_NOISE_ROWS; i++) {
+        PyObject *x = PyFloat_FromDouble(out[i]);
+        if (x == NULL) {
+            Py_CLEAR(res);
+            break;
+        }
+        PyTuple_SET_ITEM(res, i, x);
+    }
+    return res;
+}
+
+static PyObject *cbatch_noise_normal(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer view;
+    unsigned long long a[4];
+    if (noise_args(args, nargs, 5, "noise_normal", &view, a) < 0) {
+        return NULL;
+    }
+    const double x = abs_batch_noise_normal((const abs_batch_noise_tables_t *)view.buf, (uint64_t)a[0],
+                                            (uint32_t)a[1], (uint32_t)a[2], (uint32_t)a[3]);
+    PyBuffer_Release(&view);
+    return PyFloat_FromDouble(x);
+}
+
+static PyObject *cbatch_splitmix64(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2) {
+        PyErr_Format(PyExc_TypeError, "splitmix64 takes 2 arguments, got %zd", nargs);
+        return NULL;
+    }
+    const unsigned long long seed = PyLong_AsUnsignedLongLong(args[0]);
+    if (seed == (unsigned long long)-1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    const unsigned long long i = PyLong_AsUnsignedLongLong(args[1]);
+    if (i == (unsigned long long)-1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    return PyLong_FromUnsignedLongLong(abs_batch_noise_splitmix64((uint64_t)seed, (uint64_t)i));
+}
+
 /* deliberate duplicate: controller/core/_ccore.c's method table has the same shape (METH_FASTCALL entries) */
 static PyMethodDef cbatch_methods[] = {
     {"run_block", (PyCFunction)(void (*)(void))cbatch_run_block, METH_FASTCALL,
      "run_block(loop_params, plant_params, core_params, vehicles, figures, states, inputs, outputs, noise, "
     /* deliberate duplicate: the same table shape in controller/core/_ccore.c */
-     "periods, t0_s) -> vehicles stopped: the closed loop over a block of periods (GIL released)."},
+     "k0, periods, t0_s) -> vehicles stopped: the closed loop over a block of periods (GIL released)."},
+    {"noise_period", (PyCFunction)(void (*)(void))cbatch_noise_period, METH_FASTCALL,
+     "noise_period(noise_tables, key, period) -> the 10 normals of one vehicle and period (sim.batch_noise)."},
+    {"noise_normal", (PyCFunction)(void (*)(void))cbatch_noise_normal, METH_FASTCALL,
+     "noise_normal(noise_tables, key, period, row, word) -> one normal, slow path included."},
+    {"splitmix64", (PyCFunction)(void (*)(void))cbatch_splitmix64, METH_FASTCALL,
+     "splitmix64(seed, i) -> output i of SplitMix64 seeded with seed."},
     {"plant_step", (PyCFunction)(void (*)(void))cbatch_plant_step, METH_FASTCALL,
      "plant_step(plant_params, vehicles, voltage_v, modulate, t0_s) -> t: one plant period (running vehicles)."},
     {"layout", (PyCFunction)cbatch_layout, METH_NOARGS,

@@ -24,12 +24,15 @@ Two backends run these periods (:data:`BACKEND`, chosen by ``ABS_BATCH_BACKEND``
   reference, and the fallback where nothing was compiled or the Python core is forced
   (``ABS_CORE_BACKEND=python``, as tools/mutants.py does).
 
-Both run the same blocks: the measurement noise is drawn per block for the vehicles still in the arrays
-(float32 standard normals, ``(N, periods, 10)``) and stopped vehicles are dropped only between blocks, so
-both backends consume the random stream identically.  They give the same results bit for bit when the
-reference's ``np.exp`` is libm's ``exp`` (tests/test_batch.py); numpy's own AVX-512 ``exp`` differs from
-libm's in the last bit for a few per cent of arguments, which the closed loop carries into the last
-digits of the figures (see README, sweeps).  Either backend alone is deterministic: the figures depend on
+Both run the same blocks (stopped vehicles are dropped only between blocks). The measurement noise is
+counter-based (:mod:`sim.batch_noise`): each standard normal is a function of (the batch's seed, the
+vehicle's index in the batch, the period, the row), which the C loop draws inside its period loop
+(sim/c/abs_batch_noise.c) and the reference per block with numpy, the same numbers bit for bit; so neither
+the block length nor when stopped vehicles are dropped changes a vehicle's noise. The backends give the same
+results bit for bit when the reference's ``np.exp`` is libm's ``exp`` (tests/test_batch.py); numpy's own
+AVX-512 ``exp`` differs from libm's in the last bit for a few per cent of arguments, which the closed loop
+carries into the last digits of the figures (see README, sweeps). Either backend alone is deterministic: the
+figures depend on
 the inputs and the seed only.
 
 Noise-free, a stop equals :func:`sim.offline.run` with ideal sensing run by run (stopping distance within
@@ -80,18 +83,20 @@ from plant_sim.metrics import (
 from plant_sim.params import PlantParams
 from plant_sim.plant import STOP_SPEED_MPS, BrakeManeuver
 from plant_sim.tyre import Surface
+from sim import batch_noise
 from sim.offline import MAX_SIM_TIME_S, road_calibration
 
 #: Periods per block: Python runs once per block; the noise is drawn and stopped vehicles dropped per block.
 BLOCK_PERIODS: Final = 64
 #: Noise rows per vehicle and period: wheel speeds FL..RR, brake pressures FL..RR, accelerometer, master.
-NOISE_ROWS: Final = 10
+NOISE_ROWS: Final = batch_noise.ROWS
 PEDAL_ON_PA: Final = 2.0e5  # the pedal reads pressed above 2 bar master-cylinder pressure
 
 # --- backend selection (as controller.core.backend)
 
 #: C sources of :mod:`sim._cbatch`, from the repository root; setup.py compiles their SHA-256 in.
 C_SOURCES: Final = ("sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
+                    "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h",
                     "plant_sim/c/abs_batch_plant.c", "plant_sim/c/abs_batch_plant.h",
                     "controller/core/c/abs_core.c", "controller/core/c/abs_core.h")
 #: Environment variable that selects the default backend: ``auto`` (C if built), ``c`` or ``numpy``.
@@ -337,19 +342,27 @@ class _Figures:
     df_v: FloatArray  # |Delta f| * V
     inv_1_dg: FloatArray  # 1/(1 - |Delta g|)
     noise_scale: FloatArray
+    noise_key: np.ndarray  # (2, N) uint32: the vehicle's noise key (sim.batch_noise), low and high halves
     locking: bool = False  # some wheel stands still: locks are rare under the ABS, skip the bookkeeping
 
     @classmethod
-    def start(cls, p: ControllerParams, gamma1: FloatArray, gamma2: FloatArray, noise_scale: FloatArray
-              ) -> _Figures:
-        """Nothing accumulated yet; the eq. 33 terms that depend only on the vehicle's stack errors."""
+    def start(cls, p: ControllerParams, gamma1: FloatArray, gamma2: FloatArray, noise_scale: FloatArray,
+              noise_key: np.ndarray) -> _Figures:
+        """Nothing accumulated yet; the eq. 33 terms that depend only on the vehicle's stack errors;
+        ``noise_key`` (N,) uint64."""
         n = gamma1.shape[1]
         nom = p.plant
         dg = nom.gain_uncertainty * np.abs(gamma1)
         df_v = (nom.wheel_radius_m * nom.brake_gain_nm_per_pa * nom.offset_uncertainty_pa * np.abs(gamma2)
                 / (nom.wheel_inertia_kgm2 * nom.valve_tau_s))
         return cls(np.zeros((4, n)), np.zeros(n), np.full(n, math.inf), np.zeros(n, dtype=bool), np.zeros(n),
-                   np.zeros((4, n)), np.zeros((4, n)), dg, df_v, 1.0 / (1.0 - dg), noise_scale.copy())
+                   np.zeros((4, n)), np.zeros((4, n)), dg, df_v, 1.0 / (1.0 - dg), noise_scale.copy(),
+                   np.stack([noise_key & np.uint64(0xFFFFFFFF),
+                             noise_key >> np.uint64(32)]).astype(np.uint32))
+
+    def keys(self) -> np.ndarray:
+        """The vehicles' noise keys, (N,) uint64."""
+        return self.noise_key[0].astype(np.uint64) | (self.noise_key[1].astype(np.uint64) << np.uint64(32))
 
     def take(self, index: np.ndarray) -> _Figures:
         """The figures of the vehicles ``index``."""
@@ -357,14 +370,15 @@ class _Figures:
 
 
 _FIGURE_ARRAYS: Final = ("sq_err", "count", "margin_per_s2", "modulated", "peak_voltage_v", "lock_run",
-                         "lock_max", "dg", "df_v", "inv_1_dg", "noise_scale")
+                         "lock_max", "dg", "df_v", "inv_1_dg", "noise_scale", "noise_key")
 
 
 # --- the period, numpy reference (sim/c/abs_batch_loop.c is its port)
 
 def _period(bp: BatchPlant, ctl: BatchController, fig: _Figures, c: _Constants,
             noise: np.ndarray | None) -> None:
-    """One period of every vehicle: sample, sense, control, figures, plant; ``noise`` (N, 10) or None."""
+    """One period of every vehicle: sample, sense, control, figures, plant; ``noise`` (N, 10) standard
+    normals (:func:`sim.batch_noise.normals`) or None."""
     t, v, omega, ax = bp.time_s, bp.speed_mps, bp.wheel_speed_radps, bp.ax_mps2
     r = bp.params.vehicle.wheel_radius_m
     # ground truth as Plant.sample: slip (eq. 18) and slip rate from the last sub-step
@@ -453,7 +467,8 @@ class _NumpyBlocks:
     def figures(self, index: np.ndarray) -> _Figures:
         return self.fig.take(index)
 
-    def run(self, noise: np.ndarray | None, periods: int) -> None:
+    def run(self, noisy: bool, k0: int, periods: int) -> None:
+        noise = batch_noise.normals(self.fig.keys(), k0, periods) if noisy else None
         for k in range(periods):
             _period(self.bp, self.ctl, self.fig, self.c, None if noise is None else noise[:, k, :])
             if self.bp.stopped.all():
@@ -575,6 +590,7 @@ class _CBlocks:
             name: (value.T if value.ndim == 2 else value) for name, value in
             ((f, getattr(fig, f)) for f in _FIGURE_ARRAYS)})
         self.ctl = BatchController(p, bp.size, core_backend="c")
+        self.noise_tables = batch_noise.tables_record(self.ext.layout()["noise_tables"])
 
     @property
     def time_s(self) -> float:
@@ -593,10 +609,11 @@ class _CBlocks:
         f = self.fig[index]
         return _Figures(*(f[name].T if f[name].ndim == 2 else f[name] for name in _FIGURE_ARRAYS))
 
-    def run(self, noise: np.ndarray | None, periods: int) -> None:
+    def run(self, noisy: bool, k0: int, periods: int) -> None:
         pl, ctl = self.plant, self.ctl
         self.ext.run_block(self.loop_params, pl.params, self.core_params, pl.vehicles, self.fig, ctl.states,
-                           ctl.inputs, ctl.outputs, noise, periods, pl.time_s)
+                           ctl.inputs, ctl.outputs, self.noise_tables if noisy else None, k0, periods,
+                           pl.time_s)
         pl.time_s = _advance(pl.time_s, periods, pl.h_s, pl.substeps)
 
     def keep(self, index: np.ndarray) -> None:
@@ -645,11 +662,6 @@ class _Outcome:
                            self.longest_lock_s, periods=periods, backend=backend_name)
 
 
-def _draw_noise(rng: np.random.Generator | None, n: int, periods: int) -> np.ndarray | None:
-    """Standard normals for a block: (N, periods, NOISE_ROWS) float32, or None when noise-free."""
-    return None if rng is None else rng.standard_normal((n, periods, NOISE_ROWS), dtype=np.float32)
-
-
 def run_batch(
     surface: Surface,
     initial_speed_mps: FloatArray,
@@ -685,13 +697,14 @@ def run_batch(
     p = replace(ecu or ControllerParams().for_road(road_calibration(surface)), ideal_sensing=True)
     bp = BatchPlant(plant or PlantParams(), surface, v0, g1, g2, man, period_s=p.period_s, spread=spread)
     scale = np.zeros(n_all) if noise_scale is None else np.asarray(noise_scale, dtype=float)
-    rng = np.random.default_rng(seed) if np.any(scale > 0.0) else None
+    noisy = bool(np.any(scale > 0.0))
     consts = _Constants(surface.slip_peak, man.onset_s, p.c_lambda_per_s, 0.01 * p.k_lambda_per_s2,
                         p.k_lambda_per_s2 * p.derived.reach_scale, wheel_noise_radps, pressure_noise_pa,
                         accel_noise_mps2)
     name = resolve_backend(backend_name)
     blocks_cls = _CBlocks if name == "c" else _NumpyBlocks
-    blocks: _CBlocks | _NumpyBlocks = blocks_cls(bp, p, _Figures.start(p, g1, g2, scale), consts)
+    fig = _Figures.start(p, g1, g2, scale, batch_noise.vehicle_keys(seed, n_all))
+    blocks: _CBlocks | _NumpyBlocks = blocks_cls(bp, p, fig, consts)
     out = _Outcome(n_all)
     ids = np.arange(n_all)  # input index of each vehicle still in the arrays
     n_max = int(MAX_SIM_TIME_S / p.period_s)
@@ -699,7 +712,7 @@ def run_batch(
     while k < n_max and pending < ids.shape[0]:
         periods = min(BLOCK_PERIODS, n_max - k)
         was = blocks.stopped()
-        blocks.run(_draw_noise(rng, ids.shape[0], periods), periods)
+        blocks.run(noisy, k, periods)
         k += periods
         newly = np.nonzero(blocks.stopped() & ~was)[0]
         if newly.shape[0]:

@@ -24,7 +24,7 @@ from plant_sim.batch import BatchPlant, burckhardt_mu_and_slope
 from plant_sim.params import PlantParams, StackUncertainty
 from plant_sim.plant import Plant, PlantCommand
 from plant_sim.tyre import get_surface
-from sim import batch
+from sim import batch, batch_noise
 from sim.offline import RunConfig, road_calibration, run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -294,9 +294,97 @@ def test_batch_c_is_warning_free_c99() -> None:
     gcc = shutil.which("gcc")
     if gcc is None:
         pytest.skip("no gcc")
-    for src in ("plant_sim/c/abs_batch_plant.c", "sim/c/abs_batch_loop.c"):
+    for src in ("plant_sim/c/abs_batch_plant.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_noise.c"):
         cmd = [gcc, "-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wconversion",
                "-Wdouble-promotion", "-Wpedantic", "-Werror", "-I", str(ROOT), "-fsyntax-only",
                str(ROOT / src)]
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         assert done.returncode == 0, done.stderr
+
+
+# --- the measurement noise (sim.batch_noise and its C port)
+
+def test_noise_words_are_splitmix64() -> None:
+    """splitmix64(seed, i) is output i of the sequential SplitMix64 (Vigna's splitmix64.c), Python and C."""
+    for seed in (0, 1, 0xDEADBEEFCAFEF00D, batch_noise.MASK64):
+        state, seq = seed, []
+        for _ in range(20):
+            state = (state + batch_noise.GOLDEN) & batch_noise.MASK64
+            seq.append(batch_noise.mix64(state))
+        assert [batch_noise.splitmix64(seed, i) for i in range(20)] == seq
+        if batch.available():
+            import sim._cbatch as ext
+
+            assert [ext.splitmix64(seed, i) for i in range(20)] == seq
+    assert batch_noise.splitmix64(0, 0) == 0xE220A8397B1DCDAF  # splitmix64.c's first output from state 0
+    keys = batch_noise.vehicle_keys(7, 5)
+    assert [int(k) for k in keys] == [batch_noise.splitmix64(batch_noise.batch_key(7), i) for i in range(5)]
+
+
+@NEED_C
+def test_noise_c_equals_the_reference_bit_for_bit() -> None:
+    """The C draws == sim.batch_noise: whole periods (numpy's vectorised block) and single words forced
+    onto the slow path (wedges and the tail), for many keys and periods."""
+    import sim._cbatch as ext
+
+    tables = batch_noise.tables_record(ext.layout()["noise_tables"])
+    keys = batch_noise.vehicle_keys(11, 30)
+    block = batch_noise.normals(keys, 1000, 40)
+    for a in range(keys.shape[0]):
+        for b in range(0, 40, 3):
+            assert ext.noise_period(tables, int(keys[a]), 1000 + b) == tuple(block[a, b].tolist())
+    assert np.array_equal(batch_noise.normals(keys, 1000, 40)[:, 16:],
+                          batch_noise.normals(keys, 1016, 24))  # a pure function of (key, period, row)
+    rng = np.random.default_rng(2)
+    t = batch_noise.TABLES
+    slow = tail = 0
+    for w in rng.integers(0, 2**32, 200_000, dtype=np.uint64).tolist():
+        idx, rabs = w & 0xFF, w >> 9
+        if rabs < int(t.ki[idx]):
+            continue
+        slow += 1
+        tail += idx == 0
+        key, period, row = int(keys[slow % 30]), slow, slow % 10
+        assert ext.noise_normal(tables, key, period, row, w) == batch_noise.normal_slow(key, period, row, w)
+    assert slow > 1000 and tail > 10
+
+
+def test_noise_is_standard_normal_and_white() -> None:
+    """2 million draws: moments, the mass beyond the ziggurat's base (the tail path), the distribution
+    function (Kolmogorov-Smirnov) and the correlation between rows, periods and vehicles."""
+    x = batch_noise.normals(batch_noise.vehicle_keys(3, 2000), 0, 100)
+    flat = x.ravel()
+    n = flat.shape[0]
+    se = 1.0 / math.sqrt(n)
+    assert abs(flat.mean()) < 5 * se
+    assert abs(flat.var() - 1.0) < 5 * math.sqrt(2.0) * se
+    assert abs(np.mean(flat**4) - 3.0) < 5 * math.sqrt(96.0) * se
+    p_tail = math.erfc(batch_noise.R / math.sqrt(2.0))
+    assert abs(np.mean(np.abs(flat) > batch_noise.R) - p_tail) < 5 * math.sqrt(p_tail / n)
+    assert np.abs(flat).max() > 4.5  # the tail is sampled, not cut at R
+    s = np.sort(flat[::7])  # KS on a subsample: sorting 2e6 values is slow on a shared machine
+    cdf = 0.5 * (1.0 + np.vectorize(math.erf)(s / math.sqrt(2.0)))
+    m = s.shape[0]
+    d = max(np.max(np.arange(1, m + 1) / m - cdf), np.max(cdf - np.arange(m) / m))
+    assert d < 1.63 / math.sqrt(m)  # 1 % critical value
+    for a, b in ((x[:, :, 0], x[:, :, 1]), (x[:, :, 3], x[:, :, 9]), (x[:, 1:, 2], x[:, :-1, 2]),
+                 (x[1:, :, 5], x[:-1, :, 5])):
+        r = np.corrcoef(a.ravel(), b.ravel())[0, 1]
+        assert abs(r) < 5.0 / math.sqrt(a.size), r
+
+
+@NEED_C
+def test_noise_does_not_depend_on_the_block_length(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The noise of a vehicle is a function of (seed, its index, period): results equal for any block
+    length (hence any schedule of dropping stopped vehicles), on the C loop."""
+    surface = get_surface("wet_asphalt")
+    rng = np.random.default_rng(4)
+    n = 12
+    kw = {"gamma1": rng.uniform(-1, 1, (4, n)), "gamma2": rng.uniform(-1, 1, (4, n)),
+          "noise_scale": rng.uniform(0.2, 1.5, n), "seed": 9, "backend_name": "c"}
+    v0 = rng.uniform(6.0, 14.0, n)
+    a = batch.run_batch(surface, v0, **kw)  # type: ignore[arg-type]
+    monkeypatch.setattr(batch, "BLOCK_PERIODS", 7)
+    b = batch.run_batch(surface, v0, **kw)  # type: ignore[arg-type]
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

@@ -11,12 +11,13 @@
 uint32_t abs_batch_loop_run(const abs_batch_loop_params_t *lp, const abs_batch_plant_params_t *pp,
                             const abs_core_params_t *cp, abs_batch_vehicle_t *v, abs_batch_figures_t *fig,
                             abs_core_state_t *state, abs_core_inputs_t *in, abs_core_outputs_t *out,
-                            const float *noise, uint32_t periods, double t0_s)
+                            const abs_batch_noise_tables_t *noise, uint32_t k0, uint32_t periods, double t0_s)
 {
     const double r = pp->wheel_radius_m;
     const double w_sd = lp->wheel_noise_radps * fig->noise_scale;
     const double p_sd = lp->pressure_noise_pa * fig->noise_scale;
     const double a_sd = lp->accel_noise_mps2 * fig->noise_scale;
+    const uint64_t key = (uint64_t)fig->noise_key[0] | ((uint64_t)fig->noise_key[1] << 32);
     double t = t0_s;
     uint32_t k = 0u;
     while (k < periods) {
@@ -33,13 +34,14 @@ uint32_t abs_batch_loop_run(const abs_batch_loop_params_t *lp, const abs_batch_p
         const double p_mc = abs_batch_master_pressure(pp, t);
         /* sensors: ideal plus white noise */
         if (noise != NULL) {
-            const float *n = &noise[(size_t)k * ABS_BATCH_NOISE_ROWS];
+            double n[ABS_BATCH_NOISE_ROWS];
+            abs_batch_noise_period(noise, key, k0 + k, n);
             for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
-                in->wheel_speed_radps[i] = v->wheel_speed_radps[i] + w_sd * (double)n[i];
-                in->brake_pressure_pa[i] = v->brake_pressure_pa[i] + p_sd * (double)n[4 + i];
+                in->wheel_speed_radps[i] = v->wheel_speed_radps[i] + w_sd * n[i];
+                in->brake_pressure_pa[i] = v->brake_pressure_pa[i] + p_sd * n[4 + i];
             }
-            in->accel_mps2 = ax + a_sd * (double)n[8];
-            in->master_pressure_pa = p_mc + p_sd * (double)n[9];
+            in->accel_mps2 = ax + a_sd * n[8];
+            in->master_pressure_pa = p_mc + p_sd * n[9];
         } else {
             for (int i = 0; i < ABS_BATCH_N_WHEELS; i++) {
                 in->wheel_speed_radps[i] = v->wheel_speed_radps[i];

@@ -19,13 +19,11 @@
 
 #include "controller/core/c/abs_core.h"
 #include "plant_sim/c/abs_batch_plant.h"
+#include "sim/c/abs_batch_noise.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-/* Noise rows of one vehicle and period (float32 standard normals, drawn by the host per block). */
-#define ABS_BATCH_NOISE_ROWS 10  /* 0-3 wheel speeds, 4-7 brake pressures, 8 accelerometer, 9 master */
 
 /* Figures constants shared by the batch (sim.batch.run_batch). */
 typedef struct {
@@ -53,16 +51,18 @@ typedef struct {
     double df_v[ABS_BATCH_N_WHEELS];     /* |Delta f| * V */
     double inv_1_dg[ABS_BATCH_N_WHEELS]; /* 1/(1 - |Delta g|) */
     double noise_scale;
+    uint32_t noise_key[2];               /* the vehicle's noise key, low and high 32 bits (sim.batch_noise) */
     uint8_t modulated;                   /* the ABS modulated some wheel inside the window */
 } abs_batch_figures_t;
 
-/* Run vehicle v for up to `periods` periods from t0_s, stopping after the period in which it stops.
- * noise: periods x ABS_BATCH_NOISE_ROWS floats for this vehicle (NULL: noise-free). Returns the number
- * of periods run. */
+/* Run vehicle v for up to `periods` periods from t0_s (period index k0 of the batch), stopping after the
+ * period in which it stops. noise: the ziggurat's tables (NULL: noise-free); the normals of period k are
+ * drawn for fig->noise_key at period index k0 + k (abs_batch_noise_period). Returns the number of periods
+ * run. */
 uint32_t abs_batch_loop_run(const abs_batch_loop_params_t *lp, const abs_batch_plant_params_t *pp,
                             const abs_core_params_t *cp, abs_batch_vehicle_t *v, abs_batch_figures_t *fig,
                             abs_core_state_t *state, abs_core_inputs_t *in, abs_core_outputs_t *out,
-                            const float *noise, uint32_t periods, double t0_s);
+                            const abs_batch_noise_tables_t *noise, uint32_t k0, uint32_t periods, double t0_s);
 
 #ifdef __cplusplus
 }
