@@ -130,7 +130,7 @@ setup(
             # bit-identical to plant_sim.batch / sim.batch and to the scalar core: no FMA, libm exp().
             # -O3 and no semantic interposition (the loop's calls into the plant and the curve are direct,
             # inlinable): about 5 % off the period (min of 5 runs each); neither changes a rounding.
-            extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden",
+            extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden", "-fno-plt",
                                 "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
             libraries=["m"],
             optional=True,

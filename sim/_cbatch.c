@@ -210,11 +210,28 @@ static PyObject *cbatch_run_block(PyObject *Py_UNUSED(module), PyObject *const *
     const uint32_t k0 = (uint32_t)k0_l;
     Py_ssize_t stopped = 0;
     Py_BEGIN_ALLOW_THREADS
+    /* the running vehicles in groups of ABS_BATCH_LANES, in order */
+    abs_batch_vehicle_t *gv[ABS_BATCH_LANES];
+    abs_batch_figures_t *gf[ABS_BATCH_LANES];
+    abs_core_state_t *gs[ABS_BATCH_LANES];
+    abs_core_inputs_t *gi[ABS_BATCH_LANES];
+    abs_core_outputs_t *go[ABS_BATCH_LANES];
+    uint32_t m = 0u;
     for (Py_ssize_t j = 0; j < n; j++) {
         if (veh[j].stopped == 0u) {
-            (void)abs_batch_loop_run(lp, pp, cp, &veh[j], &fig[j], &st[j], &in[j], &out[j], noise, k0, periods,
-                                     t0);
-            stopped += (veh[j].stopped != 0u) ? 1 : 0;
+            gv[m] = &veh[j];
+            gf[m] = &fig[j];
+            gs[m] = &st[j];
+            gi[m] = &in[j];
+            go[m] = &out[j];
+            m++;
+        }
+        if (m == (uint32_t)ABS_BATCH_LANES || (j == n - 1 && m > 0u)) {
+            (void)abs_batch_loop_run(lp, pp, cp, gv, gf, gs, gi, go, m, noise, k0, periods, t0);
+            for (uint32_t l = 0u; l < m; l++) {
+                stopped += (gv[l]->stopped != 0u) ? 1 : 0;
+            }
+            m = 0u;
         }
     }
     Py_END_ALLOW_THREADS

@@ -10,8 +10,9 @@
  * Any change to the model is made in both, in the same commit; tests/test_batch.py runs the same checks
  * against both (bit-identical in double when the reference's np.exp is libm's exp, see below).
  *
- * Who calls it: sim/c/abs_batch_loop.c, once per control period and running vehicle (it owns the period
- * loop); sim/_cbatch.c exposes it to the parity tests. Sample time: params->period_s, integrated in
+ * Who calls it: sim/c/abs_batch_loop.c, once per control period for a group of up to ABS_BATCH_LANES running
+ * vehicles (abs_batch_plant_step_lanes; it owns the period loop); sim/_cbatch.c exposes abs_batch_plant_step()
+ * (one vehicle: the same code with one lane) to the parity tests. Sample time: params->period_s, integrated in
  * params->substeps fixed sub-steps of h_s.
  *
  * Arithmetic: double, -ffp-contract=off, no -ffast-math; exp() is libm's (CPython's math.exp). numpy's
@@ -33,6 +34,7 @@ extern "C" {
 #endif
 
 #define ABS_BATCH_N_WHEELS 4
+#define ABS_BATCH_LANES 4 /* vehicles stepped in lockstep by abs_batch_plant_step_lanes() */
 
 /* Shared by all vehicles of a batch (plant_sim.batch.BatchPlant's params, surface, maneuver, period). The
  * per-vehicle parameters (plant_sim.batch.VehicleSpread) are in abs_batch_vehicle_t. */
@@ -106,6 +108,14 @@ void abs_batch_burckhardt(const abs_batch_plant_params_t *p, const abs_batch_veh
 double abs_batch_plant_step(const abs_batch_plant_params_t *p, abs_batch_vehicle_t *v, double t_s,
                             const double voltage_v[ABS_BATCH_N_WHEELS], const uint8_t modulate[ABS_BATCH_N_WHEELS],
                             uint8_t *newly);
+
+/* BatchPlant.step() for `lanes` (1..ABS_BATCH_LANES) vehicles v[0..lanes-1] at once, all starting at t_s (the
+ * batch's vehicles share the clock), each with its own commands voltage_v[l][0..3], modulate[l][0..3] held over
+ * the period; newly[l] = 1 if vehicle l stopped in it. Each vehicle's arithmetic is abs_batch_plant_step()'s
+ * (the same words whatever the grouping); returns the time after the period. */
+double abs_batch_plant_step_lanes(const abs_batch_plant_params_t *p, abs_batch_vehicle_t *const v[ABS_BATCH_LANES],
+                                  uint32_t lanes, double t_s, const double *const voltage_v[ABS_BATCH_LANES],
+                                  const uint8_t *const modulate[ABS_BATCH_LANES], uint8_t newly[ABS_BATCH_LANES]);
 
 /* numpy's maximum / minimum: NaN in either argument gives NaN (C's fmax/fmin would drop it). */
 static inline double abs_batch_max(double a, double b)

@@ -6,9 +6,10 @@
  * the board's C, unchanged), accumulate the figures of the stop (slip error, eq. 33 margin, peak command,
  * longest lock) and step the plant (plant_sim/c/abs_batch_plant.c). Vehicles are independent, so the
  * loop runs one vehicle through all the periods of a block before the next (same results as the
- * reference's period-major order, every word; tests/test_batch.py).
+ * reference's period-major order, every word; tests/test_batch.py); a few vehicles (ABS_BATCH_LANES) run in
+ * lockstep so that their plant steps interleave (abs_batch_plant_step_lanes).
  *
- * Who calls it: sim/_cbatch.c (run_block), with the GIL released, once per block and running vehicle.
+ * Who calls it: sim/_cbatch.c (run_block), with the GIL released, once per block and group of running vehicles.
  * Sample time: plant->period_s. Memory: nothing allocated; all state is in the structs passed in.
  */
 #ifndef ABS_BATCH_LOOP_H
@@ -55,14 +56,20 @@ typedef struct {
     uint8_t modulated;                   /* the ABS modulated some wheel inside the window */
 } abs_batch_figures_t;
 
-/* Run vehicle v for up to `periods` periods from t0_s (period index k0 of the batch), stopping after the
- * period in which it stops. noise: the ziggurat's tables (NULL: noise-free); the normals of period k are
- * drawn for fig->noise_key at period index k0 + k (abs_batch_noise_period). Returns the number of periods
- * run. */
+/* Run the vehicles v[0..lanes-1] (1 <= lanes <= ABS_BATCH_LANES, each with its figures, core state, inputs and
+ * outputs at the same index) in lockstep for up to `periods` periods from t0_s (period index k0 of the batch);
+ * each vehicle leaves the group after the period in which it stops. noise: the ziggurat's tables (NULL:
+ * noise-free); the normals of period k are drawn for fig[l]->noise_key at period index k0 + k
+ * (abs_batch_noise_period). A vehicle's results are those of running it alone: the lanes share only the
+ * clock. Returns the number of periods run. */
 uint32_t abs_batch_loop_run(const abs_batch_loop_params_t *lp, const abs_batch_plant_params_t *pp,
-                            const abs_core_params_t *cp, abs_batch_vehicle_t *v, abs_batch_figures_t *fig,
-                            abs_core_state_t *state, abs_core_inputs_t *in, abs_core_outputs_t *out,
-                            const abs_batch_noise_tables_t *noise, uint32_t k0, uint32_t periods, double t0_s);
+                            const abs_core_params_t *cp, abs_batch_vehicle_t *const v[ABS_BATCH_LANES],
+                            abs_batch_figures_t *const fig[ABS_BATCH_LANES],
+                            abs_core_state_t *const state[ABS_BATCH_LANES],
+                            abs_core_inputs_t *const in[ABS_BATCH_LANES],
+                            abs_core_outputs_t *const out[ABS_BATCH_LANES],
+                            uint32_t lanes, const abs_batch_noise_tables_t *noise, uint32_t k0, uint32_t periods,
+                            double t0_s);
 
 #ifdef __cplusplus
 }

@@ -7,6 +7,7 @@
 #include "sim/c/abs_batch_noise.h"
 
 #include <math.h>
+#include <string.h>
 
 #define GOLDEN 0x9E3779B97F4A7C15ull
 #define RETRY_BASE 0x8000000000000000ull
@@ -21,6 +22,17 @@ static inline uint64_t mix64(uint64_t z)
 uint64_t abs_batch_noise_splitmix64(uint64_t seed, uint64_t i)
 {
     return mix64(seed + (i + 1u) * GOLDEN);
+}
+
+/* x with its sign bit flipped if `neg` (= -x, the reference's np.where(sign, -x, x)) without a branch: the sign
+ * is a fair coin, a branch on it is mispredicted every other draw */
+static inline double negate_if(double x, uint32_t neg)
+{
+    uint64_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    bits ^= (uint64_t)neg << 63;
+    memcpy(&x, &bits, sizeof x);
+    return x;
 }
 
 /* (w + 1/2) / 2^32: a uniform in (0, 1) */
@@ -38,10 +50,7 @@ double abs_batch_noise_normal(const abs_batch_noise_tables_t *t, uint64_t key, u
         const uint32_t idx = word & 0xFFu;
         const uint32_t rabs = word >> 9;
         const uint32_t neg = (word >> 8) & 1u;
-        double x = (double)rabs * t->wi[idx];
-        if (neg != 0u) {
-            x = -x;
-        }
+        const double x = negate_if((double)rabs * t->wi[idx], neg);
         if (rabs < t->ki[idx] || attempt >= ABS_BATCH_NOISE_MAX_ATTEMPTS) {
             return x;
         }
@@ -80,8 +89,7 @@ void abs_batch_noise_period(const abs_batch_noise_tables_t *t, uint64_t key, uin
             const uint32_t idx = word & 0xFFu;
             const uint32_t rabs = word >> 9;
             if (rabs < t->ki[idx]) { /* the fast path, about 99 % of draws */
-                const double x = (double)rabs * t->wi[idx];
-                out[row] = (((word >> 8) & 1u) != 0u) ? -x : x;
+                out[row] = negate_if((double)rabs * t->wi[idx], (word >> 8) & 1u);
             } else {
                 out[row] = abs_batch_noise_normal(t, key, period, row, word);
             }
