@@ -23,11 +23,19 @@ double abs_batch_master_pressure(const abs_batch_plant_params_t *p, double t_s)
     return p->master_pressure_pa * ((x < 1.0) ? x : 1.0); /* min(1.0, x) */
 }
 
-/* burckhardt_mu_and_slope's operations for one slip (the curve's one place in C) */
-static inline void burckhardt(double c1, double c2, double c3, double c1c2, double slip, double *mu, double *slope)
+/* burckhardt_mu_and_slope's operations for one slip (the curve's one place in C), in two halves: the
+ * exponent's argument, then mu and slope from e = exp(argument) (the plant computes all the exps of a sub-step
+ * in one tight loop between them: nothing else is live across those calls, nothing is spilled) */
+static inline double burckhardt_arg(double c2, double slip)
+{
+    const double a = fabs(slip);
+    return a * -c2;
+}
+
+static inline void burckhardt_from_exp(double c1, double c3, double c1c2, double slip, double e, double *mu,
+                                       double *slope)
 {
     double a = fabs(slip);
-    const double e = exp(a * -c2);
     double m = 1.0 - e;
     m = m * c1;
     a = a * c3;
@@ -39,7 +47,7 @@ static inline void burckhardt(double c1, double c2, double c3, double c1c2, doub
 void abs_batch_burckhardt(const abs_batch_plant_params_t *p, const abs_batch_vehicle_t *v, double slip, double *mu,
                           double *slope)
 {
-    burckhardt(v->c1, p->c2, v->c3, v->c1c2, slip, mu, slope);
+    burckhardt_from_exp(v->c1, v->c3, v->c1c2, slip, exp(burckhardt_arg(p->c2, slip)), mu, slope);
 }
 
 /* The plant's sub-steps for `lanes` vehicles in lockstep (they share the clock): each statement of
@@ -126,13 +134,25 @@ double abs_batch_plant_step_lanes(const abs_batch_plant_params_t *p, abs_batch_v
         }
         /* tyre forces (burckhardt_mu_and_slope) */
         double v_den[L];
-        double mu[L][W];
-        double slope[L][W];
+        double sl[L][W];
+        double e[L][W];
         for (int l = 0; l < L; l++) {
             v_den[l] = abs_batch_max(sp[l], p->slip_speed_eps_mps);
             for (int i = 0; i < W; i++) {
-                const double sl = (sp[l] - r * omega[l][i]) / v_den[l];
-                burckhardt(c1[l], p->c2, c3[l], c1c2[l], sl, &mu[l][i], &slope[l][i]);
+                sl[l][i] = (sp[l] - r * omega[l][i]) / v_den[l];
+                e[l][i] = burckhardt_arg(p->c2, sl[l][i]);
+            }
+        }
+        for (int l = 0; l < L; l++) {
+            for (int i = 0; i < W; i++) {
+                e[l][i] = exp(e[l][i]);
+            }
+        }
+        double mu[L][W];
+        double slope[L][W];
+        for (int l = 0; l < L; l++) {
+            for (int i = 0; i < W; i++) {
+                burckhardt_from_exp(c1[l], c3[l], c1c2[l], sl[l][i], e[l][i], &mu[l][i], &slope[l][i]);
             }
         }
         /* the load-transfer loop (eqs. 13-17): dynamics.longitudinal_accel, dynamics.normal_loads */
