@@ -6,6 +6,7 @@ once for the module and torn down after it; the sweeps are small (short stops, s
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -286,6 +287,58 @@ def test_two_workers_equal_in_process_row_for_row(client: Any, spec_path: Path, 
     table, _, stats = sweep(load_spec(spec_path), tmp_path, client=client)
     assert stats.chunks_computed == 8 and stats.where.startswith("dask tcp://127.0.0.1:")
     assert rows_equal(table, reference)
+
+
+@pytest.mark.slow
+def test_cli_local_cluster_listens_on_loopback_only(spec_path: Path, tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """abs-sweep --workers 2: while chunks run, every listening TCP socket of this process and of all its
+    child processes (scheduler, nannies, dashboard here; each worker's comm and HTTP endpoint): 127.0.0.1."""
+    pytest.importorskip("distributed")
+    import psutil
+
+    from sim.sweep import cli
+
+    before = {(c.laddr.ip, c.laddr.port) for c in psutil.Process().net_connections("inet")
+              if c.status == psutil.CONN_LISTEN}
+    older = {p.pid for p in psutil.Process().children(recursive=True)}  # e.g. the module's cluster
+    seen: dict[int, set[tuple[str, int]]] = {}
+
+    def inspect(index: int) -> None:
+        new = [p for p in psutil.Process().children(recursive=True) if p.pid not in older]
+        for proc in [psutil.Process(), *new]:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                addrs = {(c.laddr.ip, c.laddr.port) for c in proc.net_connections("inet")
+                         if c.status == psutil.CONN_LISTEN} - before
+                if addrs:
+                    seen.setdefault(proc.pid, set()).update(addrs)
+
+    real = cli.run_chunks
+    monkeypatch.setattr(cli, "run_chunks", lambda *a, **k: real(*a, **k, on_chunk=inspect))
+    argv = [str(spec_path), "--out", str(tmp_path / "o"), "--no-progress", "--no-plots", "--workers", "2"]
+    assert main(argv) == 0
+    assert len(seen) == 3, seen  # this process and the two workers
+    assert all(len(addrs) >= 2 for addrs in seen.values()), seen  # comm + HTTP (dashboard) at least
+    assert {ip for addrs in seen.values() for ip, _ in addrs} == {"127.0.0.1"}, seen
+
+
+def test_local_cluster_refuses_a_socket_beyond_loopback(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The check local_cluster runs after starting: a worker listening on 0.0.0.0 is an error, naming it."""
+    from sim.sweep import execute
+
+    class Client:
+        def __init__(self, ip: str) -> None:
+            self.ip = ip
+
+        def run(self, fn: Any) -> dict[str, list[tuple[str, int]]]:
+            return {"tcp://127.0.0.1:4001": [("127.0.0.1", 4001)], "tcp://127.0.0.1:4002": [(self.ip, 4003)]}
+
+    monkeypatch.setattr(execute, "listening_addresses", lambda: [("127.0.0.1", 4000), ("0.0.0.0", 9)])
+    execute.check_loopback_only(Client("127.0.0.1"), before={("0.0.0.0", 9)})  # port 9 was there before: fine
+    with pytest.raises(RuntimeError, match=r"this process.*0\.0\.0\.0:9"):
+        execute.check_loopback_only(Client("127.0.0.1"))
+    with pytest.raises(RuntimeError, match=r"tcp://127.0.0.1:4002.*0\.0\.0\.0:4003"):
+        execute.check_loopback_only(Client("0.0.0.0"), before={("0.0.0.0", 9)})
 
 
 @pytest.mark.slow

@@ -6,7 +6,8 @@ chunk is one task (``compute_chunk``), results come back to this process as they
 once.  A worker lost mid-task is handled by Dask (the task is rerun on another worker, from the same seed:
 same result); an interrupt (Ctrl-C) cancels the remaining tasks and leaves every finished chunk stored.
 
-``LocalCluster`` here binds its scheduler, workers, nannies and dashboard to 127.0.0.1 only and runs one
+``LocalCluster`` here binds its scheduler, workers, nannies and dashboard to 127.0.0.1 only (checked once
+started: :func:`check_loopback_only`) and runs one
 single-threaded worker process per requested worker: a chunk keeps one core busy (the C batch loop
 releases the GIL, but the numpy fallback and the noise draws between its blocks hold it).
 """
@@ -69,12 +70,14 @@ def local_cluster(workers: int) -> Iterator[Any]:
     """A Dask client on a new ``LocalCluster`` of ``workers`` single-threaded processes, all on 127.0.0.1."""
     from distributed import Client, LocalCluster
 
+    before = set(listening_addresses())
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                            scheduler_port=0, dashboard_address="127.0.0.1:0",
                            worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     try:
         client = Client(cluster)
         try:
+            check_loopback_only(client, before)
             yield client
         finally:
             # the workers' heartbeats race the scheduler's shutdown and log it as an error: not one
@@ -83,6 +86,30 @@ def local_cluster(workers: int) -> Iterator[Any]:
             client.close()
     finally:
         cluster.close()
+
+
+def listening_addresses() -> list[tuple[str, int]]:
+    """(IP, port) of every TCP socket this process listens on (psutil: a dependency of distributed)."""
+    import psutil
+
+    return sorted((c.laddr.ip, c.laddr.port) for c in psutil.Process().net_connections("inet")
+                  if c.status == psutil.CONN_LISTEN)
+
+
+def check_loopback_only(client: Any, before: set[tuple[str, int]] | None = None) -> None:
+    """RuntimeError unless every listening socket of the cluster (the scheduler, nannies and dashboard in this
+    process, each worker's comm and HTTP endpoints in its own) is on 127.0.0.1.
+
+    The addresses are set explicitly above; this check keeps them so whatever a Dask configuration file or a
+    future Dask default says (a ``dask worker --no-dashboard`` still listens on 0.0.0.0, see README).
+    ``before``: this process's listening sockets before the cluster started (not the cluster's).
+    """
+    here = [a for a in listening_addresses() if a not in (before or set())]
+    seen = {"this process": here, **client.run(listening_addresses)}
+    wide = {who: [f"{ip}:{port}" for ip, port in addrs if ip != "127.0.0.1"] for who, addrs in seen.items()}
+    wide = {who: addrs for who, addrs in wide.items() if addrs}
+    if wide:
+        raise RuntimeError(f"the LocalCluster listens beyond 127.0.0.1: {wide}")
 
 
 def _quiet_shutdown() -> None:
