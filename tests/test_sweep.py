@@ -76,6 +76,23 @@ def reference(spec_path: Path, reference_dir: Path) -> dict[str, np.ndarray]:
 
 
 @pytest.fixture(scope="module")
+def fine_spec_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The small sweep in chunks of 2 stops (80 chunks): a chunk takes milliseconds, so a test that interrupts
+    or kills mid-sweep finds it running."""
+    p = tmp_path_factory.mktemp("spec") / "small2.toml"
+    p.write_text(SMALL.replace("chunk = 20", "chunk = 2"))
+    assert len(load_spec(p).chunks()) == 80
+    return p
+
+
+@pytest.fixture(scope="module")
+def fine_reference(fine_spec_path: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
+    """The fine-chunked sweep in this process, uninterrupted."""
+    table, _, _ = sweep(load_spec(fine_spec_path), tmp_path_factory.mktemp("fine-ref"))
+    return table
+
+
+@pytest.fixture(scope="module")
 def client() -> Iterator[Any]:
     pytest.importorskip("distributed")
     from sim.sweep.execute import local_cluster
@@ -245,9 +262,10 @@ def test_cli_writes_table_summary_plots(spec_path: Path, tmp_path: Path, referen
 
 # ---------------------------------------------------------------------------------------------- execution
 
-def test_interrupted_and_restarted_sweep_is_complete_and_identical(spec_path: Path, tmp_path: Path,
-                                                                   reference: dict[str, np.ndarray]) -> None:
+def test_interrupted_and_restarted_sweep_is_complete_and_identical(
+        fine_spec_path: Path, tmp_path: Path, fine_reference: dict[str, np.ndarray]) -> None:
     """Ctrl-C on the command: exit 130 with the finished chunks stored; the rerun computes only the rest."""
+    spec_path, chunks = fine_spec_path, 80
     out = tmp_path / "int"
     cmd = [sys.executable, "-m", "sim.sweep", str(spec_path), "--out", str(out), "--no-progress",
            "--no-plots"]
@@ -255,17 +273,17 @@ def test_interrupted_and_restarted_sweep_is_complete_and_identical(spec_path: Pa
     deadline = time.monotonic() + 120.0
     while len(list((out / "chunks").glob("chunk-*.npz"))) < 2 and time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()
-        time.sleep(0.05)
+        time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     stored = len(list((out / "chunks").glob("chunk-*.npz")))
     assert proc.returncode == 130 and err.strip().splitlines()[-1] == f"{PROG}: interrupted", err
-    assert 2 <= stored < 8
+    assert 2 <= stored < chunks
     again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert again.returncode == 0, again.stderr
-    assert f"{8 - stored} chunk(s) computed (in-process" in again.stdout
+    assert f"{chunks - stored} chunk(s) computed (in-process" in again.stdout
     assert f"{stored} resumed from the store" in again.stdout
-    assert rows_equal(read_table(str(next(out.glob("results.*")))), reference)
+    assert rows_equal(read_table(str(next(out.glob("results.*")))), fine_reference)
 
 
 def _listening_ips() -> tuple[str, ...]:
@@ -342,8 +360,8 @@ def test_local_cluster_refuses_a_socket_beyond_loopback(monkeypatch: pytest.Monk
 
 
 @pytest.mark.slow
-def test_worker_killed_mid_sweep(client: Any, spec_path: Path, tmp_path: Path,
-                                 reference: dict[str, np.ndarray]) -> None:
+def test_worker_killed_mid_sweep(client: Any, fine_spec_path: Path, tmp_path: Path,
+                                 fine_reference: dict[str, np.ndarray]) -> None:
     """SIGKILL a worker busy on a chunk after the first one is stored: Dask reruns that chunk elsewhere."""
     pids = client.run(os.getpid)
     killed: list[int] = []
@@ -356,12 +374,12 @@ def test_worker_killed_mid_sweep(client: Any, spec_path: Path, tmp_path: Path,
             os.kill(pids[busy[0]], signal.SIGKILL)
             killed.append(pids[busy[0]])
 
-    spec = load_spec(spec_path)
+    spec = load_spec(fine_spec_path)
     store = ChunkStore(tmp_path, spec)
     stats = run_chunks(spec, store, client, progress=False, on_chunk=kill_busy_worker)
-    assert killed and stats.chunks_computed == 8
-    assert store.writes == 8  # every chunk stored once: nothing computed twice into the table
-    assert rows_equal(assemble(spec, store), reference)
+    assert killed and stats.chunks_computed == 80
+    assert store.writes == 80  # every chunk stored once: nothing computed twice into the table
+    assert rows_equal(assemble(spec, store), fine_reference)
     client.wait_for_workers(2, timeout=60)  # the nanny restarted it
     assert killed[0] not in client.run(os.getpid).values()
 
