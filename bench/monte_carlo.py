@@ -120,9 +120,8 @@ LAYERS = (("sim/sweep/", "sweep layer (sampling, columns)"),
           ("sim/batch.py", "batch closed loop + control law (sim.batch)"),
           ("controller/", "control-law formulas (controller.core)"),
           ("plant_sim/", "plant formulas (plant_sim.dynamics)"))
-#: functions by name: compiled ones (cProfile files them under "~") and the noise draw (numpy's Generator is
-#: Cython, so its time counts as the caller's)
-FUNCTIONS = (("sim._cbatch.run_block", "C batch loop: plant + control law + figures (sim._cbatch)"),
+#: functions by name: compiled ones (cProfile files them under "~") and the numpy reference's noise draw
+FUNCTIONS = (("sim._cbatch.run_block", "C batch loop: plant + control law + noise + figures (sim._cbatch)"),
              ("step_batch", "C core over the batch (controller.core._ccore.step_batch)"),
              ("normals", "measurement noise, numpy reference (sim.batch_noise)"))
 

@@ -32,8 +32,7 @@ the block length nor when stopped vehicles are dropped changes a vehicle's noise
 results bit for bit when the reference's ``np.exp`` is libm's ``exp`` (tests/test_batch.py); numpy's own
 AVX-512 ``exp`` differs from libm's in the last bit for a few per cent of arguments, which the closed loop
 carries into the last digits of the figures (see README, sweeps). Either backend alone is deterministic: the
-figures depend on
-the inputs and the seed only.
+figures depend on the inputs and the seed only.
 
 Noise-free, a stop equals :func:`sim.offline.run` with ideal sensing run by run (stopping distance within
 1e-9 relative in tests/test_batch.py: the plants agree to rounding, the controllers exactly). Not covered:

@@ -9,7 +9,7 @@ same result); an interrupt (Ctrl-C) cancels the remaining tasks and leaves every
 ``LocalCluster`` here binds its scheduler, workers, nannies and dashboard to 127.0.0.1 only (checked once
 started: :func:`check_loopback_only`) and runs one
 single-threaded worker process per requested worker: a chunk keeps one core busy (the C batch loop
-releases the GIL, but the numpy fallback and the noise draws between its blocks hold it).
+releases the GIL, but the numpy fallback and the Python between its blocks hold it).
 """
 
 from __future__ import annotations

@@ -33,8 +33,9 @@ from sim.sweep.spec import SweepSpec
 #: included) and the batch backend in use (the numpy reference and the C loop differ in the last bits
 #: where numpy's exp is not libm's: a table must not mix them)
 _CODE_PACKAGES = ("plant_sim", "controller")
-_CODE_MODULES = ("sim/batch.py", "sim/offline.py", "sim/sweep/chunk.py", "sim/sweep/spec.py",
-                 "sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h")
+_CODE_MODULES = ("sim/batch.py", "sim/batch_noise.py", "sim/offline.py", "sim/sweep/chunk.py",
+                 "sim/sweep/spec.py", "sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
+                 "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h")
 _CODE_SUFFIXES = (".py", ".c", ".h", ".toml")
 
 
