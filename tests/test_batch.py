@@ -1,9 +1,10 @@
 """The Monte Carlo batch (plant_sim.batch, sim.batch) against the scalar model run by run, on both backends.
 
-The batch exists twice: the numpy reference (plant_sim.batch, sim.batch._period) and its C port
-(plant_sim/c/abs_batch_plant.c, sim/c/abs_batch_loop.c, run by sim._cbatch). The tests parametrised with
-``batch_backend`` run the same checks on both; the parity tests compare them word for word with libm's exp
-in the reference (the one difference between them: numpy's np.exp, see plant_sim.batch.EXP).
+The batch exists twice: the numpy reference (plant_sim.batch, sim.batch._period, sim.batch_noise) and its C
+port (plant_sim/c/abs_batch_plant.c, sim/c/abs_batch_loop.c, sim/c/abs_batch_noise.c, run by sim._cbatch).
+The tests parametrised with ``batch_backend`` run the same checks on both; the parity tests compare them word
+for word with libm's exp in the reference (the one difference between them: numpy's np.exp, see
+plant_sim.batch.EXP).
 """
 
 from __future__ import annotations
@@ -388,3 +389,21 @@ def test_noise_does_not_depend_on_the_block_length(monkeypatch: pytest.MonkeyPat
     b = batch.run_batch(surface, v0, **kw)  # type: ignore[arg-type]
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@NEED_C
+def test_c_groups_of_vehicles_do_not_change_a_vehicle() -> None:
+    """The C loop steps vehicles in lockstep groups (ABS_BATCH_LANES): noise-free, each vehicle of a batch of
+    9 (groups of 4, 4 and 1, regrouped as vehicles stop) equals the same vehicle run alone, every figure."""
+    surface = get_surface("wet_jennite")
+    rng = np.random.default_rng(8)
+    n = 9
+    v0 = rng.uniform(4.0, 12.0, n)
+    g1, g2 = rng.uniform(-1, 1, (4, n)), rng.uniform(-1, 1, (4, n))
+    together = batch.run_batch(surface, v0, g1, g2, backend_name="c")
+    for j in range(n):
+        alone = batch.run_batch(surface, v0[j:j + 1], g1[:, j:j + 1], g2[:, j:j + 1], backend_name="c")
+        for name in FIELDS:
+            np.testing.assert_array_equal(getattr(alone, name)[..., 0], getattr(together, name)[..., j],
+                                          err_msg=f"{name} of vehicle {j}")
+    assert len(set(together.stop_distance_m.tolist())) == n
