@@ -365,10 +365,12 @@ static PyMethodDef cbatch_methods[] = {
      "run_block(loop_params, plant_params, core_params, vehicles, figures, states, inputs, outputs, noise, "
     /* deliberate duplicate: the same table shape in controller/core/_ccore.c */
      "k0, periods, t0_s) -> vehicles stopped: the closed loop over a block of periods (GIL released)."},
+    /* deliberate duplicate: entries of one method table have one shape (and _ccore.c's table too) */
     {"noise_period", (PyCFunction)(void (*)(void))cbatch_noise_period, METH_FASTCALL,
      "noise_period(noise_tables, key, period) -> the 10 normals of one vehicle and period (sim.batch_noise)."},
     {"noise_normal", (PyCFunction)(void (*)(void))cbatch_noise_normal, METH_FASTCALL,
      "noise_normal(noise_tables, key, period, row, word) -> one normal, slow path included."},
+    /* deliberate duplicate: entries of one method table have one shape (and _ccore.c's table too) */
     {"splitmix64", (PyCFunction)(void (*)(void))cbatch_splitmix64, METH_FASTCALL,
      "splitmix64(seed, i) -> output i of SplitMix64 seeded with seed."},
     {"plant_step", (PyCFunction)(void (*)(void))cbatch_plant_step, METH_FASTCALL,

@@ -99,6 +99,7 @@ static void track_locks(const abs_batch_loop_params_t *lp, const abs_batch_vehic
     }
 }
 
+/* deliberate duplicate: the definition of the prototype in abs_batch_loop.h (a C header's nature) */
 uint32_t abs_batch_loop_run(const abs_batch_loop_params_t *lp, const abs_batch_plant_params_t *pp,
                             const abs_core_params_t *cp, abs_batch_vehicle_t *const v[ABS_BATCH_LANES],
                             abs_batch_figures_t *const fig[ABS_BATCH_LANES],

@@ -62,6 +62,7 @@ typedef struct {
  * noise-free); the normals of period k are drawn for fig[l]->noise_key at period index k0 + k
  * (abs_batch_noise_period). A vehicle's results are those of running it alone: the lanes share only the
  * clock. Returns the number of periods run. */
+/* deliberate duplicate: the prototype of the definition in abs_batch_loop.c (a C header's nature) */
 uint32_t abs_batch_loop_run(const abs_batch_loop_params_t *lp, const abs_batch_plant_params_t *pp,
                             const abs_core_params_t *cp, abs_batch_vehicle_t *const v[ABS_BATCH_LANES],
                             abs_batch_figures_t *const fig[ABS_BATCH_LANES],
