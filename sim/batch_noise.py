@@ -182,10 +182,74 @@ def normals(keys: np.ndarray, k0: int, periods: int, t: Tables = TABLES) -> np.n
     rabs = words >> np.uint64(9)
     x = rabs.astype(np.float64) * t.wi[idx]
     x = np.where((words >> np.uint64(8)) & np.uint64(1), -x, x)
-    slow = rabs >= t.ki[idx].astype(np.uint64)
-    for a, b, c in zip(*np.nonzero(slow), strict=True):
-        x[a, b, c] = normal_slow(int(keys[a]), k0 + int(b), int(c), int(words[a, b, c]), t)
+    slow = np.nonzero(rabs >= t.ki[idx].astype(np.uint64))
+    if slow[0].shape[0]:
+        x[slow] = _slow_path(keys[slow[0]], k0 + slow[1], slow[2], words[slow], t)
     return x
+
+
+def _slow_path(keys: np.ndarray, period: np.ndarray, row: np.ndarray, words: np.ndarray, t: Tables
+               ) -> np.ndarray:
+    """:func:`normal_slow` for the draws the fast path rejected, vectorised: all of them step through the
+    same attempts at once (a candidate's fast test, else one wedge or tail attempt per pass), with libm's
+    exp and log elementwise where the scalar code calls them, until every draw is settled."""
+    m = keys.shape[0]
+    out = np.zeros(m)
+    base = (np.uint64(RETRY_BASE) + (period.astype(np.uint64) * np.uint64(16) + row.astype(np.uint64))
+            * np.uint64(256))
+    word = words.copy()
+    attempt = np.zeros(m, dtype=np.int64)
+    cand = np.zeros(m)  # the candidate x of a draw in the tail
+    neg = np.zeros(m, dtype=bool)
+    in_tail = np.zeros(m, dtype=bool)
+    todo = np.arange(m)
+
+    def draw(j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        attempt[j] += 1
+        with np.errstate(over="ignore"):
+            z = _mix64_array(keys[j] + (base[j] + attempt[j].astype(np.uint64) + np.uint64(1))
+                             * np.uint64(GOLDEN))
+        return z, ((z & np.uint64(0xFFFFFFFF)).astype(np.float64) + 0.5) * 2.0**-32
+
+    finished = np.zeros(m, dtype=bool)
+    while todo.shape[0]:
+        # a new candidate: its fast test, else into the tail, else one wedge attempt
+        j = todo[~in_tail[todo]]
+        w = word[j]
+        idx = (w & np.uint64(0xFF)).astype(np.intp)
+        rabs = w >> np.uint64(9)
+        x = rabs.astype(np.float64) * t.wi[idx]
+        sign = ((w >> np.uint64(8)) & np.uint64(1)).astype(bool)
+        x = np.where(sign, -x, x)
+        settled = (rabs < t.ki[idx].astype(np.uint64)) | (attempt[j] >= MAX_ATTEMPTS)
+        out[j[settled]] = x[settled]
+        finished[j[settled]] = True
+        tail = ~settled & (idx == 0)
+        in_tail[j[tail]], cand[j[tail]], neg[j[tail]] = True, x[tail], sign[tail]
+        wedge = ~settled & ~tail
+        jw, xw, iw = j[wedge], x[wedge], idx[wedge]
+        if jw.shape[0]:
+            z, u = draw(jw)
+            y = t.fi[iw] + u * (t.fi[iw - 1] - t.fi[iw])
+            ok = y < np.array([math.exp(v) for v in (-0.5 * xw * xw).tolist()])
+            out[jw[ok]] = xw[ok]
+            finished[jw[ok]] = True
+            word[jw[~ok]] = z[~ok] >> np.uint64(32)  # a new candidate from the draw's other half
+        # one tail attempt for every draw in the tail (those that entered it just now included)
+        jt = todo[in_tail[todo]]
+        spent = jt[attempt[jt] >= MAX_ATTEMPTS]
+        out[spent], finished[spent] = cand[spent], True
+        jt = jt[attempt[jt] < MAX_ATTEMPTS]
+        if jt.shape[0]:
+            z, u1 = draw(jt)
+            u2 = ((z >> np.uint64(32)).astype(np.float64) + 0.5) * 2.0**-32
+            xx = -np.array([math.log(u) for u in u1.tolist()]) * (1.0 / R)
+            yy = -np.array([math.log(u) for u in u2.tolist()])
+            ok = yy + yy > xx * xx
+            out[jt[ok]] = np.where(neg[jt[ok]], -(R + xx[ok]), R + xx[ok])
+            finished[jt[ok]] = True
+        todo = todo[~finished[todo]]
+    return out
 
 
 def tables_record(layout: tuple[int, tuple[tuple[str, int, str, int], ...]]) -> np.ndarray:
