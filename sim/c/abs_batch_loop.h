@@ -1,13 +1,13 @@
 /*
- * abs_batch_loop.h - the Monte Carlo closed loop for one vehicle over a block of periods, C99 (host only).
+ * abs_batch_loop.h - the Monte Carlo closed loop for a group of vehicles over a block of periods, C99 (host only).
  *
  * C port of the period of sim/batch.py (the readable reference, sim.batch._period): sample the plant
- * (ideal sensors plus the caller's white noise), step the controller core (controller/core/c/abs_core.c,
+ * (ideal sensors plus white noise, abs_batch_noise.c), step the controller core (controller/core/c/abs_core.c,
  * the board's C, unchanged), accumulate the figures of the stop (slip error, eq. 33 margin, peak command,
  * longest lock) and step the plant (plant_sim/c/abs_batch_plant.c). Vehicles are independent, so the
- * loop runs one vehicle through all the periods of a block before the next (same results as the
- * reference's period-major order, every word; tests/test_batch.py); a few vehicles (ABS_BATCH_LANES) run in
- * lockstep so that their plant steps interleave (abs_batch_plant_step_lanes).
+ * loop runs a group of ABS_BATCH_LANES vehicles through all the periods of a block before the next group,
+ * in lockstep so that their plant steps interleave (abs_batch_plant_step_lanes); the results are the
+ * reference's period-major ones, every word (tests/test_batch.py).
  *
  * Who calls it: sim/_cbatch.c (run_block), with the GIL released, once per block and group of running vehicles.
  * Sample time: plant->period_s. Memory: nothing allocated; all state is in the structs passed in.
