@@ -42,6 +42,7 @@ C_SOURCES = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
 CORE_C_SOURCES = ("_ccore.c", "c/abs_core.c", "c/abs_core.h", "c/abs_expf.c", "c/abs_expf.h")
 # Same as sim.batch.C_SOURCES (paths from the repository root; tests/test_batch.py checks the built hash).
 BATCH_C_SOURCES = ("sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
+                   "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h",
                    "plant_sim/c/abs_batch_plant.c", "plant_sim/c/abs_batch_plant.h",
                    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h")
 WARNINGS = ["-Wall", "-Wextra"]
@@ -233,16 +234,16 @@ setup(
         core_extension("controller.core._ccore_f32", real_float=True),
         Extension(
             "sim._cbatch",
-            sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "plant_sim/c/abs_batch_plant.c",
-                     "controller/core/c/abs_core.c"],
+            sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_noise.c",
+                     "plant_sim/c/abs_batch_plant.c", "controller/core/c/abs_core.c"],
             include_dirs=["."],
-            depends=["sim/c/abs_batch_loop.h", "plant_sim/c/abs_batch_plant.h",
+            depends=["sim/c/abs_batch_loop.h", "sim/c/abs_batch_noise.h", "plant_sim/c/abs_batch_plant.h",
                      "controller/core/c/abs_core.h"],
             define_macros=[("ABS_CBATCH_SOURCE_HASH", f'"{sources_hash(ROOT, BATCH_C_SOURCES)}"')],
             # bit-identical to plant_sim.batch / sim.batch and to the scalar core: no FMA, libm exp().
             # -O3 and no semantic interposition (the loop's calls into the plant and the curve are direct,
             # inlinable): about 5 % off the period (min of 5 runs each); neither changes a rounding.
-            extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden",
+            extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden", "-fno-plt",
                                 "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
             libraries=["m"],
             optional=True,

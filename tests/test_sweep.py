@@ -6,6 +6,7 @@ once for the module and torn down after it; the sweeps are small (short stops, s
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -71,6 +72,23 @@ def reference(spec_path: Path, reference_dir: Path) -> dict[str, np.ndarray]:
     """The small sweep in this process, uninterrupted."""
     table, _, stats = sweep(load_spec(spec_path), reference_dir)
     assert stats.chunks_computed == 8 and stats.chunks_resumed == 0
+    return table
+
+
+@pytest.fixture(scope="module")
+def fine_spec_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The small sweep in chunks of 2 stops (80 chunks): a chunk takes milliseconds, so a test that interrupts
+    or kills mid-sweep finds it running."""
+    p = tmp_path_factory.mktemp("spec") / "small2.toml"
+    p.write_text(SMALL.replace("chunk = 20", "chunk = 2"))
+    assert len(load_spec(p).chunks()) == 80
+    return p
+
+
+@pytest.fixture(scope="module")
+def fine_reference(fine_spec_path: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
+    """The fine-chunked sweep in this process, uninterrupted."""
+    table, _, _ = sweep(load_spec(fine_spec_path), tmp_path_factory.mktemp("fine-ref"))
     return table
 
 
@@ -244,9 +262,10 @@ def test_cli_writes_table_summary_plots(spec_path: Path, tmp_path: Path, referen
 
 # ---------------------------------------------------------------------------------------------- execution
 
-def test_interrupted_and_restarted_sweep_is_complete_and_identical(spec_path: Path, tmp_path: Path,
-                                                                   reference: dict[str, np.ndarray]) -> None:
+def test_interrupted_and_restarted_sweep_is_complete_and_identical(
+        fine_spec_path: Path, tmp_path: Path, fine_reference: dict[str, np.ndarray]) -> None:
     """Ctrl-C on the command: exit 130 with the finished chunks stored; the rerun computes only the rest."""
+    spec_path, chunks = fine_spec_path, 80
     out = tmp_path / "int"
     cmd = [sys.executable, "-m", "sim.sweep", str(spec_path), "--out", str(out), "--no-progress",
            "--no-plots"]
@@ -254,17 +273,17 @@ def test_interrupted_and_restarted_sweep_is_complete_and_identical(spec_path: Pa
     deadline = time.monotonic() + 120.0
     while len(list((out / "chunks").glob("chunk-*.npz"))) < 2 and time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()
-        time.sleep(0.05)
+        time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     stored = len(list((out / "chunks").glob("chunk-*.npz")))
     assert proc.returncode == 130 and err.strip().splitlines()[-1] == f"{PROG}: interrupted", err
-    assert 2 <= stored < 8
+    assert 2 <= stored < chunks
     again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert again.returncode == 0, again.stderr
-    assert f"{8 - stored} chunk(s) computed (in-process" in again.stdout
+    assert f"{chunks - stored} chunk(s) computed (in-process" in again.stdout
     assert f"{stored} resumed from the store" in again.stdout
-    assert rows_equal(read_table(str(next(out.glob("results.*")))), reference)
+    assert rows_equal(read_table(str(next(out.glob("results.*")))), fine_reference)
 
 
 def _listening_ips() -> tuple[str, ...]:
@@ -289,8 +308,60 @@ def test_two_workers_equal_in_process_row_for_row(client: Any, spec_path: Path, 
 
 
 @pytest.mark.slow
-def test_worker_killed_mid_sweep(client: Any, spec_path: Path, tmp_path: Path,
-                                 reference: dict[str, np.ndarray]) -> None:
+def test_cli_local_cluster_listens_on_loopback_only(spec_path: Path, tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """abs-sweep --workers 2: while chunks run, every listening TCP socket of this process and of all its
+    child processes (scheduler, nannies, dashboard here; each worker's comm and HTTP endpoint): 127.0.0.1."""
+    pytest.importorskip("distributed")
+    import psutil
+
+    from sim.sweep import cli
+
+    before = {(c.laddr.ip, c.laddr.port) for c in psutil.Process().net_connections("inet")
+              if c.status == psutil.CONN_LISTEN}
+    older = {p.pid for p in psutil.Process().children(recursive=True)}  # e.g. the module's cluster
+    seen: dict[int, set[tuple[str, int]]] = {}
+
+    def inspect(index: int) -> None:
+        new = [p for p in psutil.Process().children(recursive=True) if p.pid not in older]
+        for proc in [psutil.Process(), *new]:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                addrs = {(c.laddr.ip, c.laddr.port) for c in proc.net_connections("inet")
+                         if c.status == psutil.CONN_LISTEN} - before
+                if addrs:
+                    seen.setdefault(proc.pid, set()).update(addrs)
+
+    real = cli.run_chunks
+    monkeypatch.setattr(cli, "run_chunks", lambda *a, **k: real(*a, **k, on_chunk=inspect))
+    argv = [str(spec_path), "--out", str(tmp_path / "o"), "--no-progress", "--no-plots", "--workers", "2"]
+    assert main(argv) == 0
+    assert len(seen) == 3, seen  # this process and the two workers
+    assert all(len(addrs) >= 2 for addrs in seen.values()), seen  # comm + HTTP (dashboard) at least
+    assert {ip for addrs in seen.values() for ip, _ in addrs} == {"127.0.0.1"}, seen
+
+
+def test_local_cluster_refuses_a_socket_beyond_loopback(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The check local_cluster runs after starting: a worker listening on 0.0.0.0 is an error, naming it."""
+    from sim.sweep import execute
+
+    class Client:
+        def __init__(self, ip: str) -> None:
+            self.ip = ip
+
+        def run(self, fn: Any) -> dict[str, list[tuple[str, int]]]:
+            return {"tcp://127.0.0.1:4001": [("127.0.0.1", 4001)], "tcp://127.0.0.1:4002": [(self.ip, 4003)]}
+
+    monkeypatch.setattr(execute, "listening_addresses", lambda: [("127.0.0.1", 4000), ("0.0.0.0", 9)])
+    execute.check_loopback_only(Client("127.0.0.1"), before={("0.0.0.0", 9)})  # port 9 was there before: fine
+    with pytest.raises(RuntimeError, match=r"this process.*0\.0\.0\.0:9"):
+        execute.check_loopback_only(Client("127.0.0.1"))
+    with pytest.raises(RuntimeError, match=r"tcp://127.0.0.1:4002.*0\.0\.0\.0:4003"):
+        execute.check_loopback_only(Client("0.0.0.0"), before={("0.0.0.0", 9)})
+
+
+@pytest.mark.slow
+def test_worker_killed_mid_sweep(client: Any, fine_spec_path: Path, tmp_path: Path,
+                                 fine_reference: dict[str, np.ndarray]) -> None:
     """SIGKILL a worker busy on a chunk after the first one is stored: Dask reruns that chunk elsewhere."""
     pids = client.run(os.getpid)
     killed: list[int] = []
@@ -303,12 +374,12 @@ def test_worker_killed_mid_sweep(client: Any, spec_path: Path, tmp_path: Path,
             os.kill(pids[busy[0]], signal.SIGKILL)
             killed.append(pids[busy[0]])
 
-    spec = load_spec(spec_path)
+    spec = load_spec(fine_spec_path)
     store = ChunkStore(tmp_path, spec)
     stats = run_chunks(spec, store, client, progress=False, on_chunk=kill_busy_worker)
-    assert killed and stats.chunks_computed == 8
-    assert store.writes == 8  # every chunk stored once: nothing computed twice into the table
-    assert rows_equal(assemble(spec, store), reference)
+    assert killed and stats.chunks_computed == 80
+    assert store.writes == 80  # every chunk stored once: nothing computed twice into the table
+    assert rows_equal(assemble(spec, store), fine_reference)
     client.wait_for_workers(2, timeout=60)  # the nanny restarted it
     assert killed[0] not in client.run(os.getpid).values()
 
