@@ -8,6 +8,7 @@ Bounds (measured, docs/model.md, section 7 "Adaptive target"): the search dither
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -107,6 +108,35 @@ def test_lock_release_keeps_wheels_out_of_lock_at_walking_speed(road: str, v0: f
     assert longest_lock_s(_stop(road, v0)) <= 0.1
 
 
+def test_lock_release_holds_the_pressure_from_the_first_tone_ring_edge() -> None:
+    """controller.core.step.lock_release: while the reading of a locked wheel falls (no edge: the sensor's
+    pitch/age bound) the release dumps with voltage_min_v; the first period it stops falling (an edge: the
+    wheel turns again) the command becomes the voltage whose eq. 12 steady state is the measured pressure;
+    the reading falling again resumes the dump, and a slip back under the threshold gives the sliding-mode
+    voltage back."""
+    from controller.core.step import lock_release
+    from controller.core.types import State
+
+    p = replace(ControllerParams(), target_mode="adaptive")
+    n = p.plant
+    s = State()
+    pb, p_mc, delta, smc_v = 60e5, 100e5, 2e5, 123.0
+    hold = (pb - n.eta_b * p_mc - n.valve_offset_pa - delta) / n.valve_gain_pa_per_v
+    # the tone-ring speed is a step, held until the next edge, then falls as pitch / age
+    readings = [8.0, 8.0, 6.5, 5.6, 4.9, 4.9, 4.9, 4.4, 4.4]
+    want = [p.voltage_min_v, p.voltage_min_v, p.voltage_min_v, p.voltage_min_v, p.voltage_min_v, hold, hold,
+            p.voltage_min_v, hold]
+    got = []
+    for w in readings:
+        got.append(lock_release(p, s, 0, 0.9, 0.12, w, pb, p_mc, delta, smc_v))
+        s.wss_prev_radps[0] = w  # as step() does after the wheel's command
+    assert got == pytest.approx(want, rel=1e-12)
+    assert n.valve_gain_pa_per_v * hold + n.eta_b * p_mc + n.valve_offset_pa + delta == pytest.approx(pb)
+    below = 0.12 + p.release_slip_margin - 0.01  # slip estimate back under the release threshold
+    assert lock_release(p, s, 0, below, 0.12, 4.4, pb, p_mc, delta, smc_v) == smc_v
+    assert s.release_hold[0] == 0
+
+
 @pytest.mark.parametrize("road", ["dry_asphalt|wet_jennite", "wet_jennite,dry_asphalt@18"])
 def test_the_oracle_is_told_each_wheels_true_peak_slip_at_every_instant(road: str) -> None:
     """bench.adaptive's oracle: every period, each wheel's target slip is the peak slip of the surface under
@@ -125,8 +155,6 @@ def test_rear_select_low_gives_both_rear_wheels_the_lower_command() -> None:
     the same command (the lower one: the high-mu rear brakes like the low-mu one), except the period or two
     after one of them comes back under ABS, when the slew limit starts them from different voltages (7 of
     3570 periods); off, they differ in nearly every period."""
-    from dataclasses import replace
-
     road = parse_road("dry_asphalt|wet_jennite")
     series = {}
     for on in (False, True):

@@ -120,7 +120,8 @@ static const field_t STATE_FIELDS[] = {
     F(abs_core_state_t, underbrake_ticks, K_U32, W), F(abs_core_state_t, initialised, K_U8, 1),
     F(abs_core_state_t, braking, K_U8, 1), F(abs_core_state_t, armed, K_U8, 1),
     F(abs_core_state_t, handed_back, K_U8, W), F(abs_core_state_t, abs_active, K_U8, W),
-    F(abs_core_state_t, modulated_prev, K_U8, W),
+    F(abs_core_state_t, modulated_prev, K_U8, W), F(abs_core_state_t, wss_prev_radps, K_REAL, W),
+    F(abs_core_state_t, wss_falling, K_U8, W), F(abs_core_state_t, release_hold, K_U8, W),
 };
 
 static const field_t OUTPUT_FIELDS[] = {
@@ -270,6 +271,12 @@ static PyObject *struct_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
         if (f->count == 1) {
             continue;
         }
+        if (k >= MAX_ARRAYS) { /* a struct grew past the view table: raise MAX_ARRAYS */
+            PyErr_SetString(PyExc_SystemError, "more per-wheel arrays than MAX_ARRAYS");
+            Py_DECREF(whole);
+            Py_DECREF(self);
+            return NULL;
+        }
         PyObject *part = PySequence_GetSlice(whole, f->offset, f->offset + f->count * KIND_SIZES[f->kind]);
         PyObject *view = part == NULL ? NULL : PyObject_CallMethod(part, "cast", "s", KIND_FORMATS[f->kind]);
         Py_XDECREF(part);
@@ -337,9 +344,10 @@ static PyGetSetDef state_getset[] = {
     GS(STATE_FIELDS, 14), GS(STATE_FIELDS, 15), GS(STATE_FIELDS, 16), GS(STATE_FIELDS, 17),
     GS(STATE_FIELDS, 18), GS(STATE_FIELDS, 19), GS(STATE_FIELDS, 20), GS(STATE_FIELDS, 21),
     GS(STATE_FIELDS, 22), GS(STATE_FIELDS, 23), GS(STATE_FIELDS, 24), GS(STATE_FIELDS, 25),
+    GS(STATE_FIELDS, 26), GS(STATE_FIELDS, 27), GS(STATE_FIELDS, 28),
     {NULL, NULL, NULL, NULL, NULL},
 };
-_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 26, "state_getset lists every field");
+_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 29, "state_getset lists every field");
 
 static PyGetSetDef outputs_getset[] = {
     GS(OUTPUT_FIELDS, 0), GS(OUTPUT_FIELDS, 1), GS(OUTPUT_FIELDS, 2), GS(OUTPUT_FIELDS, 3),

@@ -55,6 +55,9 @@ class State:
     handed_back: memoryview
     abs_active: memoryview
     modulated_prev: memoryview
+    wss_prev_radps: memoryview
+    wss_falling: memoryview
+    release_hold: memoryview
 
 class Outputs:
     """``abs_core_outputs_t``: the attributes of :class:`controller.core.types.Outputs`."""

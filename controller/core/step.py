@@ -16,7 +16,9 @@ line to C (docs/porting.md).  Order of work in one period:
    ``release_slip_margin`` above its target gets ``voltage_min_v`` (the most pressure release).  Below
    about 3 m/s the tone-ring speed lags the wheel by a tooth interval (25 ms at 1.6 m/s), the wheel is
    locked before the estimate shows it, and the sliding-mode voltage, whose model terms grow as 1/V,
-   held 25-30 bar on a locked wheel (snow, 1.6 m/s: locked for 0.42 s) or even raised it;
+   held 25-30 bar on a locked wheel (snow, 1.6 m/s: locked for 0.42 s) or even raised it.  The release
+   ends early, at the first tone-ring edge (:func:`lock_release`): the pressure is then held, since the
+   reading of the wheel spinning up again shows one tooth over the whole lock until the next edge;
    With ``rear_select_low`` (off by default) both rear wheels get the lower of their two commands while
    both are under ABS (split-mu: the high-mu rear wheel brakes like the low-mu one; docs/model.md section 7
    has its measured cost);
@@ -24,10 +26,10 @@ line to C (docs/porting.md).  Order of work in one period:
    [voltage_min_v, voltage_max_v], and moves at most ``slew_rate_vps*T`` per period.
 
 Each part is one function, and controller/core/c/abs_core.c ports them one for one under the same names
-(``activation``, ``hand_back``, ``underbrake_watchdog``, ``output_invariant``, ``step``); the double build
-of the C is bit-identical to this code (tests/test_core_backends.py), so a change here is made there in
-the same commit.  Time is counted in integer periods (``State.underbrake_ticks``), never accumulated as
-float seconds.
+(``activation``, ``hand_back``, ``underbrake_watchdog``, ``lock_release``, ``output_invariant``, ``step``);
+the double build of the C is bit-identical to this code (tests/test_core_backends.py), so a change here is
+made there in the same commit.  Time is counted in integer periods (``State.underbrake_ticks``), never
+accumulated as float seconds.
 
 The supervisor (mode manager, DTCs) sits in the I/O shell and expresses its decisions through the
 ``*_valid`` input flags: a wheel whose signals are not valid is put in pass-through here.
@@ -106,6 +108,37 @@ def output_invariant(p: ControllerParams, s: State, i: int, target_v: float) -> 
     return v_cmd
 
 
+def lock_release(
+    p: ControllerParams, s: State, i: int, slip: float, target_slip: float, w_radps: float,
+    pressure_pa: float, master_pa: float, delta_pa: float, smc_v: float
+) -> float:
+    """Adaptive mode: the command of active wheel ``i`` given its sliding-mode voltage ``smc_v``.
+
+    A slip estimate ``release_slip_margin`` above target releases with ``voltage_min_v``.  The tone-ring
+    reading of a locked wheel falls each period (the sensor's bound ``pitch/(t - t_edge)``, no edge); the
+    first period it stops falling an edge has arrived: the wheel turns again, though the reading (one tooth
+    over the whole lock) still says locked.  From then on the pressure is held (the voltage whose eq. 12
+    steady state is the measured pressure) instead of released further, until the slip estimate comes back
+    under the release threshold or the reading falls again (the wheel stopped again).
+    """
+    falling = 1 if w_radps < s.wss_prev_radps[i] else 0
+    target = smc_v
+    if slip > target_slip + p.release_slip_margin:
+        if falling != 0:
+            s.release_hold[i] = 0
+        elif s.wss_falling[i] != 0:
+            s.release_hold[i] = 1
+        target = p.voltage_min_v
+        if s.release_hold[i] != 0:
+            n = p.plant
+            hold_pa = pressure_pa - n.eta_b * master_pa - n.valve_offset_pa - delta_pa
+            target = hold_pa / n.valve_gain_pa_per_v
+    else:
+        s.release_hold[i] = 0
+    s.wss_falling[i] = falling
+    return target
+
+
 def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
     """Run one control period.  See the module docstring for the contract."""
     n = p.plant
@@ -171,10 +204,12 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
             fn = fn_front if i < 2 else fn_rear
             f = smc.drift_term(p, v_model, ax, lam_dot, fn, pb, p_mc, delta, slope)
             target = smc.smc_voltage(p, sv, lam_dot, f, g, phi)
-            if d.adaptive != 0 and lam > tgt + p.release_slip_margin:
-                target = p.voltage_min_v  # lock release: see the module docstring
+            if d.adaptive != 0:
+                target = lock_release(p, s, i, lam, tgt, inp.wheel_speed_radps[i], pb, p_mc, delta, target)
         else:
             target = 0.0
+            s.release_hold[i] = 0
+        s.wss_prev_radps[i] = inp.wheel_speed_radps[i]
         if select_low:
             if i == 2:
                 target_rl = target

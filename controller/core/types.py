@@ -101,6 +101,7 @@ class State:
         "omega_hat_radps",
         "peak_slip",
         "pressure_prev_pa",
+        "release_hold",
         "search_dir",
         "search_hold_ticks",
         "speed_ref_mps",
@@ -109,6 +110,8 @@ class State:
         "underbrake_ticks",
         "valve_error_pa",
         "voltage_v",
+        "wss_falling",
+        "wss_prev_radps",
     )
 
     def __init__(self) -> None:
@@ -141,6 +144,10 @@ class State:
         self.search_hold_ticks = _ticks()  # periods since the last reversal
         self.nominal_slip_scale = _zeros()  # nominal curve moved to the estimate (estimator.nominal_mu)
         self.nominal_mu_scale = _zeros()
+        # lock release ended by the first tone-ring edge (step.lock_release)
+        self.wss_prev_radps = _zeros()  # last period's wheel-speed reading
+        self.wss_falling = _flags()  # that reading had fallen: no edge, the sensor's pitch/age bound
+        self.release_hold = _flags()  # an edge came after the fall: the wheel turns again, pressure held
 
 
 class Outputs:

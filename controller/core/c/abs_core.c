@@ -4,7 +4,7 @@
  * Read it beside the Python: each static function carries the name of the Python function it ports
  * (params.py: RoadCalibration.mu / dmu_dslip; estimator.py: reference_speed, slip_and_rate,
  * valve_model_error; smc.py: control_gain, drift_term, surface, boundary_layer, smc_voltage; step.py:
- * activation, hand_back, underbrake_watchdog, output_invariant, step), and every expression keeps the
+ * activation, hand_back, underbrake_watchdog, lock_release, output_invariant, step), and every expression keeps the
  * Python's operand order and parenthesisation: with -ffp-contract=off the double build then rounds
  * exactly like CPython, which is what makes it bit-identical (tests/test_core_backends.py). Change the
  * two together, in the same commit.
@@ -495,6 +495,38 @@ static real_t output_invariant(const abs_core_params_t *p, abs_core_state_t *s, 
     return v_cmd;
 }
 
+/* Adaptive mode: the command of active wheel i given its sliding-mode voltage smc_v (controller/core/step.py,
+ * lock_release).  A slip estimate release_slip_margin above target releases with voltage_min_v; once the
+ * tone-ring reading, falling while no edge arrives, stops falling (an edge: the wheel turns again) the
+ * pressure is held (the voltage whose eq. 12 steady state is the measured pressure) until the slip estimate
+ * is back under the threshold or the reading falls again. */
+static real_t lock_release(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip,
+                           real_t target_slip, real_t w_radps, real_t pressure_pa, real_t master_pa,
+                           real_t delta_pa, real_t smc_v)
+{
+    const uint8_t falling = (w_radps < s->wss_prev_radps[i]) ? 1u : 0u;
+    real_t target = smc_v;
+    if (slip > (target_slip + p->release_slip_margin)) {
+        if (falling != 0u) {
+            s->release_hold[i] = 0u;
+        } else if (s->wss_falling[i] != 0u) {
+            s->release_hold[i] = 1u;
+        } else {
+            /* no new information: keep the hold decision */
+        }
+        target = p->voltage_min_v;
+        if (s->release_hold[i] != 0u) {
+            const abs_core_plant_t *n = &p->plant;
+            target = (((pressure_pa - (n->eta_b * master_pa)) - n->valve_offset_pa) - delta_pa) /
+                     n->valve_gain_pa_per_v;
+        }
+    } else {
+        s->release_hold[i] = 0u;
+    }
+    s->wss_falling[i] = falling;
+    return target;
+}
+
 void abs_core_init(abs_core_state_t *s)
 {
     uint32_t i;
@@ -525,6 +557,9 @@ void abs_core_init(abs_core_state_t *s)
         s->handed_back[i] = 0u;
         s->abs_active[i] = 0u;
         s->modulated_prev[i] = 0u;
+        s->wss_prev_radps[i] = ABS_R(0.0);
+        s->wss_falling[i] = 0u;
+        s->release_hold[i] = 0u;
     }
 }
 
@@ -607,12 +642,14 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
             const real_t f = drift_term(p, v_model, ax, lam_dot, (i < FRONT_WHEELS) ? fn_front : fn_rear, pb,
                                         p_mc, delta, slope);
             target = smc_voltage(p, sv, lam_dot, f, g, phi);
-            if ((d->adaptive != 0u) && (lam > (tgt + p->release_slip_margin))) {
-                target = p->voltage_min_v; /* lock release (controller/core/step.py) */
+            if (d->adaptive != 0u) {
+                target = lock_release(p, s, i, lam, tgt, w, pb, p_mc, delta, target);
             }
         } else {
             target = ABS_R(0.0);
+            s->release_hold[i] = 0u;
         }
+        s->wss_prev_radps[i] = w;
         if (p->rear_select_low != 0u) {
             if (i == 2u) {
                 target_rl = target;

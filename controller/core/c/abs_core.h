@@ -193,6 +193,7 @@ typedef struct {
     real_t peak_slip[ABS_CORE_N_WHEELS];    /* target at mu_max: the peak-slip estimate */
     real_t nominal_slip_scale[ABS_CORE_N_WHEELS]; /* nominal curve moved to the estimate (0: calibrated) */
     real_t nominal_mu_scale[ABS_CORE_N_WHEELS];
+    real_t wss_prev_radps[ABS_CORE_N_WHEELS]; /* last period's wheel-speed reading (lock_release) */
     uint32_t search_hold_ticks[ABS_CORE_N_WHEELS]; /* periods since the last start or reversal (bounded) */
     uint32_t underbrake_ticks[ABS_CORE_N_WHEELS]; /* bounded by derived.underbrake_timeout_ticks */
     uint8_t initialised;
@@ -201,6 +202,8 @@ typedef struct {
     uint8_t handed_back[ABS_CORE_N_WHEELS];
     uint8_t abs_active[ABS_CORE_N_WHEELS];
     uint8_t modulated_prev[ABS_CORE_N_WHEELS];
+    uint8_t wss_falling[ABS_CORE_N_WHEELS];  /* that reading had fallen: no edge, the sensor's pitch/age bound */
+    uint8_t release_hold[ABS_CORE_N_WHEELS]; /* an edge came after the fall: pressure held (lock_release) */
 } abs_core_state_t;
 
 /* What the core produces each period (controller.core.types.Outputs). */
