@@ -113,6 +113,8 @@ class EcuNode:
 
     CAN controller state (:meth:`can_status`, the board's or runtime's report before each cycle): error
     passive lights the lamp; bus-off (and the recovery after it) takes the safe state and reports PASSIVE.
+    The supervisor gets the state too (``SafetyInputs.can_state``): DTCs U0001-8F (error passive, a warning)
+    and U0001-88 (bus-off, PASSIVE).
     """
 
     backend: Final = "python"
@@ -210,6 +212,7 @@ class EcuNode:
         si.ready = sh.refresh(now_ns)
         si.deadline_misses = self.deadline_misses
         si.stalls = self.stalls
+        si.can_state = self.can_state
         mode = self.safety.step(si, sh.rx_check, sh.rx, sh.inputs, so)
         if mode != Mode.INIT and not self.started:
             self.started = True

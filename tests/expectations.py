@@ -44,6 +44,8 @@ FAULTS: Final[dict[str, tuple[str, bool, tuple[str, ...] | str, str]]] = {
     "AMP_DEGRADED": ("WHEEL", True, WHEEL_DTC["AMP"], "1C"),
     "DEADLINE": ("FAILSAFE", True, "C1100", "47"),
     "INTERNAL": ("FAILSAFE", True, "C1100", "49"),
+    "CAN_ERROR_PASSIVE": ("WARNING", False, "U0001", "8F"),
+    "CAN_BUS_OFF": ("PASSIVE", False, "U0001", "88"),
 }
 #: PzFault_* value table of the DBC (PIEZO_AmpFault) -> FaultKind it raises (None: no fault)
 AMP_CODES: Final[dict[int, str | None]] = {

@@ -213,8 +213,9 @@ def test_board_node_bus_off_safe_state_dtc_and_recovery(tmp_path: Path, precisio
     # the node asks for recovery 100 ms after the bus-off, once (the controller then reads RECOVERING)
     assert _col(rows, "recover", 299) == 0 and _col(rows, "recover", 300) == 1
     assert _col(rows, "recover", 699) == 1
-    # back on the bus at 450: PASSIVE with the COM timeouts of every supervised message, healing to ACTIVE
-    assert _col(rows, "mode", 455) == Mode.PASSIVE and _col(rows, "n_dtc", 455) == 6
+    # back on the bus at 450: PASSIVE with the bus-off DTC, the error-passive warning and the COM timeouts of
+    # every supervised message (the last to fail: LastDtc), healing to ACTIVE
+    assert _col(rows, "mode", 455) == Mode.PASSIVE and _col(rows, "n_dtc", 455) == 6 + 2
     assert int(_col(rows, "last_dtc", 455)) in _dtc_numbers(FaultKind.COM_TIMEOUT)
     assert _col(rows, "mode", 699) == Mode.ACTIVE and _col(rows, "n_dtc", 699) == 0
     # every cycle completed and passed: one watchdog kick per tick
@@ -242,7 +243,11 @@ def test_board_node_error_passive_lights_the_lamp(tmp_path: Path) -> None:
     rows = _run(_board_program(tmp_path), "passive")
     assert _col(rows, "lamp", 199) == 0
     assert all(_col(rows, "lamp", t) == 1 and _col(rows, "mode", t) == Mode.ACTIVE for t in range(201, 260))
-    assert _col(rows, "lamp", 270) == 0 and _col(rows, "n_dtc", 699) == 0
+    # the warning DTC U0001-8F from the first status frame of the episode, healed 128 periods after it
+    assert _col(rows, "n_dtc", 201) == 1 and int(_col(rows, "last_dtc", 201)) in \
+        _dtc_numbers(FaultKind.CAN_ERROR_PASSIVE)
+    assert all(_col(rows, "lamp", t) == 1 and _col(rows, "mode", t) == Mode.ACTIVE for t in range(260, 380))
+    assert _col(rows, "lamp", 400) == 0 and _col(rows, "n_dtc", 400) == 0 and _col(rows, "n_dtc", 699) == 0
 
 
 @needs_gcc

@@ -87,6 +87,9 @@ def assert_reaction(b: EcuBench, kind: str, index: int, last: bool = True) -> No
         assert b.valve(index) == 0 and b.volt(index) == 0.0, b.cmd  # that channel conventional, 0 V
         assert all(b.valve(i) == 1 for i in range(4) if i != index), b.cmd  # the others keep ABS
         assert inp.wheel_speed_valid[index] == 0 and inp.pressure_valid[index] == 0
+    elif reaction == "WARNING":  # lamp only
+        assert b.mode == MODE["ACTIVE"] and b.discharge == 0, b.status
+        assert all(b.valve(i) == 1 for i in range(4)), b.cmd
     elif reaction == "SENSOR":
         assert b.mode == MODE["DEGRADED"] and b.discharge == 0, b.status
         assert all(b.valve(i) == 1 for i in range(4)), b.cmd  # ABS continues without the input
@@ -452,6 +455,57 @@ def test_one_stall_after_start_is_failsafe() -> None:
     assert failed(b, "DEADLINE")
     to_status(b)
     assert_reaction(b, "DEADLINE", 0)
+
+
+def _can(state: int, start: int, end: int) -> Callable[[EcuBench], None]:
+    """Report CAN controller ``state`` for periods ``start`` .. ``end - 1``, error active otherwise."""
+    def report(b: EcuBench) -> None:
+        b.node.can_status(state if start <= b.k < end else runtime.CAN_ACTIVE, b.k * MS)
+
+    return report
+
+
+def test_error_passive_is_a_warning_dtc_at_once_and_heals() -> None:
+    b = started()
+    k0 = b.k + 2
+    b.run(5, before_cycle=_can(runtime.CAN_PASSIVE, k0, 10**9),
+          until=lambda x: failed(x, "CAN_ERROR_PASSIVE"))
+    assert b.k - 1 == k0  # in the period the controller reports it
+    assert b.active_dtcs() == {dtc_text("CAN_ERROR_PASSIVE")}
+    to_status(b, before_cycle=_can(runtime.CAN_PASSIVE, k0, 10**9))
+    assert_reaction(b, "CAN_ERROR_PASSIVE", 0)
+    assert_clearing(b, "CAN_ERROR_PASSIVE", 0, before_cycle=_can(runtime.CAN_PASSIVE, 0, 0))
+
+
+@pytest.mark.parametrize("recovering", [False, True])
+def test_bus_off_is_the_safe_state_at_once_with_its_dtc_and_heals(recovering: bool) -> None:
+    """Bus-off: U0001-88 (and U0001-8F) and the safe command in the period it is reported; nothing is
+    received while off; back on the bus (directly, or through RECOVERING), everything heals to ACTIVE."""
+    b = started()
+    k0, k1 = b.k + 2, b.k + 150
+
+    def bus(x: EcuBench) -> None:
+        state = runtime.CAN_BUS_OFF if k0 <= x.k < k1 - (20 if recovering else 0) else (
+            runtime.CAN_RECOVERING if k0 <= x.k < k1 else runtime.CAN_ACTIVE)
+        x.node.can_status(state, x.k * MS)
+
+    everything = tuple({n for k in range(20) for n in b.due(k)})  # every received message
+    b.run(k0 - b.k, before_cycle=bus)
+    b.run(1, before_cycle=bus, drop=everything)
+    assert failed(b, "CAN_BUS_OFF") and failed(b, "CAN_ERROR_PASSIVE")
+    assert all(b.valve(i) == 0 for i in range(4)), b.cmd  # pass-through in that very period
+    assert b.node.mode == MODE["PASSIVE"] and b.node.safety_out.mode == MODE["PASSIVE"]
+    assert b.node.safety_out.last_dtc == dtc_code(dtc_text("CAN_BUS_OFF"))
+    b.run(k1 - b.k, before_cycle=bus, drop=everything)
+    assert failed(b, "CAN_BUS_OFF") and b.node.mode == MODE["PASSIVE"]
+    assert all(b.valve(i) == 0 and b.volt(i) == 0.0 for i in range(4)), b.cmd
+    assert dtc_text("COM_TIMEOUT", 1) in b.active_dtcs()  # nothing received while off
+    mon = b.node.shell.monitor
+    e = next(i for i, x in enumerate(mon.entries) if x.text == dtc_text("CAN_BUS_OFF"))
+    assert mon.status[e] & 0x08  # confirmed: the trace stays after it heals
+    to_status(b, before_cycle=bus)
+    assert_clearing(b, "CAN_BUS_OFF", 0, before_cycle=bus)
+    assert mon.status[e] & 0x08 and dtc_text("CAN_BUS_OFF") in b.ever_failed()
 
 
 def test_an_exception_in_the_core_is_internal_failsafe(monkeypatch: pytest.MonkeyPatch) -> None:

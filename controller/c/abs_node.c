@@ -155,6 +155,7 @@ int32_t abs_node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
     si->ready = abs_shell_refresh(sh, now_ns);
     si->deadline_misses = node->deadline_misses;
     si->stalls = node->stalls;
+    si->can_state = (uint8_t)node->can_state;
     mode = abs_supervisor_step(&node->safety, si, &sh->rx_check, &sh->rx, &sh->inputs, so);
     if ((mode != ABS_MODE_INIT) && (node->started == 0u)) {
         node->started = 1u;

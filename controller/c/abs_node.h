@@ -27,9 +27,10 @@
  * EcuNode.can_status()): error passive lights the warning lamp (the mode is unchanged: the node still
  * sends and receives), bus-off takes the safe state at once (the outputs are the node's, not the bus's)
  * and reports PASSIVE; the node asks for recovery (ABS_NODE_CAN_RECOVER) ABS_NODE_BUS_OFF_WAIT_NS after
- * each bus-off, so a babbling node does not rejoin at full rate. The DTCs a bus-off leaves are the COM
- * timeouts of every supervised message (nothing is received while off): controller.safety.dtc has no
- * bus-off DTC of its own yet (docs/porting.md section 7).
+ * each bus-off, so a babbling node does not rejoin at full rate. The state goes to the supervisor too
+ * (abs_safety_inputs_t.can_state): DTC U0001-8F while error passive or worse (a warning), U0001-88 while
+ * bus-off or recovering (PASSIVE); the COM timeouts of every supervised message follow (nothing is received
+ * while off).
  *
  * Times: int64_t ns on the node's clock (the board converts its wrap-safe uint32_t us clock,
  * abs_node_board.c). Units SI. Wheel order FL, FR, RL, RR. Sample time: config->period_s (1 ms default).

@@ -59,11 +59,14 @@ class FaultKind(IntEnum):
     AMP_DEGRADED = 14  #: amplifier reports saturation / over-temperature / tracking error
     DEADLINE = 15  #: own deadline misses in a row (watchdog)
     INTERNAL = 16  #: exception in the ECU cycle
+    CAN_ERROR_PASSIVE = 19  #: own CAN controller error passive (or worse): error counters >= 128
+    CAN_BUS_OFF = 20  #: own CAN controller bus-off (or recovering from it): off the bus
 
 
 class Reaction(IntEnum):
     """What an active fault does to the mode (worst one wins)."""
 
+    WARNING = 0  #: lamp on, nothing dropped: the mode stays what the other faults make it
     WHEEL = 1  #: that wheel in pass-through: DEGRADED, PASSIVE from two wheels on
     SENSOR = 2  #: input dropped, ABS continues: DEGRADED (lamp on)
     PASSIVE = 3  #: ABS off, conventional braking, recoverable
@@ -105,6 +108,11 @@ FAULT_TABLE: Final[dict[FaultKind, FaultClass]] = {
     FaultKind.AMP_DEGRADED: FaultClass(Reaction.WHEEL, True, FDC_STEP_SAMPLE, "C", _AMP, 0x1C),
     FaultKind.DEADLINE: FaultClass(Reaction.FAILSAFE, True, FDC_MAX, "C", _COM, 0x47),
     FaultKind.INTERNAL: FaultClass(Reaction.FAILSAFE, True, FDC_MAX, "C", _COM, 0x49),
+    # U0001 "high speed CAN communication bus": the ECU's own controller. Failure type 0x88 is SAE J2012's
+    # "bus off"; J2012 has none for error passive, 0x8F ("erratic") is the project's choice for it. Listed
+    # after the others so that a bus-off found in the same period as error passive is LastDtc.
+    FaultKind.CAN_ERROR_PASSIVE: FaultClass(Reaction.WARNING, False, FDC_MAX, "U", (0x0001,), 0x8F),
+    FaultKind.CAN_BUS_OFF: FaultClass(Reaction.PASSIVE, False, FDC_MAX, "U", (0x0001,), 0x88),
 }
 WHEEL_KINDS: Final = frozenset(k for k, v in FAULT_TABLE.items() if len(v.codes) == 4)
 COM_KINDS: Final = (FaultKind.COM_TIMEOUT, FaultKind.COM_E2E, FaultKind.COM_COUNTER)

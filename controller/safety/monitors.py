@@ -93,6 +93,11 @@ _AMP_SHORT: Final = int(FaultKind.AMP_SHORT)
 _AMP_DEGRADED: Final = int(FaultKind.AMP_DEGRADED)
 _DEADLINE: Final = int(FaultKind.DEADLINE)
 _INTERNAL: Final = int(FaultKind.INTERNAL)
+_CAN_ERROR_PASSIVE: Final = int(FaultKind.CAN_ERROR_PASSIVE)
+_CAN_BUS_OFF: Final = int(FaultKind.CAN_BUS_OFF)
+# CAN controller states (controller/c/abs_hal.h abs_hal_can_state_t; controller.node.CAN_*)
+_CAN_PASSIVE: Final = 2
+_CAN_BUS_OFF_STATE: Final = 3
 
 
 class Monitors:
@@ -110,6 +115,7 @@ class Monitors:
         self._b_mc, self._b_acc, self._b_tracking = b(_MC_SIGNAL), b(_ACC_SIGNAL), b(_AMP_TRACKING)
         self._b_open, self._b_short, self._b_degraded = b(_AMP_OPEN_LOAD), b(_AMP_SHORT), b(_AMP_DEGRADED)
         self._b_deadline, self._b_internal = b(_DEADLINE), b(_INTERNAL)
+        self._b_can_passive, self._b_bus_off = b(_CAN_ERROR_PASSIVE), b(_CAN_BUS_OFF)
         self.set_params(params)
         # per-frame wheel-speed jump check
         self._ws_prev = array("d", [0.0] * 4)
@@ -446,3 +452,9 @@ class Monitors:
         self._stalls_prev = stalls
         self.raw[self._b_deadline] = 1 if self._dl_run >= DEADLINE_MISSES_IN_A_ROW or stalled else -1
         self.raw[self._b_internal] = 1 if internal_error else -1
+
+    def check_can(self, can_state: int) -> None:
+        """CAN_ERROR_PASSIVE while the own controller is error passive or worse (bus-off, recovering: its
+        error counters are >= 128 too); CAN_BUS_OFF while it is bus-off or recovering (off the bus)."""
+        self.raw[self._b_can_passive] = 1 if can_state >= _CAN_PASSIVE else -1
+        self.raw[self._b_bus_off] = 1 if can_state >= _CAN_BUS_OFF_STATE else -1

@@ -9,7 +9,8 @@ decoded, :class:`SafetyOutputs` the decision.  The steps, in order:
 1. communication monitors (timeout, E2E_SM, counter bucket of every supervised message);
 2. signal monitors of the usable messages (range / SNA, jumps, dropout, spread, the pressure model,
    stack-voltage tracking, amplifier fault codes);
-3. the ECU's own timing (deadline misses in a row, a stall) and internal errors;
+3. the ECU's own timing (deadline misses in a row, a stall), internal errors and its CAN controller's
+   state (error passive, bus-off);
 4. DTC debounce (:meth:`DtcMemory.debounce`);
 5. the mode decision (:meth:`ModeManager.decide`).
 
@@ -51,13 +52,15 @@ _INIT: Final = int(Mode.INIT)
 class SafetyInputs:
     """The node's per-period facts for the supervisor (C: one struct)."""
 
-    __slots__ = ("deadline_misses", "now_ns", "ready", "stalls")
+    __slots__ = ("can_state", "deadline_misses", "now_ns", "ready", "stalls")
 
     def __init__(self) -> None:
         self.now_ns = 0  #: time of this period, ns on the node's clock
         self.ready = False  #: every input the core needs is valid (the shell's refresh)
         self.deadline_misses = 0  #: running count of late cycles (the runtime)
         self.stalls = 0  #: running count of cycles that ended STALL_MAX_S or more after their deadline
+        #: the own CAN controller's state this period (controller.node.CAN_*: 0 active .. 4 recovering)
+        self.can_state = 0
 
 
 class Supervisor:
@@ -127,6 +130,7 @@ class Supervisor:
         self._monitor_signals(now_ns, checker, rx, signals)
         self.monitors.check_timing(inp.deadline_misses, inp.stalls, self._stall_armed != 0,
                                    self.internal_error != 0)
+        self.monitors.check_can(inp.can_state)
         dtcs = self.dtcs
         dtcs.debounce(now_ns)
         out.active_dtcs = dtcs.active_dtcs

@@ -437,3 +437,9 @@ void abs_monitors_check_timing(abs_monitors_t *mon, abs_dtc_memory_t *dtcs, int6
         ((mon->dl_run >= ABS_MON_DEADLINE_MISSES_IN_A_ROW) || (stalled != 0u)) ? (int8_t)1 : (int8_t)-1;
     dtcs->raw[dtcs->base[ABS_FK_INTERNAL]] = (internal_error != 0u) ? (int8_t)1 : (int8_t)-1;
 }
+
+void abs_monitors_check_can(abs_dtc_memory_t *dtcs, uint8_t can_state)
+{
+    dtcs->raw[dtcs->base[ABS_FK_CAN_ERROR_PASSIVE]] = (can_state >= 2u) ? (int8_t)1 : (int8_t)-1;
+    dtcs->raw[dtcs->base[ABS_FK_CAN_BUS_OFF]] = (can_state >= 3u) ? (int8_t)1 : (int8_t)-1;
+}

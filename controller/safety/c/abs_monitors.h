@@ -165,6 +165,10 @@ void abs_monitors_check_amplifier_faults(const abs_monitors_t *mon, abs_dtc_memo
 void abs_monitors_check_timing(abs_monitors_t *mon, abs_dtc_memory_t *dtcs, int64_t deadline_misses,
                                int64_t stalls, uint8_t stall_armed, uint8_t internal_error);
 
+/* CAN_ERROR_PASSIVE while the own controller is error passive or worse (can_state >= 2: bus-off and
+ * recovering have error counters >= 128 too); CAN_BUS_OFF while it is bus-off or recovering (>= 3). */
+void abs_monitors_check_can(abs_dtc_memory_t *dtcs, uint8_t can_state);
+
 #ifdef __cplusplus
 }
 #endif

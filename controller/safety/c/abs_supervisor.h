@@ -41,6 +41,7 @@ typedef struct {
     uint8_t ready;           /* every input the core needs is valid (the shell's refresh) */
     int64_t deadline_misses; /* running count of late cycles (the runtime) */
     int64_t stalls;          /* running count of cycles that ended STALL_MAX_S or more after their deadline */
+    uint8_t can_state;       /* the own CAN controller this period (abs_hal_can_state_t: 0 active .. 4 recovering) */
 } abs_safety_inputs_t;
 
 typedef struct {
