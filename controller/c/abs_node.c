@@ -5,38 +5,54 @@
 
 #include <stddef.h>
 
+static void node_start(abs_node_t *node, const abs_node_config_t *config);
+
 const abs_node_calibration_t *abs_node_select(const abs_node_config_t *config, int32_t road, int32_t sensing)
 {
+    const abs_node_calibration_t *cal = NULL; /* NULL: refused */
     int32_t r;
-    uint32_t ideal;
     if (config->road >= 0) {
         r = config->road;
     } else if ((road == ABS_NODE_ROAD_CUSTOM) && (config->paper_target != 0u)) {
-        return NULL; /* no target slip for a custom surface: refused, not braked with another road's */
+        r = -1; /* no target slip for a custom surface: refused, not braked with another road's */
     } else {
         r = ((road >= 0) && (road < (int32_t)ABS_NODE_N_ROADS)) ? road : 0;
     }
-    if (config->sensing >= 0) {
-        ideal = (config->sensing == ABS_NODE_SENSING_IDEAL) ? 1u : 0u;
-    } else {
-        ideal = (sensing == ABS_NODE_SENSING_IDEAL) ? 1u : 0u;
+    if (r >= 0) {
+        uint8_t ideal;
+        if (config->sensing >= 0) {
+            ideal = (config->sensing == ABS_NODE_SENSING_IDEAL) ? 1u : 0u;
+        } else {
+            ideal = (sensing == ABS_NODE_SENSING_IDEAL) ? 1u : 0u;
+        }
+        cal = config->calibration[r][ideal];
     }
-    return config->calibration[r][ideal];
+    return cal;
 }
 
 int32_t abs_node_setup(abs_node_t *node, const abs_node_config_t *config)
 {
     uint32_t r;
-    uint32_t i;
+    int32_t rc = 0;
     if ((config->div_status == 0u) || (config->div_diag == 0u) || (config->road >= (int32_t)ABS_NODE_N_ROADS) ||
         (config->sensing > ABS_NODE_SENSING_REALISTIC)) {
-        return -1;
+        rc = -1;
     }
-    for (r = 0u; r < ABS_NODE_N_ROADS; r++) {
+    for (r = 0u; (rc == 0) && (r < ABS_NODE_N_ROADS); r++) {
         if ((config->calibration[r][0] == NULL) || (config->calibration[r][1] == NULL)) {
-            return -1;
+            rc = -1;
         }
     }
+    if (rc == 0) {
+        node_start(node, config);
+    }
+    return rc;
+}
+
+/* abs_node_setup of a checked configuration: every field of the node from its start-up value. */
+static void node_start(abs_node_t *node, const abs_node_config_t *config)
+{
+    uint32_t i;
     node->config = config;
     node->cal = abs_node_select(config, -1, -1); /* never refused: no road is CUSTOM */
     (void)abs_shell_init(&node->shell, config->rx_timeout_ns);
@@ -73,7 +89,6 @@ int32_t abs_node_setup(abs_node_t *node, const abs_node_config_t *config)
     node->started = 0u;
     node->safe = 1u;
     node->discharge = 1u;
-    return 0;
 }
 
 int32_t abs_node_on_frame(abs_node_t *node, uint32_t frame_id, const uint8_t data[], uint32_t dlc,
@@ -118,22 +133,24 @@ uint32_t abs_node_can_status(abs_node_t *node, int32_t state, int64_t now_ns)
 static int32_t maybe_reconfigure(abs_node_t *node)
 {
     const abs_shell_t *sh = &node->shell;
-    const abs_node_calibration_t *cal;
-    if (node->started != 0u) {
-        return 0;
+    int32_t rc = 0;
+    if (node->started == 0u) {
+        const abs_node_calibration_t *cal;
+        node->key_road = sh->sim_road;
+        node->key_sensing = sh->sim_sensing;
+        cal = abs_node_select(node->config, sh->sim_road, sh->sim_sensing);
+        if (cal == NULL) {
+            rc = ABS_NODE_ERR_CALIBRATION_REFUSED;
+        } else {
+            node->cal = cal;
+            abs_supervisor_set_params(&node->safety, &cal->safety);
+        }
     }
-    node->key_road = sh->sim_road;
-    node->key_sensing = sh->sim_sensing;
-    cal = abs_node_select(node->config, sh->sim_road, sh->sim_sensing);
-    if (cal == NULL) {
-        return ABS_NODE_ERR_CALIBRATION_REFUSED;
-    }
-    node->cal = cal;
-    abs_supervisor_set_params(&node->safety, &cal->safety);
-    return 0;
+    return rc;
 }
 
-int32_t abs_node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
+/* abs_node_cycle once the calibration is settled: supervision, core step, encode; returns n_tx. */
+static int32_t node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
 {
     abs_shell_t *sh = &node->shell;
     abs_safety_inputs_t *si = &node->safety_in;
@@ -144,13 +161,6 @@ int32_t abs_node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
     int32_t mode;
     uint8_t safe;
     uint32_t n;
-    int32_t lamp;
-    if ((sh->sim_road != node->key_road) || (sh->sim_sensing != node->key_sensing)) {
-        const int32_t err = maybe_reconfigure(node);
-        if (err < 0) {
-            return err;
-        }
-    }
     si->now_ns = now_ns;
     si->ready = abs_shell_refresh(sh, now_ns);
     si->deadline_misses = node->deadline_misses;
@@ -174,7 +184,7 @@ int32_t abs_node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
     node->tx[n] = ABS_SHELL_TX_CMD;
     n++;
     if ((stopping != 0u) || ((node->k % (int64_t)cfg->div_status) == 0)) {
-        lamp = ((stopping != 0u) || (node->can_state >= ABS_NODE_CAN_PASSIVE)) ? ABS_LAMP_ON : so->lamp;
+        const int32_t lamp = ((stopping != 0u) || (node->can_state >= ABS_NODE_CAN_PASSIVE)) ? ABS_LAMP_ON : so->lamp;
         abs_shell_encode_status(sh, node->mode, &node->out, node->discharge, node->deadline_misses,
                                 node->overruns, lamp);
         abs_shell_encode_dtc(sh, so);
@@ -190,6 +200,18 @@ int32_t abs_node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
     node->k++;
     node->n_tx = n;
     return (int32_t)n;
+}
+
+int32_t abs_node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
+{
+    int32_t rc = 0;
+    if ((node->shell.sim_road != node->key_road) || (node->shell.sim_sensing != node->key_sensing)) {
+        rc = maybe_reconfigure(node);
+    }
+    if (rc >= 0) {
+        rc = node_cycle(node, now_ns, stopping);
+    }
+    return rc;
 }
 
 uint32_t abs_node_heartbeat(abs_node_t *node)

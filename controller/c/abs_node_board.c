@@ -108,16 +108,17 @@ static void advance_clock(abs_node_board_t *b, uint32_t now_us)
     b->last_us = now_us;
     b->now_ns += (int64_t)elapsed_us * 1000;
     if (b->started == 0u) {
-        b->started = 1u;
-        return;
-    }
-    if (elapsed_us > (ABS_HAL_TICK_PERIOD_US + (ABS_HAL_TICK_PERIOD_US / 2u))) {
+        b->started = 1u; /* the first tick has no previous one to be late against */
+    } else if (elapsed_us > (ABS_HAL_TICK_PERIOD_US + (ABS_HAL_TICK_PERIOD_US / 2u))) {
         b->node.deadline_misses++;
         /* the ticks that did not happen: the elapsed periods, rounded, less this one */
-        b->node.overruns += (int64_t)((elapsed_us + (ABS_HAL_TICK_PERIOD_US / 2u)) / ABS_HAL_TICK_PERIOD_US) - 1;
+        const uint32_t periods = (elapsed_us + (ABS_HAL_TICK_PERIOD_US / 2u)) / ABS_HAL_TICK_PERIOD_US;
+        b->node.overruns += (int64_t)periods - 1;
         if (elapsed_us >= ABS_NODE_BOARD_STALL_US) {
             b->node.stalls++;
         }
+    } else {
+        /* on time */
     }
 }
 

@@ -20,38 +20,6 @@ static const abs_codec_message_t *const TX_MESSAGES[ABS_SHELL_N_TX] = {
     &abs_piezo_abs_piezocmd, &abs_piezo_abs_status, &abs_piezo_abs_statusdtc, &abs_piezo_abs_diag,
 };
 
-static const uint32_t I_PRS[4] = {
-    ABS_PIEZO_PIEZO_BRAKEPRESSURE_BRKPRS_FL, ABS_PIEZO_PIEZO_BRAKEPRESSURE_BRKPRS_FR,
-    ABS_PIEZO_PIEZO_BRAKEPRESSURE_BRKPRS_RL, ABS_PIEZO_PIEZO_BRAKEPRESSURE_BRKPRS_RR,
-};
-static const uint32_t I_MEAS[4] = {
-    ABS_PIEZO_PIEZO_AMPSTATUS_PZMEASVOLT_FL, ABS_PIEZO_PIEZO_AMPSTATUS_PZMEASVOLT_FR,
-    ABS_PIEZO_PIEZO_AMPSTATUS_PZMEASVOLT_RL, ABS_PIEZO_PIEZO_AMPSTATUS_PZMEASVOLT_RR,
-};
-static const uint32_t I_FAULT[4] = {
-    ABS_PIEZO_PIEZO_AMPFAULT_PZFAULT_FL, ABS_PIEZO_PIEZO_AMPFAULT_PZFAULT_FR,
-    ABS_PIEZO_PIEZO_AMPFAULT_PZFAULT_RL, ABS_PIEZO_PIEZO_AMPFAULT_PZFAULT_RR,
-};
-static const uint32_t I_TSLIP[4] = {
-    ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_FL, ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_FR,
-    ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_RL, ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_RR,
-};
-static const uint32_t I_VOLT[4] = {
-    ABS_PIEZO_ABS_PIEZOCMD_PZCMDVOLT_FL, ABS_PIEZO_ABS_PIEZOCMD_PZCMDVOLT_FR,
-    ABS_PIEZO_ABS_PIEZOCMD_PZCMDVOLT_RL, ABS_PIEZO_ABS_PIEZOCMD_PZCMDVOLT_RR,
-};
-static const uint32_t I_MODE[4] = {
-    ABS_PIEZO_ABS_PIEZOCMD_VLVMODE_FL, ABS_PIEZO_ABS_PIEZOCMD_VLVMODE_FR,
-    ABS_PIEZO_ABS_PIEZOCMD_VLVMODE_RL, ABS_PIEZO_ABS_PIEZOCMD_VLVMODE_RR,
-};
-static const uint32_t I_ABSACT[4] = {
-    ABS_PIEZO_ABS_STATUS_ABSACTIVE_FL, ABS_PIEZO_ABS_STATUS_ABSACTIVE_FR,
-    ABS_PIEZO_ABS_STATUS_ABSACTIVE_RL, ABS_PIEZO_ABS_STATUS_ABSACTIVE_RR,
-};
-static const uint32_t I_SLIP[4] = {
-    ABS_PIEZO_ABS_DIAG_SLIP_FL, ABS_PIEZO_ABS_DIAG_SLIP_FR, ABS_PIEZO_ABS_DIAG_SLIP_RL,
-    ABS_PIEZO_ABS_DIAG_SLIP_RR,
-};
 
 /* DBC codes (dbc.codes) as the reals the codec's values hold */
 #define PEDAL_PRESSED ((abs_codec_real_t)1.0)  /* PedalSwitch.PRESSED */
@@ -120,13 +88,14 @@ int32_t abs_shell_init(abs_shell_t *sh, const int64_t timeout_ns[ABS_SHELL_N_RX]
 
 int32_t abs_shell_slot_of(uint32_t frame_id)
 {
+    int32_t slot = -1;
     uint32_t i;
-    for (i = 0u; i < ABS_SHELL_N_RX; i++) {
+    for (i = 0u; (slot < 0) && (i < ABS_SHELL_N_RX); i++) {
         if (RX_MESSAGES[i]->frame_id == frame_id) {
-            return (int32_t)i;
+            slot = (int32_t)i;
         }
     }
-    return -1;
+    return slot;
 }
 
 /* dbc.codec MessageCodec.unpack: DLC (and E2E P11) check, then every signal into sh->values. */
@@ -134,40 +103,46 @@ static int32_t unpack(abs_shell_t *sh, uint32_t slot, const uint8_t data[], uint
 {
     const abs_codec_message_t *m = RX_MESSAGES[slot];
     int32_t status;
+    uint8_t accepted;
     if (m->protected_e2e) {
         status = (int32_t)abs_e2e_p11_check(&sh->e2e[slot], data, (size_t)dlc);
-        if (abs_e2e_accepted((abs_e2e_status_t)status) == 0) {
-            return status;
-        }
+        accepted = (abs_e2e_accepted((abs_e2e_status_t)status) != 0) ? 1u : 0u;
     } else if (dlc != (uint32_t)m->length) {
-        return (int32_t)ABS_E2E_WRONG_DLC;
+        status = (int32_t)ABS_E2E_WRONG_DLC;
+        accepted = 0u;
     } else {
         status = (int32_t)ABS_E2E_OK;
+        accepted = 1u;
     }
-    abs_codec_unpack(m, data, sh->values);
+    if (accepted != 0u) {
+        abs_codec_unpack(m, data, sh->values);
+    }
     return status;
 }
 
-int32_t abs_shell_on_frame(abs_shell_t *sh, abs_monitors_t *mon, uint32_t frame_id, const uint8_t data[],
-                           uint32_t dlc, int64_t now_ns)
+/* An accepted frame of receive slot `slot`, unpacked into sh->values: its signals into the inputs. */
+static void apply_frame(abs_shell_t *sh, abs_monitors_t *mon, uint32_t slot, int64_t now_ns)
 {
-    const int32_t s = abs_shell_slot_of(frame_id);
-    uint32_t slot;
+    static const uint32_t I_PRS[4] = {
+        ABS_PIEZO_PIEZO_BRAKEPRESSURE_BRKPRS_FL, ABS_PIEZO_PIEZO_BRAKEPRESSURE_BRKPRS_FR,
+        ABS_PIEZO_PIEZO_BRAKEPRESSURE_BRKPRS_RL, ABS_PIEZO_PIEZO_BRAKEPRESSURE_BRKPRS_RR,
+    };
+    static const uint32_t I_MEAS[4] = {
+        ABS_PIEZO_PIEZO_AMPSTATUS_PZMEASVOLT_FL, ABS_PIEZO_PIEZO_AMPSTATUS_PZMEASVOLT_FR,
+        ABS_PIEZO_PIEZO_AMPSTATUS_PZMEASVOLT_RL, ABS_PIEZO_PIEZO_AMPSTATUS_PZMEASVOLT_RR,
+    };
+    static const uint32_t I_FAULT[4] = {
+        ABS_PIEZO_PIEZO_AMPFAULT_PZFAULT_FL, ABS_PIEZO_PIEZO_AMPFAULT_PZFAULT_FR,
+        ABS_PIEZO_PIEZO_AMPFAULT_PZFAULT_RL, ABS_PIEZO_PIEZO_AMPFAULT_PZFAULT_RR,
+    };
+    static const uint32_t I_TSLIP[4] = {
+        ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_FL, ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_FR,
+        ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_RL, ABS_PIEZO_SIM_TRUTHSLIPRATE_SIMSLIPRATE_RR,
+    };
     uint32_t i;
     const abs_codec_real_t *v = sh->values;
     abs_core_inputs_t *inp = &sh->inputs;
     abs_rx_status_t *rx = &sh->rx;
-    int32_t status;
-    if (s < 0) {
-        sh->frames_unknown++;
-        return -1;
-    }
-    slot = (uint32_t)s;
-    status = unpack(sh, slot, data, dlc);
-    if (abs_rx_check_on_status(&sh->rx_check, slot, status, now_ns) == 0u) { /* not OK / SOME_LOST / INITIAL */
-        sh->frames_rejected++;
-        return s;
-    }
     switch (slot) {
     case ABS_RX_SLOT_PRESSURE:
         for (i = 0u; i < 4u; i++) {
@@ -180,11 +155,14 @@ int32_t abs_shell_on_frame(abs_shell_t *sh, abs_monitors_t *mon, uint32_t frame_
         break;
     case ABS_RX_SLOT_WSS_FRONT:
     case ABS_RX_SLOT_WSS_REAR: {
-        const uint32_t base = (slot == ABS_RX_SLOT_WSS_FRONT) ? 0u : 2u;
-        const uint32_t j0 = (slot == ABS_RX_SLOT_WSS_FRONT) ? ABS_PIEZO_WSS_WHLSPDFRONT_WHLSPD_FL
-                                                            : ABS_PIEZO_WSS_WHLSPDREAR_WHLSPD_RL;
-        const uint32_t j1 = (slot == ABS_RX_SLOT_WSS_FRONT) ? ABS_PIEZO_WSS_WHLSPDFRONT_WHLSPD_FR
-                                                            : ABS_PIEZO_WSS_WHLSPDREAR_WHLSPD_RR;
+        uint32_t base = 2u; /* rear: RL, RR */
+        uint32_t j0 = ABS_PIEZO_WSS_WHLSPDREAR_WHLSPD_RL;
+        uint32_t j1 = ABS_PIEZO_WSS_WHLSPDREAR_WHLSPD_RR;
+        if (slot == ABS_RX_SLOT_WSS_FRONT) {
+            base = 0u;
+            j0 = ABS_PIEZO_WSS_WHLSPDFRONT_WHLSPD_FL;
+            j1 = ABS_PIEZO_WSS_WHLSPDFRONT_WHLSPD_FR;
+        }
         for (i = 0u; i < 2u; i++) {
             const abs_codec_real_t x = v[(i == 0u) ? j0 : j1];
             rx->wss_sna[base + i] = is_nan(x);
@@ -236,6 +214,23 @@ int32_t abs_shell_on_frame(abs_shell_t *sh, abs_monitors_t *mon, uint32_t frame_
         }
         break;
     }
+}
+
+int32_t abs_shell_on_frame(abs_shell_t *sh, abs_monitors_t *mon, uint32_t frame_id, const uint8_t data[],
+                           uint32_t dlc, int64_t now_ns)
+{
+    const int32_t s = abs_shell_slot_of(frame_id);
+    if (s < 0) {
+        sh->frames_unknown++;
+    } else {
+        const uint32_t slot = (uint32_t)s;
+        const int32_t status = unpack(sh, slot, data, dlc);
+        if (abs_rx_check_on_status(&sh->rx_check, slot, status, now_ns) == 0u) { /* not OK / SOME_LOST / INITIAL */
+            sh->frames_rejected++;
+        } else {
+            apply_frame(sh, mon, slot, now_ns);
+        }
+    }
     return s;
 }
 
@@ -251,7 +246,8 @@ uint8_t abs_shell_refresh(abs_shell_t *sh, int64_t now_ns)
     uint8_t all_ok = ((ok_v != 0u) && (rx->mc_sna == 0)) ? 1u : 0u;
     uint32_t i;
     for (i = 0u; i < 4u; i++) {
-        const uint8_t ws = (((i < 2u) ? ok_f : ok_r) != 0u && (rx->wss_sna[i] == 0)) ? 1u : 0u;
+        const uint8_t ok_w = (i < 2u) ? ok_f : ok_r;
+        const uint8_t ws = ((ok_w != 0u) && (rx->wss_sna[i] == 0)) ? 1u : 0u;
         const uint8_t ps = ((ok_p != 0u) && (rx->prs_sna[i] == 0)) ? 1u : 0u;
         inp->wheel_speed_valid[i] = ws;
         inp->pressure_valid[i] = ps;
@@ -277,6 +273,14 @@ static void pack_protected(abs_shell_t *sh, uint32_t tx)
 void abs_shell_encode_cmd(abs_shell_t *sh, abs_monitors_t *mon, const abs_core_outputs_t *out, uint8_t safe,
                           real_t max_step_v, real_t limit_v)
 {
+    static const uint32_t I_VOLT[4] = {
+        ABS_PIEZO_ABS_PIEZOCMD_PZCMDVOLT_FL, ABS_PIEZO_ABS_PIEZOCMD_PZCMDVOLT_FR,
+        ABS_PIEZO_ABS_PIEZOCMD_PZCMDVOLT_RL, ABS_PIEZO_ABS_PIEZOCMD_PZCMDVOLT_RR,
+    };
+    static const uint32_t I_MODE[4] = {
+        ABS_PIEZO_ABS_PIEZOCMD_VLVMODE_FL, ABS_PIEZO_ABS_PIEZOCMD_VLVMODE_FR,
+        ABS_PIEZO_ABS_PIEZOCMD_VLVMODE_RL, ABS_PIEZO_ABS_PIEZOCMD_VLVMODE_RR,
+    };
     abs_codec_real_t *v = sh->values;
     uint32_t i;
     for (i = 0u; i < 4u; i++) {
@@ -301,9 +305,9 @@ void abs_shell_encode_cmd(abs_shell_t *sh, abs_monitors_t *mon, const abs_core_o
         } else {
             /* within the limits */
         }
-        if (target > prev + max_step_v) {
+        if (target > (prev + max_step_v)) {
             target = prev + max_step_v;
-        } else if (target < prev - max_step_v) {
+        } else if (target < (prev - max_step_v)) {
             target = prev - max_step_v;
         } else {
             /* within the slew limit */
@@ -326,6 +330,10 @@ static abs_codec_real_t saturated_count(int64_t n)
 void abs_shell_encode_status(abs_shell_t *sh, int32_t mode, const abs_core_outputs_t *out, uint8_t discharge,
                              int64_t deadline_misses, int64_t overruns, int32_t lamp)
 {
+    static const uint32_t I_ABSACT[4] = {
+        ABS_PIEZO_ABS_STATUS_ABSACTIVE_FL, ABS_PIEZO_ABS_STATUS_ABSACTIVE_FR,
+        ABS_PIEZO_ABS_STATUS_ABSACTIVE_RL, ABS_PIEZO_ABS_STATUS_ABSACTIVE_RR,
+    };
     abs_codec_real_t *v = sh->values;
     uint32_t i;
     int32_t l = lamp;
@@ -335,7 +343,11 @@ void abs_shell_encode_status(abs_shell_t *sh, int32_t mode, const abs_core_outpu
                                                                                    : (abs_codec_real_t)0.0;
     }
     if (l < 0) {
-        l = (mode == ABS_MODE_ACTIVE) ? ABS_LAMP_OFF : ABS_LAMP_ON;
+        if (mode == ABS_MODE_ACTIVE) {
+            l = ABS_LAMP_OFF;
+        } else {
+            l = ABS_LAMP_ON;
+        }
     }
     v[ABS_PIEZO_ABS_STATUS_WARNLAMP] = (abs_codec_real_t)l;
     v[ABS_PIEZO_ABS_STATUS_PZDISCHREQ] = (discharge != 0u) ? (abs_codec_real_t)1.0 : (abs_codec_real_t)0.0;
@@ -358,6 +370,10 @@ void abs_shell_encode_dtc(abs_shell_t *sh, const abs_safety_outputs_t *safety)
 
 void abs_shell_encode_diag(abs_shell_t *sh, const abs_core_outputs_t *out, uint8_t valid)
 {
+    static const uint32_t I_SLIP[4] = {
+        ABS_PIEZO_ABS_DIAG_SLIP_FL, ABS_PIEZO_ABS_DIAG_SLIP_FR, ABS_PIEZO_ABS_DIAG_SLIP_RL,
+        ABS_PIEZO_ABS_DIAG_SLIP_RR,
+    };
     abs_codec_real_t *v = sh->values;
     uint32_t i;
     v[ABS_PIEZO_ABS_DIAG_VEHSPDEST] = (valid != 0u) ? (abs_codec_real_t)out->speed_estimate_mps : NOT_A_NUMBER;
