@@ -14,6 +14,9 @@
 * ``controller._cnode`` and ``controller._cnode_f32``: the whole ECU node in the board's C
   (controller/c/abs_node.c, abs_shell.c over the safety, core and codec C), real_t = double (the default
   ``EcuNode`` backend where built, controller.cnode) and = float (the board's arithmetic, ``c_f32``).
+* ``abs-ecu-c`` (not an extension: an executable, Linux only): the ECU node's C port on the POSIX board
+  (controller/c/posix/abs_ecu_main.c), built by :class:`BuildExtWithEcuC` into ``controller/_bin/`` and
+  run by the ``abs-ecu-c`` console script (controller/ecu_c.py).
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
 :mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
@@ -25,9 +28,11 @@ never ``-ffast-math`` (the NaN guards depend on IEEE comparisons).
 """
 
 import hashlib
+import sys
 from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
 ROOT = Path(__file__).resolve().parent
 # Same files, order and hashing as dbc.codec.C_SOURCES / c_sources_hash (tests/test_codec_backends.py
@@ -37,6 +42,7 @@ C_SOURCES = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
 CORE_C_SOURCES = ("_ccore.c", "c/abs_core.c", "c/abs_core.h", "c/abs_expf.c", "c/abs_expf.h")
 # Same as sim.batch.C_SOURCES (paths from the repository root; tests/test_batch.py checks the built hash).
 BATCH_C_SOURCES = ("sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
+                   "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h",
                    "plant_sim/c/abs_batch_plant.c", "plant_sim/c/abs_batch_plant.h",
                    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h")
 WARNINGS = ["-Wall", "-Wextra"]
@@ -143,7 +149,76 @@ def core_extension(name: str, real_float: bool) -> Extension:
     )
 
 
+# abs-ecu-c: its sources, hashed in this order into the binary; controller.ecu_c reads the list from here
+# (parsed, not run) to recompute the hash and refuse a stale build (tests/test_ecu_c.py checks the hash).
+ECU_C_SOURCES = (
+    # the executable, the POSIX board and the adapter onto the board node
+    "controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.c",
+    "controller/c/posix/abs_ecu_node.h",
+    "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h",
+    "controller/c/posix/abs_safety_params.h", "controller/c/abs_hal.h",
+    # the node (abs_node_board.c is compiled inside abs_ecu_node.c)
+    "controller/c/abs_node_board.c", "controller/c/abs_node.c", "controller/c/abs_node.h",
+    "controller/c/abs_shell.c", "controller/c/abs_shell.h",
+    "controller/safety/c/abs_rx.c", "controller/safety/c/abs_rx.h", "controller/safety/c/abs_dtc.c",
+    "controller/safety/c/abs_dtc.h", "controller/safety/c/abs_monitors.c",
+    "controller/safety/c/abs_monitors.h",
+    "controller/safety/c/abs_modes.c", "controller/safety/c/abs_modes.h",
+    "controller/safety/c/abs_supervisor.c",
+    "controller/safety/c/abs_supervisor.h",
+    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h",
+    "controller/core/c/abs_core_params.h", "controller/core/c/abs_expf.h",
+    "dbc/c/abs_codec.c", "dbc/c/abs_codec.h", "dbc/c/abs_piezo_tables.c", "dbc/c/abs_piezo_tables.h",
+    "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h",
+    "common/c/abs_rx_ring.c", "common/c/abs_rx_ring.h", "common/c/abs_time.h",
+)
+# controller/c/posix: abs_safety_params.h, abs-ecu's default calibration of the monitors (tools.board.node)
+ECU_C_INCLUDES = ("controller/c/posix", "controller/c", "controller/safety/c", "controller/core/c", "dbc/c",
+                  "common/c")
+# compiled: every .c but the board node file, which abs_ecu_node.c includes (docs/porting.md section 7)
+ECU_C_COMPILED = [s for s in ECU_C_SOURCES if s.endswith(".c") and not s.endswith("abs_node_board.c")]
+# C99 + POSIX, warnings as errors (a warning in the executable is a failed build, said by pip -v), no FMA
+# contraction and IEEE comparisons as in the extensions: the node is the same double build.
+ECU_C_FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-Wconversion",
+               "-Wdouble-promotion", "-pedantic", "-Werror"]
+
+
+class BuildExtWithEcuC(build_ext):
+    """build_ext, then the ``abs-ecu-c`` executable with the same compiler, where one exists.
+
+    Optional like the extensions: a machine without a compiler or without the SocketCAN headers (not
+    Linux) still installs; ``abs-ecu-c`` then says how to build it.
+    """
+
+    def run(self) -> None:
+        super().run()
+        if not sys.platform.startswith("linux"):
+            print("abs-ecu-c: not built (SocketCAN is Linux only)")
+            return
+        try:
+            self._build_ecu_c()
+        except Exception as exc:  # CompileError, LinkError, a missing compiler: the install goes on
+            print(f"abs-ecu-c: not built ({type(exc).__name__}: {exc}); abs-ecu-c will say so")
+
+    def _build_ecu_c(self) -> None:
+        digest = sources_hash(ROOT, ECU_C_SOURCES)
+        if self.inplace or getattr(self, "editable_mode", False):  # pip install -e: into the source tree
+            dest = ROOT / "controller" / "_bin"
+        else:
+            dest = Path(self.build_lib) / "controller" / "_bin"
+        dest.mkdir(parents=True, exist_ok=True)
+        cc = self.compiler
+        objects = cc.compile(ECU_C_COMPILED,
+                             output_dir=str(Path(self.build_temp) / "abs-ecu-c"),
+                             macros=[("ABS_ECU_C_SOURCE_HASH", f'"{digest}"')],
+                             include_dirs=list(ECU_C_INCLUDES), extra_postargs=ECU_C_FLAGS)
+        # link_executable uses the compiler driver (gcc), not the shared-object linker of the extensions
+        cc.link_executable(objects, "abs-ecu-c", output_dir=str(dest), libraries=["m"])
+        print(f"abs-ecu-c: built {dest / 'abs-ecu-c'}")
+
+
 setup(
+    cmdclass={"build_ext": BuildExtWithEcuC},
     ext_modules=[
         Extension(
             "dbc._ccodec",
@@ -159,16 +234,16 @@ setup(
         core_extension("controller.core._ccore_f32", real_float=True),
         Extension(
             "sim._cbatch",
-            sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "plant_sim/c/abs_batch_plant.c",
-                     "controller/core/c/abs_core.c"],
+            sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_noise.c",
+                     "plant_sim/c/abs_batch_plant.c", "controller/core/c/abs_core.c"],
             include_dirs=["."],
-            depends=["sim/c/abs_batch_loop.h", "plant_sim/c/abs_batch_plant.h",
+            depends=["sim/c/abs_batch_loop.h", "sim/c/abs_batch_noise.h", "plant_sim/c/abs_batch_plant.h",
                      "controller/core/c/abs_core.h"],
             define_macros=[("ABS_CBATCH_SOURCE_HASH", f'"{sources_hash(ROOT, BATCH_C_SOURCES)}"')],
             # bit-identical to plant_sim.batch / sim.batch and to the scalar core: no FMA, libm exp().
             # -O3 and no semantic interposition (the loop's calls into the plant and the curve are direct,
             # inlinable): about 5 % off the period (min of 5 runs each); neither changes a rounding.
-            extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden",
+            extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden", "-fno-plt",
                                 "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
             libraries=["m"],
             optional=True,
