@@ -305,10 +305,12 @@ void abs_shell_encode_cmd(abs_shell_t *sh, abs_monitors_t *mon, const abs_core_o
         } else {
             /* within the limits */
         }
-        if (target > (prev + max_step_v)) {
-            target = prev + max_step_v;
-        } else if (target < (prev - max_step_v)) {
-            target = prev - max_step_v;
+        const real_t slew_hi_v = prev + max_step_v;
+        const real_t slew_lo_v = prev - max_step_v;
+        if (target > slew_hi_v) {
+            target = slew_hi_v;
+        } else if (target < slew_lo_v) {
+            target = slew_lo_v;
         } else {
             /* within the slew limit */
         }
