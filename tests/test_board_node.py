@@ -11,7 +11,6 @@ CI (as in test_board.py).
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 from test_board import _need
@@ -130,18 +129,18 @@ def test_emulated_stop_runs_the_reference_schedule(replay: tuple) -> None:
     assert 0 < high_water <= STACK_GOAL_BYTES
 
 
-def test_misra_findings_are_the_node_files_own(tmp_path: Path) -> None:
-    """cppcheck's MISRA addon over the board's C *with* the node's three files: the node's files are not in
-    the CI list yet (their findings are open, docs/porting.md section 7, ``python -m tools.board.node
-    --misra``), but adding them changes nothing elsewhere: every finding is in ``abs_node*`` / ``abs_shell*``
-    or the generated calibration headers they include, none in the board C that is checked clean."""
+def test_the_node_files_are_in_the_misra_ci_list_and_clean() -> None:
+    """The node's three files are in ``tools.board.misra.SOURCES`` (the list tests/test_board.py checks clean)
+    with the generated calibration headers on the include path, and ``python -m tools.board.node --misra``
+    finds nothing: every finding is fixed or a deviation documented in docs/porting.md."""
     from test_board import _need_cppcheck
 
-    _need_cppcheck()
-    from tools.board.node import misra_findings
+    from tools.board import misra
 
-    found = misra_findings(tmp_path)
-    own = ("controller/c/abs_node", "controller/c/abs_shell")
-    elsewhere = [str(f) for f in found if not (f.file.startswith(own) or str(tmp_path) in f.file)]
-    print(f"{len(found)} MISRA findings in the node's files")
-    assert not elsewhere, elsewhere
+    node = {"controller/c/abs_node.c", "controller/c/abs_shell.c", "controller/c/abs_node_board.c"}
+    assert node <= {str(p.relative_to(misra.REPO)) for p in misra.SOURCES}
+    _need_cppcheck()
+    from tools.board.node import main, misra_findings
+
+    assert misra_findings() == []
+    assert main(["--misra"]) == 0

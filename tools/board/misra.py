@@ -45,6 +45,12 @@ SAFETY_DIR = REPO / "controller" / "safety" / "c"
 SOURCES = (*SOURCES, *(SAFETY_DIR / f"{m}.c" for m in ("abs_rx", "abs_dtc", "abs_monitors", "abs_modes",
                                                        "abs_supervisor")))
 INCLUDES = (*INCLUDES, SAFETY_DIR)
+# The ECU node (controller/c: the shell, the node, its board entry points). abs_node_board.c includes the
+# generated calibration headers: the core's from controller/core/c, the monitors' from controller/c/posix
+# (abs-ecu-c's, written by `python -m tools.board.node`; every generated instance has the same shape).
+NODE_DIR = REPO / "controller" / "c"
+SOURCES = (*SOURCES, *(NODE_DIR / f"{m}.c" for m in ("abs_node", "abs_shell", "abs_node_board")))
+INCLUDES = (*INCLUDES, NODE_DIR / "posix")
 
 
 @dataclass(frozen=True, slots=True)
