@@ -165,7 +165,7 @@ def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
             if k % div_status == 0:
                 sh.encode_status(1, out, False, 0, 0, 0)
                 sh.encode_dtc(node.safety_out)
-            if k % div_diag == 0:
+            if k % div_diag == div_status // 2:  # the node's ABS_Diag phase
                 sh.encode_diag(out, True)
             samples.append(clock() - t0)
     return samples

@@ -151,6 +151,13 @@ class EcuNode:
         period = config.period_s
         self._div_status = max(1, round(self.shell.status.cycle_time_s / period))
         self._div_diag = max(1, round(self.shell.diag.cycle_time_s / period))
+        # Transmit schedule as countdowns (periods until the message is due; the C port's uint32_t, no
+        # division per period). ABS_Diag is phased half a status cycle after the status pair (DBC
+        # GenMsgStartDelayTime 5 ms), so no period queues more than three frames: a bxCAN board has three
+        # transmit mailboxes (docs/porting.md). With div_status 1 (a period >= the status cycle) no phase
+        # can avoid the pair; the divisors come from the DBC's 10 / 20 ms cycle times.
+        self._status_wait = 0
+        self._diag_wait = self._div_status // 2
         self.tx: list[MessageCodec] = [self.shell.cmd] * 4  # preallocated send list, first n_tx used
         self.n_tx = 0
         self.mode = int(Mode.INIT)
@@ -229,17 +236,20 @@ class EcuNode:
         n = 0
         self.tx[n] = sh.encode_cmd(self.out, safe, self._max_step_v, self._limit_v)
         n += 1
-        k = self.k
-        if stopping or k % self._div_status == 0:
+        status_due = self._status_wait == 0
+        self._status_wait = self._div_status - 1 if status_due else self._status_wait - 1
+        diag_due = self._diag_wait == 0
+        self._diag_wait = self._div_diag - 1 if diag_due else self._diag_wait - 1
+        if stopping or status_due:
             lamp = WarnLamp.ON if stopping or self.can_state >= CAN_PASSIVE else so.lamp
             self.tx[n] = sh.encode_status(self.mode, self.out, discharge, self.deadline_misses, self.overruns,
                                           lamp)
             self.tx[n + 1] = sh.encode_dtc(so)
             n += 2
-        if k % self._div_diag == 0:
+        if diag_due and not stopping:  # stopping sends the status pair every period: no room for diag
             self.tx[n] = sh.encode_diag(self.out, not safe)
             n += 1
-        self.k = k + 1
+        self.k += 1
         self.n_tx = n
         return n
 

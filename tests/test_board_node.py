@@ -96,15 +96,17 @@ def test_libgcc_helper_frames_are_read_from_the_disassembly() -> None:
 
 
 def test_emulated_stop_runs_the_reference_schedule(replay: tuple) -> None:
-    """Every period: one ABS_PiezoCmd; ABS_Status + ABS_StatusDtc every 10th (ABS_Diag every 20th goes to
-    a fourth mailbox the board does not have: it is refused and counted, see docs/porting.md); the
-    reported mode is the Python node's in every status frame; commands within 1.5 V (3 codec steps) of
-    the double reference with the same valve modes, instructions and stack within the issue's goals."""
+    """Every period: one ABS_PiezoCmd; ABS_Status + ABS_StatusDtc every 10th, ABS_Diag every 20th from its
+    start delay (5 ms, never with the status pair): every frame finds one of the board's three transmit
+    mailboxes, none refused (docs/porting.md); the reported mode is the Python node's in every status
+    frame; commands within 1.5 V (3 codec steps) of the double reference with the same valve modes,
+    instructions and stack within the issue's goals."""
     stop, periods, high_water = replay
     assert len(periods) == len(stop.cmds) > 1000
     for k, p in enumerate(periods):
         ids = [fid for fid, _ in p.sent]
-        expected = [CMD.frame_id] + ([STATUS.frame_id, DTC.frame_id] if k % 10 == 0 else [])
+        expected = [CMD.frame_id] + ([STATUS.frame_id, DTC.frame_id] if k % 10 == 0 else []) + (
+            [DIAG.frame_id] if k % 20 == 5 else [])
         assert ids == expected, k
         if k % 10 == 0:
             st = DB.decode_message(STATUS.frame_id, p.sent[1][1], decode_choices=False)

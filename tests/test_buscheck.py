@@ -192,11 +192,22 @@ def test_synthetic_bus_conforms_with_timing_and_the_dbc_bus_load() -> None:
     assert load["load_percent"] == pytest.approx(100.0 * nominal / 1e6, rel=0.01)
 
 
+def _first_diag_sna(frames: list[can.Message]) -> list[can.Message]:
+    """The log with its first ``ABS_Diag`` as the ECU sends it while its estimate is not valid (every signal
+    SNA, the frame of an INIT / safe period). Since ``ABS_Diag``'s 5 ms phase (never in the status pair's
+    period, none while stopping) a clean lockstep stop has no diag in such a period, so it is made here."""
+    diag = DB.get_message_by_name("ABS_Diag")
+    sna = {s.name: next(k for k, v in (s.choices or {}).items() if str(v) == "SNA") for s in diag.signals}
+    i = next(j for j, f in enumerate(frames) if f.arbitration_id == diag.frame_id)
+    return [*frames[:i], reprotect(frames[i], **sna), *frames[i + 1:]]
+
+
 def test_clean_lockstep_logs_conform_without_timing(lockstep: Path, capsys: pytest.CaptureFixture[str],
                                                     tmp_path: Path) -> None:
     for name in ("ecu.log", "plant.log"):
         out_json = tmp_path / f"{name}.json"
-        args = ["--log", str(lockstep / name), "--no-timing", "--json", str(out_json)]
+        log = write_log(tmp_path / f"sna_{name}", _first_diag_sna(read_log(lockstep / name)))
+        args = ["--log", str(log), "--no-timing", "--json", str(out_json)]
         rc, out, err = run_cli(args, capsys)
         assert rc == 0, out + err
         assert "timing NOT checked" in out and "CONFORMS" in out and err == ""
@@ -218,7 +229,8 @@ def test_lockstep_timestamps_fail_the_timing_check(lockstep: Path) -> None:
 
 
 def test_strict_sna_makes_the_diag_sna_a_violation(lockstep: Path) -> None:
-    rep = check(read_log(lockstep / "ecu.log"), timing=False, strict_sna=True)
+    assert violating(check(read_log(lockstep / "ecu.log"), timing=False, strict_sna=True)) == {}
+    rep = check(_first_diag_sna(read_log(lockstep / "ecu.log")), timing=False, strict_sna=True)
     assert list(violating(rep)) == ["ABS_Diag"]
 
 
@@ -274,7 +286,7 @@ def test_crafted_frames_each_reported_on_its_message_only(lockstep: Path, tmp_pa
     assert rc == 1 and err == ""
     rep = json.loads((tmp_path / "c.json").read_text())
     clean = findings(check(read_log(lockstep / "ecu.log"), timing=False))
-    assert set(clean) == {"ABS_Diag"}  # its SNA before the estimate is valid
+    assert clean == {}  # a clean stop: no ABS_Diag in an INIT / safe period since its 5 ms phase
     expected = {
         **clean,
         "ABS_Status": {"crc_error": 1},

@@ -24,7 +24,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from ecu_bench import BRAKING, ROLLING, EcuBench
+from ecu_bench import BRAKING, DB, ROLLING, EcuBench
 
 from bench import faults as bench_faults
 from bench.fuzz import Fuzzer
@@ -41,6 +41,7 @@ from controller.node import (
     EcuNode,
 )
 from controller.safety.dtc import DtcMemory, FaultKind
+from dbc.codec import message_attribute
 from tools.board.safety import render_params_header
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -131,6 +132,37 @@ def test_fuzz_campaign_is_the_same_on_both_backends() -> None:
     assert (py.pop("backend"), c.pop("backend")) == ("python", "c")
     assert py == c
     assert c["crashes"] == 0 and c["violations"] == 0 and {"INIT", "ACTIVE"} <= set(c["modes_seen"])
+
+
+@needs_cnode
+def test_no_period_queues_more_than_three_frames_on_either_backend() -> None:
+    """The transmit schedule (countdowns): ABS_PiezoCmd every period, the status pair every 10 periods from
+    k = 0, ABS_Diag every 20 from its DBC start delay (5 ms, half a status cycle), never in the pair's
+    period; while stopping the pair every period and no ABS_Diag. So a board with three transmit mailboxes
+    (bxCAN) takes every frame: at most 3 per period, the same send lists on both nodes."""
+    m_status, m_diag = (DB.get_message_by_name(n) for n in ("ABS_Status", "ABS_Diag"))
+    delay_ms = int(message_attribute(m_diag, "GenMsgStartDelayTime", 0))
+    assert (m_status.cycle_time, m_diag.cycle_time, delay_ms) == (10, 20, 5)  # the DBC, at 1 ms periods
+    benches = [EcuBench(BRAKING, EcuConfig(ecu_backend=b)) for b in ("python", "c")]
+    sends: list[list[tuple[str, ...]]] = [[], []]
+    for j, b in enumerate(benches):
+        assert b.node.k == 0
+        for _ in range(400):
+            b.run(1)
+            sends[j].append(tuple(m.name for m in b.node.tx[:b.node.n_tx]))
+        for k in range(30):  # the stop: the safe command and the status pair every period
+            b.node.cycle((400 + k) * MS, stopping=True)
+            sends[j].append(tuple(m.name for m in b.node.tx[:b.node.n_tx]))
+    assert sends[0] == sends[1]
+    assert max(len(s) for s in sends[1]) == 3
+    for k, sent in enumerate(sends[1]):
+        expect = ["ABS_PiezoCmd"]
+        if k >= 400 or k % 10 == 0:
+            expect += ["ABS_Status", "ABS_StatusDtc"]
+        if k < 400 and k % 20 == delay_ms:
+            expect.append("ABS_Diag")
+        assert list(sent) == expect, k
+    assert benches[1].node.k == benches[0].node.k == 430  # k still counts the cycles
 
 
 @needs_cnode

@@ -225,11 +225,12 @@ def test_schedule_counts(run: Run) -> None:
 
     Plant frames (sensor set of period k when due): exact, plus one ``SIM_Control`` (STOPPED) at the end.
     ECU frames: cycle k sends ``ABS_PiezoCmd`` every period, ``ABS_Status``/``ABS_StatusDtc`` when
-    k % 10 == 0 and ``ABS_Diag`` when k % 20 == 0 -- exact for the P in-run cycles.  Edges, measured and
-    bounded instead of guessed: the start edge adds H >= 1 ``ABS_Status`` heartbeats (the ECU announces
-    itself every 10 ms of wall time until the plant's first set; H depends on process start-up time);
+    k % 10 == 0 and ``ABS_Diag`` when k % 20 == 5 (its DBC start delay) -- exact for the P in-run cycles.
+    Edges, measured and bounded instead of guessed: the start edge adds H >= 1 ``ABS_Status`` heartbeats
+    (the ECU announces itself every 10 ms of wall time until the plant's first set; H depends on process
+    start-up time);
     the stop edge adds S safe-state cycles (2 after SIGTERM, 2 more if the plant was silent for 3 s
-    before), each sending cmd + status + DTC (+ diag when k % 20 == 0).
+    before), each sending cmd + status + DTC (no diag: at most 3 frames a period).
     """
     P = run.result["periods"]
     assert P > 300
@@ -254,12 +255,12 @@ def test_schedule_counts(run: Run) -> None:
     S = ecu_cycles - P
     assert S in (2, 4), (ecu_cycles, P)
     div_status, _ = _schedule(STATUS)
-    div_diag, _ = _schedule(DIAG)
+    div_diag, off_diag = _schedule(DIAG)
     assert _schedule(CMD) == (1, 0) and _schedule(DTC) == (div_status, 0)
     expected[CMD] = P + S
     expected[STATUS] = H + _due(P, div_status) + S
     expected[DTC] = _due(P, div_status) + S
-    expected[DIAG] = _due(P + S, div_diag)
+    expected[DIAG] = _due(P, div_diag, off_diag)
     assert dict(counts) == expected
     # the nominal rate check the exact formula implies: count = P * T / cycle time, +-1 (phase)
     for name in TX_ORDER:

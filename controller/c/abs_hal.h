@@ -56,8 +56,9 @@ typedef enum {
 } abs_hal_tx_status_t;
 
 /* Queue one classic CAN data frame (standard 11-bit id, dlc 0..8) for transmission; frame->timestamp_us
- * is ignored. Called by the node only, from the tick, up to 4 frames per tick (ABS_PiezoCmd every tick,
- * ABS_Status / ABS_StatusDtc / ABS_Diag at 10 ms). Never blocks, never waits for the bus: at most a
+ * is ignored. Called by the node only, from the tick, up to 3 frames per tick (ABS_PiezoCmd every tick,
+ * ABS_Status + ABS_StatusDtc at 10 ms, ABS_Diag at 20 ms 5 ms after them: three transmit mailboxes, as
+ * bxCAN has, take every frame). Never blocks, never waits for the bus: at most a
  * copy into a mailbox (a few us). Transmit priority on the bus is the identifier's (ABS_PiezoCmd 0x010
  * wins arbitration); a board with a transmit FIFO must send in identifier order (FDCAN TX queue mode),
  * or a stale ABS_PiezoCmd can sit behind a status frame. */

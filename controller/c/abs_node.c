@@ -78,6 +78,8 @@ static void node_start(abs_node_t *node, const abs_node_config_t *config)
     node->can_state = ABS_NODE_CAN_ACTIVE;
     node->bus_off_since_ns = -1;
     node->k = 0;
+    node->status_wait = 0u;
+    node->diag_wait = config->div_status / 2u; /* ABS_Diag half a status cycle after the pair */
     node->deadline_misses = 0;
     node->overruns = 0;
     node->stalls = 0;
@@ -161,6 +163,8 @@ static int32_t node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
     int32_t mode;
     uint8_t safe;
     uint32_t n;
+    uint8_t status_due;
+    uint8_t diag_due;
     si->now_ns = now_ns;
     si->ready = abs_shell_refresh(sh, now_ns);
     si->deadline_misses = node->deadline_misses;
@@ -183,7 +187,12 @@ static int32_t node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
     abs_shell_encode_cmd(sh, &node->safety.monitors, &node->out, safe, cfg->max_step_v, cfg->limit_v);
     node->tx[n] = ABS_SHELL_TX_CMD;
     n++;
-    if ((stopping != 0u) || ((node->k % (int64_t)cfg->div_status) == 0)) {
+    /* countdowns, not k % div: no 64-bit division (libgcc's __aeabi_ldivmod on the M4) per period */
+    status_due = (node->status_wait == 0u) ? 1u : 0u;
+    node->status_wait = (status_due != 0u) ? (cfg->div_status - 1u) : (node->status_wait - 1u);
+    diag_due = (node->diag_wait == 0u) ? 1u : 0u;
+    node->diag_wait = (diag_due != 0u) ? (cfg->div_diag - 1u) : (node->diag_wait - 1u);
+    if ((stopping != 0u) || (status_due != 0u)) {
         const int32_t lamp = ((stopping != 0u) || (node->can_state >= ABS_NODE_CAN_PASSIVE)) ? ABS_LAMP_ON : so->lamp;
         abs_shell_encode_status(sh, node->mode, &node->out, node->discharge, node->deadline_misses,
                                 node->overruns, lamp);
@@ -192,7 +201,7 @@ static int32_t node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
         node->tx[n + 1u] = ABS_SHELL_TX_DTC;
         n += 2u;
     }
-    if ((node->k % (int64_t)cfg->div_diag) == 0) {
+    if ((diag_due != 0u) && (stopping == 0u)) { /* stopping: the pair every period, no room for diag */
         abs_shell_encode_diag(sh, &node->out, (safe == 0u) ? 1u : 0u);
         node->tx[n] = ABS_SHELL_TX_DIAG;
         n++;

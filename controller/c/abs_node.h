@@ -9,8 +9,11 @@
  *   abs_node_cycle()     once per period: calibration switch (before the start only), validity refresh,
  *                        supervision (abs_supervisor_step), the decision into the valid flags, the core
  *                        step (every mode after INIT), the transmit schedule: ABS_PiezoCmd every period,
- *                        ABS_Status + ABS_StatusDtc every div_status periods (and while stopping),
- *                        ABS_Diag every div_diag periods; in INIT, PASSIVE, FAILSAFE, while stopping and
+ *                        ABS_Status + ABS_StatusDtc every div_status periods from k = 0 (and every
+ *                        period while stopping), ABS_Diag every div_diag periods from k = div_status / 2
+ *                        (the DBC's GenMsgStartDelayTime; never while stopping), so no period queues
+ *                        more than 3 frames (a bxCAN board's 3 transmit mailboxes) when div_diag is a
+ *                        multiple of div_status >= 2; countdowns (uint32_t), no division; in INIT, PASSIVE, FAILSAFE, while stopping and
  *                        while the CAN controller is bus-off the safe command (PASS_THROUGH, voltage slewed
  *                        to 0 V, discharge request);
  *   node->tx[0 .. n_tx-1] the messages to send this period (ABS_SHELL_TX_*), payload in shell.frame[tx].
@@ -105,7 +108,9 @@ typedef struct {
     int32_t mode;          /* the mode reported in ABS_Status (PASSIVE while stopping / bus-off) */
     int32_t can_state;     /* ABS_NODE_CAN_* of the last abs_node_can_status() */
     int64_t bus_off_since_ns; /* when the current bus-off began (-1: not bus-off) */
-    int64_t k;             /* cycles done */
+    int64_t k;             /* cycles done (statistics; the schedule runs on the countdowns below) */
+    uint32_t status_wait;  /* periods until ABS_Status / ABS_StatusDtc are due (0: this period) */
+    uint32_t diag_wait;    /* periods until ABS_Diag is due (starts at div_status / 2: its phase) */
     int64_t deadline_misses; /* the runtime's / board's counts (supervisor inputs, ABS_Status) */
     int64_t overruns;
     int64_t stalls;
