@@ -33,7 +33,7 @@ from controller.core.params import ControllerParams
 from controller.safety import modes as py_modes
 from controller.safety import rx as py_rx
 from controller.safety import supervisor as py_supervisor
-from controller.safety.dtc import ST_FAILED_THIS_CYCLE, ST_TEST_FAILED, DtcEntry, DtcMemory, FaultKind
+from controller.safety.dtc import DtcLookups, DtcMemory, FaultKind
 
 __all__ = ["BACKEND", "BACKEND_ENV", "BACKEND_REASON", "C_SOURCES", "PARAM_FIELDS", "DtcDiagnostics",
            "Safety", "available", "bind_diagnostics",
@@ -140,15 +140,11 @@ _PYTHON: Final = Safety("python", py_rx.RxChecker, py_rx.RxStatus, py_supervisor
                         py_supervisor.SafetyInputs, py_modes.SafetyOutputs, py_modes.apply_decision, None)
 
 
-class DtcDiagnostics:
+class DtcDiagnostics(DtcLookups):
     """The reference's diagnostics lookups (:class:`controller.safety.dtc.DtcMemory`'s) over a C
     ``abs_dtc_memory_t`` view: ``entries``, ``status``, ``latched``, ``fdc``, ``first_failed_ns`` and the
     entry bases, set by :func:`bind_diagnostics`; ``modes``: the ``abs_mode_manager_t`` view."""
 
-    entries: tuple[DtcEntry, ...]
-    _base: list[int]
-    status: Any
-    latched: Any
     modes: Any
 
     @property
@@ -159,27 +155,6 @@ class DtcDiagnostics:
     @property
     def failsafe_latched(self) -> int:
         return int(self.modes.failsafe_latched)
-
-    # deliberate duplicate: the C backend's DtcMemory view answers controller.safety.dtc.DtcMemory's
-    # diagnostics lookups over the C arrays (the same queries, other storage)
-    def entry_index(self, kind: FaultKind, index: int = 0) -> int:
-        """Index of the DTC entry of ``kind`` for wheel / slot ``index``."""
-        return self._base[kind] + index
-
-    def failed(self, kind: FaultKind, index: int = 0) -> bool:
-        """testFailed (or latched) for that entry."""
-        e = self._base[kind] + index
-        return (self.status[e] & ST_TEST_FAILED) != 0 or self.latched[e] != 0
-
-    def active(self) -> list[DtcEntry]:
-        """Entries with testFailed or latched (diagnostics; allocates)."""
-        status, latched = self.status, self.latched
-        return [e for i, e in enumerate(self.entries) if status[i] & ST_TEST_FAILED or latched[i]]
-
-    def ever_failed(self) -> list[DtcEntry]:
-        """Entries that failed in this operation cycle (diagnostics; allocates)."""
-        return [e for i, e in enumerate(self.entries) if self.status[i] & ST_FAILED_THIS_CYCLE]
-
 
 
 def bind_diagnostics(obj: Any, dtcs: Any, params: ControllerParams, n_slots: int, source: str) -> None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from array import array
 from enum import IntEnum
-from typing import Final, NamedTuple
+from typing import Any, Final, NamedTuple
 
 # DTC maturation
 FDC_MAX: Final = 127
@@ -159,7 +159,36 @@ def _entries(n_slots: int) -> tuple[tuple[DtcEntry, ...], list[int]]:
     return tuple(entries), base
 
 
-class DtcMemory:
+class DtcLookups:
+    """Diagnostics lookups over a DTC memory's arrays (``entries``, the entry bases ``_base``, ``status``,
+    ``latched``): shared by :class:`DtcMemory` and the C backend's view of ``abs_dtc_memory_t``
+    (:class:`controller.safety.backend.DtcDiagnostics`), so both answer the same queries."""
+
+    entries: tuple[DtcEntry, ...]
+    _base: list[int]
+    status: Any
+    latched: Any
+
+    def entry_index(self, kind: FaultKind, index: int = 0) -> int:
+        """Index of the DTC entry of ``kind`` for wheel / slot ``index``."""
+        return self._base[kind] + index
+
+    def failed(self, kind: FaultKind, index: int = 0) -> bool:
+        """testFailed (or latched) for that entry."""
+        e = self._base[kind] + index
+        return (self.status[e] & ST_TEST_FAILED) != 0 or self.latched[e] != 0
+
+    def active(self) -> list[DtcEntry]:
+        """Entries with testFailed or latched (diagnostics; allocates)."""
+        status, latched = self.status, self.latched
+        return [e for i, e in enumerate(self.entries) if status[i] & ST_TEST_FAILED or latched[i]]
+
+    def ever_failed(self) -> list[DtcEntry]:
+        """Entries that failed in this operation cycle (diagnostics; allocates)."""
+        return [e for i, e in enumerate(self.entries) if self.status[i] & ST_FAILED_THIS_CYCLE]
+
+
+class DtcMemory(DtcLookups):
     """Status, FDC and latch of every DTC entry; :meth:`debounce` once per period."""
 
     def __init__(self, n_slots: int, period_s: float) -> None:
@@ -188,25 +217,6 @@ class DtcMemory:
     def base(self, kind: int) -> int:
         """Index of the first entry of ``kind`` (entries of a kind are consecutive: wheel or slot order)."""
         return self._base[kind]
-
-    # deliberate duplicate: the C backend's DtcMemory view answers controller.safety.dtc.DtcMemory's
-    # diagnostics lookups over the C arrays (the same queries, other storage)
-    def entry_index(self, kind: FaultKind, index: int = 0) -> int:
-        """Index of the DTC entry of ``kind`` for wheel / slot ``index``."""
-        return self._base[kind] + index
-
-    def failed(self, kind: FaultKind, index: int = 0) -> bool:
-        """testFailed (or latched) for that entry."""
-        e = self._base[kind] + index
-        return (self.status[e] & ST_TEST_FAILED) != 0 or self.latched[e] != 0
-
-    def active(self) -> list[DtcEntry]:
-        """Entries with testFailed or latched (diagnostics; allocates)."""
-        return [e for i, e in enumerate(self.entries) if self.status[i] & ST_TEST_FAILED or self.latched[i]]
-
-    def ever_failed(self) -> list[DtcEntry]:
-        """Entries that failed in this operation cycle (diagnostics; allocates)."""
-        return [e for i, e in enumerate(self.entries) if self.status[i] & ST_FAILED_THIS_CYCLE]
 
     # ------------------------------------------------------------------ per period
     def clear_raw(self) -> None:
