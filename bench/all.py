@@ -100,15 +100,20 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
                  f"{f(r['cycle_median_us'], 2)} / {f(r['cycle_p99_us'], 2)} us"),
                 ("full ECU cycle (with supervision), Python node, median",
                  f"{f(r['python_cycle_median_us'], 2)} us"),
-                ("decode + E2E + step + encode (no supervision), median / p99",
+                (f"decode + E2E + step + encode (no supervision), {r['ecu_backend']} node, median / p99",
                  f"{f(r['io_cycle_median_us'], 2)} / {f(r['io_cycle_p99_us'], 2)} us"),
+                ("decode + E2E + step + encode (no supervision), Python node, median / p99",
+                 f"{f(r['python_io_cycle_median_us'], 2)} / {f(r['python_io_cycle_p99_us'], 2)} us"),
                 ("cycle, cantools + dicts (naive, no supervision), median",
                  f"{f(r['naive_cycle_median_us'], 2)} us"),
-                ("naive / decode+step+encode",
+                (f"naive / decode+step+encode, {r['ecu_backend']} node",
                  f"{f(r['io_cycle_ratio'])}x (I/O part only {f(r['io_ratio'])}x; bound with free I/O "
                  f"{f(r['ratio_bound'])}x; naive / full ECU cycle {f(r['cycle_ratio'])}x)"),
-                ("supervision (monitors, DTC debounce, modes), median",
-                 f"{f(r['supervision_median_us'], 1)} us"),
+                ("naive / decode+step+encode, Python node (information)",
+                 f"{f(r['python_io_cycle_ratio'])}x"),
+                ("supervision (monitors, DTC debounce, modes), median, "
+                 f"{r['ecu_backend']} node / Python node",
+                 f"{f(r['supervision_median_us'], 1)} / {f(r['python_supervision_median_us'], 1)} us"),
                 ("replayed stop", f"{r['periods']} periods, {f(r['frames_per_period'])} frames/period")]
     elif name == "ecu_cycle":
         rows = [("cycle median / p99 / max", f"{f(r['cycle_median_us'])} / {f(r['cycle_p99_us'])} / "

@@ -16,14 +16,17 @@ are recorded.  The benchmark then replays them (fresh state each repetition, so 
   encode ``ABS_PiezoCmd`` and, at their rates, ``ABS_Status``/``ABS_StatusDtc``/``ABS_Diag``) on the default
   node backend (``ecu_backend``: the board's C node where built); ``python_cycle`` the same on the Python node
   (its core and safety on their default backends), in the same run;
+* ``io_cycle``: decode + E2E + step + encode alone (:func:`unsupervised_period`: the same node without its
+  supervisor, as the naive cycle has none) on the default node: on the C node the C shell and the C core;
+  ``python_io_cycle`` the same on the Python node (Python shell, its default core), for information;
 * ``naive_cycle``: the same work written the obvious way: cantools ``decode`` into dicts, the E2E check
   with :class:`dbc.e2e.P11Receiver`, dicts copied into ``Inputs``, the same core step, output dicts,
   cantools ``encode`` and :func:`dbc.e2e.p11_protect`.  It is the in-run baseline of the ratio.
 
 Goals: core step on the default backend <= 1 us median (issue 11; the Python reference's goal was 5 us,
-issue 7), decode + step + encode >= 10x faster than the naive one (issue 7), and the full supervised cycle
-of the default node >= 10x faster than the naive one (issue 12).  Times in us; ``gc`` disabled while
-timing, as in the real-time processes.
+issue 7), decode + step + encode (``io_cycle``, default node) >= 10x faster than the naive one (issue 7),
+and the full supervised cycle of the default node >= 10x faster than the naive one (issue 12).  Times in
+us; ``gc`` disabled while timing, as in the real-time processes.
 """
 
 from __future__ import annotations
@@ -32,9 +35,11 @@ import argparse
 import gc
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import cantools
+import numpy as np
 
 from bench.common import format_goals, goal_row, machine, percentile, write_json
 from common import cli
@@ -138,35 +143,88 @@ def time_cycle(frames: list[Frames], repeat: int, ecu_backend: str | None = None
     return samples
 
 
-def time_cycle_unsupervised(frames: list[Frames], repeat: int) -> list[int]:
-    """Per-period ns of decode + step + encode alone: ``EcuNode.cycle`` without the supervisor.
+Period = Callable[[int, int, Frames], None]
 
-    The naive cycle has no supervision (monitors, DTC debounce, mode manager), so this is the
-    like-for-like figure for issue 7's ratio; ``python_cycle - this`` is what the supervision costs. On the
-    Python node (its shell's calls taken apart; the C node's cycle is one call).
+
+def unsupervised_period(node: Any) -> Period:
+    """``period(k, now_ns, frames)``: decode + E2E + step + encode of one period on ``node`` without the
+    supervisor (monitors, DTC debounce, mode manager), the like-for-like figure for issue 7's ratio (the
+    naive cycle has no supervision either).
+
+    The node's own shell and core run, with the transmit schedule of :meth:`EcuNode.cycle` (ABS_PiezoCmd
+    every period, the status pair every ``div_status``, ABS_Diag phased half a status cycle later):
+
+    * the Python node (:class:`controller.node.EcuNode`): its shell's calls taken apart
+      (``on_frame``, ``refresh``, the core step on its core backend, ``encode_*``);
+    * the C node (:class:`controller.cnode.CEcuNode`): the C shell's entry points (``abs_shell_on_frame``,
+      ``abs_shell_refresh``, ``abs_shell_encode_*`` through the node's methods) and the C core
+      (``abs_core_step`` through ``_ccore.step_batch`` on the node's own state / inputs / outputs structs,
+      so the shell encodes what the core wrote, in place, as ``abs_node_cycle`` does). The C node's
+      ``cycle`` is one call with the supervisor inside; this is the same C without it.
     """
+    on_frame = node.on_frame
+    period_s = node.config.period_s  # the nodes' schedule: divisors of the DBC cycle times
+    div_status = max(1, round(node.shell.status.cycle_time_s / period_s))
+    div_diag = max(1, round(node.shell.diag.cycle_time_s / period_s))
+    diag_phase = div_status // 2
+    max_step, limit = node._max_step_v, node._limit_v  # the cycle's own slew and limit settings
+    if node.backend == "python":
+        sh, step, cp, st, out = node.shell, node.core.step, node.core_params, node.state, node.out
+        refresh, inp, safety_out = sh.refresh, sh.inputs, node.safety_out
+        encode_cmd, encode_status, encode_dtc, encode_diag = (sh.encode_cmd, sh.encode_status, sh.encode_dtc,
+                                                              sh.encode_diag)
+
+        def period(k: int, now: int, frames: Frames) -> None:
+            for fid, data, dlc in frames:
+                on_frame(fid, data, dlc, now)
+            refresh(now)
+            step(cp, st, inp, out)
+            encode_cmd(out, False, max_step, limit)
+            if k % div_status == 0:
+                encode_status(1, out, False, 0, 0, 0)
+                encode_dtc(safety_out)
+            if k % div_diag == diag_phase:
+                encode_diag(out, True)
+
+        return period
+    structs = node._EXT.layout()["structs"]
+    core = node.core
+
+    def one(kind: str, name: str) -> np.ndarray:  # the node's struct as a 1-element array of its size
+        return np.frombuffer(node.storage, dtype=np.dtype((np.void, core.module.layout()[kind][0])), count=1,
+                             offset=structs[name][0])
+
+    c_state, c_inputs, c_out = one("state", "state"), one("inputs", "inputs"), one("outputs", "out")
+    c_step, c_params = core.module.step_batch, core.params(node.params)
+    c_refresh, c_cmd, c_status, c_dtc, c_diag = (node.refresh, node.encode_cmd, node.encode_status,
+                                                 node.encode_dtc, node.encode_diag)
+
+    def c_period(k: int, now: int, frames: Frames) -> None:
+        for fid, data, dlc in frames:
+            on_frame(fid, data, dlc, now)
+        c_refresh(now)
+        c_step(c_params, c_state, c_inputs, c_out)
+        c_cmd(False, max_step, limit)
+        if k % div_status == 0:
+            c_status(1, False, 0, 0, 0)
+            c_dtc()
+        if k % div_diag == diag_phase:
+            c_diag(True)
+
+    return c_period
+
+
+def time_cycle_unsupervised(frames: list[Frames], repeat: int, ecu_backend: str | None = None) -> list[int]:
+    """Per-period ns of :func:`unsupervised_period` on the node of ``ecu_backend`` (None: the default, the C
+    node where built); ``cycle - this`` is what the supervision costs on that node."""
     clock = time.perf_counter_ns
     samples: list[int] = []
     for _ in range(repeat):
-        node = EcuNode(EcuConfig(ecu_backend="python"), Codec.from_path())
-        sh, on_frame = node.shell, node.on_frame
-        step, cp = node.core.step, node.core_params
-        st, out = node.core.State(), node.core.Outputs()
-        max_step, limit = node._max_step_v, node._limit_v  # the cycle's own slew and limit settings
-        div_status, div_diag = node._div_status, node._div_diag
-        for k, period in enumerate(frames):
+        period = unsupervised_period(EcuNode(EcuConfig(ecu_backend=ecu_backend), Codec.from_path()))
+        for k, period_frames in enumerate(frames):
             now = k * 1_000_000
             t0 = clock()
-            for fid, data, dlc in period:
-                on_frame(fid, data, dlc, now)
-            sh.refresh(now)
-            step(cp, st, sh.inputs, out)
-            sh.encode_cmd(out, False, max_step, limit)
-            if k % div_status == 0:
-                sh.encode_status(1, out, False, 0, 0, 0)
-                sh.encode_dtc(node.safety_out)
-            if k % div_diag == div_status // 2:  # the node's ABS_Diag phase
-                sh.encode_diag(out, True)
+            period(k, now, period_frames)
             samples.append(clock() - t0)
     return samples
 
@@ -287,6 +345,7 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         cycle_ns = time_cycle(frames, repeat)
         py_cycle_ns = time_cycle(frames, repeat, "python")
         io_ns = time_cycle_unsupervised(frames, repeat)
+        py_io_ns = time_cycle_unsupervised(frames, repeat, "python")
         naive_ns = time_naive(frames, params, naive_repeat)
     finally:
         gc.enable()
@@ -309,6 +368,8 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
         "python_cycle_p99_us": percentile(py_cycle_ns, 99) * us,
         "io_cycle_median_us": percentile(io_ns, 50) * us,
         "io_cycle_p99_us": percentile(io_ns, 99) * us,
+        "python_io_cycle_median_us": percentile(py_io_ns, 50) * us,
+        "python_io_cycle_p99_us": percentile(py_io_ns, 99) * us,
         "naive_cycle_median_us": percentile(naive_ns, 50) * us,
         "naive_cycle_p99_us": percentile(naive_ns, 99) * us,
         "steps_timed": len(step_ns),
@@ -319,9 +380,12 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
     }
     res["step_speedup"] = res["python_step_median_us"] / res["step_median_us"]
     res["cycle_ratio"] = res["naive_cycle_median_us"] / res["cycle_median_us"]
-    # like for like: the naive cycle has no supervision either
+    # like for like: the naive cycle has no supervision either (the default node's shell and core; the
+    # Python node's in the same run, for information)
     res["io_cycle_ratio"] = res["naive_cycle_median_us"] / res["io_cycle_median_us"]
-    res["supervision_median_us"] = res["python_cycle_median_us"] - res["io_cycle_median_us"]
+    res["python_io_cycle_ratio"] = res["naive_cycle_median_us"] / res["python_io_cycle_median_us"]
+    res["supervision_median_us"] = res["cycle_median_us"] - res["io_cycle_median_us"]
+    res["python_supervision_median_us"] = res["python_cycle_median_us"] - res["python_io_cycle_median_us"]
     # Both cycles run the same core step, so the ratio is bounded by naive/step (Amdahl); the I/O-only
     # ratio shows what the codec itself buys.
     step_med = res["step_median_us"]
@@ -331,7 +395,8 @@ def run(repeat: int = 10, naive_repeat: int = 2, max_periods: int | None = None)
     res["goals"] = [
         goal_row(f"core step median ({default.name} backend)", res["step_median_us"], STEP_GOAL_US, "us",
                  False),
-        goal_row("naive / fast decode+step+encode", res["io_cycle_ratio"], CYCLE_RATIO_GOAL, "x", True),
+        goal_row(f"naive / fast decode+E2E+step+encode ({res['ecu_backend']} node, no supervision)",
+                 res["io_cycle_ratio"], CYCLE_RATIO_GOAL, "x", True),
         goal_row(f"naive / full supervised cycle ({res['ecu_backend']} node)", res["cycle_ratio"],
                  CYCLE_RATIO_GOAL, "x", True),
     ]
@@ -343,21 +408,25 @@ def format_table(r: dict[str, Any]) -> str:
     lines = [
         f"ECU core step and cycle, replay of a recorded stop ({r['periods']} periods, "
         f"{r['frames_per_period']:.1f} frames/period)",
-        f"{'':34s} {'median':>9s} {'p99':>9s}  [us]",
-        f"{'core step (4 wheels), ' + r['backend']:34s} {r['step_median_us']:9.2f} {r['step_p99_us']:9.2f}",
-        f"{'core step (4 wheels), python':34s} {r['python_step_median_us']:9.2f} "
+        f"{'':38s} {'median':>9s} {'p99':>9s}  [us]",
+        f"{'core step (4 wheels), ' + r['backend']:38s} {r['step_median_us']:9.2f} {r['step_p99_us']:9.2f}",
+        f"{'core step (4 wheels), python':38s} {r['python_step_median_us']:9.2f} "
         f"{r['python_step_p99_us']:9.2f}",
-        f"{'cycle: full ECU, ' + r['ecu_backend'] + ' node':34s} {r['cycle_median_us']:9.2f} "
+        f"{'cycle: full ECU, ' + r['ecu_backend'] + ' node':38s} {r['cycle_median_us']:9.2f} "
         f"{r['cycle_p99_us']:9.2f}",
-        f"{'cycle: full ECU, python node':34s} {r['python_cycle_median_us']:9.2f} "
+        f"{'cycle: full ECU, python node':38s} {r['python_cycle_median_us']:9.2f} "
         f"{r['python_cycle_p99_us']:9.2f}",
-        f"{'cycle: decode + E2E + step + encode':34s} {r['io_cycle_median_us']:9.2f} "
+        f"{'cycle: decode+E2E+step+encode, ' + r['ecu_backend']:38s} {r['io_cycle_median_us']:9.2f} "
         f"{r['io_cycle_p99_us']:9.2f}",
-        f"{'cycle: cantools + dicts (naive)':34s} {r['naive_cycle_median_us']:9.2f} "
+        f"{'cycle: decode+E2E+step+encode, python':38s} {r['python_io_cycle_median_us']:9.2f} "
+        f"{r['python_io_cycle_p99_us']:9.2f}",
+        f"{'cycle: cantools + dicts (naive)':38s} {r['naive_cycle_median_us']:9.2f} "
         f"{r['naive_cycle_p99_us']:9.2f}",
-        f"naive / decode+step+encode: {r['io_cycle_ratio']:.1f}x "
-        f"(naive / full ECU cycle {r['cycle_ratio']:.1f}x, "
-        f"supervision {r['supervision_median_us']:.1f} us); without the shared core step (I/O part only): "
+        f"naive / decode+step+encode: {r['io_cycle_ratio']:.1f}x on the {r['ecu_backend']} node, "
+        f"{r['python_io_cycle_ratio']:.1f}x on the python node "
+        f"(naive / full ECU cycle {r['cycle_ratio']:.1f}x; supervision {r['supervision_median_us']:.1f} us "
+        f"on the {r['ecu_backend']} node, {r['python_supervision_median_us']:.1f} us on the python node); "
+        f"without the shared core step (I/O part only): "
         f"{r['io_ratio']:.1f}x; upper bound with free I/O (naive / step): {r['ratio_bound']:.1f}x",
         format_goals(r["goals"]),
     ]

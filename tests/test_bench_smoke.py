@@ -34,6 +34,36 @@ def test_step(tmp_path: Path) -> None:
     from controller.core.backend import BACKEND
 
     assert r["backend"] == BACKEND and r["python_step_median_us"] > 0.0
+    assert r["io_cycle_median_us"] > 0.0 and r["python_io_cycle_median_us"] > 0.0
+    goal = next(g for g in r["goals"] if "decode+E2E+step+encode" in g["name"])
+    assert f"({ecu_backend.BACKEND} node" in goal["name"]
+
+
+@pytest.mark.skipif(not ecu_backend.available(), reason=ecu_backend.unavailable_reason() or "no C node")
+def test_step_unsupervised_path_is_the_node_without_supervision() -> None:
+    """bench.step's io_cycle times real work: the C node's shell + C core, without the supervisor, sends
+    byte for byte what the Python node's shell + core send over the recorded stop (every frame, every
+    period), and the commands follow the controller (not a constant safe command)."""
+    from bench import step
+    from controller.node import EcuConfig, EcuNode
+    from dbc import load_database
+    from dbc.codec import Codec
+
+    frames, _snaps, _params = step.record(max_periods=300)
+    nodes = [EcuNode(EcuConfig(ecu_backend=b), Codec.from_path()) for b in ("python", "c")]
+    assert [n.backend for n in nodes] == ["python", "c"]
+    periods = [step.unsupervised_period(n) for n in nodes]
+    db = load_database()
+    volts: set[float] = set()
+    for k, period_frames in enumerate(frames):
+        sent = []
+        for node, period in zip(nodes, periods, strict=True):
+            period(k, k * 1_000_000, period_frames)
+            sh = node.shell
+            sent.append([bytes(m.buf) for m in (sh.cmd, sh.status, sh.dtc, sh.diag)])
+        assert sent[0] == sent[1], k
+        volts.add(round(db.decode_message("ABS_PiezoCmd", sent[1][0])["PzCmdVolt_FL"], 1))
+    assert len(volts) > 20  # the SMC's command moves through the stop
 
 
 @pytest.mark.parametrize("backend", ["auto", "python"])
