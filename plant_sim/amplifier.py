@@ -6,8 +6,13 @@ Per channel, every integrator sub-step ``h``:
 2. a first-order lag with the small-signal bandwidth moves the output toward it;
 3. the change is limited to ``slew_rate_vps*h`` (current limit into the stack capacitance).
 
-With the output disabled (or a requested discharge) the stack bleeds to 0 V through the discharge
-resistor, ``V(t) = V0*exp(-t/discharge_tau_s)``, still slew-limited: a stack is never shorted.
+With the output disabled (ECU lost: the plant's pass-through fallback) or a requested discharge (the ECU's
+``ABS_Status.PzDischReq``, its safe state: INIT, PASSIVE, FAILSAFE, bus-off, stopping; only with
+``AmplifierParams.discharge_on_request``, off by default, see there) the output stage ignores the command
+and the stack bleeds to 0 V through the discharge resistor,
+``V(t) = V0*exp(-t/discharge_tau_s)`` (default 10 ms: 1 kOhm across a 10 uF stack, 0.35 A from 350 V, well
+inside the 2 A current limit), still slew-limited: a stack is never shorted (notes-reliability 2.3).  The
+command is obeyed again once the request is withdrawn.
 Fault injection (:mod:`plant_sim.faults`) per channel through ``fault`` / ``limit_v``: open load (the
 stack is disconnected and keeps its charge, leakage only), short (stack voltage 0) and saturation
 (output limited to +-``limit_v``).
@@ -31,7 +36,7 @@ _SHORT: Final = int(AmpFault.SHORT)
 class Amplifier:
     """Four-channel piezo amplifier (FL, FR, RL, RR); output voltages in ``voltage_v``."""
 
-    __slots__ = ("_alpha", "_discharge", "_hold", "fault", "limit_v", "params", "voltage_v")
+    __slots__ = ("_alpha", "_discharge", "_hold", "discharging", "fault", "limit_v", "params", "voltage_v")
 
     def __init__(self, params: AmplifierParams, h_s: float) -> None:
         self.params = params
@@ -41,9 +46,15 @@ class Amplifier:
         self._hold = math.exp(-h_s / OPEN_STACK_LEAK_TAU_S)
         self.fault: list[AmpFault] = [AmpFault.OK] * 4  # OK, OPEN_LOAD, SHORT or SATURATION (see limit_v)
         self.limit_v = [math.inf] * 4
+        self.discharging = False  # the discharge path is on at the ECU's request (PzAmpState DISCHARGING)
 
-    def step(self, command_v: list[float], enabled: bool, h_s: float) -> None:
+    def step(self, command_v: list[float], enabled: bool, h_s: float, discharge: bool = False) -> None:
+        """One integrator sub-step ``h_s`` [s] with ``command_v`` [V] held; ``enabled`` False (output stage
+        off) or ``discharge`` True (discharge requested, acted on with ``discharge_on_request``): the stacks
+        bleed through the discharge resistor."""
         p = self.params
+        self.discharging = discharge and enabled and p.discharge_on_request
+        drive = enabled and not self.discharging
         max_dv = p.slew_rate_vps * h_s
         out = self.voltage_v
         for i in range(4):
@@ -55,7 +66,7 @@ class Amplifier:
             if f == _OPEN_LOAD:  # open load: the disconnected stack keeps its charge
                 out[i] = v * self._hold
                 continue
-            if enabled:  # the amplifier node's own command limiting (NaN holds the output)
+            if drive:  # the amplifier node's own command limiting (NaN holds the output)
                 cmd = limit_command(command_v[i], v, p.voltage_min_v, p.voltage_max_v, self.limit_v[i])
                 target = v + (cmd - v) * self._alpha
             else:

@@ -30,6 +30,7 @@ ROAD_CODES: Final = {s.name.lower(): s for s in SurfaceCode if s is not SurfaceC
 # codec's values are floats, and an enum member lookup per frame would cost more than the constant.
 _AMP_READY: Final = float(AmpState.READY)
 _AMP_OFF: Final = float(AmpState.OFF)
+_AMP_DISCHARGING: Final = float(AmpState.DISCHARGING)
 _PEDAL_PRESSED: Final = float(PedalSwitch.PRESSED)
 _PEDAL_RELEASED: Final = float(PedalSwitch.RELEASED)
 HV_RAIL_V: Final = 400.0  # PIEZO_AmpFault PzHvRailVolt: the emulated amplifier's rail
@@ -75,7 +76,10 @@ class PlantIO:
     """Plant side of the bus: encode sensor frames, decode and E2E-check the ECU's command.
 
     ``tx[0:n_tx]``: the frames of the last :meth:`encode_period` (payload in each codec's ``buf``).
-    ``cmd``: the latest accepted ``ABS_PiezoCmd``; ``amp_enable`` / ``amp_codes`` (``dbc.codes.AmpFault``
+    ``cmd``: the latest accepted ``ABS_PiezoCmd``, with ``cmd.discharge`` the latest accepted
+    ``ABS_Status.PzDischReq`` (``discharge_requested``) as it stood when that command arrived (the amplifier
+    discharges the stacks while it holds where it acts on the request, ``PzAmpState`` DISCHARGING);
+    ``amp_enable`` / ``amp_codes`` (``dbc.codes.AmpFault``
     per channel) / ``run_state`` (``dbc.codes.RunState``): what ``PIEZO_AmpStatus``, ``PIEZO_AmpFault``
     and ``SIM_Control`` report (set by the run).
     """
@@ -131,7 +135,7 @@ class PlantIO:
         self.cmds_accepted = 0
         self.cmds_rejected = 0
         self.ecu_seen = False  # any accepted ABS_Status or ABS_PiezoCmd
-        self.discharge_requested = False
+        self.discharge_requested = False  # the latest accepted ABS_Status.PzDischReq
         self.amp_enable = True
         self.amp_codes = [0, 0, 0, 0]  # PIEZO_AmpFault code per channel (fault injection)
 
@@ -179,7 +183,7 @@ class PlantIO:
     def _fill_amp_status(self, v: MutableSequence[float], ix: tuple[int, ...], s: PlantSample) -> None:
         for i in range(4):
             v[ix[i]] = s.stack_voltage_v[i]
-        v[ix[4]] = _AMP_READY if self.amp_enable else _AMP_OFF
+        v[ix[4]] = _AMP_OFF if not self.amp_enable else _AMP_DISCHARGING if s.amp_discharging else _AMP_READY
 
     def _fill_amp_fault(self, v: MutableSequence[float], ix: tuple[int, ...], s: PlantSample) -> None:
         for i in range(4):
@@ -214,6 +218,10 @@ class PlantIO:
             for i in range(4):
                 self.cmd.voltage_v[i] = v[self._i_volt[i]]
                 self.cmd.modulate[i] = v[self._i_mode[i]] >= 0.5
+            # The discharge request takes effect with the command: the ECU sends ABS_Status after the period's
+            # ABS_PiezoCmd, so in lockstep / real time it reaches the plant after that period's step; applied
+            # here, every transport (in-process, lockstep, real time) applies it in the same period.
+            self.cmd.discharge = self.discharge_requested
             self.cmd_counter = c.rx_counter
             self.cmds_accepted += 1
             self.ecu_seen = True
@@ -221,5 +229,5 @@ class PlantIO:
         s = self.status_codec
         if frame_id == s.frame_id and status_accepted(s.unpack(data, dlc, s.values)):
             self.ecu_seen = True
-            self.discharge_requested = s.values[self._i_disch] >= 0.5
+            self.discharge_requested = s.values[self._i_disch] >= 0.5  # held until the next ABS_Status
         return False

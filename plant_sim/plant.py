@@ -69,11 +69,14 @@ class BrakeManeuver:
 
 @dataclass(slots=True)
 class PlantCommand:
-    """What the plant receives each control period (from the ECU or a test)."""
+    """What the plant receives each control period (from the ECU or a test): stack voltage commands [V]
+    and valve modes per wheel (``ABS_PiezoCmd``), the amplifier's output stage on, and the discharge request
+    (``ABS_Status.PzDischReq``: the stacks bleed to 0 V, :mod:`plant_sim.amplifier`)."""
 
     voltage_v: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0])
     modulate: list[bool] = field(default_factory=lambda: [False, False, False, False])
     amp_enable: bool = True
+    discharge: bool = False
 
 
 @dataclass(slots=True)
@@ -84,6 +87,7 @@ class PlantSample:
     wheel_speed_radps: list[float] = field(default_factory=lambda: [0.0] * 4)
     brake_pressure_pa: list[float] = field(default_factory=lambda: [0.0] * 4)
     stack_voltage_v: list[float] = field(default_factory=lambda: [0.0] * 4)
+    amp_discharging: bool = False  # the amplifier discharges the stacks at the ECU's request
     master_pressure_pa: float = 0.0
     accel_mps2: float = 0.0
     pedal_pressed: bool = False
@@ -210,7 +214,7 @@ class Plant:
         p_start = self._p_start
         for _ in range(p.substeps):
             t = self.time_s
-            self.amplifier.step(cmd.voltage_v, cmd.amp_enable, h)
+            self.amplifier.step(cmd.voltage_v, cmd.amp_enable, h, cmd.discharge)
             volts = self.amplifier.voltage_v
             p_mc = self.maneuver.master_pressure(t + h)
             # --- pressures (eq. 12, or eqs. 9-11 / 1-2 and 10)
@@ -336,6 +340,7 @@ class Plant:
         out.master_pressure_pa = self.pressure_sensors.sample(4, p_mc)
         out.pedal_pressed = p_mc > 2.0e5
         out.accel_mps2 = self.accelerometer.sample(out.true_ax_mps2)
+        out.amp_discharging = self.amplifier.discharging
         return out
 
 
