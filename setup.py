@@ -19,9 +19,14 @@
   run by the ``abs-ecu-c`` console script (controller/ecu_c.py).
 
 ``optional=True``: on a machine without a C compiler or Python headers the install still succeeds and
-:mod:`dbc.codec` / :mod:`controller.core.backend` fall back to the pure-Python code (their ``BACKEND`` says
-which one runs). The SHA-256 of the C sources is compiled in (``SOURCE_HASH``): the selection modules refuse
-a build that does not match the sources next to them (an edit whose rebuild failed quietly).
+:mod:`dbc.codec` / :mod:`controller.core.backend` & co. fall back to the pure-Python code (their ``BACKEND``
+says which one runs; ``abs-ecu`` prints its node's, the test run's header lists them all). A failed build is
+not silent: :class:`BuildExtWithEcuC` prints, for each extension that failed, a warning with the compiler's
+error and what runs instead (:data:`FALLBACKS`), and a summary at the end of the build (pip shows the build
+output with ``-v``; without it, ``python -m pytest`` and ``abs-ecu`` say which backend runs).
+
+The SHA-256 of the C sources is compiled in (``SOURCE_HASH``): the selection modules refuse a build that
+does not match the sources next to them (an edit whose rebuild failed quietly).
 
 Flags: ``-ffp-contract=off`` is what makes the compiled arithmetic round like CPython's (no FMA contraction);
 never ``-ffast-math`` (the NaN guards depend on IEEE comparisons).
@@ -33,6 +38,7 @@ from pathlib import Path
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
+from setuptools.errors import CCompilerError, CompileError, LinkError, PlatformError
 
 ROOT = Path(__file__).resolve().parent
 # Same files, order and hashing as dbc.codec.C_SOURCES / c_sources_hash (tests/test_codec_backends.py
@@ -183,6 +189,35 @@ ECU_C_FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall"
                "-Wdouble-promotion", "-pedantic", "-Werror"]
 
 
+#: What runs instead when an optional extension fails to build (the warning says it).
+FALLBACKS = {
+    "dbc._ccodec": "the CAN codec runs in Python (dbc.codec BACKEND = python): same frames, slower",
+    "controller.core._ccore": "the controller core runs the Python reference (controller.core.step): "
+                              "bit-identical, several times slower; the C core's parity tests are skipped",
+    "controller.core._ccore_f32": "no float32 build of the core: the float32 tests and bench.c_core's host "
+                                  "figures are skipped",
+    "sim._cbatch": "the Monte Carlo batch runs on numpy (sim.batch BACKEND = numpy): same results, slower",
+    "piezo_amp._camp": "the amplifier node's safety runs its Python reference only; its C parity tests are "
+                       "skipped",
+    "controller.safety._csafety": "the ECU's supervision runs in Python (controller.safety BACKEND = "
+                                  "python); its C parity tests are skipped",
+    "controller._cnode": "EcuNode() is the Python node (controller.node), not the board's C node: the same "
+                         "frames, a slower cycle; the C node's tests are skipped",
+    "controller._cnode_f32": "no float32 build of the node: its float32 tests are skipped",
+}
+_BUILD_ERRORS = (CCompilerError, CompileError, LinkError, PlatformError)
+
+
+def build_failure_warning(name: str, error: BaseException) -> str:
+    """The warning for optional extension ``name`` that failed to build with ``error``: what failed, why,
+    what runs instead and how to see the compiler's messages."""
+    instead = FALLBACKS.get(name, "its pure-Python fallback runs instead")
+    return (f"WARNING: C extension {name} was NOT built ({type(error).__name__}: {error}).\n"
+            f"WARNING:   consequence: {instead}.\n"
+            "WARNING:   to build it: a C compiler and the Python headers (Debian: gcc python3-dev), then "
+            "`pip install -v -e .` (-v shows the compiler's errors)")
+
+
 class BuildExtWithEcuC(build_ext):
     """build_ext, then the ``abs-ecu-c`` executable with the same compiler, where one exists.
 
@@ -190,8 +225,30 @@ class BuildExtWithEcuC(build_ext):
     Linux) still installs; ``abs-ecu-c`` then says how to build it.
     """
 
+    def build_extension(self, ext: Extension) -> None:
+        """Build one extension; an optional one that fails is reported (:func:`build_failure_warning`) and
+        the build goes on (``failed``), where setuptools would only log a one-line warning."""
+        try:
+            super().build_extension(ext)
+        except _BUILD_ERRORS as exc:
+            if not ext.optional:
+                raise
+            self.failed.append(ext.name)
+            print(build_failure_warning(ext.name, exc), file=sys.stderr, flush=True)
+
+    @property
+    def failed(self) -> list[str]:
+        """Names of the optional extensions that failed to build in this run."""
+        if not hasattr(self, "_failed"):
+            self._failed: list[str] = []
+        return self._failed
+
     def run(self) -> None:
         super().run()
+        if self.failed:
+            print(f"WARNING: {len(self.failed)} of {len(self.extensions)} C extensions were not built "
+                  f"({', '.join(self.failed)}); the install goes on with their Python fallbacks "
+                  "(see the warnings above)", file=sys.stderr, flush=True)
         if not sys.platform.startswith("linux"):
             print("abs-ecu-c: not built (SocketCAN is Linux only)")
             return
@@ -217,40 +274,43 @@ class BuildExtWithEcuC(build_ext):
         print(f"abs-ecu-c: built {dest / 'abs-ecu-c'}")
 
 
-setup(
-    cmdclass={"build_ext": BuildExtWithEcuC},
-    ext_modules=[
-        Extension(
-            "dbc._ccodec",
-            sources=["dbc/_ccodec.c", "dbc/c/abs_e2e.c"],
-            include_dirs=["dbc"],
-            depends=["dbc/c/abs_e2e.h"],
-            define_macros=[("ABS_CCODEC_SOURCE_HASH", f'"{sources_hash(ROOT / "dbc", C_SOURCES)}"')],
-            # Bit-identical to the Python backend: no FMA contraction of raw * scale + offset.
-            extra_compile_args=["-O2", "-ffp-contract=off", *WARNINGS],
-            optional=True,
-        ),
-        core_extension("controller.core._ccore", real_float=False),
-        core_extension("controller.core._ccore_f32", real_float=True),
-        Extension(
-            "sim._cbatch",
-            sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_noise.c",
-                     "plant_sim/c/abs_batch_plant.c", "controller/core/c/abs_core.c"],
-            include_dirs=["."],
-            depends=["sim/c/abs_batch_loop.h", "sim/c/abs_batch_noise.h", "plant_sim/c/abs_batch_plant.h",
-                     "controller/core/c/abs_core.h"],
-            define_macros=[("ABS_CBATCH_SOURCE_HASH", f'"{sources_hash(ROOT, BATCH_C_SOURCES)}"')],
-            # bit-identical to plant_sim.batch / sim.batch and to the scalar core: no FMA, libm exp().
-            # -O3 and no semantic interposition (the loop's calls into the plant and the curve are direct,
-            # inlinable): about 5 % off the period (min of 5 runs each); neither changes a rounding.
-            extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden", "-fno-plt",
-                                "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
-            libraries=["m"],
-            optional=True,
-        ),
-        AMP_EXTENSION,
-        SAFETY_EXTENSION,
-        cnode_extension("controller._cnode", real_float=False),
-        cnode_extension("controller._cnode_f32", real_float=True),
-    ]
-)
+#: Every compiled extension (all optional: FALLBACKS says what runs without each).
+EXTENSIONS = [
+    Extension(
+        "dbc._ccodec",
+        sources=["dbc/_ccodec.c", "dbc/c/abs_e2e.c"],
+        include_dirs=["dbc"],
+        depends=["dbc/c/abs_e2e.h"],
+        define_macros=[("ABS_CCODEC_SOURCE_HASH", f'"{sources_hash(ROOT / "dbc", C_SOURCES)}"')],
+        # Bit-identical to the Python backend: no FMA contraction of raw * scale + offset.
+        extra_compile_args=["-O2", "-ffp-contract=off", *WARNINGS],
+        optional=True,
+    ),
+    core_extension("controller.core._ccore", real_float=False),
+    core_extension("controller.core._ccore_f32", real_float=True),
+    Extension(
+        "sim._cbatch",
+        sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_noise.c",
+                 "plant_sim/c/abs_batch_plant.c", "controller/core/c/abs_core.c"],
+        include_dirs=["."],
+        depends=["sim/c/abs_batch_loop.h", "sim/c/abs_batch_noise.h", "plant_sim/c/abs_batch_plant.h",
+                 "controller/core/c/abs_core.h"],
+        define_macros=[("ABS_CBATCH_SOURCE_HASH", f'"{sources_hash(ROOT, BATCH_C_SOURCES)}"')],
+        # bit-identical to plant_sim.batch / sim.batch and to the scalar core: no FMA, libm exp().
+        # -O3 and no semantic interposition (the loop's calls into the plant and the curve are direct,
+        # inlinable): about 5 % off the period (min of 5 runs each); neither changes a rounding.
+        extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden", "-fno-plt",
+                            "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+        libraries=["m"],
+        optional=True,
+    ),
+    AMP_EXTENSION,
+    SAFETY_EXTENSION,
+    cnode_extension("controller._cnode", real_float=False),
+    cnode_extension("controller._cnode_f32", real_float=True),
+]
+
+# Under pip (setuptools.build_meta) and ``python setup.py`` this runs as __main__; tests import the module
+# for its helpers and lists without building anything.
+if __name__ == "__main__":
+    setup(cmdclass={"build_ext": BuildExtWithEcuC}, ext_modules=EXTENSIONS)

@@ -16,6 +16,10 @@ and the C node (``ecu_c``).
 
 ``fake_clock``: the fake time source of the real-time loops (tests/fakes.py, the one fake clock the
 runtime tests share).
+
+The run's header lists every backend this process runs by default and why (``BACKEND`` / ``BACKEND_REASON``
+of each selection module): a C extension that failed to build at install time shows there as a Python
+fallback with its reason, not only as skipped tests.
 """
 
 from __future__ import annotations
@@ -68,6 +72,18 @@ def ecu_backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch)
     """The node backend of every node built in the test (``ABS_ECU_BACKEND`` for the test's duration)."""
     monkeypatch.setenv(ecu_backend_mod.BACKEND_ENV, request.param)
     return str(request.param)
+
+
+def pytest_report_header() -> list[str]:
+    """One line per backend selection module: what runs by default in this process and why."""
+    import importlib
+
+    lines = ["backends (default in this process; setup.py warns at build time for a failed extension):"]
+    for name in ("dbc.codec", "controller.core.backend", "controller.safety.backend",
+                 "controller.ecu_backend", "piezo_amp.backend", "sim.batch"):
+        mod = importlib.import_module(name)
+        lines.append(f"  {name}: {mod.BACKEND} ({mod.BACKEND_REASON})")
+    return lines
 
 
 @pytest.fixture
