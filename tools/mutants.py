@@ -9,7 +9,11 @@ planted bugs in docs/testing.md; tests/test_mutants.py checks that table against
 cheap mutant. Exit status: 0 if every mutant run was caught, 1 otherwise.
 
 A mutant whose text is not found exactly once is an error (the code moved: update the mutant), as is a test
-run that neither passes nor fails (collection error, crash): such a mutant proves nothing.
+run that neither passes nor fails (collection error, crash), and so is a "catch" by a test that fails on
+the copy without the mutant too (the first failing test is re-run on the unmutated copy): such a mutant
+proves nothing. The copy is imported alone: an editable install of this tree (``pip install -e``) puts a
+finder on ``sys.meta_path`` that would hand the copy this tree's compiled extensions (the C node, the C
+safety), so the test processes start with a ``sitecustomize`` that removes it.
 """
 
 from __future__ import annotations
@@ -32,6 +36,12 @@ DOC: Final = ROOT / "docs" / "testing.md"
 IGNORE: Final = shutil.ignore_patterns(".git", ".venv", "build", "dist", "out", "*.egg-info", "__pycache__",
                                        "*.so", ".hypothesis", ".pytest_cache", ".ruff_cache")
 ENV: Final = {"ABS_CODEC_BACKEND": "python", "ABS_CORE_BACKEND": "python"}
+# Imported first by every Python process of a mutant's test run (PYTHONPATH): drops setuptools' editable
+# finder (a class on sys.meta_path), which would resolve the copy's missing extensions to this tree's builds.
+ISOLATE: Final = (
+    "import sys\n"
+    "sys.meta_path[:] = [f for f in sys.meta_path if getattr(f, '__name__', '') != '_EditableFinder']\n"
+)
 
 
 @dataclass(frozen=True)
@@ -144,6 +154,34 @@ MUTANTS: Final[tuple[Mutant, ...]] = (
            "raw[b_stk + i] = 1 if now_ns - stk_since[i] >= PRS_STUCK_S * 1e9 else -1",
            "raw[b_stk + i] = -1",
            ("tests/test_fault_kinds.py",)),
+    Mutant("no-bus-off-dtc", "supervision", "CAN_BUS_OFF monitor never fails (no U0001-88 while off the bus)",
+           "controller/safety/monitors.py",
+           "self.raw[self._b_bus_off] = 1 if can_state >= _CAN_BUS_OFF_STATE else -1",
+           "self.raw[self._b_bus_off] = -1",
+           ("tests/test_fault_kinds.py",)),
+    Mutant("bus-off-degraded", "supervision",
+           "bus-off DTC U0001-88 reacts as a sensor fault (DEGRADED) instead of PASSIVE",
+           "controller/safety/dtc.py",
+           "FaultKind.CAN_BUS_OFF: FaultClass(Reaction.PASSIVE, False,",
+           "FaultKind.CAN_BUS_OFF: FaultClass(Reaction.SENSOR, False,",
+           ("tests/test_fault_kinds.py",)),
+    Mutant("bus-off-dtc-code", "supervision", "bus-off reported as U0001-87 (missing message) instead of -88",
+           "controller/safety/dtc.py",
+           '"U", (0x0001,), 0x88)',
+           '"U", (0x0001,), 0x87)',
+           ("tests/test_fault_kinds.py",)),
+    Mutant("error-passive-only-when-off", "supervision",
+           "CAN_ERROR_PASSIVE (U0001-8F) only from bus-off on, not while error passive",
+           "controller/safety/monitors.py",
+           "self.raw[self._b_can_passive] = 1 if can_state >= _CAN_PASSIVE else -1",
+           "self.raw[self._b_can_passive] = 1 if can_state > _CAN_PASSIVE else -1",
+           ("tests/test_fault_kinds.py",)),
+    Mutant("error-passive-latched", "supervision",
+           "error-passive DTC U0001-8F latched (never heals after the controller is error active again)",
+           "controller/safety/dtc.py",
+           "FaultKind.CAN_ERROR_PASSIVE: FaultClass(Reaction.WARNING, False,",
+           "FaultKind.CAN_ERROR_PASSIVE: FaultClass(Reaction.WARNING, True,",
+           ("tests/test_fault_kinds.py",)),
     # --- plant
     Mutant("frame-loss-ignores-rate", "plant", "frame_loss drops every frame whatever its rate",
            "plant_sim/faults.py", 'if s.kind == "frame_loss" and self.rng.random() < s.rate:',
@@ -177,19 +215,31 @@ def run_one(mutant: Mutant, timeout_s: float = 900.0) -> dict[str, object]:
             plant(mutant, tree)
         except ValueError as exc:
             return {"id": mutant.id, "result": "error", "caught_by": "", "detail": str(exc), "wall_s": 0.0}
-        env = {**os.environ, **ENV, "PYTHONPATH": str(tree), "PYTHONDONTWRITEBYTECODE": "1"}
-        cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly",
-               "--no-header", "-rf", "-o", "addopts=", *mutant.tests]
-        proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, timeout=timeout_s,
-                              check=False)
-    out = proc.stdout + proc.stderr
-    failed = re.findall(r"^FAILED (\S+)", out, flags=re.M)
-    if proc.returncode == 1 and failed:
-        result, caught_by = "caught", failed[0].split(" ")[0]
-    elif proc.returncode == 0:
-        result, caught_by = "survived", ""
-    else:
-        result, caught_by = "error", ""
+        boot = Path(tmp) / "isolate"
+        boot.mkdir()
+        (boot / "sitecustomize.py").write_text(ISOLATE)
+        env = {**os.environ, **ENV, "PYTHONPATH": f"{boot}{os.pathsep}{tree}", "PYTHONDONTWRITEBYTECODE": "1"}
+
+        def pytest(*tests: str) -> subprocess.CompletedProcess[str]:
+            cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly",
+                   "--no-header", "-rf", "-o", "addopts=", *tests]
+            return subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, timeout=timeout_s,
+                                  check=False)
+
+        proc = pytest(*mutant.tests)
+        out = proc.stdout + proc.stderr
+        failed = re.findall(r"^FAILED (\S+)", out, flags=re.M)
+        if proc.returncode == 1 and failed:
+            result, caught_by = "caught", failed[0].split(" ")[0]
+            (tree / mutant.path).write_text((ROOT / mutant.path).read_text())  # the mutant taken out again
+            again = pytest(caught_by)
+            if again.returncode != 0:  # it fails without the mutant: the catch proves nothing
+                result, caught_by = "error", ""
+                out += f"\n{failed[0]} fails without the mutant too (exit {again.returncode})"
+        elif proc.returncode == 0:
+            result, caught_by = "survived", ""
+        else:
+            result, caught_by = "error", ""
     tail = "\n".join(out.strip().splitlines()[-3:])
     return {"id": mutant.id, "result": result, "caught_by": caught_by, "detail": tail,
             "wall_s": round(time.perf_counter() - t0, 1)}
