@@ -35,6 +35,7 @@ from cantools.database.can import Database
 
 from buscheck.check import Checker
 from buscheck.report import Options, build_report, format_report, status_line
+from common.canbus import check_interface, open_bus
 from common.cli import ArgumentParser, UsageError, run
 from common.outputs import atomic_write_text, check_output_file
 from dbc import DBC_PATH, load_database
@@ -125,9 +126,7 @@ def _check_inputs(ns: argparse.Namespace) -> tuple[Database, Path | None]:
                              f"(use {', '.join(LOG_SUFFIXES)})")
         if not ns.log.is_file():
             raise UsageError(f"--log {ns.log}: " + ("not a file" if ns.log.exists() else "no such file"))
-    if getattr(ns, "interface", None) == "udp_multicast":
-        raise UsageError("udp_multicast is not supported: it joins a multicast group on the network "
-                         "(use socketcan, virtual or a python-can-remote hub)")
+    check_interface(ns)  # the project's refused interfaces (udp_multicast), before the DBC is read
     db = _load_dbc(ns.dbc)
     nodes = [n.name for n in db.nodes]
     if ns.node is not None and ns.node not in nodes:
@@ -175,18 +174,8 @@ class _Stop:
         self.requested = True
 
 
-def _open_bus(ns: argparse.Namespace) -> can.BusABC:
-    try:
-        return can.cli.create_bus_from_namespace(ns)
-    except Exception as exc:  # python-can raises many types for a bad interface/channel/config
-        cause = exc.__cause__ or exc
-        raise UsageError(f"cannot open the CAN bus (interface {getattr(ns, 'interface', None)}, channel "
-                         f"{getattr(ns, 'channel', None)}): {cause}; give -i/-c, a can.ini, "
-                         "or --log FILE") from None
-
-
 def _live(ns: argparse.Namespace, chk: Checker, opts: Options) -> str:
-    bus = _open_bus(ns)
+    bus = open_bus(ns, hint="give -i/-c, a can.ini, or --log FILE")
     stop = _Stop()
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     tty = sys.stdout.isatty()

@@ -34,16 +34,18 @@ def check_interface(ns: argparse.Namespace) -> None:
         raise UsageError(f"{ns.interface} is not supported (use {use})")
 
 
-def open_bus(ns: argparse.Namespace) -> can.BusABC:
+def open_bus(ns: argparse.Namespace, hint: str = "") -> can.BusABC:
     """The bus of ``can.cli.add_bus_arguments`` options (checked by :func:`check_interface`); a bus that
-    cannot be opened is one :class:`UsageError` line naming the interface, channel and cause."""
+    cannot be opened is one :class:`UsageError` line naming the interface, channel and cause, then
+    ``hint`` (what else the tool accepts) where given."""
     check_interface(ns)
     try:
         return can.cli.create_bus_from_namespace(ns)
-    except Exception as exc:  # python-can raises many types for a bad interface/channel
+    except Exception as exc:  # python-can raises many types for a bad interface/channel/config
         cause = exc.__cause__ or exc  # python-can wraps the backend error in an ArgumentError
-        raise UsageError(f"cannot open the CAN bus (interface {ns.interface}, channel {ns.channel}): "
-                         f"{cause}") from None
+        where = f"interface {getattr(ns, 'interface', None)}, channel {getattr(ns, 'channel', None)}"
+        more = f"; {hint}" if hint else ""
+        raise UsageError(f"cannot open the CAN bus ({where}): {cause}{more}") from None
 
 
 def open_log(path: Path | None) -> Any | None:

@@ -291,14 +291,23 @@ class FaultInjector:
         self._ids = {m.name: m.frame_id for m in codec.messages}
         self._stuck: dict[int, float] = {}
         self._frozen: dict[int, int] = {}  # frame id -> frozen counter
-        self._delayed: list[tuple[float, Frame]] = []
-        self._history: deque[tuple[float, Frame]] = deque()
+        self._period_ns = round(period_s * 1e9)
+        self._delayed: list[tuple[int, Frame]] = []  # (due time [ns], frame)
+        self._history: deque[tuple[int, Frame]] = deque()  # (period index k, frame), for replays
         self._arbiter: BusArbiter | None = None  # created by the first bus_flood period
         self.amp_fault: list[AmpFault] = [AmpFault.OK] * 4  # PIEZO_AmpFault per channel this period
         self.amp_limit_v = [math.inf] * 4
+        # frames the faults took off the bus, corrupted, or added (replayed, flood): the run reports them
+        # (:meth:`counts`, ``PlantResult.extra["fault_frames"]``)
         self.frames_lost = 0
         self.frames_corrupted = 0
         self.frames_injected = 0
+
+    def counts(self) -> dict[str, int]:
+        """Frames lost (dropped, delayed and not yet delivered, lost to a flooded bus), corrupted and
+        injected (replayed, flood frames) so far."""
+        return {"lost": self.frames_lost, "corrupted": self.frames_corrupted,
+                "injected": self.frames_injected}
 
     # ------------------------------------------------------------------ sensors and amplifier
     def apply_sample(self, t_s: float, wheel_speed: list[float], pressure: list[float]) -> None:
@@ -344,10 +353,16 @@ class FaultInjector:
         return not s.message or self._ids[s.message] == frame_id
 
     def frames(self, t_s: float, frames: list[Frame]) -> list[Frame]:
-        """Frame faults on the plant's frames of one period; returns what reaches the bus, in order."""
+        """Frame faults on the plant's frames of one period; returns what reaches the bus, in order.
+
+        Time is counted in whole periods (``k = t_s / period_s``) and, for delays, integer nanoseconds, so
+        a replay finds exactly the frames of period ``k - value / period_s`` and a delay is due in the period
+        it ends, whatever the rounding of the plant's float clock."""
+        k = round(t_s / self.period_s)
+        now_ns = k * self._period_ns
         out: list[Frame] = []
         for f in frames:
-            self._history.append((t_s, f))
+            self._history.append((k, f))
             fid, data, dlc = f
             keep = True
             for i, s in enumerate(self.specs):
@@ -371,7 +386,7 @@ class FaultInjector:
                         data = bytes(b)
                 elif s.kind == "delay":
                     late = s.value + (self.rng.uniform(0.0, s.jitter_s) if s.jitter_s > 0.0 else 0.0)
-                    self._delayed.append((t_s + late, (fid, data, dlc)))
+                    self._delayed.append((now_ns + round(late * 1e9), (fid, data, dlc)))
                     keep = False
             if keep:
                 out.append((fid, data, dlc))
@@ -379,20 +394,20 @@ class FaultInjector:
                 self.frames_lost += 1
         # delayed frames due now (in the order they were sent)
         if self._delayed:
-            due = [x for x in self._delayed if x[0] <= t_s + 1e-12]
+            due = [x for x in self._delayed if x[0] <= now_ns]
             if due:
-                self._delayed = [x for x in self._delayed if x[0] > t_s + 1e-12]
+                self._delayed = [x for x in self._delayed if x[0] > now_ns]
                 out.extend(f for _, f in due)
                 self.frames_lost -= len(due)
         for s in self.specs:
             if not s.active(t_s):
                 continue
             if s.kind == "replay":
-                old = t_s - s.value
-                for ts, f in self._history:
-                    if ts > old:
+                old = k - round(s.value / self.period_s)
+                for hk, f in self._history:
+                    if hk > old:
                         break
-                    if abs(ts - old) < 0.5 * self.period_s and self._match(s, f[0]):
+                    if hk == old and self._match(s, f[0]):
                         out.append(f)
                         self.frames_injected += 1
             elif s.kind == "bus_flood":
@@ -400,8 +415,8 @@ class FaultInjector:
         if self._arbiter is not None and self._arbiter.pending and not any(
                 s.kind == "bus_flood" and s.active(t_s) for s in self.specs):
             out = self._arbiter.flush() + out
-        keep_s = max([s.value for s in self.specs if s.kind == "replay"], default=0.0) + 2 * self.period_s
-        while self._history and self._history[0][0] < t_s - keep_s:
+        keep = max([round(s.value / self.period_s) for s in self.specs if s.kind == "replay"], default=0) + 2
+        while self._history and self._history[0][0] < k - keep:
             self._history.popleft()
         return out
 

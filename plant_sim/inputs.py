@@ -43,6 +43,7 @@ from common import cli
 FAULT_KINDS: Final = ("frame_loss", "delay", "corrupt_crc", "frozen_counter", "sensor_dropout",
                       "sensor_stuck", "sensor_jump", "sensor_noise", "amp_open", "amp_short",
                       "amp_saturation", "bus_flood", "replay", "ecu_silent")
+#: The wheel order of the whole plant (FL, FR, RL, RR): ``plant_sim.plant.WHEELS`` is this tuple.
 WHEEL_NAMES: Final = ("FL", "FR", "RL", "RR")
 #: Highest friction coefficient accepted anywhere (racing slicks reach ~1.7; SIM_Control's SimCustomMu
 #: carries at most 2.55).

@@ -133,8 +133,12 @@ class PlantResult:
         elif state == "aborted":
             state += f" (still at {self.end_speed_mps:.2f} m/s)"
         ecu = f", ECU timeout at {self.ecu_timeout_at_s:.3f} s (pass-through)" if self.ecu_timeout else ""
+        ff = self.extra.get("fault_frames")
+        faults = (f", fault frames lost {ff['lost']} / corrupted {ff['corrupted']} / injected "
+                  f"{ff['injected']}" if ff else "")
         return (f"plant: {self.road} {self.v0_mps:g} m/s {self.sensing} {self.mode}: {state}, "
-                f"distance {self.stop_distance_m:.4f} m, time {self.stop_time_s:.4f} s, slip RMS {rms}{ecu}")
+                f"distance {self.stop_distance_m:.4f} m, time {self.stop_time_s:.4f} s, slip RMS {rms}{ecu}"
+                f"{faults}")
 
 
 def write_results(result: PlantResult, path: str | Path) -> None:

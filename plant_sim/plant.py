@@ -25,9 +25,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Final
 
 from plant_sim import dynamics
 from plant_sim.amplifier import Amplifier
+from plant_sim.inputs import WHEEL_NAMES
 from plant_sim.params import PlantParams
 from plant_sim.road import WHEEL_IS_REAR, WHEEL_SIDE, RoadProfile, as_profile
 from plant_sim.sensors import Accelerometer, PressureSensors, WheelSpeedSensors
@@ -43,7 +45,7 @@ from plant_sim.valve import (
 )
 
 STOP_SPEED_MPS = 0.1
-WHEELS = ("FL", "FR", "RL", "RR")
+WHEELS: Final = WHEEL_NAMES  # wheel order FL, FR, RL, RR (plant_sim.inputs, where names are parsed)
 
 
 @dataclass(frozen=True, slots=True)

@@ -168,6 +168,7 @@ class PlantRun:
             cmds_accepted=self.io.cmds_accepted, cmds_rejected=self.io.cmds_rejected,
             wall_time_s=wall_time_s, peak_yaw_moment_nm=self.peak_yaw_moment_nm,
             end_speed_mps=0.0 if plant.stopped else plant.speed_mps, cut_off_s=self.n_max * sc.period_s,
+            extra={} if self.faults is None else {"fault_frames": self.faults.counts()},
         )
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from controller.core import backend
 from controller.core.params import ControllerParams, RoadCalibration
 from controller.core.types import Inputs, Outputs
-from plant_sim.metrics import SLIP_RMS_MIN_SPEED_MPS, slip_rms, slip_rms_window  # noqa: F401 (sim.batch)
+from plant_sim.metrics import slip_rms, slip_rms_window
 from plant_sim.params import PlantParams
 from plant_sim.plant import BrakeManeuver, Plant, PlantCommand, PlantSample
 from plant_sim.road import RoadProfile, as_profile
@@ -32,7 +32,7 @@ from plant_sim.tyre import Burckhardt, Surface
 
 MAX_SIM_TIME_S = 60.0
 # The slip RMS metric is plant_sim.metrics' (one definition for the plant process, this loop and the
-# batch); sim.batch still imports SLIP_RMS_MIN_SPEED_MPS and slip_rms_window from here.
+# batch).
 
 SERIES = (
     "time_s",
