@@ -156,9 +156,11 @@ ECU_C_SOURCES = (
     "controller/c/posix/abs_ecu_main.c", "controller/c/posix/abs_ecu_node.c",
     "controller/c/posix/abs_ecu_node.h",
     "controller/c/posix/abs_hal_posix.c", "controller/c/posix/abs_hal_posix.h",
-    "controller/c/posix/abs_safety_params.h", "controller/c/abs_hal.h",
-    # the node (abs_node_board.c is compiled inside abs_ecu_node.c)
-    "controller/c/abs_node_board.c", "controller/c/abs_node.c", "controller/c/abs_node.h",
+    "controller/c/posix/abs_safety_params.h", "controller/c/posix/abs_ecu_calibration.h",
+    "controller/c/abs_hal.h",
+    # the node, with its board entry points (abs_node_board.c: abs_hal.h's and abs_node_board.h's)
+    "controller/c/abs_node_board.c", "controller/c/abs_node_board.h", "controller/c/abs_node.c",
+    "controller/c/abs_node.h",
     "controller/c/abs_shell.c", "controller/c/abs_shell.h",
     "controller/safety/c/abs_rx.c", "controller/safety/c/abs_rx.h", "controller/safety/c/abs_dtc.c",
     "controller/safety/c/abs_dtc.h", "controller/safety/c/abs_monitors.c",
@@ -175,8 +177,8 @@ ECU_C_SOURCES = (
 # controller/c/posix: abs_safety_params.h, abs-ecu's default calibration of the monitors (tools.board.node)
 ECU_C_INCLUDES = ("controller/c/posix", "controller/c", "controller/safety/c", "controller/core/c", "dbc/c",
                   "common/c")
-# compiled: every .c but the board node file, which abs_ecu_node.c includes (docs/porting.md section 7)
-ECU_C_COMPILED = [s for s in ECU_C_SOURCES if s.endswith(".c") and not s.endswith("abs_node_board.c")]
+# compiled: every .c (abs_node_board.c as a board links it)
+ECU_C_COMPILED = [s for s in ECU_C_SOURCES if s.endswith(".c")]
 # C99 + POSIX, warnings as errors (a warning in the executable is a failed build, said by pip -v), no FMA
 # contraction and IEEE comparisons as in the extensions: the node is the same double build.
 ECU_C_FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall", "-Wextra", "-Wconversion",

@@ -13,6 +13,14 @@ Examples::
 
     abs-ecu-c -c vcan0                                 # real time, 1 kHz, SCHED_FIFO where permitted
     abs-ecu-c -c vcan0 --mode lockstep --stats s.json  # one step per sensor set (against abs-plant)
+    abs-ecu-c -c vcan0 --target paper --road wet_asphalt
+
+The calibration options are ``abs-ecu``'s (``--road``, ``--sensing``, ``--target``: the same names, choices
+and defaults, tests/test_ecu_c.py compares the two parsers): the node follows ``SIM_Control``'s road and
+sensing before the start, and ``--target paper`` refuses a custom road as ``abs-ecu`` does (safe state,
+``CalibrationRefusedError``'s message as the one error line, exit status 2).  Not offered: ``abs-ecu``'s
+``--no-sync`` (the C loop has no phase lock, docs/porting.md), ``--period`` (the board tick is 1 kHz),
+``--log`` / ``--replay`` (record with ``candump -L``; ``abs-ecu --replay`` checks such a log).
 """
 
 from __future__ import annotations
@@ -25,8 +33,11 @@ from pathlib import Path
 from common import cli
 from common.extensions import sources_hash
 from common.outputs import output_file
+from controller.core.params import Road
 
 PROG = "abs-ecu-c"
+#: abs-ecu's road calibrations (controller/__main__.py ROADS), by name
+ROADS = tuple(r.name.lower() for r in Road if r is not Road.CUSTOM)
 ROOT = Path(__file__).resolve().parents[1]
 #: where setup.py puts the executable (next to this module, in the source tree or the installed package)
 BINARY = Path(__file__).resolve().parent / "_bin" / PROG
@@ -86,6 +97,13 @@ def build_parser() -> cli.ArgumentParser:
                     help="realtime: SCHED_FIFO priority (default 80, where permitted; else the default "
                          "scheduler, said at start-up)")
     ap.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO")
+    ap.add_argument("--road", choices=["auto", *ROADS], default="auto",
+                    help="road calibration (default auto: from the SIM_Control frame, else dry_asphalt)")
+    ap.add_argument("--sensing", choices=("auto", "ideal", "realistic"), default="auto",
+                    help="ideal = use SIM_Truth* frames (default auto: from SIM_Control)")
+    ap.add_argument("--target", choices=("adaptive", "paper"), default="adaptive",
+                    help="slip target: adaptive (default) estimates the friction peak per wheel; paper uses "
+                         "the road calibration's target slip and refuses a custom road")
     ap.add_argument("--stats", "--stats-json", type=output_file((".json",)),
                     help="also write the exit statistics as JSON here")
     ap.add_argument("--quiet", action="store_true", help="no start-up line")

@@ -17,7 +17,10 @@ One harness session (a QEMU/TCG guest here, about 35 s; directly on a host with 
   wheel and the last ``ABS_Status`` requests the discharge;
 * realtime: the exit statistics (JSON) report cycles, deadline misses, overruns and the lateness
   percentiles, consistent with each other and with the frames replayed; timing itself is never asserted
-  (a TCG guest on a shared machine).
+  (a TCG guest on a shared machine);
+* refusal: ``abs-ecu-c --target paper`` sent a sensor set whose SIM_Control says CUSTOM road exits by itself
+  with status 2 and abs-ecu's CalibrationRefusedError message as its one stderr line, after commanding the
+  safe state on the wire (FAILSAFE, PASS_THROUGH at 0 V, the discharge request), as abs-ecu does.
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ import pytest
 from test_vcan_e2e import Frame, read_frames
 
 from controller import ecu_c
+from controller.core.types import Mode
+from controller.node import CALIBRATION_REFUSED
 from dbc import DBC_PATH, load_database
 from dbc.codec import message_attribute
 from dbc.e2e import E2EStatus, P11Receiver
@@ -98,8 +103,9 @@ def test_session_passed(session: Session) -> None:
     assert s["ok"] and s["iface"] == "vcan0", s
     assert s["lockstep"]["rc"] == {"plant": 0, "ecu": 0}
     assert s["realtime"]["rc"] == {"canplayer": 0, "ecu": 0}
+    assert s["refusal"]["rc"] == {"canplayer": 0, "ecu": 2}
     print(f"abs-ecu-c session: wall {s['wall_s']} s, lockstep {s['lockstep']['wall_s']}, realtime "
-          f"{s['realtime']['wall_s']}")
+          f"{s['realtime']['wall_s']}, refusal {s['refusal']['wall_s']}")
 
 
 def test_lockstep_stop_equals_the_python_ecu(session: Session) -> None:
@@ -185,3 +191,19 @@ def test_realtime_reports_deadline_misses_and_lateness(session: Session) -> None
     cmd_id = DB.get_message_by_name("ABS_PiezoCmd").frame_id
     n_cmd = sum(1 for f in session.window("realtime") if f.frame_id == cmd_id)
     assert n_cmd == st["cycles"] + st["safe_cycles"]  # one command per cycle, stopping cycles included
+
+
+def test_paper_target_on_a_custom_road_is_refused_like_abs_ecu(session: Session) -> None:
+    rec = session.summary["refusal"]
+    assert rec["ok"] and rec["rc"] == {"canplayer": 0, "ecu": 2}, rec
+    assert rec["stderr"] == f"abs-ecu-c: error: {CALIBRATION_REFUSED}\n"  # abs-ecu's words, one line
+    assert not rec["stats_written"]  # as abs-ecu, which writes its statistics only after a clean stop
+    frames = session.window("refusal")
+    cmd, status = DB.get_message_by_name("ABS_PiezoCmd"), DB.get_message_by_name("ABS_Status")
+    cmds = [DB.decode_message(cmd.frame_id, f.data, decode_choices=False) for f in frames
+            if f.frame_id == cmd.frame_id]
+    assert cmds and all(c[f"VlvMode_{w}"] == 0 and c[f"PzCmdVolt_{w}"] == 0.0
+                        for c in cmds for w in ("FL", "FR", "RL", "RR"))  # nothing but the safe command
+    last = DB.decode_message(status.frame_id, [f for f in frames if f.frame_id == status.frame_id][-1].data,
+                             decode_choices=False)
+    assert last["EcuMode"] == Mode.FAILSAFE and last["PzDischReq"] == 1

@@ -4,11 +4,12 @@
 generated ``const`` headers: ``abs_core_params.h`` (:mod:`controller.core.gen_params`) and
 ``abs_safety_params.h``, the monitors' calibration and the receive timeouts from the DBC cycle times
 (:func:`render_safety_params_header`, hexadecimal literals: exact for ``real_t`` = double, rounded to
-nearest for float, as the core's header). ``abs-ecu-c`` (the host build, double) runs ``abs-ecu``'s default
-calibration (:func:`posix_calibration`: dry asphalt, realistic sensing, adaptive target): the monitors' from
-``controller/c/posix/abs_safety_params.h`` (kept in the tree, ``python -m tools.board.node`` rewrites it,
-tests/test_ecu_c.py checks it is current), the core's from the tree's ``controller/core/c/abs_core_params.h``
-(the board's default, paper target) with the adaptive target set by ``abs_ecu_node.c``.
+nearest for float, as the core's header); ``abs_node_init`` runs that one calibration.  ``abs-ecu-c`` (the
+host build, double) starts the same node with ``abs_node_board_init`` and ``abs-ecu``'s whole table
+(:func:`render_posix_calibration_header`: ``controller/c/posix/abs_ecu_calibration.h``, target adaptive /
+paper x road x sensing, each entry ``EcuConfig(target_mode=...).calibration(road, ideal)``, the entries the
+host C node ``controller._cnode`` is packed with).  Both files in ``controller/c/posix`` are kept in the
+tree; ``python -m tools.board.node`` rewrites them and tests/test_ecu_c.py checks they are current.
 
 :func:`build_node` builds the node in the board configuration (``real_t`` = float) with the integrated
 board's HAL (``firmware/board_hal.c``, the amplifier side's safety behind ``abs_hal_piezo_write``) and
@@ -33,6 +34,9 @@ from tools.board.safety import rx_timeouts_ns
 
 NODE_DIR = REPO / "controller" / "c"
 POSIX_SAFETY_HEADER = NODE_DIR / "posix" / "abs_safety_params.h"
+POSIX_CALIBRATION_HEADER = NODE_DIR / "posix" / "abs_ecu_calibration.h"
+#: abs-ecu's --target choices, in the table's first index order (abs_node_board_calibration_t.paper_target)
+POSIX_TARGETS = ("adaptive", "paper")
 SAFETY_DIR = REPO / "controller" / "safety" / "c"
 CORE_DIR = REPO / "controller" / "core" / "c"
 DBC_DIR = REPO / "dbc" / "c"
@@ -101,13 +105,13 @@ def render_safety_params_header(params: ControllerParams, command: str) -> str:
     ])  # fmt: skip
 
 
-POSIX_COMMAND = ("python -m tools.board.node (abs-ecu's default calibration: EcuConfig().params_for(dry "
-                 "asphalt, realistic sensing), adaptive target, 1 kHz)")
+POSIX_COMMAND = "python -m tools.board.node (abs-ecu's calibrations, EcuConfig at 1 kHz)"
 
 
 def posix_calibration() -> ControllerParams:
-    """The calibration ``abs-ecu-c`` is built with: what ``abs-ecu`` (``EcuConfig()``, adaptive target)
-    uses on dry asphalt with realistic sensing, SIM_Control's defaults."""
+    """``abs_node_init``'s monitors' calibration in abs-ecu-c's build (``abs_safety_params.h``): what
+    ``abs-ecu`` (``EcuConfig()``) starts with, dry asphalt and realistic sensing, SIM_Control's defaults.
+    abs-ecu-c itself starts with ``abs_node_board_init`` on :func:`posix_calibration_table`."""
     from controller.core.params import Road
     from controller.node import EcuConfig
     from dbc.codes import SensingMode
@@ -115,21 +119,75 @@ def posix_calibration() -> ControllerParams:
     return EcuConfig().params_for(int(Road.DRY_ASPHALT), int(SensingMode.REALISTIC))
 
 
+def posix_calibration_table() -> list[tuple[str, int, bool, ControllerParams]]:
+    """abs-ecu-c's calibrations in the order of ``ABS_ECU_CALIBRATION[target][road][ideal]``: what abs-ecu's
+    node uses for each ``--target``, road and sensing (:meth:`controller.node.EcuConfig.calibration`)."""
+    from controller.core.params import ROAD_CALIBRATIONS, Road
+    from controller.node import EcuConfig
+
+    roads = sorted(int(r) for r in ROAD_CALIBRATIONS)
+    assert roads == list(range(len(roads))), roads  # the C table's road index is the Road value
+    return [(t, r, ideal, EcuConfig(target_mode=t).calibration(Road(r), ideal))
+            for t in POSIX_TARGETS for r in roads for ideal in (False, True)]
+
+
+def render_posix_calibration_header() -> str:
+    """``controller/c/posix/abs_ecu_calibration.h``: ``ABS_ECU_CALIBRATION``, abs-ecu's calibration table
+    as ``abs_node_calibration_t`` (core and monitors), double only (the host build; exact literals)."""
+    from controller.core.params import Road
+
+    table = posix_calibration_table()
+    n_roads = len(table) // (2 * len(POSIX_TARGETS))
+    lines = []
+    for i, (target, road, ideal, p) in enumerate(table):
+        if i % (2 * n_roads) == 0:
+            lines.append("    {" + f" /* target {target} */")
+        if i % 2 == 0:
+            lines.append("        {" + f" /* {Road(road).name.lower()} */")
+        core = gen_params._initializer(p, False, "                ")[1:-1]  # the braces' contents
+        lines += [f"            {{ /* {'ideal' if ideal else 'realistic'} sensing */",
+                  "                .core = {", *core, "                },",
+                  "                .safety = {", *("                " + ln for ln in _literals(p, False)),
+                  "                },", "            },"]
+        if i % 2 == 1:
+            lines.append("        },")
+        if i % (2 * n_roads) == 2 * n_roads - 1:
+            lines.append("    },")
+    return "\n".join([
+        "/*",
+        " * abs_ecu_calibration.h - abs-ecu-c's calibration table. GENERATED, do not edit:",
+        f" * {POSIX_COMMAND}",
+        " *",
+        " * ABS_ECU_CALIBRATION[target][road][ideal]: target 0 adaptive / 1 paper (abs-ecu --target), road",
+        " * Road.DRY_ASPHALT .. WET_JENNITE, ideal 0 realistic / 1 ideal sensing; each entry",
+        " * controller.node.EcuConfig(target_mode=...).calibration(road, ideal) (the core's fields through",
+        " * controller.core.backend.param_values, the monitors' through",
+        " * controller.safety.backend.param_values): hexadecimal literals, exact for real_t = double.",
+        " * Include in abs_ecu_node.c only.",
+        " */",
+        "#ifndef ABS_ECU_CALIBRATION_H",
+        "#define ABS_ECU_CALIBRATION_H",
+        "",
+        '#include "abs_node.h"',
+        "",
+        "#if ABS_CORE_REAL_IS_FLOAT",
+        "#error \"abs_ecu_calibration.h: the host build of abs-ecu-c is real_t = double\"",
+        "#endif",
+        "",
+        f"static const abs_node_calibration_t ABS_ECU_CALIBRATION[{len(POSIX_TARGETS)}][{n_roads}][2] = {{",
+        *lines,
+        "};",
+        "",
+        "#endif /* ABS_ECU_CALIBRATION_H */",
+        "",
+    ])  # fmt: skip
+
+
 def posix_headers() -> dict[Path, str]:
-    """What ``controller/c/posix/abs_safety_params.h`` must hold (the core's calibration of abs-ecu-c is the
-    board header's with the adaptive target: ``abs_ecu_node.c``, :func:`posix_core_matches_board_header`)."""
-    return {POSIX_SAFETY_HEADER: render_safety_params_header(posix_calibration(), POSIX_COMMAND)}
-
-
-def posix_core_matches_board_header() -> bool:
-    """abs-ecu-c takes the tree's ``controller/core/c/abs_core_params.h`` (the board's default, paper target)
-    and sets ``derived.adaptive`` to 1 (``abs_ecu_node.c``): true when that is exactly abs-ecu's calibration,
-    i.e. the header generated for :func:`posix_calibration` differs from the tree's only there."""
-    def body(text: str) -> list[str]:
-        return [ln for ln in text.split("\n") if not ln.startswith(" * ")]  # the comment names the command
-
-    tree = gen_params.DEFAULT_HEADER.read_text().replace(".adaptive = 0u,", ".adaptive = 1u,")
-    return body(tree) == body(gen_params.render(posix_calibration(), POSIX_COMMAND))
+    """What ``controller/c/posix``'s generated headers must hold: ``abs_safety_params.h`` (the receive
+    timeouts, and ``abs_node_init``'s default monitors' calibration) and ``abs_ecu_calibration.h``."""
+    return {POSIX_SAFETY_HEADER: render_safety_params_header(posix_calibration(), POSIX_COMMAND),
+            POSIX_CALIBRATION_HEADER: render_posix_calibration_header()}
 
 
 # ----------------------------------------------------------------------------- board image
@@ -311,8 +369,9 @@ def misra_findings() -> list[object]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m tools.board.node [--misra]``: rewrite abs-ecu-c's calibration header in controller/c/posix;
-    ``--misra``: instead, list cppcheck's MISRA findings of the board's C with the node's files (CI list)."""
+    """``python -m tools.board.node [--misra]``: rewrite abs-ecu-c's calibration headers in
+    controller/c/posix; ``--misra``: instead, list cppcheck's MISRA findings of the board's C with the
+    node's files (CI list)."""
     ap = argparse.ArgumentParser(prog="python -m tools.board.node", description=main.__doc__)
     ap.add_argument("--misra", action="store_true",
                     help="list the MISRA findings of the board's C with the node's files; exit 1 if any")

@@ -9,6 +9,10 @@
    millisecond (``OUT/realtime/replay.log``, candump format: every frame of period k at t0 + k ms), are
    replayed onto vcan0 by ``canplayer`` while ``abs-ecu-c --mode realtime`` runs on its own 1 kHz
    schedule; the ECU is stopped with SIGTERM once the replay has ended (folder ``OUT/realtime``);
+3. **refusal**: ``abs-ecu-c --mode lockstep --target paper`` sent, by ``canplayer``, the stop's first sensor
+   set with ``SIM_Control`` saying SimSurface = CUSTOM (what abs-plant sends for a surface file, segments or
+   split-mu): it must refuse the calibration as ``abs-ecu`` does, end in the safe state by itself and exit 2
+   with the one-line message (folder ``OUT/refusal``, its stderr in ``ecu.err``);
 
 and writes ``OUT/ecu_c.json`` (exit codes, time windows, frames replayed).  The ECU's exit statistics are
 ``RUN/ecu_stats.json``.  Exit status 0 when every process exited 0 and the plant stopped.  The host-side
@@ -43,6 +47,7 @@ DEFAULT_RUN = "dry_asphalt:5:realistic:0"
 START_TIMEOUT_S = 60.0
 REPLAY_TIMEOUT_S = 120.0
 SET_TRIGGER_ID = 0x020  # PIEZO_BrakePressure: the last frame of a sensor set (controller.io.shell)
+REFUSAL_TIMEOUT_S = 30.0
 
 
 def ecu_c_command(ecu_c: list[str], mode: str) -> Callable[[Path], list[str]]:
@@ -118,6 +123,61 @@ def run_realtime(out: Path, frames: list[tuple[int, str]], ecu_c: list[str], env
     return rec
 
 
+def custom_road_set(frames: list[tuple[int, str]]) -> list[tuple[int, str]]:
+    """The first sensor set of ``frames`` (up to its trigger) with SIM_Control's SimSurface set to CUSTOM."""
+    from dbc import load_database
+    from dbc.codes import Surface
+
+    db = load_database()
+    ctl = db.get_message_by_name("SIM_Control")
+    out = []
+    for fid, frame in frames:
+        if fid == ctl.frame_id:
+            values = db.decode_message(fid, bytes.fromhex(frame.partition("#")[2]), decode_choices=False)
+            data = ctl.encode({**values, "SimSurface": int(Surface.CUSTOM)})
+            frame = f"{fid:03X}#{data.hex().upper()}"
+        out.append((fid, frame))
+        if fid == SET_TRIGGER_ID:
+            break
+    return out
+
+
+def run_refusal(out: Path, frames: list[tuple[int, str]], ecu_c: list[str], env: dict[str, str]) -> dict:
+    """abs-ecu-c with ``--target paper`` told a custom road: it must exit 2 on its own, in the safe state."""
+    d = out / "refusal"
+    d.mkdir(parents=True, exist_ok=True)
+    replay = d / "replay.log"
+    write_replay(custom_road_set(frames), replay)
+    rec: dict = {"dir": d.name, "rc": {}, "errors": [], "t_begin": time.time()}
+    t0 = time.monotonic()
+    with (d / "ecu.out").open("wb") as fh, (d / "ecu.err").open("wb") as err:
+        ecu = subprocess.Popen([*ecu_c, *BUS_ARGS, "--mode", "lockstep", "--target", "paper", "--stats",
+                                str(d / "ecu_stats.json")], stdout=fh, stderr=err, stdin=subprocess.DEVNULL,
+                               env=env)  # fmt: skip
+    try:
+        if not _wait_output(ecu, d / "ecu.out", "abs-ecu-c: lockstep on", START_TIMEOUT_S):
+            rec["errors"].append("abs-ecu-c did not start")
+            return rec
+        with (d / "canplayer.out").open("wb") as fh:
+            rec["rc"]["canplayer"] = subprocess.run(["canplayer", "-I", str(replay)], stdout=fh,
+                                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                                    timeout=REPLAY_TIMEOUT_S, check=False).returncode
+        rec["rc"]["ecu"] = ecu.wait(timeout=REFUSAL_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        rec["errors"].append(f"abs-ecu-c did not exit within {REFUSAL_TIMEOUT_S:g} s of the custom road")
+    finally:
+        if ecu.poll() is None:
+            _stop(ecu, signal.SIGKILL)
+        rec["t_end"] = time.time()
+        rec["wall_s"] = round(time.monotonic() - t0, 3)
+    rec["stderr"] = (d / "ecu.err").read_text(errors="replace")
+    rec["stats_written"] = (d / "ecu_stats.json").exists()
+    if rec["rc"] != {"canplayer": 0, "ecu": 2}:
+        rec["errors"].append(f"exit codes {rec['rc']} (canplayer 0, abs-ecu-c 2 expected)")
+    rec["ok"] = not rec["errors"]
+    return rec
+
+
 def wait_quiet(path: Path, quiet_s: float = 0.5, timeout_s: float = 20.0) -> None:
     """Until ``path`` has not grown for ``quiet_s``: candump has written what is queued on its socket.
 
@@ -165,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
                        for n in ("ABS_PiezoCmd", "ABS_Status", "ABS_StatusDtc", "ABS_Diag")}
             frames = plant_frames(out / spec.name / "plant.log", ecu_ids)
             summary["realtime"] = run_realtime(out, frames, ecu_c, env)
+            summary["refusal"] = run_refusal(out, frames, ecu_c, env)
         else:
             summary["errors"].append("lockstep run failed: " + "; ".join(lock.errors))
     finally:
@@ -172,12 +233,12 @@ def main(argv: list[str] | None = None) -> int:
         summary["candump_rc"] = _stop(candump, signal.SIGTERM)
     rt = summary.get("realtime", {})
     summary["ok"] = (not summary["errors"] and summary["lockstep"]["ok"] and rt.get("ok", False)
-                     and summary["candump_rc"] == 0)
+                     and summary.get("refusal", {}).get("ok", False) and summary["candump_rc"] == 0)
     summary["wall_s"] = round(time.monotonic() - t0, 3)
     (out / "ecu_c.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(f"abs-ecu-c on {IFACE} ({summary['mode']}): {'PASS' if summary['ok'] else 'FAIL'} in "
           f"{summary['wall_s']:.1f} s; lockstep {summary['lockstep'].get('wall_s')}, realtime "
-          f"{rt.get('wall_s')} s", flush=True)
+          f"{rt.get('wall_s')} s, refusal {summary.get('refusal', {}).get('wall_s')} s", flush=True)
     return 0 if summary["ok"] else 1
 
 

@@ -4,7 +4,15 @@
  *
  *   abs-ecu-c -c vcan0                       real time: own 1 kHz schedule, absolute deadlines
  *   abs-ecu-c -c vcan0 --mode lockstep       one tick per complete sensor set, ECU time k*T
+ *   abs-ecu-c -c vcan0 --target paper --road wet_asphalt
  *   abs-ecu-c --help
+ *
+ * Calibration, as abs-ecu's (controller/__main__.py, EcuConfig): --road auto|dry_asphalt|wet_asphalt|
+ * wet_jennite (default auto: SIM_Control's road, dry asphalt until it arrives), --sensing auto|ideal|
+ * realistic (default auto: SIM_Control's), --target adaptive|paper (default adaptive). The node follows
+ * SIM_Control before the start (abs_node_select, the port of EcuConfig.params_for); with --target paper a
+ * CUSTOM road from SIM_Control is refused as abs-ecu refuses it (CalibrationRefusedError): the safe state
+ * is commanded, its message is the one error line on stderr, exit status 2.
  *
  * The two modes are those of abs-ecu (controller/runtime.py):
  *   realtime  t_k = t_0 + k*T on CLOCK_MONOTONIC, clock_nanosleep(TIMER_ABSTIME), SCHED_FIFO where
@@ -21,8 +29,16 @@
  * stdout, --stats PATH too) and the process exits 0. Bad arguments or an interface that cannot be opened:
  * one line on stderr, exit 2. A socket failure while running: safe state, exit 1.
  *
- * What the node needs beyond abs_hal.h's three entry points (the heartbeat and the stopping cycle) goes
- * through abs_ecu_node.h, the adapter onto the board node (abs_node_board.c).
+ * What the node needs beyond abs_hal.h's three entry points (the stopping tick, the heartbeat, the refused
+ * count) is abs_node_board.h's, exported by the board node (abs_node_board.c, linked as a board links it);
+ * the calibration table and the command line's choice are abs_ecu_node.h's.
+ *
+ * Not mirrored: abs-ecu's real-time phase lock onto the sensor set (--no-sync turns it off there). It needs
+ * each PIEZO_BrakePressure's arrival time; this loop reads the socket once per tick (the receive "ISR" runs
+ * in the tick's thread, abs_hal_posix.h), so the arrival is only known to within a period, and steering on
+ * that would move the schedule by the drain's timing, not the sensor's. Doing it right means a wait in
+ * poll() up to each deadline (the hybrid wait of controller/runtime.py) or kernel receive timestamps
+ * (SO_TIMESTAMPING) on CLOCK_MONOTONIC; the loop free-runs on its own clock instead (docs/porting.md).
  */
 #define _GNU_SOURCE 1
 
@@ -37,6 +53,7 @@
 #include "abs_ecu_node.h"
 #include "abs_hal.h"
 #include "abs_hal_posix.h"
+#include "abs_node_board.h"
 
 #define PROG "abs-ecu-c"
 #define PERIOD_NS ((uint64_t)ABS_HAL_TICK_PERIOD_US * 1000u)
@@ -57,7 +74,23 @@ typedef struct {
     int rt_priority;       /* 0: do not ask for SCHED_FIFO */
     const char *stats_path;
     int quiet;
+    int32_t road;          /* Road value, or ABS_ECU_NODE_AUTO */
+    int32_t sensing;       /* 0 ideal, 1 realistic, or ABS_ECU_NODE_AUTO */
+    uint8_t paper_target;  /* --target paper */
 } options_t;
+
+/* abs-ecu's --road / --sensing / --target choices (controller/__main__.py), value = the node's code */
+typedef struct {
+    const char *name;
+    int32_t value;
+} choice_t;
+static const choice_t ROAD_CHOICES[] = {
+    {"auto", ABS_ECU_NODE_AUTO}, {"dry_asphalt", 0}, {"wet_asphalt", 1}, {"wet_jennite", 2}, {NULL, 0},
+};
+static const choice_t SENSING_CHOICES[] = {
+    {"auto", ABS_ECU_NODE_AUTO}, {"ideal", 0}, {"realistic", 1}, {NULL, 0},
+};
+static const choice_t TARGET_CHOICES[] = {{"adaptive", 0}, {"paper", 1}, {NULL, 0}};
 
 typedef struct {
     uint32_t bins[HIST_BINS];
@@ -76,6 +109,7 @@ static struct {
     uint64_t stalls;
     uint64_t heartbeats;
     uint64_t safe_cycles;
+    int refused;           /* the calibration was refused (paper target, CUSTOM road): exit 2 */
     int sched_fifo;
     char sched_note[96];
 } run_stats;
@@ -128,6 +162,12 @@ static const struct {
     {"--rt-priority N", "realtime: SCHED_FIFO priority 1..99 and mlockall where permitted (default"},
     {"", "80; without CAP_SYS_NICE the default scheduler, said at start-up)"},
     {"--no-rt", "do not ask for SCHED_FIFO"},
+    {"--road {auto,dry_asphalt,", "road calibration (default auto: from the SIM_Control frame, else"},
+    {"  wet_asphalt,wet_jennite}", "dry_asphalt)"},
+    {"--sensing {auto,ideal,", "ideal = use SIM_Truth* frames (default auto: from"},
+    {"  realistic}", "SIM_Control)"},
+    {"--target {adaptive,paper}", "slip target: adaptive (default) estimates the friction peak per wheel;"},
+    {"", "paper uses the road calibration's target slip and refuses a custom road"},
     {"--stats PATH", "also write the exit statistics as JSON to PATH (alias --stats-json)"},
     {"--quiet", "no start-up line (the statistics are still printed at exit)"},
     {"--version", "print the source hash of this build and exit"},
@@ -137,15 +177,17 @@ static void usage(FILE *out)
 {
     size_t i;
     fprintf(out, "usage: " PROG " [-h] [-i socketcan] [-c CHANNEL] [--mode {realtime,lockstep}] [--duration S]\n"
-                 "                 [--idle S] [--rt-priority N | --no-rt] [--stats PATH] [--quiet] [--version]\n\n"
+                 "                 [--idle S] [--rt-priority N | --no-rt] [--road ROAD] [--sensing SENSING]\n"
+                 "                 [--target {adaptive,paper}] [--stats PATH] [--quiet] [--version]\n\n"
                  "The ABS ECU node in C (controller/c) on a Linux SocketCAN interface, 1 kHz.\n\noptions:\n");
     for (i = 0u; i < sizeof HELP_ROWS / sizeof HELP_ROWS[0]; i++) {
         fprintf(out, "  %-28s %s\n", HELP_ROWS[i].option, HELP_ROWS[i].help);
     }
     fprintf(out, "\nAt exit (SIGINT/SIGTERM, --duration) the safe state is commanded: ABS_PiezoCmd PASS_THROUGH\n"
                  "at 0 V and ABS_Status with the discharge request. Statistics: a text line and a JSON line\n"
-                 "(\"" PROG " stats: {...}\") on stdout. Exit status 0; 2 for bad arguments or an interface that\n"
-                 "cannot be opened; 1 for a socket failure while running.\n");
+                 "(\"" PROG " stats: {...}\") on stdout. Exit status 0; 2 for bad arguments, an interface that\n"
+                 "cannot be opened or a refused calibration (--target paper on a custom road); 1 for a socket\n"
+                 "failure while running.\n");
 }
 
 static int bad_usage(const char *fmt, const char *arg)
@@ -169,9 +211,50 @@ static int parse_seconds(const char *text, double lo, double *out)
     return 0;
 }
 
+/* name's value in a NULL-terminated choice table into *value: 0, or -1 when it is not a choice. */
+static int parse_choice(const choice_t *choices, const char *name, int32_t *value)
+{
+    size_t i;
+    for (i = 0u; choices[i].name != NULL; i++) {
+        if (strcmp(choices[i].name, name) == 0) {
+            *value = choices[i].value;
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* A value that is not a choice: one line as argparse words it ("invalid choice: 'x' (choose from ...)"). */
+static int bad_choice(const char *option, const choice_t *choices, const char *got)
+{
+    char names[96];
+    size_t i, used = 0u;
+    names[0] = '\0';
+    for (i = 0u; choices[i].name != NULL && used < sizeof names; i++) {
+        int n = snprintf(names + used, sizeof names - used, "%s'%s'", i ? ", " : "", choices[i].name);
+        used += n > 0 ? (size_t)n : 0u;
+    }
+    fprintf(stderr, PROG ": error: argument %s: invalid choice: '%s' (choose from %s) (see " PROG " --help)\n",
+            option, got, names);
+    return 2;
+}
+
+/* The choice's name for value (the start-up line). */
+static const char *choice_name(const choice_t *choices, int32_t value)
+{
+    size_t i;
+    for (i = 0u; choices[i].name != NULL; i++) {
+        if (choices[i].value == value) {
+            return choices[i].name;
+        }
+    }
+    return "?";
+}
+
 static int parse_args(int argc, char **argv, options_t *o)
 {
-    enum { OPT_MODE = 256, OPT_DURATION, OPT_IDLE, OPT_RT, OPT_NO_RT, OPT_STATS, OPT_QUIET, OPT_VERSION };
+    enum { OPT_MODE = 256, OPT_DURATION, OPT_IDLE, OPT_RT, OPT_NO_RT, OPT_STATS, OPT_QUIET, OPT_VERSION,
+           OPT_ROAD, OPT_SENSING, OPT_TARGET };
     static const struct option longopts[] = {
         {"help", no_argument, NULL, 'h'},
         {"interface", required_argument, NULL, 'i'},
@@ -185,6 +268,9 @@ static int parse_args(int argc, char **argv, options_t *o)
         {"stats-json", required_argument, NULL, OPT_STATS},
         {"quiet", no_argument, NULL, OPT_QUIET},
         {"version", no_argument, NULL, OPT_VERSION},
+        {"road", required_argument, NULL, OPT_ROAD},
+        {"sensing", required_argument, NULL, OPT_SENSING},
+        {"target", required_argument, NULL, OPT_TARGET},
         {NULL, 0, NULL, 0},
     };
     int c;
@@ -195,6 +281,9 @@ static int parse_args(int argc, char **argv, options_t *o)
     o->rt_priority = 80;
     o->stats_path = NULL;
     o->quiet = 0;
+    o->road = ABS_ECU_NODE_AUTO;
+    o->sensing = ABS_ECU_NODE_AUTO;
+    o->paper_target = 0u;
     opterr = 0; /* our own one-line messages */
     while ((c = getopt_long(argc, argv, ":hi:c:", longopts, NULL)) != -1) {
         char *end = NULL;
@@ -253,6 +342,24 @@ static int parse_args(int argc, char **argv, options_t *o)
         case OPT_QUIET:
             o->quiet = 1;
             break;
+        case OPT_ROAD:
+            if (parse_choice(ROAD_CHOICES, optarg, &o->road) != 0) {
+                return -bad_choice("--road", ROAD_CHOICES, optarg);
+            }
+            break;
+        case OPT_SENSING:
+            if (parse_choice(SENSING_CHOICES, optarg, &o->sensing) != 0) {
+                return -bad_choice("--sensing", SENSING_CHOICES, optarg);
+            }
+            break;
+        case OPT_TARGET: {
+            int32_t paper = 0;
+            if (parse_choice(TARGET_CHOICES, optarg, &paper) != 0) {
+                return -bad_choice("--target", TARGET_CHOICES, optarg);
+            }
+            o->paper_target = (uint8_t)paper;
+            break;
+        }
         case ':':
             return -bad_usage("option %s needs an argument", argv[optind - 1]);
         default:
@@ -277,7 +384,7 @@ static uint32_t command_safe_state(uint32_t t_us, int lockstep)
         if (lockstep) {
             abs_hal_posix_set_virtual_time_us(t_us + k * ABS_HAL_TICK_PERIOD_US);
         }
-        zero = abs_ecu_node_safe_cycle();
+        zero = abs_node_board_stop_tick();
         k++;
         if (zero && k >= 2u) { /* 0 V sent, then once more for a lossy bus */
             break;
@@ -308,6 +415,10 @@ static int run_realtime(const options_t *o)
         }
         abs_node_tick();
         run_stats.cycles++;
+        if (abs_node_board_refused() != 0u) { /* CalibrationRefusedError: safe state, then exit 2 */
+            run_stats.refused = 1;
+            break;
+        }
         done = abs_hal_posix_now_ns();
         hist_add(&work_hist, done - start);
         if (done > next) {
@@ -360,7 +471,7 @@ static int run_lockstep(const options_t *o)
         }
         if (got == 0) {
             if (k == 0u && wall - last_hb >= HEARTBEAT_NS) {
-                abs_ecu_node_heartbeat();
+                abs_node_board_heartbeat();
                 run_stats.heartbeats++;
                 last_hb = wall;
             } else if (k > 0u && !idle_safe_sent && wall - last_rx > idle_ns) {
@@ -385,6 +496,10 @@ static int run_lockstep(const options_t *o)
             k++;
             run_stats.cycles++;
             abs_hal_posix_set_virtual_time_us(k * ABS_HAL_TICK_PERIOD_US);
+            if (abs_node_board_refused() != 0u) { /* CalibrationRefusedError: safe state, then exit 2 */
+                run_stats.refused = 1;
+                break;
+            }
         }
     }
     command_safe_state(k * ABS_HAL_TICK_PERIOD_US, 1);
@@ -458,14 +573,29 @@ int main(int argc, char **argv)
         abs_hal_posix_use_virtual_clock(true); /* ECU time k*T from the node's start */
         abs_hal_posix_set_virtual_time_us(0u);
     }
-    abs_node_init();
+    if (abs_ecu_node_init(o.road, o.sensing, o.paper_target) != 0) { /* the choices were checked above */
+        fprintf(stderr, PROG ": error: the node refused its configuration\n");
+        abs_hal_posix_close();
+        return 1;
+    }
     if (!o.quiet) {
-        printf(PROG ": %s on %s, period %u us, %s\n", o.lockstep ? "lockstep" : "realtime", o.channel,
-               ABS_HAL_TICK_PERIOD_US, run_stats.sched_note);
+        printf(PROG ": %s on %s, period %u us, %s, road %s, sensing %s, target %s\n",
+               o.lockstep ? "lockstep" : "realtime", o.channel, ABS_HAL_TICK_PERIOD_US, run_stats.sched_note,
+               choice_name(ROAD_CHOICES, o.road), choice_name(SENSING_CHOICES, o.sensing),
+               choice_name(TARGET_CHOICES, (int32_t)o.paper_target));
         (void)fflush(stdout);
     }
     rc = o.lockstep ? run_lockstep(&o) : run_realtime(&o);
     abs_hal_posix_close();
+    if (run_stats.refused) {
+        /* as abs-ecu: the loop has commanded the safe state; the refusal is the one error line, exit 2 */
+        if (stats_file != NULL) {
+            (void)fclose(stats_file);
+            (void)remove(o.stats_path); /* abs-ecu writes no statistics either */
+        }
+        fprintf(stderr, PROG ": error: %s\n", ABS_ECU_NODE_CALIBRATION_REFUSED);
+        return 2;
+    }
     printf(PROG ": stopped, safe state commanded; cycles=%" PRIu64 " deadline_misses=%" PRIu64
            " overruns=%" PRIu64 " lateness_max_us=%.1f\n",
            run_stats.cycles, run_stats.deadline_misses, run_stats.overruns,

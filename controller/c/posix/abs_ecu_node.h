@@ -1,32 +1,35 @@
 /*
- * abs_ecu_node.h - what abs-ecu-c (abs_ecu_main.c) needs from the ECU node beyond abs_hal.h's three
- * board entry points (abs_node_init, abs_node_can_rx, abs_node_tick): the lockstep heartbeat and the
- * stopping cycle. A thin adapter (abs_ecu_node.c) onto the board node's one static instance
- * (controller/c/abs_node_board.c); a board needs neither: it has no lockstep, and its safe state is
- * abs_hal_piezo_safe_state() and the watchdog.
+ * abs_ecu_node.h - abs-ecu-c's calibration choice onto the board node (C99): abs-ecu's table of
+ * calibrations (abs_ecu_calibration.h, generated) and its --road / --sensing / --target, started through
+ * abs_node_board.h's abs_node_board_init. Everything else the executable needs from the node is
+ * abs_hal.h's three entry points and abs_node_board.h (the stopping tick, the heartbeat, the refused
+ * count): controller/c/abs_node_board.c is linked as a board links it.
  *
- * The node measures its own lateness (abs_node_tick: a tick more than 1.5 periods after the previous one
- * is a deadline miss, 10 ms a stall), so the executable's own timing statistics are a second, independent
- * measurement of the same loop, not an input of the node.
- *
- * All calls: the executable's single thread, between ticks (never concurrently with abs_node_tick).
+ * All calls: the executable's single thread, before the first tick.
  */
 #ifndef ABS_ECU_NODE_H
 #define ABS_ECU_NODE_H
 
-#include <stdbool.h>
 #include <stdint.h>
+
+/* --road / --sensing: "auto", SIM_Control's (as abs-ecu's EcuConfig(road=None, sensing=None)). */
+#define ABS_ECU_NODE_AUTO (-1)
+
+/* controller.node.CALIBRATION_REFUSED, the message of abs-ecu's CalibrationRefusedError (paper target and
+ * a CUSTOM road from SIM_Control): abs-ecu-c prints it the way abs-ecu does ("abs-ecu-c: error: ...",
+ * exit 2). tests/test_ecu_c.py checks the two texts are equal. */
+#define ABS_ECU_NODE_CALIBRATION_REFUSED                                                                    \
+    "the harness reports a custom road (SIM_Control SimSurface = CUSTOM: a surface file, segments or "     \
+    "split-mu), whose target slip the ECU is not told; paper target mode needs one of the calibrated roads " \
+    "(--road dry_asphalt|wet_asphalt|wet_jennite) -- or use --target adaptive"
+
+/* abs_node_board_init with abs-ecu's calibration for road (Road: 0 dry asphalt, 1 wet asphalt, 2 wet
+ * jennite, or ABS_ECU_NODE_AUTO), sensing (0 ideal, 1 realistic, or ABS_ECU_NODE_AUTO) and paper_target
+ * (0 adaptive, 1 paper). Returns 0, or -1 for a value out of range (the node is then not started). */
+int32_t abs_ecu_node_init(int32_t road, int32_t sensing, uint8_t paper_target);
 
 /* Identifier of the frame that completes a sensor set (PIEZO_BrakePressure, 0x020): lockstep runs one
  * tick on its arrival (controller/io/shell.py SET_TRIGGER_SLOT). */
 uint32_t abs_ecu_node_set_trigger_id(void);
-
-/* Lockstep, before the first set: send one ABS_Status (EcuNode.heartbeat) so the plant sees the ECU. */
-void abs_ecu_node_heartbeat(void);
-
-/* One tick at abs_hal_time_us() with the node stopping (EcuNode.cycle(now, stopping=True): PASSIVE, the
- * safe command slewed to 0 V, the discharge request, ABS_Status every period), its frames sent, as
- * EcuRuntime.send_safe's cycle. True once every voltage sent in ABS_PiezoCmd is 0 V. */
-bool abs_ecu_node_safe_cycle(void);
 
 #endif /* ABS_ECU_NODE_H */

@@ -1,6 +1,6 @@
 /*
  * abs_safety_params.h - calibration of the monitors, receive timeouts. GENERATED, do not edit:
- * python -m tools.board.node (abs-ecu's default calibration: EcuConfig().params_for(dry asphalt, realistic sensing), adaptive target, 1 kHz)
+ * python -m tools.board.node (abs-ecu's calibrations, EcuConfig at 1 kHz)
  *
  * From controller.core.params.ControllerParams through controller.safety.backend.param_values, and
  * the DBC cycle times (controller.safety.rx.timeout_for_cycle_s): hexadecimal literals, exact for
