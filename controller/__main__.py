@@ -44,6 +44,8 @@ ROADS = {r.name.lower(): r for r in Road if r is not Road.CUSTOM}
 def build_parser() -> argparse.ArgumentParser:
     ap = cli.ArgumentParser(prog=PROG, description="ABS sliding-mode ECU on CAN (python-can bus).")
     can.cli.add_bus_arguments(ap)
+    # deliberate duplicate: abs-ecu-c's wrapper (controller/ecu_c.py) offers the same three calibration
+    # options for the C program, which parses them itself; tests/test_ecu_c.py checks the parsers agree
     ap.add_argument("--road", choices=["auto", *ROADS], default="auto",
                     help="road calibration (default auto: from the SIM_Control frame, else dry_asphalt)")
     ap.add_argument("--sensing", choices=("auto", "ideal", "realistic"), default="auto",

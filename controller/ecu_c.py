@@ -97,6 +97,8 @@ def build_parser() -> cli.ArgumentParser:
                     help="realtime: SCHED_FIFO priority (default 80, where permitted; else the default "
                          "scheduler, said at start-up)")
     ap.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO")
+    # deliberate duplicate: abs-ecu's calibration options (controller/__main__.py), same names, choices and
+    # defaults (tests/test_ecu_c.py compares the parsers; the C program has its own tables, compared too)
     ap.add_argument("--road", choices=["auto", *ROADS], default="auto",
                     help="road calibration (default auto: from the SIM_Control frame, else dry_asphalt)")
     ap.add_argument("--sensing", choices=("auto", "ideal", "realistic"), default="auto",

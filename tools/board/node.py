@@ -131,6 +131,13 @@ def posix_calibration_table() -> list[tuple[str, int, bool, ControllerParams]]:
             for t in POSIX_TARGETS for r in roads for ideal in (False, True)]
 
 
+def _designated(params: ControllerParams) -> list[str]:
+    """The monitors' calibration as designated initializer lines (``abs_safety_params_t`` is flat: the leaf
+    of each :data:`PARAM_FIELDS` path), double literals."""
+    return [f"                    .{name.rpartition('.')[2]} = {gen_params._literal(name, value, False)},"
+            for name, value in zip(PARAM_FIELDS, param_values(params), strict=True)]
+
+
 def render_posix_calibration_header() -> str:
     """``controller/c/posix/abs_ecu_calibration.h``: ``ABS_ECU_CALIBRATION``, abs-ecu's calibration table
     as ``abs_node_calibration_t`` (core and monitors), double only (the host build; exact literals)."""
@@ -147,7 +154,7 @@ def render_posix_calibration_header() -> str:
         core = gen_params._initializer(p, False, "                ")[1:-1]  # the braces' contents
         lines += [f"            {{ /* {'ideal' if ideal else 'realistic'} sensing */",
                   "                .core = {", *core, "                },",
-                  "                .safety = {", *("                " + ln for ln in _literals(p, False)),
+                  "                .safety = {", *_designated(p),
                   "                },", "            },"]
         if i % 2 == 1:
             lines.append("        },")

@@ -95,23 +95,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
             { /* ideal sensing */
@@ -188,23 +188,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
         },
@@ -283,23 +283,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
             { /* ideal sensing */
@@ -376,23 +376,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
         },
@@ -471,23 +471,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
             { /* ideal sensing */
@@ -564,23 +564,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
         },
@@ -661,23 +661,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
             { /* ideal sensing */
@@ -754,23 +754,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
         },
@@ -849,23 +849,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
             { /* ideal sensing */
@@ -942,23 +942,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
         },
@@ -1037,23 +1037,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
             { /* ideal sensing */
@@ -1130,23 +1130,23 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     },
                 },
                 .safety = {
-                    0x1.0624dd2f1a9fcp-10, /* period_s */
-                    0x1.312dp+25, /* max_pressure_pa */
-                    0x1.68p+6, /* max_speed_mps */
-                    0x1.ep+4, /* max_accel_mps2 */
-                    0x1.77p+10, /* plant.mass_kg */
-                    0x1.3333333333333p+0, /* plant.l_front_m */
-                    0x1.6666666666666p+0, /* plant.l_rear_m */
-                    0x1.199999999999ap-1, /* plant.h_cg_m */
-                    0x1.39eb851eb851fp+3, /* plant.g_mps2 */
-                    0x1.3333333333333p-2, /* plant.wheel_radius_m */
-                    0x1.999999999999ap-1, /* plant.wheel_inertia_kgm2 */
-                    0x1.f36a70613c051p-14, /* plant.brake_gain_nm_per_pa */
-                    0x1.5f9p+14, /* plant.valve_gain_pa_per_v */
-                    0x0.0p+0, /* plant.valve_offset_pa */
-                    0x1.0p-1, /* plant.eta_b */
-                    0x1.6872b020c49bap-6, /* plant.valve_tau_s */
-                    0x1.8p+5, /* wss_teeth */
+                    .period_s = 0x1.0624dd2f1a9fcp-10,
+                    .max_pressure_pa = 0x1.312dp+25,
+                    .max_speed_mps = 0x1.68p+6,
+                    .max_accel_mps2 = 0x1.ep+4,
+                    .mass_kg = 0x1.77p+10,
+                    .l_front_m = 0x1.3333333333333p+0,
+                    .l_rear_m = 0x1.6666666666666p+0,
+                    .h_cg_m = 0x1.199999999999ap-1,
+                    .g_mps2 = 0x1.39eb851eb851fp+3,
+                    .wheel_radius_m = 0x1.3333333333333p-2,
+                    .wheel_inertia_kgm2 = 0x1.999999999999ap-1,
+                    .brake_gain_nm_per_pa = 0x1.f36a70613c051p-14,
+                    .valve_gain_pa_per_v = 0x1.5f9p+14,
+                    .valve_offset_pa = 0x0.0p+0,
+                    .eta_b = 0x1.0p-1,
+                    .valve_tau_s = 0x1.6872b020c49bap-6,
+                    .wss_teeth = 0x1.8p+5,
                 },
             },
         },
