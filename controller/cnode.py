@@ -277,6 +277,7 @@ class _NodeGlue:
             div_status=max(1, round(codec.message("ABS_Status").cycle_time_s / period)),
             div_diag=max(1, round(codec.message("ABS_Diag").cycle_time_s / period)),
             timeouts_ns=[round(timeout_for_cycle_s(m.cycle_time_s) * 1e9) for m in rx],
+            reset_cause=config.reset_cause,
         )
         if not self._VIEWS:
             self._VIEWS.update(_core_views(self._CORE, self._REAL))

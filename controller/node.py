@@ -36,6 +36,10 @@ CAN_BUS_OFF: Final = 3
 CAN_RECOVERING: Final = 4
 #: time the node stays off the bus after a bus-off before it asks for recovery (ABS_NODE_BUS_OFF_WAIT_NS)
 BUS_OFF_WAIT_NS: Final = 100_000_000
+#: why the node last started (controller/c/abs_hal.h abs_hal_reset_cause_t, the board's abs_hal_reset_cause())
+RESET_POWER_ON: Final = 0
+RESET_WATCHDOG: Final = 1  #: the hardware watchdog reset the MCU: DTC WATCHDOG_RESET (C1101-47), FAILSAFE
+RESET_OTHER: Final = 2  #: pin, software or brown-out reset: no DTC
 
 CALIBRATION_REFUSED: Final = (
     "the harness reports a custom road (SIM_Control SimSurface = CUSTOM: a surface file, "
@@ -70,6 +74,14 @@ class EcuConfig:
     target_mode: str = "adaptive"  # "adaptive" | "paper"
     #: node backend (controller.ecu_backend): None = the process default (ABS_ECU_BACKEND, C node if built)
     ecu_backend: str | None = None
+    #: why the node started (``RESET_*``; a board's abs_hal_reset_cause()): after a watchdog reset the node
+    #: raises WATCHDOG_RESET (C1101-47, FAILSAFE, latched) in its first period. A process: power-on.
+    reset_cause: int = RESET_POWER_ON
+
+    def __post_init__(self) -> None:
+        if self.reset_cause not in (RESET_POWER_ON, RESET_WATCHDOG, RESET_OTHER):
+            raise ValueError(f"reset_cause must be 0 (power-on), 1 (watchdog) or 2 (other), got "
+                             f"{self.reset_cause!r}")
 
     def calibration(self, road: Road, ideal: bool) -> ControllerParams:
         """The calibration of a calibrated ``road`` and sensing (the entries of the C node's table)."""
@@ -114,7 +126,8 @@ class EcuNode:
     CAN controller state (:meth:`can_status`, the board's or runtime's report before each cycle): error
     passive lights the lamp; bus-off (and the recovery after it) takes the safe state and reports PASSIVE.
     The supervisor gets the state too (``SafetyInputs.can_state``): DTCs U0001-8F (error passive, a warning)
-    and U0001-88 (bus-off, PASSIVE).
+    and U0001-88 (bus-off, PASSIVE). ``config.reset_cause`` goes to it as ``SafetyInputs.reset_cause``: after
+    a watchdog reset, C1101-47 (WATCHDOG_RESET, FAILSAFE, latched) from the first period.
     """
 
     backend: Final = "python"
@@ -137,6 +150,7 @@ class EcuNode:
         self.safety_impl = sb = safety_backend.safety(config.safety_backend)
         self.safety = sb.Supervisor(self.params)
         self.safety_in = sb.SafetyInputs()
+        self.safety_in.reset_cause = config.reset_cause  # fixed for the node's life: the supervisor's input
         self.safety_out = sb.SafetyOutputs()
         self.shell = EcuShell(codec or Codec.from_path(), config.period_s, self.core.Inputs(), self.safety,
                               sb.RxChecker, sb.RxStatus)

@@ -46,6 +46,7 @@ FAULTS: Final[dict[str, tuple[str, bool, tuple[str, ...] | str, str]]] = {
     "INTERNAL": ("FAILSAFE", True, "C1100", "49"),
     "CAN_ERROR_PASSIVE": ("WARNING", False, "U0001", "8F"),
     "CAN_BUS_OFF": ("PASSIVE", False, "U0001", "88"),
+    "WATCHDOG_RESET": ("FAILSAFE", True, "C1101", "47"),
 }
 #: PzFault_* value table of the DBC (PIEZO_AmpFault) -> FaultKind it raises (None: no fault)
 AMP_CODES: Final[dict[int, str | None]] = {

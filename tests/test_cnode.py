@@ -24,7 +24,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from ecu_bench import BRAKING, DB, ROLLING, EcuBench
+from ecu_bench import BRAKING, DB, ROLLING, EcuBench, dtc_code
+from expectations import MODE, dtc_text
 
 from bench import faults as bench_faults
 from bench.fuzz import Fuzzer
@@ -36,6 +37,9 @@ from controller.node import (
     BUS_OFF_WAIT_NS,
     CAN_BUS_OFF,
     CAN_PASSIVE,
+    RESET_OTHER,
+    RESET_POWER_ON,
+    RESET_WATCHDOG,
     CalibrationRefusedError,
     EcuConfig,
     EcuNode,
@@ -198,6 +202,49 @@ def test_can_controller_state_same_frames_on_both_backends() -> None:
     assert benches[1].mode == Mode.ACTIVE  # the COM timeouts of the bus-off healed
 
 
+# ------------------------------------------------------------------------------------ the reset cause
+def test_a_watchdog_reset_is_a_latched_failsafe_dtc_from_the_first_period(safety_backend: str) -> None:
+    """EcuConfig(reset_cause=RESET_WATCHDOG), the board's abs_hal_reset_cause(): WATCHDOG_RESET (C1101-47) in
+    the first period, FAILSAFE with the lamp and the discharge request, the safe command every period,
+    latched however good the traffic (every backend: the Python node on either safety, the C node)."""
+    b = EcuBench(BRAKING, EcuConfig(reset_cause=RESET_WATCHDOG))
+    b.run(1)
+    assert b.node.safety_out.mode == MODE["FAILSAFE"]
+    assert b.node.safety_out.last_dtc == dtc_code(dtc_text("WATCHDOG_RESET")) == 0x510147
+    assert b.active_dtcs() == {"C1101-47"} and b.mode == MODE["FAILSAFE"] and b.lamp == 1 and b.discharge == 1
+    assert int(b.dtc["LastDtc"]) == 0x510147 and int(b.dtc["NumDtcActive"]) == 1
+    for _ in range(30):  # 300 periods of healthy traffic: nothing heals a latched FAILSAFE
+        b.run(10)
+        assert b.mode == MODE["FAILSAFE"] and b.active_dtcs() == {"C1101-47"}
+        assert all(b.valve(i) == 0 and b.volt(i) == 0.0 for i in range(4)), b.cmd
+
+
+@pytest.mark.parametrize("cause", [RESET_POWER_ON, RESET_OTHER])
+def test_other_reset_causes_raise_nothing(safety_backend: str, cause: int) -> None:
+    b = EcuBench(BRAKING, EcuConfig(reset_cause=cause))
+    b.start(60)
+    assert b.mode == MODE["ACTIVE"] and not b.ever_failed() and all(b.valve(i) == 1 for i in range(4))
+
+
+def test_a_reset_cause_out_of_range_is_refused() -> None:
+    with pytest.raises(ValueError, match="reset_cause"):
+        EcuConfig(reset_cause=3)
+
+
+@needs_cnode
+def test_watchdog_reset_same_frames_on_both_backends() -> None:
+    """The Python node and the C node after a watchdog reset: the same frames every period."""
+    benches = [EcuBench(BRAKING, EcuConfig(reset_cause=RESET_WATCHDOG, ecu_backend=name))
+               for name in ("python", "c")]
+    for _ in range(50):
+        frames = []
+        for bench in benches:
+            bench.run(1)
+            node = bench.node
+            frames.append([(node.tx[j].frame_id, bytes(node.tx[j].buf)) for j in range(node.n_tx)])
+        assert frames[0] == frames[1]
+
+
 # ------------------------------------------------------------------------------------ the board C
 def _board_program(tmp_path: Path, extra: list[str] | None = None) -> Path:
     gen = tmp_path / "gen"
@@ -268,6 +315,24 @@ def test_board_node_starved_tick_is_failsafe_with_the_deadline_dtc(tmp_path: Pat
     for t in range(300, 700):
         assert _col(rows, "mode", t) == Mode.FAILSAFE and _col(rows, "lamp", t) == 1, t
         assert _col(rows, "piezo_disch", t) == 1 and all(_col(rows, f"m{i}", t) == 0 for i in range(4))
+
+
+@needs_gcc
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_board_node_records_a_watchdog_reset_at_init(tmp_path: Path, precision: str) -> None:
+    """abs_node_init reads abs_hal_reset_cause() once (the fake HAL checks it): WATCHDOG -> C1101-47 and
+    FAILSAFE from the first status frame, latched, the outputs safe, the watchdog still kicked (the node is
+    alive: a stuck node would be reset again); OTHER -> the undisturbed start (ACTIVE, no DTC)."""
+    exe = _board_program(tmp_path, FLOAT if precision == "float" else None)
+    rows = _run(exe, "watchdog_reset")
+    assert int(_col(rows, "last_dtc", 0)) == 0x510147 and _col(rows, "mode", 0) == Mode.FAILSAFE
+    for t in range(700):
+        assert _col(rows, "mode", t) == Mode.FAILSAFE and _col(rows, "lamp", t) == 1, t
+        assert _col(rows, "n_dtc", t) == 1 and int(_col(rows, "last_dtc", t)) == 0x510147, t
+        assert _col(rows, "piezo_disch", t) == 1 and all(_col(rows, f"m{i}", t) == 0 for i in range(4)), t
+    assert [r[COLS["kicks"]] for r in rows] == [t + 1 for t in range(700)]
+    other = _run(exe, "other_reset")
+    assert _col(other, "mode", 699) == Mode.ACTIVE and _col(other, "n_dtc", 699) == 0
 
 
 @needs_gcc

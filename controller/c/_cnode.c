@@ -99,14 +99,15 @@ static PyObject *node_new(PyTypeObject *type, PyObject *Py_UNUSED(args), PyObjec
 }
 
 /*
- * Node(calibration, road, sensing, paper_target, max_step_v, limit_v, div_status, div_diag, timeouts_ns):
+ * Node(calibration, road, sensing, paper_target, max_step_v, limit_v, div_status, div_diag, timeouts_ns,
+ *      reset_cause=0):
  * calibration = the bytes of abs_node_calibration_t[ABS_NODE_N_ROADS][2] (controller.cnode packs them from
  * ControllerParams with layout()); timeouts_ns = one int per receive slot.
  */
 static int node_init(NodeObject *self, PyObject *args, PyObject *kwds)
 {
     static char *kwlist[] = {"calibration", "road", "sensing", "paper_target", "max_step_v", "limit_v",
-                             "div_status", "div_diag", "timeouts_ns", NULL};
+                             "div_status", "div_diag", "timeouts_ns", "reset_cause", NULL};
     Py_buffer cal;
     int road;
     int sensing;
@@ -116,8 +117,9 @@ static int node_init(NodeObject *self, PyObject *args, PyObject *kwds)
     unsigned int div_status;
     unsigned int div_diag;
     PyObject *timeouts;
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "y*iipddIIO", kwlist, &cal, &road, &sensing, &paper, &max_step_v,
-                                     &limit_v, &div_status, &div_diag, &timeouts)) {
+    unsigned char reset_cause = 0u;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "y*iipddIIO|b", kwlist, &cal, &road, &sensing, &paper,
+                                     &max_step_v, &limit_v, &div_status, &div_diag, &timeouts, &reset_cause)) {
         return -1;
     }
     host_node_t *h = (host_node_t *)(void *)PyByteArray_AS_STRING(self->storage);
@@ -157,8 +159,10 @@ static int node_init(NodeObject *self, PyObject *args, PyObject *kwds)
     h->config.limit_v = (real_t)limit_v;
     h->config.div_status = (uint32_t)div_status;
     h->config.div_diag = (uint32_t)div_diag;
+    h->config.reset_cause = (uint8_t)reset_cause;
     if (abs_node_setup(&h->node, &h->config) != 0) {
-        PyErr_SetString(PyExc_ValueError, "abs_node_setup refused the configuration (road / sensing / dividers)");
+        PyErr_SetString(PyExc_ValueError,
+                        "abs_node_setup refused the configuration (road / sensing / dividers / reset cause)");
         return -1;
     }
     self->h = h;

@@ -19,6 +19,7 @@
  *   CAN status ISR  -> nothing: the node polls abs_hal_can_state() once per tick (deterministic, no
  *                      second writer of node state)
  *   fault handlers  -> abs_hal_piezo_safe_state()           (HardFault, watchdog early-warning, NMI)
+ *   start-up        -> abs_hal_reset_cause()                (once, by abs_node_init)
  * The integrated board (controller and amplifier on one MCU) implements abs_hal_piezo_* on its own DAC
  * and valve drivers; the split board (ECU commanding a PIEZO_AMP node over CAN) implements them as "do
  * nothing": the command then reaches the amplifier only as ABS_PiezoCmd (docs/porting.md, node roles).
@@ -127,10 +128,25 @@ void abs_hal_piezo_safe_state(void);
  * board's: e.g. 5 ms (5 missed ticks). Task context; constant time. */
 void abs_hal_watchdog_kick(void);
 
+typedef enum {
+    ABS_HAL_RESET_POWER_ON = 0, /* power-on or brown-out reset: a new operation cycle */
+    ABS_HAL_RESET_WATCHDOG = 1, /* the independent (or window) watchdog reset the MCU: the node hung or starved */
+    ABS_HAL_RESET_OTHER = 2     /* reset pin, software reset (SYSRESETREQ), low-power reset */
+} abs_hal_reset_cause_t;
+
+/* Why the MCU last came out of reset. Called once, by abs_node_init (abs_node_board_init), before anything
+ * else of the node runs; the node records ABS_HAL_RESET_WATCHDOG as the latched DTC WATCHDOG_RESET
+ * (C1101-47, FAILSAFE until the next power-on: docs/reliability.md). The board reads its reset flags and
+ * clears them, so that the next reset reports its own cause (STM32: RCC_CSR IWDGRSTF / WWDGRSTF ->
+ * WATCHDOG, PORRSTF / BORRSTF -> POWER_ON, PINRSTF / SFTRSTF / LPWRRSTF -> OTHER, then RMVF; a pin reset
+ * also sets PINRSTF, so test the watchdog flags first). A POSIX process returns POWER_ON. Start-up context;
+ * constant time. */
+abs_hal_reset_cause_t abs_hal_reset_cause(void);
+
 /* ------------------------------------------------------------ node entry points (for boards) */
 
 /* Once at start-up, after the clock runs and before the CAN receive interrupt and the tick are enabled.
- * Puts the outputs in the safe state (abs_hal_piezo_safe_state()). */
+ * Puts the outputs in the safe state (abs_hal_piezo_safe_state()) and reads abs_hal_reset_cause(). */
 void abs_node_init(void);
 
 /* Called by the board's CAN receive ISR for every received standard data frame, with timestamp_us set

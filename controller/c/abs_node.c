@@ -35,7 +35,7 @@ int32_t abs_node_setup(abs_node_t *node, const abs_node_config_t *config)
     uint32_t r;
     int32_t rc = 0;
     if ((config->div_status == 0u) || (config->div_diag == 0u) || (config->road >= (int32_t)ABS_NODE_N_ROADS) ||
-        (config->sensing > ABS_NODE_SENSING_REALISTIC)) {
+        (config->sensing > ABS_NODE_SENSING_REALISTIC) || (config->reset_cause > 2u)) {
         rc = -1;
     }
     for (r = 0u; (rc == 0) && (r < ABS_NODE_N_ROADS); r++) {
@@ -58,6 +58,7 @@ static void node_start(abs_node_t *node, const abs_node_config_t *config)
     (void)abs_shell_init(&node->shell, config->rx_timeout_ns);
     (void)abs_supervisor_init(&node->safety, &node->cal->safety, ABS_SHELL_N_RX);
     abs_safety_inputs_init(&node->safety_in);
+    node->safety_in.reset_cause = config->reset_cause; /* fixed for the node's life: the supervisor's input */
     abs_safety_outputs_init(&node->safety_out);
     abs_core_init(&node->state);
     for (i = 0u; i < ABS_CORE_N_WHEELS; i++) {

@@ -87,6 +87,8 @@ typedef struct {
     int32_t road;          /* fixed road (0..2), or -1: SIM_Control's (dry asphalt until it arrives) */
     int32_t sensing;       /* fixed sensing (0 ideal, 1 realistic), or -1: SIM_Control's (realistic until then) */
     uint8_t paper_target;  /* 1: target_mode "paper" (refuses a CUSTOM road), 0: "adaptive" */
+    uint8_t reset_cause;   /* why the node started (abs_hal_reset_cause_t, EcuConfig.reset_cause): 1 watchdog ->
+                              DTC WATCHDOG_RESET (C1101-47, FAILSAFE, latched) from the first cycle */
     real_t max_step_v;     /* slew limit of the sent command per period (slew_rate_vps * period_s) */
     real_t limit_v;        /* |command| limit of the sent command (max(-voltage_min_v, voltage_max_v)) */
     uint32_t div_status;   /* periods between ABS_Status / ABS_StatusDtc (DBC cycle time / period, >= 1) */
@@ -123,7 +125,7 @@ typedef struct {
 } abs_node_t;
 
 /* Start-up (EcuNode.__init__): the calibration of no SIM_Control. Returns 0, or -1 for a config with a
- * NULL calibration, a divider of 0 or a fixed road / sensing out of range. */
+ * NULL calibration, a divider of 0, a fixed road / sensing out of range or a reset cause above 2. */
 int32_t abs_node_setup(abs_node_t *node, const abs_node_config_t *config);
 
 /* EcuConfig.params_for: the calibration for SIM_Control's road / sensing (-1 = not received), or NULL

@@ -18,6 +18,10 @@
  * vehicle). abs_node_board_init: the caller's table and choice (abs-ecu-c: abs-ecu's 2 x 3 x 2 table,
  * --road / --sensing / --target, SIM_Control's road and sensing followed before the start).
  *
+ * Start-up (abs_node_init, abs_node_board_init): the outputs to the safe state, abs_hal_reset_cause() once:
+ * after a reset by the hardware watchdog the node records the latched DTC WATCHDOG_RESET (C1101-47,
+ * FAILSAFE until the next power-on) in its first cycle (abs_node_config_t.reset_cause).
+ *
  * The tick (abs_node_tick, 1 kHz, below the CAN RX ISR's priority), in this order:
  *   1. time: abs_hal_time_us() once; the node's int64_t ns clock advances by the wrap-safe elapsed time
  *      (abs_time.h). A tick that starts more than 1.5 periods after the previous one is a deadline miss,
@@ -89,6 +93,8 @@ static int32_t board_setup(abs_node_board_t *b, const abs_node_board_calibration
     b->config.paper_target = cal->paper_target;
     b->config.div_status = ABS_NODE_BOARD_DIV_STATUS;
     b->config.div_diag = ABS_NODE_BOARD_DIV_DIAG;
+    /* after a watchdog reset the node starts with its latched DTC (WATCHDOG_RESET, FAILSAFE) */
+    b->config.reset_cause = (abs_hal_reset_cause() == ABS_HAL_RESET_WATCHDOG) ? 1u : 0u;
     for (i = 0u; i < ABS_SHELL_N_RX; i++) {
         b->config.rx_timeout_ns[i] = ABS_SAFETY_RX_TIMEOUT_NS[i];
     }

@@ -93,6 +93,7 @@ static const field_t SIN_FIELDS[] = {
     F(abs_safety_inputs_t, deadline_misses, "deadline_misses", K_I64, 1),
     F(abs_safety_inputs_t, stalls, "stalls", K_I64, 1),
     F(abs_safety_inputs_t, can_state, "can_state", K_U8, 1),
+    F(abs_safety_inputs_t, reset_cause, "reset_cause", K_U8, 1),
 };
 
 static const field_t SOUT_FIELDS[] = {

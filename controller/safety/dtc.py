@@ -61,6 +61,7 @@ class FaultKind(IntEnum):
     INTERNAL = 16  #: exception in the ECU cycle
     CAN_ERROR_PASSIVE = 19  #: own CAN controller error passive (or worse): error counters >= 128
     CAN_BUS_OFF = 20  #: own CAN controller bus-off (or recovering from it): off the bus
+    WATCHDOG_RESET = 21  #: the node started after a reset by the hardware watchdog (abs_hal_reset_cause)
 
 
 class Reaction(IntEnum):
@@ -113,6 +114,10 @@ FAULT_TABLE: Final[dict[FaultKind, FaultClass]] = {
     # after the others so that a bus-off found in the same period as error passive is LastDtc.
     FaultKind.CAN_ERROR_PASSIVE: FaultClass(Reaction.WARNING, False, FDC_MAX, "U", (0x0001,), 0x8F),
     FaultKind.CAN_BUS_OFF: FaultClass(Reaction.PASSIVE, False, FDC_MAX, "U", (0x0001,), 0x88),
+    # C1101-47: J2012 failure type 0x47 "watchdog / safety uC failure", as DEADLINE's C1100-47 (the node's
+    # own watchdog of a starved tick) with the next code: the same fault seen by the hardware watchdog, the
+    # same reaction (FAILSAFE, latched until the next power-on). Raised in the first period after the reset.
+    FaultKind.WATCHDOG_RESET: FaultClass(Reaction.FAILSAFE, True, FDC_MAX, "C", (0x1101,), 0x47),
 }
 WHEEL_KINDS: Final = frozenset(k for k, v in FAULT_TABLE.items() if len(v.codes) == 4)
 COM_KINDS: Final = (FaultKind.COM_TIMEOUT, FaultKind.COM_E2E, FaultKind.COM_COUNTER)

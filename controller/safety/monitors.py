@@ -95,9 +95,12 @@ _DEADLINE: Final = int(FaultKind.DEADLINE)
 _INTERNAL: Final = int(FaultKind.INTERNAL)
 _CAN_ERROR_PASSIVE: Final = int(FaultKind.CAN_ERROR_PASSIVE)
 _CAN_BUS_OFF: Final = int(FaultKind.CAN_BUS_OFF)
+_WATCHDOG_RESET: Final = int(FaultKind.WATCHDOG_RESET)
 # CAN controller states (controller/c/abs_hal.h abs_hal_can_state_t; controller.node.CAN_*)
 _CAN_PASSIVE: Final = 2
 _CAN_BUS_OFF_STATE: Final = 3
+# reset causes (controller/c/abs_hal.h abs_hal_reset_cause_t; controller.node.RESET_*)
+_RESET_WATCHDOG: Final = 1
 
 
 class Monitors:
@@ -116,6 +119,7 @@ class Monitors:
         self._b_open, self._b_short, self._b_degraded = b(_AMP_OPEN_LOAD), b(_AMP_SHORT), b(_AMP_DEGRADED)
         self._b_deadline, self._b_internal = b(_DEADLINE), b(_INTERNAL)
         self._b_can_passive, self._b_bus_off = b(_CAN_ERROR_PASSIVE), b(_CAN_BUS_OFF)
+        self._b_wdg_reset = b(_WATCHDOG_RESET)
         self.set_params(params)
         # per-frame wheel-speed jump check
         self._ws_prev = array("d", [0.0] * 4)
@@ -458,3 +462,8 @@ class Monitors:
         error counters are >= 128 too); CAN_BUS_OFF while it is bus-off or recovering (off the bus)."""
         self.raw[self._b_can_passive] = 1 if can_state >= _CAN_PASSIVE else -1
         self.raw[self._b_bus_off] = 1 if can_state >= _CAN_BUS_OFF_STATE else -1
+
+    def check_reset(self, reset_cause: int) -> None:
+        """WATCHDOG_RESET while the node runs after a reset by the hardware watchdog (``reset_cause`` 1, the
+        board's ``abs_hal_reset_cause()`` at start-up); latched, so it holds for the operation cycle."""
+        self.raw[self._b_wdg_reset] = 1 if reset_cause == _RESET_WATCHDOG else -1

@@ -9,8 +9,8 @@ decoded, :class:`SafetyOutputs` the decision.  The steps, in order:
 1. communication monitors (timeout, E2E_SM, counter bucket of every supervised message);
 2. signal monitors of the usable messages (range / SNA, jumps, dropout, spread, the pressure model,
    stack-voltage tracking, amplifier fault codes);
-3. the ECU's own timing (deadline misses in a row, a stall), internal errors and its CAN controller's
-   state (error passive, bus-off);
+3. the ECU's own timing (deadline misses in a row, a stall), internal errors, its CAN controller's
+   state (error passive, bus-off) and the cause of its last reset (the hardware watchdog);
 4. DTC debounce (:meth:`DtcMemory.debounce`);
 5. the mode decision (:meth:`ModeManager.decide`).
 
@@ -52,7 +52,7 @@ _INIT: Final = int(Mode.INIT)
 class SafetyInputs:
     """The node's per-period facts for the supervisor (C: one struct)."""
 
-    __slots__ = ("can_state", "deadline_misses", "now_ns", "ready", "stalls")
+    __slots__ = ("can_state", "deadline_misses", "now_ns", "ready", "reset_cause", "stalls")
 
     def __init__(self) -> None:
         self.now_ns = 0  #: time of this period, ns on the node's clock
@@ -61,6 +61,8 @@ class SafetyInputs:
         self.stalls = 0  #: running count of cycles that ended STALL_MAX_S or more after their deadline
         #: the own CAN controller's state this period (controller.node.CAN_*: 0 active .. 4 recovering)
         self.can_state = 0
+        #: why the node last started (controller.node.RESET_*: 0 power-on, 1 watchdog, 2 other); set once
+        self.reset_cause = 0
 
 
 class Supervisor:
@@ -131,6 +133,7 @@ class Supervisor:
         self.monitors.check_timing(inp.deadline_misses, inp.stalls, self._stall_armed != 0,
                                    self.internal_error != 0)
         self.monitors.check_can(inp.can_state)
+        self.monitors.check_reset(inp.reset_cause)
         dtcs = self.dtcs
         dtcs.debounce(now_ns)
         out.active_dtcs = dtcs.active_dtcs

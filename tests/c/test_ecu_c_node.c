@@ -4,7 +4,9 @@
  * (controller/c/abs_node_board.c, linked as abs-ecu-c links it), driven the way abs_ecu_main.c's lockstep
  * loop drives it, over a fake HAL whose clock is the lockstep's virtual one (k * 1 ms).
  *
- *   test_ecu_c_node ROAD SENSING PAPER    ROAD -1 (auto) / 0..2, SENSING -1 / 0 ideal / 1 realistic, PAPER 0 / 1
+ *   test_ecu_c_node ROAD SENSING PAPER [RESET]   ROAD -1 (auto) / 0..2, SENSING -1 / 0 ideal / 1 realistic,
+ *                                                PAPER 0 / 1; RESET: what abs_hal_reset_cause() returns (0
+ *                                                power-on, the POSIX board's, the default; 1 watchdog; 2 other)
  *
  * stdin, one command per line:
  *   F ID DLC HEX   a received frame (hexadecimal id, payload as hex digits): into abs_node_can_rx stamped
@@ -26,6 +28,7 @@
 
 static uint32_t now_us;
 static long kicks;
+static abs_hal_reset_cause_t reset_cause = ABS_HAL_RESET_POWER_ON;
 
 uint32_t abs_hal_time_us(void)
 {
@@ -66,14 +69,22 @@ void abs_hal_watchdog_kick(void)
     kicks++;
 }
 
+abs_hal_reset_cause_t abs_hal_reset_cause(void)
+{
+    return reset_cause;
+}
+
 int main(int argc, char **argv)
 {
     char line[128];
     long k = 0;
     uint32_t trigger;
     if (argc < 4) {
-        fprintf(stderr, "usage: test_ecu_c_node ROAD SENSING PAPER\n");
+        fprintf(stderr, "usage: test_ecu_c_node ROAD SENSING PAPER [RESET]\n");
         return 2;
+    }
+    if (argc > 4) {
+        reset_cause = (abs_hal_reset_cause_t)atoi(argv[4]);
     }
     if (abs_ecu_node_init(atoi(argv[1]), atoi(argv[2]), (uint8_t)atoi(argv[3])) != 0) {
         printf("E init\n");

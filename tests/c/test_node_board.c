@@ -11,7 +11,9 @@
  *
  * Scenario (argv[1]): "bus_off" (ACTIVE, bus-off from tick 200 to 450, recovery, back on the bus) or
  * "starve" (ACTIVE, then one tick 20 ms late: the node's own watchdog of a starved tick) or "passive"
- * (error passive from tick 200 to 260). One line per tick on stdout:
+ * (error passive from tick 200 to 260) or "watchdog_reset" / "other_reset" (abs_hal_reset_cause() returns
+ * WATCHDOG / OTHER at abs_node_init, the scenario otherwise undisturbed; POWER_ON in the others). One line per
+ * tick on stdout:
  *   tick can_state mode lamp discharge n_dtc last_dtc v0 v1 v2 v3 m0 m1 m2 m3 piezo_discharge kicks
  *   recover_calls sent_frames deadline_misses overruns
  * with mode .. last_dtc decoded from the last ABS_Status / ABS_StatusDtc the node sent (-1 before any),
@@ -36,6 +38,8 @@ static long sent_frames;
 static abs_codec_real_t status_values[16];
 static abs_codec_real_t dtc_values[8];
 static int have_status;
+static abs_hal_reset_cause_t reset_cause = ABS_HAL_RESET_POWER_ON;
+static long reset_cause_reads;
 
 uint32_t abs_hal_time_us(void)
 {
@@ -87,6 +91,12 @@ void abs_hal_piezo_safe_state(void)
 void abs_hal_watchdog_kick(void)
 {
     kicks++;
+}
+
+abs_hal_reset_cause_t abs_hal_reset_cause(void)
+{
+    reset_cause_reads++;
+    return reset_cause;
 }
 
 /* ------------------------------------------------------------------------------------------ plant */
@@ -168,9 +178,20 @@ int main(int argc, char **argv)
     const char *scenario = argc > 1 ? argv[1] : "bus_off";
     const long ticks = 700;
     plant_init();
+    if (strcmp(scenario, "watchdog_reset") == 0) {
+        reset_cause = ABS_HAL_RESET_WATCHDOG;
+    } else if (strcmp(scenario, "other_reset") == 0) {
+        reset_cause = ABS_HAL_RESET_OTHER;
+    } else {
+        reset_cause = ABS_HAL_RESET_POWER_ON;
+    }
     abs_node_init();
     if (safe_state_calls != 1) {
         fprintf(stderr, "abs_node_init did not put the outputs in the safe state\n");
+        return 1;
+    }
+    if (reset_cause_reads != 1) {
+        fprintf(stderr, "abs_node_init read the reset cause %ld times, not once\n", reset_cause_reads);
         return 1;
     }
     for (long t = 0; t < ticks; t++) {

@@ -338,6 +338,11 @@ void abs_hal_watchdog_kick(void)
     hal_kicks++;
 }
 
+abs_hal_reset_cause_t abs_hal_reset_cause(void)
+{
+    return ABS_HAL_RESET_POWER_ON; /* a process starts cold: no watchdog reset to report */
+}
+
 void abs_hal_posix_piezo(abs_hal_piezo_cmd_t *last, bool *safe_state)
 {
     *last = hal_piezo;

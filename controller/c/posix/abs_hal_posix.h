@@ -95,7 +95,8 @@ bool abs_hal_posix_stop_requested(void);
 
 /* The last command abs_hal_piezo_write() received and whether the safe state was commanded since. */
 void abs_hal_posix_piezo(abs_hal_piezo_cmd_t *last, bool *safe_state);
-/* Watchdog kicks so far (a POSIX process has no hardware watchdog; a supervisor may read this). */
+/* Watchdog kicks so far (a POSIX process has no hardware watchdog; a supervisor may read this).
+ * abs_hal_reset_cause() is ABS_HAL_RESET_POWER_ON: a process starts cold. */
 uint32_t abs_hal_posix_watchdog_kicks(void);
 
 /* Pure conversions, exposed for the tests: the controller state after a SocketCAN error frame

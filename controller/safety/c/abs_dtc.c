@@ -42,6 +42,8 @@ const abs_fault_class_t ABS_FAULT_TABLE[ABS_FK_COUNT] = {
     /* U0001: the own CAN controller; 0x88 is SAE J2012's "bus off", 0x8F the project's error passive */
     {ABS_FK_CAN_ERROR_PASSIVE, ABS_REACTION_WARNING, 0u, ABS_DTC_FDC_MAX, LETTER_U, 1u, ONE(0x0001u), 0x8Fu, 0u},
     {ABS_FK_CAN_BUS_OFF, ABS_REACTION_PASSIVE, 0u, ABS_DTC_FDC_MAX, LETTER_U, 1u, ONE(0x0001u), 0x88u, 0u},
+    /* C1101-47: J2012 0x47 "watchdog / safety uC failure", DEADLINE's failure type and reaction */
+    {ABS_FK_WATCHDOG_RESET, ABS_REACTION_FAILSAFE, 1u, ABS_DTC_FDC_MAX, LETTER_C, 1u, ONE(0x1101u), 0x47u, 0u},
 };
 
 uint32_t abs_dtc_number(uint32_t letter, uint32_t code, uint32_t failure_type)

@@ -63,8 +63,9 @@ extern "C" {
 #define ABS_FK_PRS_STUCK (18u)
 #define ABS_FK_CAN_ERROR_PASSIVE (19u) /* own CAN controller error passive or worse */
 #define ABS_FK_CAN_BUS_OFF (20u)       /* own CAN controller bus-off or recovering */
-#define ABS_FK_MAX (20u)
-#define ABS_FK_COUNT (20u) /* rows of ABS_FAULT_TABLE */
+#define ABS_FK_WATCHDOG_RESET (21u)    /* started after a reset by the hardware watchdog */
+#define ABS_FK_MAX (21u)
+#define ABS_FK_COUNT (21u) /* rows of ABS_FAULT_TABLE */
 
 /* Reactions (controller.safety.dtc.Reaction values): the worst active one wins. WARNING: lamp only. */
 #define ABS_REACTION_WARNING (0)
@@ -89,8 +90,8 @@ typedef struct {
 /* The fault table, in controller.safety.dtc.FAULT_TABLE order (which is the order of the entries). */
 extern const abs_fault_class_t ABS_FAULT_TABLE[ABS_FK_COUNT];
 
-/* Entries: 3 COM kinds x slots + 11 wheel kinds x 4 + 6 single ones. */
-#define ABS_DTC_MAX_ENTRIES ((3u * ABS_RX_MAX_SLOTS) + (11u * 4u) + 6u)
+/* Entries: 3 COM kinds x slots + 11 wheel kinds x 4 + 7 single ones. */
+#define ABS_DTC_MAX_ENTRIES ((3u * ABS_RX_MAX_SLOTS) + (11u * 4u) + 7u)
 
 typedef struct {
     uint8_t n_entries;

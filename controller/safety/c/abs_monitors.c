@@ -443,3 +443,8 @@ void abs_monitors_check_can(abs_dtc_memory_t *dtcs, uint8_t can_state)
     dtcs->raw[dtcs->base[ABS_FK_CAN_ERROR_PASSIVE]] = (can_state >= 2u) ? (int8_t)1 : (int8_t)-1;
     dtcs->raw[dtcs->base[ABS_FK_CAN_BUS_OFF]] = (can_state >= 3u) ? (int8_t)1 : (int8_t)-1;
 }
+
+void abs_monitors_check_reset(abs_dtc_memory_t *dtcs, uint8_t reset_cause)
+{
+    dtcs->raw[dtcs->base[ABS_FK_WATCHDOG_RESET]] = (reset_cause == 1u) ? (int8_t)1 : (int8_t)-1;
+}

@@ -169,6 +169,10 @@ void abs_monitors_check_timing(abs_monitors_t *mon, abs_dtc_memory_t *dtcs, int6
  * recovering have error counters >= 128 too); CAN_BUS_OFF while it is bus-off or recovering (>= 3). */
 void abs_monitors_check_can(abs_dtc_memory_t *dtcs, uint8_t can_state);
 
+/* WATCHDOG_RESET while the node runs after a reset by the hardware watchdog (reset_cause 1:
+ * ABS_HAL_RESET_WATCHDOG of abs_hal.h, read at start-up); latched, so it holds for the operation cycle. */
+void abs_monitors_check_reset(abs_dtc_memory_t *dtcs, uint8_t reset_cause);
+
 #ifdef __cplusplus
 }
 #endif

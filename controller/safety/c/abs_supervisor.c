@@ -28,6 +28,7 @@ void abs_safety_inputs_init(abs_safety_inputs_t *inp)
     inp->deadline_misses = 0;
     inp->stalls = 0;
     inp->can_state = 0u;
+    inp->reset_cause = 0u;
 }
 
 /* Communication monitors, then each signal monitor while the message carrying it is usable. */
@@ -80,6 +81,7 @@ int32_t abs_supervisor_step(abs_supervisor_t *sup, const abs_safety_inputs_t *in
     abs_monitors_check_timing(&sup->monitors, &sup->dtcs, inp->deadline_misses, inp->stalls, sup->stall_armed,
                               sup->internal_error);
     abs_monitors_check_can(&sup->dtcs, inp->can_state);
+    abs_monitors_check_reset(&sup->dtcs, inp->reset_cause);
     abs_dtc_debounce(&sup->dtcs, now_ns);
     out->active_dtcs = sup->dtcs.active_dtcs;
     out->last_dtc = sup->dtcs.last_dtc;

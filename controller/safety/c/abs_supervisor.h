@@ -42,6 +42,7 @@ typedef struct {
     int64_t deadline_misses; /* running count of late cycles (the runtime) */
     int64_t stalls;          /* running count of cycles that ended STALL_MAX_S or more after their deadline */
     uint8_t can_state;       /* the own CAN controller this period (abs_hal_can_state_t: 0 active .. 4 recovering) */
+    uint8_t reset_cause;     /* why the node last started (abs_hal_reset_cause_t: 0 power-on, 1 watchdog, 2 other) */
 } abs_safety_inputs_t;
 
 typedef struct {

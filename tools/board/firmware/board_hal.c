@@ -26,6 +26,7 @@ abs_can_frame_t board_hal_mailbox[BOARD_HAL_MAILBOXES]; /* transmit mailboxes */
 uint32_t board_hal_mailbox_used;                      /* mailboxes holding a frame (the bus empties them) */
 uint32_t board_hal_recover_requests;
 uint32_t board_hal_watchdog_kicks;
+uint32_t board_hal_reset_flags; /* RCC_CSR's reset flags (BOARD_HAL_RESET_*), cleared when read */
 float board_hal_dac_v[ABS_HAL_N_WHEELS];
 bool board_hal_modulate[ABS_HAL_N_WHEELS];
 bool board_hal_enable;
@@ -95,6 +96,21 @@ void abs_hal_piezo_safe_state(void)
 void abs_hal_watchdog_kick(void)
 {
     board_hal_watchdog_kicks++; /* IWDG_KR = 0xAAAA */
+}
+
+abs_hal_reset_cause_t abs_hal_reset_cause(void)
+{
+    const uint32_t flags = board_hal_reset_flags;
+    abs_hal_reset_cause_t cause = ABS_HAL_RESET_OTHER;
+    if ((flags & BOARD_HAL_RESET_WATCHDOG) != 0u) { /* before PIN: a watchdog reset sets PINRSTF too */
+        cause = ABS_HAL_RESET_WATCHDOG;
+    } else if ((flags & BOARD_HAL_RESET_POWER_ON) != 0u) {
+        cause = ABS_HAL_RESET_POWER_ON;
+    } else {
+        /* pin, software or low-power reset */
+    }
+    board_hal_reset_flags = 0u; /* RCC_CSR |= RMVF */
+    return cause;
 }
 
 void board_hal_init(void)

@@ -19,6 +19,11 @@ extern abs_can_frame_t board_hal_mailbox[BOARD_HAL_MAILBOXES];  /* transmit mail
 extern uint32_t board_hal_mailbox_used;                         /* mailboxes holding a frame */
 extern uint32_t board_hal_recover_requests;
 extern uint32_t board_hal_watchdog_kicks;
+/* RCC_CSR's reset flags, as the emulator sets them before the reset run (read and cleared by
+ * abs_hal_reset_cause; zero, as the emulator's fresh RAM has them: OTHER) */
+#define BOARD_HAL_RESET_WATCHDOG (0x60000000u) /* IWDGRSTF | WWDGRSTF (bits 29, 30) */
+#define BOARD_HAL_RESET_POWER_ON (0x0A000000u) /* PORRSTF | BORRSTF (bits 27, 25) */
+extern uint32_t board_hal_reset_flags;
 extern float board_hal_dac_v[ABS_HAL_N_WHEELS];                 /* output stage set points */
 extern bool board_hal_modulate[ABS_HAL_N_WHEELS];               /* valve drivers */
 extern bool board_hal_enable;                                   /* output stages enabled */
