@@ -2,8 +2,8 @@
  * test_hal_posix.c - what of controller/c/posix/abs_hal_posix.c can run without kernel CAN: the
  * SocketCAN error-frame state machine, the open error path, the wrapping microsecond clock, absolute-deadline
  * sleeps, SIGTERM ending a sleep through the stop flag, SCHED_FIFO where permitted, the recorded piezo
- * command. Prints one "ok <check> ..." line per check and exits 0, or "FAIL <check> ..." and exits 1
- * (tests/test_hal_posix.py runs it).
+ * command, the reset cause (power-on). Prints one "ok <check> ..." line per check and exits 0, or
+ * "FAIL <check> ..." and exits 1 (tests/test_hal_posix.py runs it).
  */
 #define _GNU_SOURCE 1
 
@@ -131,6 +131,8 @@ static void piezo(void)
     abs_hal_watchdog_kick();
     abs_hal_posix_piezo(&got, &safe);
     check(safe && abs_hal_posix_watchdog_kicks() == 1u, "safe-state", "");
+    /* a process starts cold: never a watchdog reset, so abs-ecu-c records no WATCHDOG_RESET DTC */
+    check(abs_hal_reset_cause() == ABS_HAL_RESET_POWER_ON, "reset-cause", "power-on");
 }
 
 int main(void)
