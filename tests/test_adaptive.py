@@ -113,7 +113,7 @@ def test_lock_release_holds_the_pressure_from_the_first_tone_ring_edge() -> None
     pitch/age bound) the release dumps with voltage_min_v; the first period it stops falling (an edge: the
     wheel turns again) the command becomes the voltage whose eq. 12 steady state is the measured pressure;
     the reading falling again resumes the dump, and a slip back under the threshold gives the sliding-mode
-    voltage back."""
+    voltage back (above lowspeed_max_speed_mps; below it: test_lowspeed_reapply_*)."""
     from controller.core.step import lock_release
     from controller.core.types import State
 
@@ -121,6 +121,7 @@ def test_lock_release_holds_the_pressure_from_the_first_tone_ring_edge() -> None
     n = p.plant
     s = State()
     pb, p_mc, delta, smc_v = 60e5, 100e5, 2e5, 123.0
+    fast = p.lowspeed_max_speed_mps + 1.0  # above the low-speed pressure mode
     hold = (pb - n.eta_b * p_mc - n.valve_offset_pa - delta) / n.valve_gain_pa_per_v
     # the tone-ring speed is a step, held until the next edge, then falls as pitch / age
     readings = [8.0, 8.0, 6.5, 5.6, 4.9, 4.9, 4.9, 4.4, 4.4]
@@ -128,12 +129,12 @@ def test_lock_release_holds_the_pressure_from_the_first_tone_ring_edge() -> None
             p.voltage_min_v, hold]
     got = []
     for w in readings:
-        got.append(lock_release(p, s, 0, 0.9, 0.12, w, pb, p_mc, delta, smc_v))
+        got.append(lock_release(p, s, 0, 0.9, 0.12, w, pb, p_mc, delta, smc_v, fast))
         s.wss_prev_radps[0] = w  # as step() does after the wheel's command
     assert got == pytest.approx(want, rel=1e-12)
     assert n.valve_gain_pa_per_v * hold + n.eta_b * p_mc + n.valve_offset_pa + delta == pytest.approx(pb)
     below = 0.12 + p.release_slip_margin - 0.01  # slip estimate back under the release threshold
-    assert lock_release(p, s, 0, below, 0.12, 4.4, pb, p_mc, delta, smc_v) == smc_v
+    assert lock_release(p, s, 0, below, 0.12, 4.4, pb, p_mc, delta, smc_v, fast) == smc_v
     assert s.release_hold[0] == 0
 
 
@@ -172,19 +173,107 @@ def test_the_oracle_is_paper_mode() -> None:
         run(RunConfig(parse_road("snow"), 10.0, target_mode="adaptive", oracle=True, record=False))
 
 
+def test_lowspeed_reapply_goes_to_a_share_of_the_lock_pressure_and_ramps() -> None:
+    """controller.core.step.lock_release below lowspeed_max_speed_mps: the pressure measured when a release
+    begins is kept as the lock pressure; once the slip estimate is back under the release threshold the wheel
+    is re-applied by pressure (a loop towards lowspeed_reapply_ratio x that pressure, rising by
+    lowspeed_ramp_per_s x it per second); the sliding-mode voltage may lower the command only with the slip
+    at or above target and never below lowspeed_floor_ratio x the lock pressure; the next release takes a new
+    lock pressure; above the low-speed range a release ends in the sliding-mode voltage as before."""
+    from controller.core.step import lock_release, pressure_voltage
+    from controller.core.types import State
+
+    p = replace(ControllerParams(), target_mode="adaptive")
+    s = State()
+    p_mc, delta, tgt = 100e5, 1e5, 0.12
+    slow = p.lowspeed_max_speed_mps - 1.0
+    over = tgt + p.release_slip_margin + 0.1
+
+    def command(slip: float, pb: float, smc_v: float, speed: float = slow, w: float = 5.0) -> float:
+        v = lock_release(p, s, 0, slip, tgt, w, pb, p_mc, delta, smc_v, speed)
+        s.wss_prev_radps[0] = w
+        return v
+
+    def loop_v(cmd_pa: float, pb: float) -> float:  # the pressure loop's voltage towards cmd_pa
+        return pressure_voltage(p, pb + p.lowspeed_pressure_gain * (cmd_pa - pb), p_mc, delta)
+
+    assert command(over, 140e5, 200.0) == p.voltage_min_v  # the release begins at 140 bar
+    assert command(over, 90e5, 200.0) == p.voltage_min_v
+    assert s.lock_pressure_pa[0] == 140e5
+    # back under the threshold, below target: the loop towards 0.9 x 140 bar, whatever the sliding mode says
+    apply_pa = p.lowspeed_reapply_ratio * 140e5
+    assert command(0.05, 50e5, 350.0) == pytest.approx(loop_v(apply_pa, 50e5), rel=1e-12)
+    assert command(0.05, 50e5, -350.0) == pytest.approx(loop_v(apply_pa + p.period_s * p.lowspeed_ramp_per_s
+                                                               * 140e5, 50e5), rel=1e-12)
+    ramped = s.apply_pressure_pa[0]
+    # at or above target the sliding-mode voltage may lower the command, down to the floor
+    assert command(tgt + 0.05, 50e5, 10.0) == 10.0
+    floor_v = loop_v(p.lowspeed_floor_ratio * 140e5, 50e5)
+    assert command(tgt + 0.05, 50e5, -350.0) == pytest.approx(floor_v, rel=1e-12)
+    assert -350.0 < floor_v < 10.0
+    assert s.apply_pressure_pa[0] == pytest.approx(ramped + 2 * p.period_s * p.lowspeed_ramp_per_s * 140e5)
+    # a new incipient lock: released again, and its pressure is the new lock pressure
+    assert command(over, 130e5, 200.0) == p.voltage_min_v
+    assert s.apply_pressure_pa[0] == 0.0 and s.lock_pressure_pa[0] == 130e5
+    # above the low-speed range the release ends in the sliding-mode voltage
+    assert command(0.05, 60e5, 123.0, speed=p.lowspeed_max_speed_mps + 1.0) == 123.0
+    assert s.apply_pressure_pa[0] == 0.0
+
+
+def test_lowspeed_under_target_holds_at_least_the_measured_pressure() -> None:
+    """Below lowspeed_max_speed_mps and before any release, a slip estimate under target never lowers the
+    pressure (the sliding-mode voltage is raised to the hold voltage); at or above target, or above the
+    low-speed range, the sliding-mode voltage is kept."""
+    from controller.core.step import lock_release, pressure_voltage
+    from controller.core.types import State
+
+    p = replace(ControllerParams(), target_mode="adaptive")
+    s = State()
+    hold = pressure_voltage(p, 120e5, 100e5, 0.0)
+    slow, fast = p.lowspeed_max_speed_mps - 1.0, p.lowspeed_max_speed_mps + 1.0
+    assert lock_release(p, s, 0, 0.05, 0.12, 5.0, 120e5, 100e5, 0.0, -300.0, slow) == hold
+    assert hold < 340.0
+    assert lock_release(p, s, 0, 0.05, 0.12, 5.0, 120e5, 100e5, 0.0, 340.0, slow) == 340.0
+    assert lock_release(p, s, 0, 0.15, 0.12, 5.0, 120e5, 100e5, 0.0, -300.0, slow) == -300.0
+    assert lock_release(p, s, 0, 0.05, 0.12, 5.0, 120e5, 100e5, 0.0, -300.0, fast) == -300.0
+
+
+def test_adaptive_mode_arms_below_the_paper_arming_speed() -> None:
+    """Adaptive mode arms on a braking edge above adaptive_on_speed_mps (2.5 m/s), paper mode above
+    abs_on_speed_mps (3 m/s, the paper's law unchanged): from 2.8 m/s on wet jennite (realistic sensing)
+    paper mode brakes with locked wheels, adaptive mode modulates, keeps every wheel turning (no lock beyond
+    0.1 s above 1 m/s) and stops shorter than locked wheels."""
+    from bench.adaptive import longest_lock_s
+
+    p = ControllerParams()
+    assert p.abs_off_speed_mps < p.adaptive_on_speed_mps < 2.8 < p.abs_on_speed_mps
+    road = parse_road("wet_jennite")
+    locked = run(RunConfig(road, 2.8, controller=False, record=False))
+    paper = run(RunConfig(road, 2.8, sensing="realistic", target_mode="paper"))
+    adaptive = run(RunConfig(road, 2.8, sensing="realistic", target_mode="adaptive"))
+    assert not paper.series["modulate"].any()
+    assert paper.stop_distance_m == pytest.approx(locked.stop_distance_m, rel=1e-6)
+    assert adaptive.series["modulate"].any()
+    assert longest_lock_s(adaptive) <= 0.1
+    assert adaptive.stop_distance_m < locked.stop_distance_m
+    with pytest.raises(ValueError, match="adaptive_on_speed_mps"):
+        ControllerParams(adaptive_on_speed_mps=0.9)
+
+
 LOW_SPEED_NOT_MET = ("issue 14's low-speed goal not met with realistic sensing on high mu (docs/model.md "
-                     "section 7): the tone-ring slip lags the wheel by a tooth interval (11 ms at 3.5 m/s)")
-LOW_SPEED_NO_ARMING = "ABS arms only above abs_on_speed_mps = 3 m/s: from 3 m/s it brakes with locked wheels"
+                     "section 7): the tone-ring slip lags the wheel by a tooth interval (11 ms at 3.5 m/s), "
+                     "every lock is seen late and released deep")
 NOT_MET = pytest.mark.xfail(strict=True, reason=LOW_SPEED_NOT_MET)
-NO_ARMING = pytest.mark.xfail(strict=True, reason=LOW_SPEED_NO_ARMING)
 
 
 @pytest.mark.parametrize(("road", "v0", "sensing"), [
     ("dry_asphalt", 3.5, "ideal"), ("dry_asphalt", 5.0, "ideal"), ("wet_jennite", 4.0, "ideal"),
     ("dry_asphalt", 6.0, "realistic"), ("wet_jennite", 5.0, "realistic"), ("snow", 4.0, "realistic"),
+    ("wet_jennite", 3.0, "ideal"), ("wet_jennite", 3.0, "realistic"), ("snow", 3.0, "realistic"),
+    ("wet_jennite", 3.5, "realistic"), ("dry_asphalt", 3.0, "ideal"),
     pytest.param("dry_asphalt", 4.0, "realistic", marks=NOT_MET),
     pytest.param("wet_asphalt", 3.5, "realistic", marks=NOT_MET),
-    pytest.param("wet_jennite", 3.0, "ideal", marks=NO_ARMING),
+    pytest.param("dry_asphalt", 3.0, "realistic", marks=NOT_MET),
 ])
 def test_a_low_speed_start_is_not_longer_than_locked_wheels_nor_locks_beyond_0_1_s(road: str, v0: float,
                                                                                    sensing: str) -> None:

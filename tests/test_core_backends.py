@@ -312,7 +312,9 @@ def test_double_build_is_bit_identical_over_the_paper_runs(road: str, v0: float,
     ("wet_jennite,dry_asphalt@12", 20.0, "realistic"),  # the peak search follows a surface change
     ("dry_asphalt|wet_jennite", 12.0, "ideal"),  # split-mu
     ("snow", 8.0, "realistic"),
-    ("dry_asphalt", 4.0, "realistic"),  # lock releases held from the first tone-ring edge (step.lock_release)
+    # lock releases held from the first tone-ring edge, then the low-speed re-apply (step.lock_release)
+    ("dry_asphalt", 4.5, "realistic"),
+    ("wet_jennite", 3.0, "realistic"),  # armed below abs_on_speed_mps (adaptive_on_speed_mps)
 ])
 def test_double_build_is_bit_identical_in_adaptive_mode(road: str, v0: float, sensing: str) -> None:
     """The friction estimate, the peak search and the nominal curve that follows it, and the lock release, in

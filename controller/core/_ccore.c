@@ -82,7 +82,8 @@ static const field_t PARAM_FIELDS[] = {
     P(search_max_slip, K_REAL), P(search_drop_ratio, K_REAL), P(search_drop_min, K_REAL),
     P(search_track_ratio, K_REAL), P(search_mu_min, K_REAL), P(search_min_speed_mps, K_REAL),
     P(release_slip_margin, K_REAL), P(search_jump_ratio, K_REAL), P(search_jump_min, K_REAL),
-    P(ideal_sensing, K_U8), P(rear_select_low, K_U8),
+    P(adaptive_on_speed_mps, K_REAL), P(lowspeed_max_speed_mps, K_REAL), P(lowspeed_reapply_ratio, K_REAL),
+    P(lowspeed_floor_ratio, K_REAL), P(lowspeed_pressure_gain, K_REAL), P(ideal_sensing, K_U8), P(rear_select_low, K_U8),
     P(road.target_slip, K_REAL), P(road.c1, K_REAL), P(road.c2, K_REAL), P(road.c3, K_REAL),
     P(plant.wheel_radius_m, K_REAL), P(plant.g_mps2, K_REAL), P(plant.l_front_m, K_REAL),
     P(plant.l_rear_m, K_REAL), P(plant.h_cg_m, K_REAL), P(plant.brake_gain_nm_per_pa, K_REAL),
@@ -93,7 +94,7 @@ static const field_t PARAM_FIELDS[] = {
     P(derived.valve_k, K_REAL), P(derived.ref_k, K_REAL), P(derived.obs_l1, K_REAL), P(derived.obs_l2_i, K_REAL),
     P(derived.inv_inertia, K_REAL), P(derived.age_angle_rad, K_REAL), P(derived.underbrake_timeout_ticks, K_U32),
     P(derived.adaptive, K_U8), P(derived.mu_k, K_REAL), P(derived.search_k, K_REAL),
-    P(derived.search_hold_ticks, K_U32), P(derived.inv_road_mu_peak, K_REAL),
+    P(derived.search_hold_ticks, K_U32), P(derived.inv_road_mu_peak, K_REAL), P(derived.lowspeed_ramp_k, K_REAL),
 };
 
 static const field_t INPUT_FIELDS[] = {
@@ -122,6 +123,8 @@ static const field_t STATE_FIELDS[] = {
     F(abs_core_state_t, handed_back, K_U8, W), F(abs_core_state_t, abs_active, K_U8, W),
     F(abs_core_state_t, modulated_prev, K_U8, W), F(abs_core_state_t, wss_prev_radps, K_REAL, W),
     F(abs_core_state_t, wss_falling, K_U8, W), F(abs_core_state_t, release_hold, K_U8, W),
+    F(abs_core_state_t, lock_pressure_pa, K_REAL, W), F(abs_core_state_t, apply_pressure_pa, K_REAL, W),
+    F(abs_core_state_t, releasing, K_U8, W),
 };
 
 static const field_t OUTPUT_FIELDS[] = {
@@ -134,7 +137,7 @@ static const field_t OUTPUT_FIELDS[] = {
 };
 
 #define N_OF(a) ((Py_ssize_t)(sizeof(a) / sizeof((a)[0])))
-#define MAX_ARRAYS 24
+#define MAX_ARRAYS 28
 
 _Static_assert(sizeof(uint32_t) == 4, "ticks are exposed with format I");
 _Static_assert(sizeof(unsigned int) == 4, "format I is a 4-byte unsigned int here");
@@ -344,10 +347,11 @@ static PyGetSetDef state_getset[] = {
     GS(STATE_FIELDS, 14), GS(STATE_FIELDS, 15), GS(STATE_FIELDS, 16), GS(STATE_FIELDS, 17),
     GS(STATE_FIELDS, 18), GS(STATE_FIELDS, 19), GS(STATE_FIELDS, 20), GS(STATE_FIELDS, 21),
     GS(STATE_FIELDS, 22), GS(STATE_FIELDS, 23), GS(STATE_FIELDS, 24), GS(STATE_FIELDS, 25),
-    GS(STATE_FIELDS, 26), GS(STATE_FIELDS, 27), GS(STATE_FIELDS, 28),
+    GS(STATE_FIELDS, 26), GS(STATE_FIELDS, 27), GS(STATE_FIELDS, 28), GS(STATE_FIELDS, 29),
+    GS(STATE_FIELDS, 30), GS(STATE_FIELDS, 31),
     {NULL, NULL, NULL, NULL, NULL},
 };
-_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 29, "state_getset lists every field");
+_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 32, "state_getset lists every field");
 
 static PyGetSetDef outputs_getset[] = {
     GS(OUTPUT_FIELDS, 0), GS(OUTPUT_FIELDS, 1), GS(OUTPUT_FIELDS, 2), GS(OUTPUT_FIELDS, 3),

@@ -54,7 +54,9 @@ PARAM_FIELDS: Final = (
     "abs_off_speed_mps", "underbrake_slip_ratio", "max_pressure_pa", "max_accel_mps2", "max_speed_mps",
     "min_model_speed_mps", "valve_error_max_pa", "search_initial_slip", "search_min_slip", "search_max_slip",
     "search_drop_ratio", "search_drop_min", "search_track_ratio", "search_mu_min", "search_min_speed_mps",
-    "release_slip_margin", "search_jump_ratio", "search_jump_min", "ideal_sensing", "rear_select_low",
+    "release_slip_margin", "search_jump_ratio", "search_jump_min", "adaptive_on_speed_mps",
+    "lowspeed_max_speed_mps", "lowspeed_reapply_ratio", "lowspeed_floor_ratio", "lowspeed_pressure_gain",
+    "ideal_sensing", "rear_select_low",
     "road.target_slip", "road.c1", "road.c2", "road.c3",
     "plant.wheel_radius_m", "plant.g_mps2", "plant.l_front_m", "plant.l_rear_m", "plant.h_cg_m",
     "plant.brake_gain_nm_per_pa", "plant.valve_gain_pa_per_v", "plant.valve_offset_pa", "plant.eta_b",
@@ -62,7 +64,7 @@ PARAM_FIELDS: Final = (
     "derived.max_step_v", "derived.w_max_radps", "derived.decay", "derived.inv_one_minus_decay",
     "derived.valve_k", "derived.ref_k", "derived.obs_l1", "derived.obs_l2_i", "derived.inv_inertia",
     "derived.age_angle_rad", "derived.underbrake_timeout_ticks", "derived.adaptive", "derived.mu_k",
-    "derived.search_k", "derived.search_hold_ticks", "derived.inv_road_mu_peak",
+    "derived.search_k", "derived.search_hold_ticks", "derived.inv_road_mu_peak", "derived.lowspeed_ramp_k",
 )
 #: Fields that are integers in C (uint8_t / uint32_t); all others are real_t.
 INT_FIELDS: Final = frozenset({"ideal_sensing", "rear_select_low", "derived.underbrake_timeout_ticks",

@@ -112,6 +112,7 @@ class Derived:
     search_k: float  # T*search_rate_per_s: relative target move per period
     search_hold_ticks: int  # periods after a reversal before the next one may happen
     inv_road_mu_peak: float  # 1/road.mu(road.target_slip): scales the nominal curve to the estimated peak
+    lowspeed_ramp_k: float  # T*lowspeed_ramp_per_s: the re-apply's rise per period, share of lock pressure
 
     @classmethod
     def of(cls, p: ControllerParams) -> Derived:
@@ -154,6 +155,7 @@ class Derived:
             search_k=p.period_s * p.search_rate_per_s,
             search_hold_ticks=max(1, round(p.search_hold_s / p.period_s)),
             inv_road_mu_peak=1.0 / p.road.mu(p.road.target_slip),
+            lowspeed_ramp_k=p.period_s * p.lowspeed_ramp_per_s,
         )
 
 
@@ -179,6 +181,7 @@ class ControllerParams:
     # --- activation (docs/model.md, section 7 "Activation")
     brake_on_pressure_pa: float = 5.0e5  # master-cylinder pressure that counts as braking
     abs_on_speed_mps: float = 3.0  # ABS engages only above this speed
+    adaptive_on_speed_mps: float = 2.5  # ... in adaptive mode (docs/model.md section 7, "low speed")
     abs_off_speed_mps: float = 1.0  # ... and hands back to conventional braking below this
     underbrake_slip_ratio: float = 0.25  # slip below this share of the target counts as under-braked
     underbrake_timeout_s: float = 0.25  # ... for this long: hand the wheel back to conventional braking
@@ -217,6 +220,15 @@ class ControllerParams:
     # adaptive mode: a wheel whose slip estimate is this far above its target gets the full release command
     # (voltage_min_v) instead of the sliding-mode voltage (step.py, "lock release")
     release_slip_margin: float = 0.2
+    # adaptive mode below this speed: after a lock release the wheel is re-applied by pressure, not slip
+    # (step.lock_release, "low-speed pressure mode"): from the first tone-ring edge of the release the
+    # pressure goes to lowspeed_reapply_ratio x the pressure measured when the release began and rises by
+    # lowspeed_ramp_per_s x that pressure per second until the next release
+    lowspeed_max_speed_mps: float = 4.5
+    lowspeed_reapply_ratio: float = 0.9
+    lowspeed_ramp_per_s: float = 0.5
+    lowspeed_floor_ratio: float = 0.3
+    lowspeed_pressure_gain: float = 4.0  # pressure loop: eq. 12 steady state at P + gain*(P_cmd - P)
     # rear-axle select-low (step.py): both rear wheels get the lower of their two commands while both are
     # under ABS (split-mu: the high-mu rear wheel brakes like the low-mu one; less yaw moment, more distance)
     rear_select_low: bool = False
@@ -251,8 +263,9 @@ class ControllerParams:
                      "release_slip_margin", "search_jump_ratio", "search_jump_min"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive")
-        if self.abs_off_speed_mps >= self.abs_on_speed_mps:
-            raise ValueError("abs_off_speed_mps must be below abs_on_speed_mps (hysteresis)")
+        if self.abs_off_speed_mps >= min(self.abs_on_speed_mps, self.adaptive_on_speed_mps):
+            raise ValueError("abs_off_speed_mps must be below abs_on_speed_mps and adaptive_on_speed_mps "
+                             "(hysteresis)")
         if self.min_model_speed_mps <= 0.0:
             raise ValueError("min_model_speed_mps must be positive")
         for name in ("reference_filter_s", "observer_bandwidth_radps", "slew_rate_vps"):

@@ -50,7 +50,8 @@ def activation(p: ControllerParams, s: State, inp: Inputs, speed_mps: float) -> 
     pedal = inp.pedal_pressed != 0 or (
         inp.master_valid != 0 and inp.master_pressure_pa > p.brake_on_pressure_pa
     )
-    if pedal and s.braking == 0 and speed_mps > p.abs_on_speed_mps:
+    on_speed = p.adaptive_on_speed_mps if p.derived.adaptive != 0 else p.abs_on_speed_mps
+    if pedal and s.braking == 0 and speed_mps > on_speed:
         s.armed = 1
     if not pedal or speed_mps < p.abs_off_speed_mps:
         s.armed = 0
@@ -74,9 +75,14 @@ def underbrake_watchdog(
 
     Holding the pressure below what the driver alone would get, with the wheel far below target slip, is
     a model or actuator error (e.g. a stack offset): after ``underbrake_timeout_ticks`` such periods in a
-    row the wheel goes back to conventional braking rather than releasing the brake.
+    row the wheel goes back to conventional braking rather than releasing the brake.  Not while the wheel is
+    in the low-speed re-apply of :func:`lock_release` (a pressure loop on the measured pressure, on purpose
+    below the lock pressure).
     """
-    if slip < p.underbrake_slip_ratio * target_slip and pressure_pa < driver_share_pa:
+    # the low-speed re-apply (lock_release) holds a learned pressure on purpose, in a loop on the measured
+    # pressure: not a valve-model error
+    if (slip < p.underbrake_slip_ratio * target_slip and pressure_pa < driver_share_pa
+            and s.apply_pressure_pa[i] == 0.0):
         s.underbrake_ticks[i] = s.underbrake_ticks[i] + 1
         if s.underbrake_ticks[i] >= p.derived.underbrake_timeout_ticks:
             s.handed_back[i] = 1
@@ -108,9 +114,38 @@ def output_invariant(p: ControllerParams, s: State, i: int, target_v: float) -> 
     return v_cmd
 
 
+def pressure_voltage(p: ControllerParams, pressure_pa: float, master_pa: float, delta_pa: float) -> float:
+    """The voltage whose eq. 12 steady state is ``pressure_pa`` (nominal valve plus its error estimate)."""
+    n = p.plant
+    return (pressure_pa - n.eta_b * master_pa - n.valve_offset_pa - delta_pa) / n.valve_gain_pa_per_v
+
+
+def lowspeed_reapply(
+    p: ControllerParams, s: State, i: int, slip: float, target_slip: float, pressure_pa: float,
+    master_pa: float, delta_pa: float, smc_v: float
+) -> float:
+    """Low-speed pressure mode: the command of wheel ``i`` re-applied after a lock release.
+
+    A pressure loop drives the measured pressure towards ``s.apply_pressure_pa[i]`` (the voltage whose eq. 12
+    steady state is ``P + lowspeed_pressure_gain*(P_cmd - P)``).  The sliding-mode voltage ``smc_v`` may only
+    lower that, and only while the slip estimate is at or above its target (low mu: the wheel past the peak
+    without reaching the release threshold), never below ``lowspeed_floor_ratio`` x the lock pressure: below
+    target at walking speed its slip-rate term (a tone-ring speed change over V) released a wheel that was
+    nowhere near its peak (dry asphalt, 3.5 m/s: 120 -> 20 bar at slip 0.05).
+    """
+    gain = p.lowspeed_pressure_gain
+    cmd_pa = pressure_pa + gain * (s.apply_pressure_pa[i] - pressure_pa)
+    ceiling = pressure_voltage(p, cmd_pa, master_pa, delta_pa)
+    if smc_v > ceiling or slip < target_slip:
+        return ceiling
+    floor_pa = p.lowspeed_floor_ratio * s.lock_pressure_pa[i]
+    floor = pressure_voltage(p, pressure_pa + gain * (floor_pa - pressure_pa), master_pa, delta_pa)
+    return floor if smc_v < floor else smc_v
+
+
 def lock_release(
     p: ControllerParams, s: State, i: int, slip: float, target_slip: float, w_radps: float,
-    pressure_pa: float, master_pa: float, delta_pa: float, smc_v: float
+    pressure_pa: float, master_pa: float, delta_pa: float, smc_v: float, speed_mps: float
 ) -> float:
     """Adaptive mode: the command of active wheel ``i`` given its sliding-mode voltage ``smc_v``.
 
@@ -120,21 +155,46 @@ def lock_release(
     over the whole lock) still says locked.  From then on the pressure is held (the voltage whose eq. 12
     steady state is the measured pressure) instead of released further, until the slip estimate comes back
     under the release threshold or the reading falls again (the wheel stopped again).
+
+    Low speed (``speed_mps`` below ``lowspeed_max_speed_mps``): the release ends in the pressure mode of
+    :func:`lowspeed_reapply`: the pressure goes straight to ``lowspeed_reapply_ratio`` x the pressure measured
+    when the release began (``s.lock_pressure_pa``, the pressure that locked the wheel) and rises by
+    ``lowspeed_ramp_per_s`` x that pressure per second until the next release; outside it, a slip estimate
+    under target holds at least the measured pressure (no release on the slip-rate term alone).
     """
     falling = 1 if w_radps < s.wss_prev_radps[i] else 0
     target = smc_v
-    if slip > target_slip + p.release_slip_margin:
+    over = slip > target_slip + p.release_slip_margin
+    low = speed_mps < p.lowspeed_max_speed_mps
+    if s.apply_pressure_pa[i] > 0.0 and (over or not low):
+        s.apply_pressure_pa[i] = 0.0  # a new incipient lock (or above the low-speed range): release as usual
+    if over:
+        if s.releasing[i] == 0:
+            s.lock_pressure_pa[i] = pressure_pa  # the release begins: the pressure that locked the wheel
+        s.releasing[i] = 1
         if falling != 0:
             s.release_hold[i] = 0
         elif s.wss_falling[i] != 0:
             s.release_hold[i] = 1
         target = p.voltage_min_v
         if s.release_hold[i] != 0:
-            n = p.plant
-            hold_pa = pressure_pa - n.eta_b * master_pa - n.valve_offset_pa - delta_pa
-            target = hold_pa / n.valve_gain_pa_per_v
+            target = pressure_voltage(p, pressure_pa, master_pa, delta_pa)
     else:
+        if low:
+            if s.releasing[i] != 0:  # the release is over: re-apply by pressure
+                s.apply_pressure_pa[i] = p.lowspeed_reapply_ratio * s.lock_pressure_pa[i]
+            elif s.apply_pressure_pa[i] > 0.0:
+                rise = p.derived.lowspeed_ramp_k * s.lock_pressure_pa[i]
+                s.apply_pressure_pa[i] = s.apply_pressure_pa[i] + rise
+            if s.apply_pressure_pa[i] > 0.0:
+                target = lowspeed_reapply(p, s, i, slip, target_slip, pressure_pa, master_pa, delta_pa, smc_v)
+            elif slip < target_slip:
+                # under target at walking speed: the slip-rate term alone does not release the brake
+                hold = pressure_voltage(p, pressure_pa, master_pa, delta_pa)
+                if target < hold:
+                    target = hold
         s.release_hold[i] = 0
+        s.releasing[i] = 0
     s.wss_falling[i] = falling
     return target
 
@@ -205,10 +265,13 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
             f = smc.drift_term(p, v_model, ax, lam_dot, fn, pb, p_mc, delta, slope)
             target = smc.smc_voltage(p, sv, lam_dot, f, g, phi)
             if d.adaptive != 0:
-                target = lock_release(p, s, i, lam, tgt, inp.wheel_speed_radps[i], pb, p_mc, delta, target)
+                target = lock_release(p, s, i, lam, tgt, inp.wheel_speed_radps[i], pb, p_mc, delta, target,
+                                      speed)
         else:
             target = 0.0
             s.release_hold[i] = 0
+            s.releasing[i] = 0
+            s.apply_pressure_pa[i] = 0.0
         s.wss_prev_radps[i] = inp.wheel_speed_radps[i]
         if select_low:
             if i == 2:

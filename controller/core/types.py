@@ -84,6 +84,7 @@ class State:
 
     __slots__ = (
         "abs_active",
+        "apply_pressure_pa",
         "armed",
         "braking",
         "fastest_filt_mps",
@@ -91,6 +92,7 @@ class State:
         "force_torque_hat_nm",
         "handed_back",
         "initialised",
+        "lock_pressure_pa",
         "master_prev_pa",
         "modulated_prev",
         "mu_filt",
@@ -102,6 +104,7 @@ class State:
         "peak_slip",
         "pressure_prev_pa",
         "release_hold",
+        "releasing",
         "search_dir",
         "search_hold_ticks",
         "speed_ref_mps",
@@ -148,6 +151,10 @@ class State:
         self.wss_prev_radps = _zeros()  # last period's wheel-speed reading
         self.wss_falling = _flags()  # that reading had fallen: no edge, the sensor's pitch/age bound
         self.release_hold = _flags()  # an edge came after the fall: the wheel turns again, pressure held
+        # low-speed pressure mode (step.lock_release, step.lowspeed_reapply)
+        self.releasing = _flags()  # a lock release was under way in the last period
+        self.lock_pressure_pa = _zeros()  # measured pressure when the last release began (Pa)
+        self.apply_pressure_pa = _zeros()  # the re-apply's pressure command (Pa; 0: not re-applying)
 
 
 class Outputs:

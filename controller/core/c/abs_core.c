@@ -421,7 +421,8 @@ static real_t smc_voltage(const abs_core_params_t *p, real_t s, real_t slip_rate
 /* step.py                                                                                            */
 /* ------------------------------------------------------------------------------------------------ */
 
-/* Arm ABS on the braking edge above abs_on_speed_mps; disarm on release or below abs_off_speed_mps. */
+/* Arm ABS on the braking edge above abs_on_speed_mps (adaptive mode: adaptive_on_speed_mps); disarm on
+ * release or below abs_off_speed_mps. */
 static void activation(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
                        real_t speed_mps)
 {
@@ -429,7 +430,8 @@ static void activation(const abs_core_params_t *p, abs_core_state_t *s, const ab
         ((in->pedal_pressed != 0u) || ((in->master_valid != 0u) && (in->master_pressure_pa > p->brake_on_pressure_pa)))
             ? 1u
             : 0u;
-    if ((pedal != 0u) && (s->braking == 0u) && (speed_mps > p->abs_on_speed_mps)) {
+    const real_t on_speed = (p->derived.adaptive != 0u) ? p->adaptive_on_speed_mps : p->abs_on_speed_mps;
+    if ((pedal != 0u) && (s->braking == 0u) && (speed_mps > on_speed)) {
         s->armed = 1u;
     }
     if ((pedal == 0u) || (speed_mps < p->abs_off_speed_mps)) {
@@ -456,7 +458,10 @@ static uint8_t underbrake_watchdog(const abs_core_params_t *p, abs_core_state_t 
                                    real_t target_slip, real_t pressure_pa, real_t driver_share_pa)
 {
     uint8_t active = 1u;
-    if ((slip < (p->underbrake_slip_ratio * target_slip)) && (pressure_pa < driver_share_pa)) {
+    /* the low-speed re-apply (lock_release) holds a learned pressure on purpose, in a loop on the measured
+     * pressure: not a valve-model error */
+    if ((slip < (p->underbrake_slip_ratio * target_slip)) && (pressure_pa < driver_share_pa) &&
+        (s->apply_pressure_pa[i] == ABS_R(0.0))) {
         s->underbrake_ticks[i] = s->underbrake_ticks[i] + 1u;
         if (s->underbrake_ticks[i] >= p->derived.underbrake_timeout_ticks) {
             s->handed_back[i] = 1u;
@@ -495,18 +500,58 @@ static real_t output_invariant(const abs_core_params_t *p, abs_core_state_t *s, 
     return v_cmd;
 }
 
+/* The voltage whose eq. 12 steady state is pressure_pa (nominal valve plus its error estimate)
+ * (controller/core/step.py, pressure_voltage). */
+static real_t pressure_voltage(const abs_core_params_t *p, real_t pressure_pa, real_t master_pa, real_t delta_pa)
+{
+    const abs_core_plant_t *n = &p->plant;
+    return (((pressure_pa - (n->eta_b * master_pa)) - n->valve_offset_pa) - delta_pa) / n->valve_gain_pa_per_v;
+}
+
+/* Low-speed pressure mode: the command of wheel i re-applied after a lock release (controller/core/step.py,
+ * lowspeed_reapply).  A pressure loop towards s->apply_pressure_pa[i]; the sliding-mode voltage may only lower
+ * it while the slip estimate is at or above target, and never below lowspeed_floor_ratio x the lock pressure. */
+static real_t lowspeed_reapply(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip,
+                               real_t target_slip, real_t pressure_pa, real_t master_pa, real_t delta_pa,
+                               real_t smc_v)
+{
+    const real_t gain = p->lowspeed_pressure_gain;
+    const real_t cmd_pa = pressure_pa + (gain * (s->apply_pressure_pa[i] - pressure_pa));
+    const real_t ceiling = pressure_voltage(p, cmd_pa, master_pa, delta_pa);
+    real_t command = ceiling;
+    if (!((smc_v > ceiling) || (slip < target_slip))) { /* negated as written in Python: NaN-identical */
+        const real_t floor_pa = p->lowspeed_floor_ratio * s->lock_pressure_pa[i];
+        const real_t floor_v =
+            pressure_voltage(p, pressure_pa + (gain * (floor_pa - pressure_pa)), master_pa, delta_pa);
+        command = (smc_v < floor_v) ? floor_v : smc_v;
+    }
+    return command;
+}
+
 /* Adaptive mode: the command of active wheel i given its sliding-mode voltage smc_v (controller/core/step.py,
  * lock_release).  A slip estimate release_slip_margin above target releases with voltage_min_v; once the
  * tone-ring reading, falling while no edge arrives, stops falling (an edge: the wheel turns again) the
  * pressure is held (the voltage whose eq. 12 steady state is the measured pressure) until the slip estimate
- * is back under the threshold or the reading falls again. */
+ * is back under the threshold or the reading falls again.  Below lowspeed_max_speed_mps the release ends in
+ * the pressure mode of lowspeed_reapply (re-apply at lowspeed_reapply_ratio x the pressure measured when the
+ * release began, rising by derived.lowspeed_ramp_k x it per period); outside it a slip estimate under target
+ * holds at least the measured pressure. */
 static real_t lock_release(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip,
                            real_t target_slip, real_t w_radps, real_t pressure_pa, real_t master_pa,
-                           real_t delta_pa, real_t smc_v)
+                           real_t delta_pa, real_t smc_v, real_t speed_mps)
 {
     const uint8_t falling = (w_radps < s->wss_prev_radps[i]) ? 1u : 0u;
+    const uint8_t over = (slip > (target_slip + p->release_slip_margin)) ? 1u : 0u;
+    const uint8_t low = (speed_mps < p->lowspeed_max_speed_mps) ? 1u : 0u;
     real_t target = smc_v;
-    if (slip > (target_slip + p->release_slip_margin)) {
+    if ((s->apply_pressure_pa[i] > ABS_R(0.0)) && ((over != 0u) || (low == 0u))) {
+        s->apply_pressure_pa[i] = ABS_R(0.0); /* a new incipient lock (or above the low-speed range) */
+    }
+    if (over != 0u) {
+        if (s->releasing[i] == 0u) {
+            s->lock_pressure_pa[i] = pressure_pa; /* the release begins: the pressure that locked the wheel */
+        }
+        s->releasing[i] = 1u;
         if (falling != 0u) {
             s->release_hold[i] = 0u;
         } else if (s->wss_falling[i] != 0u) {
@@ -516,12 +561,32 @@ static real_t lock_release(const abs_core_params_t *p, abs_core_state_t *s, uint
         }
         target = p->voltage_min_v;
         if (s->release_hold[i] != 0u) {
-            const abs_core_plant_t *n = &p->plant;
-            target = (((pressure_pa - (n->eta_b * master_pa)) - n->valve_offset_pa) - delta_pa) /
-                     n->valve_gain_pa_per_v;
+            target = pressure_voltage(p, pressure_pa, master_pa, delta_pa);
         }
     } else {
+        if (low != 0u) {
+            if (s->releasing[i] != 0u) { /* the release is over: re-apply by pressure */
+                s->apply_pressure_pa[i] = p->lowspeed_reapply_ratio * s->lock_pressure_pa[i];
+            } else if (s->apply_pressure_pa[i] > ABS_R(0.0)) {
+                const real_t rise = p->derived.lowspeed_ramp_k * s->lock_pressure_pa[i];
+                s->apply_pressure_pa[i] = s->apply_pressure_pa[i] + rise;
+            } else {
+                /* not re-applying */
+            }
+            if (s->apply_pressure_pa[i] > ABS_R(0.0)) {
+                target = lowspeed_reapply(p, s, i, slip, target_slip, pressure_pa, master_pa, delta_pa, smc_v);
+            } else if (slip < target_slip) {
+                /* under target at walking speed: the slip-rate term alone does not release the brake */
+                const real_t hold = pressure_voltage(p, pressure_pa, master_pa, delta_pa);
+                if (target < hold) {
+                    target = hold;
+                }
+            } else {
+                /* at or above target: the sliding-mode voltage */
+            }
+        }
         s->release_hold[i] = 0u;
+        s->releasing[i] = 0u;
     }
     s->wss_falling[i] = falling;
     return target;
@@ -560,6 +625,9 @@ void abs_core_init(abs_core_state_t *s)
         s->wss_prev_radps[i] = ABS_R(0.0);
         s->wss_falling[i] = 0u;
         s->release_hold[i] = 0u;
+        s->lock_pressure_pa[i] = ABS_R(0.0);
+        s->apply_pressure_pa[i] = ABS_R(0.0);
+        s->releasing[i] = 0u;
     }
 }
 
@@ -643,11 +711,13 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
                                         p_mc, delta, slope);
             target = smc_voltage(p, sv, lam_dot, f, g, phi);
             if (d->adaptive != 0u) {
-                target = lock_release(p, s, i, lam, tgt, w, pb, p_mc, delta, target);
+                target = lock_release(p, s, i, lam, tgt, w, pb, p_mc, delta, target, speed);
             }
         } else {
             target = ABS_R(0.0);
             s->release_hold[i] = 0u;
+            s->releasing[i] = 0u;
+            s->apply_pressure_pa[i] = ABS_R(0.0);
         }
         s->wss_prev_radps[i] = w;
         if (p->rear_select_low != 0u) {

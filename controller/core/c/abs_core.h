@@ -113,6 +113,7 @@ typedef struct {
     real_t search_k;           /* T*search_rate_per_s */
     uint32_t search_hold_ticks; /* periods after a start or reversal without maximum or reversal */
     real_t inv_road_mu_peak;   /* 1/mu(road.target_slip) of the calibrated curve */
+    real_t lowspeed_ramp_k;    /* T*lowspeed_ramp_per_s: low-speed re-apply rise per period (share of lock) */
 } abs_core_derived_t;
 
 /*
@@ -149,6 +150,11 @@ typedef struct {
     real_t release_slip_margin; /* adaptive mode: slip this far above target -> full release (voltage_min_v) */
     real_t search_jump_ratio; /* peak search: a rise of mu this far above mu_ref going down -> search up */
     real_t search_jump_min;
+    real_t adaptive_on_speed_mps;  /* adaptive mode: ABS arms above this speed (abs_on_speed_mps in paper mode) */
+    real_t lowspeed_max_speed_mps; /* adaptive mode: low-speed pressure mode below it (lock_release) */
+    real_t lowspeed_reapply_ratio; /* re-apply at this share of the lock pressure after a release */
+    real_t lowspeed_floor_ratio;   /* the sliding-mode voltage never below this share of the lock pressure */
+    real_t lowspeed_pressure_gain; /* pressure loop: eq. 12 steady state at P + gain*(P_cmd - P) */
     uint8_t ideal_sensing;
     uint8_t rear_select_low; /* both rear wheels get the lower of their two commands (controller/core/step.py) */
     abs_core_road_t road;
@@ -194,6 +200,8 @@ typedef struct {
     real_t nominal_slip_scale[ABS_CORE_N_WHEELS]; /* nominal curve moved to the estimate (0: calibrated) */
     real_t nominal_mu_scale[ABS_CORE_N_WHEELS];
     real_t wss_prev_radps[ABS_CORE_N_WHEELS]; /* last period's wheel-speed reading (lock_release) */
+    real_t lock_pressure_pa[ABS_CORE_N_WHEELS];  /* measured pressure when the last release began (lock_release) */
+    real_t apply_pressure_pa[ABS_CORE_N_WHEELS]; /* low-speed re-apply's pressure command, 0: not re-applying */
     uint32_t search_hold_ticks[ABS_CORE_N_WHEELS]; /* periods since the last start or reversal (bounded) */
     uint32_t underbrake_ticks[ABS_CORE_N_WHEELS]; /* bounded by derived.underbrake_timeout_ticks */
     uint8_t initialised;
@@ -204,6 +212,7 @@ typedef struct {
     uint8_t modulated_prev[ABS_CORE_N_WHEELS];
     uint8_t wss_falling[ABS_CORE_N_WHEELS];  /* that reading had fallen: no edge, the sensor's pitch/age bound */
     uint8_t release_hold[ABS_CORE_N_WHEELS]; /* an edge came after the fall: pressure held (lock_release) */
+    uint8_t releasing[ABS_CORE_N_WHEELS];    /* a lock release was under way in the last period */
 } abs_core_state_t;
 
 /* What the core produces each period (controller.core.types.Outputs). */

@@ -43,6 +43,11 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
     .release_slip_margin = 0x1.99999ap-3f,
     .search_jump_ratio = 0x1.99999ap-3f,
     .search_jump_min = 0x1.99999ap-5f,
+    .adaptive_on_speed_mps = 0x1.4p+1f,
+    .lowspeed_max_speed_mps = 0x1.2p+2f,
+    .lowspeed_reapply_ratio = 0x1.ccccccp-1f,
+    .lowspeed_floor_ratio = 0x1.333334p-2f,
+    .lowspeed_pressure_gain = 0x1.0p+2f,
     .ideal_sensing = 0u,
     .rear_select_low = 0u,
     .road = {
@@ -84,6 +89,7 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
         .search_k = 0x1.0624dep-8f,
         .search_hold_ticks = 80u,
         .inv_road_mu_peak = 0x1.01357ap+0f,
+        .lowspeed_ramp_k = 0x1.0624dep-11f,
     },
 };
 #else
@@ -116,6 +122,11 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
     .release_slip_margin = 0x1.999999999999ap-3,
     .search_jump_ratio = 0x1.999999999999ap-3,
     .search_jump_min = 0x1.999999999999ap-5,
+    .adaptive_on_speed_mps = 0x1.4p+1,
+    .lowspeed_max_speed_mps = 0x1.2p+2,
+    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+    .lowspeed_pressure_gain = 0x1.0p+2,
     .ideal_sensing = 0u,
     .rear_select_low = 0u,
     .road = {
@@ -157,6 +168,7 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
         .search_k = 0x1.0624dd2f1a9fcp-8,
         .search_hold_ticks = 80u,
         .inv_road_mu_peak = 0x1.01357946240f9p+0,
+        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
     },
 };
 #endif
