@@ -33,23 +33,42 @@
 /* params.py: RoadCalibration                                                                         */
 /* ------------------------------------------------------------------------------------------------ */
 
+/* The last exponential of the nominal curve of one wheel within a step: the observer's mu (slip_and_rate) and
+ * the control law's slope (the loop of abs_core_step) take exp(-c2 |slip|) of the same slip whenever the
+ * target mode leaves the curve where it is (paper mode: always), so the slope reuses the observer's.  The same
+ * argument gives the same result (exp is a function), so this changes no bit; the Python computes both (the
+ * readable form), the C one exp per modulated wheel and period fewer. */
+typedef struct {
+    real_t arg; /* NaN: none yet (NaN equals nothing, a NaN argument included) */
+    real_t value;
+} road_exp_t;
+
+static real_t road_exp(road_exp_t *memo, real_t arg)
+{
+    if (!(arg == memo->arg)) {
+        memo->arg = arg;
+        memo->value = ABS_EXP(arg);
+    }
+    return memo->value;
+}
+
 /* Nominal tyre friction mu(slip) (Burckhardt, odd extension below 0). */
-static real_t road_mu(const abs_core_road_t *road, real_t slip)
+static real_t road_mu(const abs_core_road_t *road, real_t slip, road_exp_t *memo)
 {
     real_t mu;
     if (slip >= ABS_R(0.0)) {
-        mu = (road->c1 * (ABS_R(1.0) - ABS_EXP(-road->c2 * slip))) - (road->c3 * slip);
-    } else {
-        mu = -((road->c1 * (ABS_R(1.0) - ABS_EXP(road->c2 * slip))) + (road->c3 * slip));
+        mu = (road->c1 * (ABS_R(1.0) - road_exp(memo, -road->c2 * slip))) - (road->c3 * slip);
+    } else { /* c2*slip = (-c2)*(-slip) exactly: road_dmu_dslip's argument, the same memo */
+        mu = -((road->c1 * (ABS_R(1.0) - road_exp(memo, road->c2 * slip))) + (road->c3 * slip));
     }
     return mu;
 }
 
 /* Slope mu'(slip) of the nominal curve, for the tyre term of f (eq. 25). */
-static real_t road_dmu_dslip(const abs_core_road_t *road, real_t slip)
+static real_t road_dmu_dslip(const abs_core_road_t *road, real_t slip, road_exp_t *memo)
 {
     const real_t a = (slip >= ABS_R(0.0)) ? slip : -slip;
-    return ((road->c1 * road->c2) * ABS_EXP(-road->c2 * a)) - road->c3;
+    return ((road->c1 * road->c2) * road_exp(memo, -road->c2 * a)) - road->c3;
 }
 
 /* ------------------------------------------------------------------------------------------------ */
@@ -57,34 +76,36 @@ static real_t road_dmu_dslip(const abs_core_road_t *road, real_t slip)
 /* ------------------------------------------------------------------------------------------------ */
 
 /* Nominal friction of wheel i: the calibrated curve, or (adaptive) its shape moved to the estimated peak. */
-static real_t nominal_mu(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip)
+static real_t nominal_mu(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip,
+                         road_exp_t *memo)
 {
     real_t mu;
     if ((p->derived.adaptive == 0u) || (s->nominal_slip_scale[i] == ABS_R(0.0))) {
-        mu = road_mu(&p->road, slip);
+        mu = road_mu(&p->road, slip, memo);
     } else {
         real_t x = slip * s->nominal_slip_scale[i];
         if (x > ABS_R(1.0)) { /* beyond the calibrated curve's locked end: flat, not extrapolated */
             x = ABS_R(1.0);
         }
-        mu = s->nominal_mu_scale[i] * road_mu(&p->road, x);
+        mu = s->nominal_mu_scale[i] * road_mu(&p->road, x, memo);
     }
     return mu;
 }
 
 /* Slope of nominal_mu at slip (the tyre term of f, eq. 25). */
-static real_t nominal_dmu_dslip(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip)
+static real_t nominal_dmu_dslip(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip,
+                                road_exp_t *memo)
 {
     real_t slope;
     if ((p->derived.adaptive == 0u) || (s->nominal_slip_scale[i] == ABS_R(0.0))) {
-        slope = road_dmu_dslip(&p->road, slip);
+        slope = road_dmu_dslip(&p->road, slip, memo);
     } else {
         const real_t k = s->nominal_slip_scale[i];
         const real_t x = slip * k;
         if (x > ABS_R(1.0)) {
             slope = ABS_R(0.0);
         } else {
-            slope = (s->nominal_mu_scale[i] * k) * road_dmu_dslip(&p->road, x);
+            slope = (s->nominal_mu_scale[i] * k) * road_dmu_dslip(&p->road, x, memo);
         }
     }
     return slope;
@@ -165,10 +186,11 @@ static real_t reference_speed(const abs_core_params_t *p, abs_core_state_t *s, c
     return v;
 }
 
-/* Fill out->slip and out->slip_rate_per_s for all wheels (one disturbance-observer step each, eq. 19). */
+/* Fill out->slip and out->slip_rate_per_s for all wheels (one disturbance-observer step each, eq. 19);
+ * memo[i]: wheel i's curve exponential (road_exp_t). */
 static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
                           abs_core_outputs_t *out, real_t speed_mps, real_t ax_mps2, real_t fn_front,
-                          real_t fn_rear)
+                          real_t fn_rear, road_exp_t memo[WHEELS])
 {
     const abs_core_plant_t *n = &p->plant;
     const abs_core_derived_t *d = &p->derived;
@@ -199,7 +221,7 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
             lam = ABS_R(0.0);
         }
         fn = (i < FRONT_WHEELS) ? fn_front : fn_rear;
-        model_torque = (r * nominal_mu(p, s, i, lam)) * fn;
+        model_torque = (r * nominal_mu(p, s, i, lam, &memo[i])) * fn;
         w_meas = in->wheel_speed_radps[i];
         pb = in->brake_pressure_pa[i];
         brake = n->brake_gain_nm_per_pa * pb;
@@ -579,7 +601,12 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
     real_t driver_share;
     uint8_t estimate_valve;
     real_t target_rl = ABS_R(0.0); /* rear-left's command, held until rear-right's is known (select-low) */
+    road_exp_t road_exps[WHEELS];
     uint32_t i;
+    for (i = 0u; i < WHEELS; i++) {
+        road_exps[i].arg = (real_t)NAN;
+        road_exps[i].value = ABS_R(0.0);
+    }
     if (!((-p->max_accel_mps2 <= ax) && (ax <= p->max_accel_mps2))) { /* also catches NaN */
         ax = ABS_R(0.0);
     }
@@ -588,7 +615,7 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
     fn_front = d->load_k * ((n->g_mps2 * n->l_rear_m) - (ax * n->h_cg_m));
     fn_rear = d->load_k * ((n->g_mps2 * n->l_front_m) + (ax * n->h_cg_m));
     speed = reference_speed(p, s, in, ax);
-    slip_and_rate(p, s, in, out, speed, ax, fn_front, fn_rear);
+    slip_and_rate(p, s, in, out, speed, ax, fn_front, fn_rear, road_exps);
     s->initialised = 1u;
     out->speed_estimate_mps = speed;
 
@@ -638,7 +665,7 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
         s->modulated_prev[i] = active;
         out->modulate[i] = active;
         if (active != 0u) {
-            const real_t slope = nominal_dmu_dslip(p, s, i, lam);
+            const real_t slope = nominal_dmu_dslip(p, s, i, lam, &road_exps[i]);
             const real_t f = drift_term(p, v_model, ax, lam_dot, (i < FRONT_WHEELS) ? fn_front : fn_rear, pb,
                                         p_mc, delta, slope);
             target = smc_voltage(p, sv, lam_dot, f, g, phi);
