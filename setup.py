@@ -42,9 +42,11 @@ C_SOURCES = ("_ccodec.c", "c/abs_e2e.c", "c/abs_e2e.h")
 CORE_C_SOURCES = ("_ccore.c", "c/abs_core.c", "c/abs_core.h", "c/abs_expf.c", "c/abs_expf.h")
 # Same as sim.batch.C_SOURCES (paths from the repository root; tests/test_batch.py checks the built hash).
 BATCH_C_SOURCES = ("sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
-                   "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h",
+                   "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h", "sim/c/abs_batch_exp.c",
                    "plant_sim/c/abs_batch_plant.c", "plant_sim/c/abs_batch_plant.h",
                    "controller/core/c/abs_core.c", "controller/core/c/abs_core.h")
+# GNU ld's --wrap (Linux): sim._cbatch's exp() calls go to sim/c/abs_batch_exp.c
+BATCH_WRAP_EXP = sys.platform.startswith("linux")
 WARNINGS = ["-Wall", "-Wextra"]
 CORE_WARNINGS = [*WARNINGS, "-Wconversion", "-Wdouble-promotion"]
 
@@ -235,7 +237,8 @@ setup(
         Extension(
             "sim._cbatch",
             sources=["sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_noise.c",
-                     "plant_sim/c/abs_batch_plant.c", "controller/core/c/abs_core.c"],
+                     "plant_sim/c/abs_batch_plant.c", "controller/core/c/abs_core.c",
+                     *(["sim/c/abs_batch_exp.c"] if BATCH_WRAP_EXP else [])],
             include_dirs=["."],
             depends=["sim/c/abs_batch_loop.h", "sim/c/abs_batch_noise.h", "plant_sim/c/abs_batch_plant.h",
                      "controller/core/c/abs_core.h"],
@@ -245,6 +248,8 @@ setup(
             # inlinable): about 5 % off the period (min of 5 runs each); neither changes a rounding.
             extra_compile_args=["-O3", "-fno-semantic-interposition", "-fvisibility=hidden", "-fno-plt",
                                 "-ffp-contract=off", "-fno-fast-math", *CORE_WARNINGS],
+            # exp() without glibc's errno wrapper, the same function (sim/c/abs_batch_exp.c): about 5 %
+            extra_link_args=["-Wl,--wrap=exp"] if BATCH_WRAP_EXP else [],
             libraries=["m"],
             optional=True,
         ),

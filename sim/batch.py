@@ -95,7 +95,7 @@ PEDAL_ON_PA: Final = 2.0e5  # the pedal reads pressed above 2 bar master-cylinde
 
 #: C sources of :mod:`sim._cbatch`, from the repository root; setup.py compiles their SHA-256 in.
 C_SOURCES: Final = ("sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
-                    "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h",
+                    "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h", "sim/c/abs_batch_exp.c",
                     "plant_sim/c/abs_batch_plant.c", "plant_sim/c/abs_batch_plant.h",
                     "controller/core/c/abs_core.c", "controller/core/c/abs_core.h")
 #: Environment variable that selects the default backend: ``auto`` (C if built), ``c`` or ``numpy``.

@@ -35,7 +35,7 @@ from sim.sweep.spec import SweepSpec
 _CODE_PACKAGES = ("plant_sim", "controller")
 _CODE_MODULES = ("sim/batch.py", "sim/batch_noise.py", "sim/offline.py", "sim/sweep/chunk.py",
                  "sim/sweep/spec.py", "sim/_cbatch.c", "sim/c/abs_batch_loop.c", "sim/c/abs_batch_loop.h",
-                 "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h")
+                 "sim/c/abs_batch_noise.c", "sim/c/abs_batch_noise.h", "sim/c/abs_batch_exp.c")
 _CODE_SUFFIXES = (".py", ".c", ".h", ".toml")
 
 
