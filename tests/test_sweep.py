@@ -302,9 +302,17 @@ def test_two_workers_equal_in_process_row_for_row(client: Any, spec_path: Path, 
     # every listening socket of the workers and of this process (scheduler, nannies, dashboard): loopback
     assert set(client.run(_listening_ips).values()) == {("127.0.0.1",)}
     assert set(_listening_ips()) <= {"127.0.0.1"}
+    # the workers run without Dask's statistical profiler (sim.sweep.execute.WORKER_CONFIG)
+    assert set(client.run(_worker_profiler_enabled).values()) == {False}
     table, _, stats = sweep(load_spec(spec_path), tmp_path, client=client)
     assert stats.chunks_computed == 8 and stats.where.startswith("dask tcp://127.0.0.1:")
     assert rows_equal(table, reference)
+
+
+def _worker_profiler_enabled() -> bool:
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
 
 
 @pytest.mark.slow

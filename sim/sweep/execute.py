@@ -31,6 +31,9 @@ from sim.sweep.spec import SweepSpec
 from sim.sweep.store import ChunkStore, code_digest
 
 CONNECT_TIMEOUT_S = 10.0  # to reach an existing scheduler
+#: Dask configuration of the LocalCluster's workers (an existing cluster's are left as they are): no
+#: statistical profiler (the dashboard's profile page stays empty)
+WORKER_CONFIG: dict[str, Any] = {"distributed.worker.profile.enabled": False}
 
 
 @dataclass(slots=True)
@@ -68,12 +71,17 @@ def check_scheduler_address(address: str) -> str:
 @contextlib.contextmanager
 def local_cluster(workers: int) -> Iterator[Any]:
     """A Dask client on a new ``LocalCluster`` of ``workers`` single-threaded processes, all on 127.0.0.1."""
+    import dask
     from distributed import Client, LocalCluster
 
     before = set(listening_addresses())
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           scheduler_port=0, dashboard_address="127.0.0.1:0",
-                           worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+    # the workers' statistical profiler samples every thread's stack each 10 ms: 2-3 % of a worker's CPU
+    # time over a sweep (bench.monte_carlo, CPU seconds of the worker processes outside the chunks); the
+    # nannies pass this configuration to the worker processes they start
+    with dask.config.set(WORKER_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               scheduler_port=0, dashboard_address="127.0.0.1:0",
+                               worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     try:
         client = Client(cluster)
         try:
