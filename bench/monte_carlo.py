@@ -1,7 +1,7 @@
 """Monte Carlo robustness of the SMC ABS on the sweep tool: ``python -m bench.monte_carlo``.
 
     python -m bench.monte_carlo [--stops N] [--chunk C] [--workers W] [--json PATH] [--plot PATH]
-                                [--profile] [--no-progress]
+                                [--rounds R] [--profile] [--no-progress]
 
 One sweep (:mod:`sim.sweep`, the engine of ``abs-sweep``) over the three roads, ``--stops`` stops each, on
 the batch backend :data:`sim.batch.BACKEND` (the C period loop where built; ``ABS_BATCH_BACKEND=numpy``
@@ -13,15 +13,18 @@ measures the numpy reference), every stop with its own
   (brake and master-cylinder pressures) and 0.05 m/s^2 (accelerometer), on top of ideal sensing;
 * initial speed uniform in [--v-min, --v-max] m/s.
 
-The same sweep runs twice: in this process (one worker: ``stops_per_s``), then on a Dask ``LocalCluster``
+The same sweep runs in this process (one worker: ``stops_per_s``), then on a new Dask ``LocalCluster``
 of ``--workers`` single-threaded processes on 127.0.0.1 (``workers_2_stops_per_s`` for the default 2;
 timed from the first submitted chunk to the last stored, the cluster already started and its workers
-warmed up; ``cluster_start_s`` says what starting cost).  On a shared machine the wall-clock rates depend
-on what else runs: ``stops_per_cpu_s`` (stops per CPU second of the chunks) and ``cpu_share`` (CPU over
-wall time of the chunks, per worker: 1 = a whole core) say how much of the cores the runs got, and
-``load_average_start`` / ``_end`` the 1-minute load average around them.  ``scaling_2`` is their ratio and
-``identical_across_workers`` is true when both result tables are equal row for row.  ``--workers 1``
-skips the cluster run.  ``--profile`` adds the share of one chunk's time per layer (cProfile).
+warmed up; ``cluster_start_s`` says what starting cost), ``--rounds`` times in alternation: each rate is
+its configuration's best round (as ``timeit`` does: on a shared machine the least disturbed run is the
+closest to what the code costs), ``rounds`` lists them all with the load average after each.  On a shared
+machine the wall-clock rates depend on what else runs: ``stops_per_cpu_s`` (stops per CPU second of the
+chunks) and ``cpu_share`` (CPU over wall time of the chunks, per worker: 1 = a whole core) say how much of
+the cores the best runs got, and ``load_average_start`` / ``_end`` the 1-minute load average around them.
+``scaling_2`` is the ratio of the two best rates and ``identical_across_workers`` is true when every
+result table (every round, both configurations) equals the first row for row.  ``--workers 1`` skips the
+cluster runs.  ``--profile`` adds the share of one chunk's time per layer (cProfile).
 
 Reported per road: stopping distance and mean deceleration ``v0^2/(2 d)`` percentiles, the slip RMS
 error (worst wheel of each stop), the worst stop with its parameters, and the share of stops over which
@@ -50,7 +53,7 @@ from common.outputs import atomic_path, check_output_file
 from sim import batch
 from sim.sweep import ChunkStore, SweepSpec, parse_spec
 from sim.sweep.chunk import compute_chunk, tasks
-from sim.sweep.execute import local_cluster, run_chunks
+from sim.sweep.execute import RunStats, local_cluster, run_chunks
 from sim.sweep.results import Table, assemble, rows_equal
 from sim.sweep.summary import PERCENTILES
 
@@ -153,40 +156,61 @@ def profile_chunk(spec: SweepSpec) -> dict[str, Any]:
 
 def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int = 1, v_min: float = 10.0,
               v_max: float = 30.0, noise_max: float = 1.0, progress: bool = True, profile: bool = False,
-              ) -> tuple[dict[str, Any], Table]:
-    """Both runs; returns the JSON result and the in-process table (for the plot)."""
+              rounds: int = 2) -> tuple[dict[str, Any], Table]:
+    """Both runs, ``rounds`` times in alternation; returns the JSON result and the in-process table (for the
+    plot).  The rates are each configuration's best round (as ``timeit``: on a shared machine the least
+    disturbed run is the closest to what the code costs; every round is in ``rounds``)."""
     spec = make_spec(stops, chunk, seed, v_min, v_max, noise_max)
+    load_start = os.getloadavg()[0]
+    one: list[RunStats] = []
+    many: list[RunStats] = []
+    log: list[dict[str, float]] = []
+    identical = True
+    table: Table | None = None
+    started = math.nan
     with tempfile.TemporaryDirectory(prefix="bench-mc-") as tmp:
-        store1 = ChunkStore(Path(tmp) / "one", spec)
-        s1 = run_chunks(spec, store1, progress=progress)
-        table = assemble(spec, store1)
-        result: dict[str, Any] = {
-            "stops": spec.total_stops, "stops_total": spec.total_stops, "stops_per_road": stops,
-            "chunk": spec.chunk, "chunks": s1.chunks_total, "workers": 1, "wall_s": s1.compute_wall_s,
-            "stops_per_s": s1.stops_per_s, "stops_per_s_per_worker": s1.stops_per_s,
-            "stops_per_cpu_s": s1.stops_computed / s1.chunk_cpu_s,
-            "cpu_share": s1.chunk_cpu_s / s1.chunk_wall_s, "load_average_start": os.getloadavg()[0],
-            "batch_backend": batch.BACKEND, "batch_backend_reason": batch.BACKEND_REASON,
-        }
-        if workers >= 2:
-            t0 = time.perf_counter()
-            with local_cluster(workers) as client:
-                client.run(tasks, make_spec(1, 1, seed, v_min, v_max, noise_max))  # imports sim.sweep
-                started = time.perf_counter() - t0
-                store2 = ChunkStore(Path(tmp) / "many", spec)
-                s2 = run_chunks(spec, store2, client, progress=progress)
-            table2 = assemble(spec, store2)
-            key = f"workers_{workers}"
-            result[f"{key}_stops_per_s"] = s2.stops_per_s
-            result[f"{key}_wall_s"] = s2.compute_wall_s
-            result["cluster_start_s"] = started
-            result[f"scaling_{workers}"] = s2.stops_per_s / s1.stops_per_s
-            result["identical_across_workers"] = rows_equal(table, table2)
-            result[f"{key}_stops_per_cpu_s"] = s2.stops_computed / s2.chunk_cpu_s
-            result[f"{key}_cpu_share"] = s2.chunk_cpu_s / s2.chunk_wall_s  # per worker, 1 = a whole core
-            # time the workers spent inside chunks over workers x wall: the rest is Dask overhead + idle tail
-            result[f"{key}_busy_percent"] = 100.0 * s2.chunk_wall_s / (workers * s2.compute_wall_s)
-        result["load_average_end"] = os.getloadavg()[0]
+        for r in range(rounds):
+            store1 = ChunkStore(Path(tmp) / f"one-{r}", spec)
+            one.append(run_chunks(spec, store1, progress=progress))
+            t1 = assemble(spec, store1)
+            table = t1 if table is None else table
+            identical = identical and rows_equal(table, t1)
+            row = {"stops_per_s": one[-1].stops_per_s, "load_average": os.getloadavg()[0]}
+            if workers >= 2:  # a new cluster each round: none is running during the in-process runs
+                t0 = time.perf_counter()
+                with local_cluster(workers) as client:
+                    client.run(tasks, make_spec(1, 1, seed, v_min, v_max, noise_max))  # imports sim.sweep
+                    started = time.perf_counter() - t0 if r == 0 else started
+                    store2 = ChunkStore(Path(tmp) / f"many-{r}", spec)
+                    many.append(run_chunks(spec, store2, client, progress=progress))
+                identical = identical and rows_equal(table, assemble(spec, store2))
+                row[f"workers_{workers}_stops_per_s"] = many[-1].stops_per_s
+                row["load_average_after"] = os.getloadavg()[0]
+            log.append(row)
+    assert table is not None
+    s1 = max(one, key=lambda s: s.stops_per_s)
+    result: dict[str, Any] = {
+        "stops": spec.total_stops, "stops_total": spec.total_stops, "stops_per_road": stops,
+        "chunk": spec.chunk, "chunks": s1.chunks_total, "workers": 1, "wall_s": s1.compute_wall_s,
+        "stops_per_s": s1.stops_per_s, "stops_per_s_per_worker": s1.stops_per_s,
+        "stops_per_cpu_s": s1.stops_computed / s1.chunk_cpu_s,
+        "cpu_share": s1.chunk_cpu_s / s1.chunk_wall_s, "load_average_start": load_start,
+        "batch_backend": batch.BACKEND, "batch_backend_reason": batch.BACKEND_REASON,
+        "rounds": log,
+    }
+    if many:
+        s2 = max(many, key=lambda s: s.stops_per_s)
+        key = f"workers_{workers}"
+        result[f"{key}_stops_per_s"] = s2.stops_per_s
+        result[f"{key}_wall_s"] = s2.compute_wall_s
+        result["cluster_start_s"] = started
+        result[f"scaling_{workers}"] = s2.stops_per_s / s1.stops_per_s
+        result["identical_across_workers"] = identical
+        result[f"{key}_stops_per_cpu_s"] = s2.stops_computed / s2.chunk_cpu_s
+        result[f"{key}_cpu_share"] = s2.chunk_cpu_s / s2.chunk_wall_s  # per worker, 1 = a whole core
+        # time the workers spent inside chunks over workers x wall: the rest is Dask overhead + idle tail
+        result[f"{key}_busy_percent"] = 100.0 * s2.chunk_wall_s / (workers * s2.compute_wall_s)
+    result["load_average_end"] = os.getloadavg()[0]
     result["sweep"] = {"v0_mps": [v_min, v_max], "gamma": [-1.0, 1.0], "noise_scale": [0.0, noise_max],
                        "noise_std": {"wheel_radps": 0.05, "pressure_bar": 0.2, "accel_mps2": 0.05},
                        "sensing": "ideal + white measurement noise", "seed": seed,
@@ -205,7 +229,8 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
 def format_table(r: dict[str, Any]) -> str:
     """Readable per-road table."""
     lines = [f"Monte Carlo: {r['stops']} stops ({r['stops_per_road']} per road, {r['chunks']} chunks of "
-             f"<= {r['chunk']}, batch backend {r['batch_backend']}); in-process {r['wall_s']:.1f} s, "
+             f"<= {r['chunk']}, batch backend {r['batch_backend']}; best of {len(r['rounds'])} rounds); "
+             f"in-process {r['wall_s']:.1f} s, "
              f"{r['stops_per_s']:.0f} stops/s "
              f"({r['stops_per_cpu_s']:.0f} per CPU second, {100 * r['cpu_share']:.0f} % of a core; load "
              f"average {r['load_average_start']:.1f})"]
@@ -281,17 +306,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="write the result as JSON")
     ap.add_argument("--plot", type=Path, help="write the histogram PNG")
     ap.add_argument("--profile", action="store_true", help="add the per-layer profile of one chunk")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="runs of each configuration, alternating; the rates are each one's best (default 2)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
-    if args.stops < 1 or args.chunk < 1 or args.workers < 1 or not 0.0 < args.v_min < args.v_max:
-        raise UsageError("need --stops, --chunk, --workers >= 1 and 0 < --v-min < --v-max")
+    if min(args.stops, args.chunk, args.workers, args.rounds) < 1 or not 0.0 < args.v_min < args.v_max:
+        raise UsageError("need --stops, --chunk, --workers, --rounds >= 1 and 0 < --v-min < --v-max")
     if args.noise_max < 0.0:
         raise UsageError("need --noise-max >= 0")
     for p in (args.json, args.plot):
         if p is not None:
             check_output_file(p, "--json" if p is args.json else "--plot")
     res, table = run_bench(args.stops, args.chunk, args.workers, args.seed, args.v_min, args.v_max,
-                           args.noise_max, progress=not args.no_progress, profile=args.profile)
+                           args.noise_max, progress=not args.no_progress, profile=args.profile,
+                           rounds=args.rounds)
     print(format_table(res))
     write_json(args.json, res)
     if args.plot:
