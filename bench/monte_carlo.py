@@ -22,9 +22,11 @@ closest to what the code costs), ``rounds`` lists them all with the load average
 machine the wall-clock rates depend on what else runs: ``stops_per_cpu_s`` (stops per CPU second of the
 chunks) and ``cpu_share`` (CPU over wall time of the chunks, per worker: 1 = a whole core) say how much of
 the cores the best runs got, and ``load_average_start`` / ``_end`` the 1-minute load average around them.
-``scaling_2`` is the ratio of the two best rates and ``identical_across_workers`` is true when every
-result table (every round, both configurations) equals the first row for row.  ``--workers 1`` skips the
-cluster runs.  ``--profile`` adds the share of one chunk's time per layer (cProfile).
+``scaling_2`` is the ratio of the two best rates (``scaling_2_whole_cores``: what it would have been with a
+whole core per worker, from the busy share and the stops per CPU second of both runs: the software's part of
+the scaling, without what other processes took of the cores) and ``identical_across_workers`` is true
+when every result table (every round, both configurations) equals the first row for row.  ``--workers 1``
+skips the cluster runs.  ``--profile`` adds the share of one chunk's time per layer (cProfile).
 
 Reported per road: stopping distance and mean deceleration ``v0^2/(2 d)`` percentiles, the slip RMS
 error (worst wheel of each stop), the worst stop with its parameters, and the share of stops over which
@@ -210,6 +212,11 @@ def run_bench(stops: int = 4000, chunk: int = 2000, workers: int = 2, seed: int 
         result[f"{key}_cpu_share"] = s2.chunk_cpu_s / s2.chunk_wall_s  # per worker, 1 = a whole core
         # time the workers spent inside chunks over workers x wall: the rest is Dask overhead + idle tail
         result[f"{key}_busy_percent"] = 100.0 * s2.chunk_wall_s / (workers * s2.compute_wall_s)
+        # the scaling had each worker had a whole core: workers x busy share x their stops per CPU second over
+        # the in-process run's (what the software loses: Dask's time between chunks, the idle tail, slower
+        # chunks; not what other processes took of the cores)
+        per_cpu = result[f"{key}_stops_per_cpu_s"] / result["stops_per_cpu_s"]
+        result[f"scaling_{workers}_whole_cores"] = workers * result[f"{key}_busy_percent"] / 100.0 * per_cpu
     result["load_average_end"] = os.getloadavg()[0]
     result["sweep"] = {"v0_mps": [v_min, v_max], "gamma": [-1.0, 1.0], "noise_scale": [0.0, noise_max],
                        "noise_std": {"wheel_radps": 0.05, "pressure_bar": 0.2, "accel_mps2": 0.05},
@@ -242,7 +249,8 @@ def format_table(r: dict[str, Any]) -> str:
                      f"{r['identical_across_workers']} "
                      f"({r[f'workers_{w}_stops_per_cpu_s']:.0f} stops per CPU second, "
                      f"{100 * r[f'workers_{w}_cpu_share']:.0f} % of a core per worker, busy "
-                     f"{r[f'workers_{w}_busy_percent']:.0f} % of the time; load average "
+                     f"{r[f'workers_{w}_busy_percent']:.0f} % of the time: scaling "
+                     f"{r[f'scaling_{w}_whole_cores']:.2f} with a whole core per worker; load average "
                      f"{r['load_average_end']:.1f})")
     if "profile" in r:
         p = r["profile"]

@@ -120,8 +120,10 @@ def test_monte_carlo(tmp_path: Path) -> None:
     args = ["--json", str(out), "--plot", str(png), "--stops", "3", "--chunk", "2", "--v-min", "4",
             "--v-max", "5", "--no-progress"]
     assert monte_carlo.main(args) == 0
-    r = _load(out, ("stops", "stops_per_s", "workers_2_stops_per_s", "scaling_2", "per_road"))
+    r = _load(out, ("stops", "stops_per_s", "workers_2_stops_per_s", "scaling_2", "scaling_2_whole_cores",
+                    "per_road"))
     assert r["stops"] == 9 and r["identical_across_workers"] is True
+    assert len(r["rounds"]) == 2 and r["stops_per_s"] == max(x["stops_per_s"] for x in r["rounds"])
     assert set(r["per_road"]) == {"dry_asphalt", "wet_asphalt", "wet_jennite"}
     for road in r["per_road"].values():
         assert {"p5", "p50", "p95"} <= set(road["distance_m"]) and road["all_stopped"]
