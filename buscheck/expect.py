@@ -2,7 +2,9 @@
 
 Attributes used (all optional in a DBC; a message without them is checked for what it has):
 ``GenMsgCycleTime`` (ms, 0 = not cyclic), ``GenMsgSendType`` (``Cyclic`` must be on the bus whenever its
-sender is, ``CyclicIfActive`` only while active, e.g. the harness truth frames of IDEAL runs),
+sender is, ``CyclicIfActive`` only while active, e.g. the harness truth frames of IDEAL runs;
+``CyclicAndSpontan`` is ``Cyclic`` plus frames between the cycles on an event, e.g. ``ABS_Status`` in the
+period its discharge request changes: the period is measured on the cyclic frames only),
 ``E2E_Profile`` / ``E2E_DataID`` (``P11C``: :mod:`dbc.e2e`), ``Baudrate`` (bus load).  Signal limits are
 the DBC ``[minimum|maximum]``; a ``VAL_`` entry named ``SNA`` marks the signal's not-available code.
 """
@@ -18,9 +20,13 @@ from dbc.codec import E2E_PROFILE_P11C, message_attribute
 __all__ = ["MessageRule", "SignalRule", "message_rules"]
 
 #: Send types whose absence is a violation once the sender is on the bus.
-REQUIRED_SEND_TYPES = ("Cyclic",)
+REQUIRED_SEND_TYPES = ("Cyclic", "CyclicAndSpontan", "CyclicAndSpontanWithDelay")
 #: Send types whose period is checked against ``GenMsgCycleTime`` while they are sent.
-CYCLIC_SEND_TYPES = ("Cyclic", "CyclicIfActive")
+CYCLIC_SEND_TYPES = ("Cyclic", "CyclicIfActive", "CyclicAndSpontan", "CyclicAndSpontanWithDelay",
+                     "CyclicIfActiveAndSpontan", "CyclicIfActiveAndSpontanWD")
+#: Cyclic send types that may also send between the cycles (Vector's GenMsgSendType enumeration).
+SPONTANEOUS_SEND_TYPES = ("CyclicAndSpontan", "CyclicAndSpontanWithDelay", "CyclicIfActiveAndSpontan",
+                          "CyclicIfActiveAndSpontanWD")
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,6 +81,11 @@ class MessageRule:
     @property
     def timed(self) -> bool:
         return self.cycle_ms is not None and self.send_type in CYCLIC_SEND_TYPES
+
+    @property
+    def spontaneous(self) -> bool:
+        """Frames between the cycles are allowed (an event), not a period violation."""
+        return self.send_type in SPONTANEOUS_SEND_TYPES
 
     @classmethod
     def from_message(cls, m: Message) -> MessageRule:

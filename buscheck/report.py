@@ -10,6 +10,11 @@ What is a violation (the row's verdict ``FAIL`` or ``absent``, exit status 1) an
 * violations with ``--jitter`` only: p1 or p99 of the period outside the tolerance, a gap of 1.5 cycles
   or more (nearer two cycles than one: a frame missing);
 * violations with ``--strict-sna`` only: SNA values;
+* for a message that may also be sent on an event (``GenMsgSendType`` ``CyclicAndSpontan``, e.g.
+  ``ABS_Status`` in the period its discharge request changes), a frame less than the lower tolerance
+  after the previous cyclic one is *spontaneous*: counted and left out of the period statistics (the
+  cycle keeps its phase), a violation only when there are as many as cyclic frames (a message at twice
+  its rate or more, not events);
 * reported only: SNA values (by default: SNA is a value the DBC defines, "not available", which a
   conforming sender sends legitimately, e.g. the ECU's ``ABS_Diag`` before its estimate is valid, or a
   sensor that reports its own failure); the period percentiles; messages of senders that are not on the
@@ -31,7 +36,7 @@ from typing import Any
 from buscheck.check import Checker, MessageStats
 from dbc.bus import bitrate as dbc_bitrate
 
-__all__ = ["Options", "build_report", "format_report", "period_stats", "status_line"]
+__all__ = ["Options", "build_report", "format_report", "period_stats", "split_spontaneous", "status_line"]
 
 FORMAT_VERSION = 1
 
@@ -64,6 +69,16 @@ def period_stats(stamps: Any) -> dict[str, float] | None:
             "max_gap_ms": gaps[-1]}
 
 
+def split_spontaneous(stamps: Any, min_gap_s: float) -> tuple[list[float], int]:
+    """The cyclic frames of sorted ``stamps`` [s] and the number of spontaneous ones: a frame less than
+    ``min_gap_s`` after the previous cyclic frame is spontaneous (sent between the cycles on an event)."""
+    cyclic: list[float] = []
+    for t in sorted(stamps):
+        if not cyclic or t - cyclic[-1] >= min_gap_s:
+            cyclic.append(t)
+    return cyclic, len(stamps) - len(cyclic)
+
+
 def _present_senders(chk: Checker) -> set[str]:
     present = {s for st in chk.stats.values() if st.count for s in st.rule.senders}
     if chk.node is not None:
@@ -75,7 +90,12 @@ def _message_entry(st: MessageStats, opts: Options, present: set[str]) -> dict[s
     r = st.rule
     violations: list[str] = []
     notes: list[str] = []
-    period = period_stats(st.stamps) if opts.timing else None
+    spontaneous = 0
+    stamps: Any = st.stamps
+    if opts.timing and r.timed and r.spontaneous and st.count:
+        assert r.cycle_ms is not None
+        stamps, spontaneous = split_spontaneous(st.stamps, r.cycle_ms * (1.0 - opts.tolerance) * 1e-3)
+    period = period_stats(stamps) if opts.timing else None
     if st.count == 0:
         if r.required and any(s in present for s in r.senders):
             verdict = "absent"
@@ -103,6 +123,13 @@ def _message_entry(st: MessageStats, opts: Options, present: set[str]) -> dict[s
                 if period["max_gap_ms"] >= 1.5 * r.cycle_ms:
                     violations.append(f"max gap {period['max_gap_ms']:.3f} ms >= 1.5 cycles "
                                       "(a frame missing)")
+        if spontaneous:
+            text = (f"{spontaneous} spontaneous frame(s) between the cycles ({r.send_type}), "
+                    "not in the period statistics")
+            if spontaneous >= len(stamps):
+                violations.append(f"{text}: as many as cyclic frames, sent faster than its cycle")
+            else:
+                notes.append(text)
     counts = {"dlc_mismatch": st.dlc_mismatch, "crc_error": st.crc_error, "wrong_data_id": st.wrong_data_id,
               "invalid_counter": st.invalid_counter, "repeated": st.repeated, "skipped": st.skipped,
               "wrong_sequence": st.wrong_sequence}
@@ -134,7 +161,7 @@ def _message_entry(st: MessageStats, opts: Options, present: set[str]) -> dict[s
         "name": r.name, "frame_id": r.frame_id, "extended": r.extended, "dlc": r.length,
         "senders": list(r.senders), "send_type": r.send_type, "cycle_ms": r.cycle_ms,
         "e2e": "P11C" if r.e2e_data_id is not None else None, "e2e_data_id": r.e2e_data_id,
-        "count": st.count, "period": period, **counts, "lost": st.lost,
+        "count": st.count, "spontaneous": spontaneous, "period": period, **counts, "lost": st.lost,
         "out_of_range": dict(st.out_of_range), "sna": dict(st.sna),
         "verdict": verdict, "violations": violations, "notes": notes,
     }

@@ -311,6 +311,7 @@ class _NodeGlue:
     mode = _node_item("mode")
     can_state = _node_item("can_state")
     bus_off_count = _node_item("bus_off_count")
+    discharge = _node_item("discharge")  # this period's discharge request (EcuNode.discharge)
 
     @property
     def started(self) -> bool:

@@ -158,6 +158,10 @@ class EcuNode:
         # can avoid the pair; the divisors come from the DBC's 10 / 20 ms cycle times.
         self._status_wait = 0
         self._diag_wait = self._div_status // 2
+        # The previous period's discharge request (ABS_Status PzDischReq; the C node's ``discharge``): a
+        # change sends ABS_Status in that period, between its cycles (DBC GenMsgSendType
+        # CyclicAndSpontan), so the amplifier never acts on a stale request for up to a status cycle.
+        self.discharge = True
         self.tx: list[MessageCodec] = [self.shell.cmd] * 4  # preallocated send list, first n_tx used
         self.n_tx = 0
         self.mode = int(Mode.INIT)
@@ -240,12 +244,16 @@ class EcuNode:
         self._status_wait = self._div_status - 1 if status_due else self._status_wait - 1
         diag_due = self._diag_wait == 0
         self._diag_wait = self._div_diag - 1 if diag_due else self._diag_wait - 1
-        if stopping or status_due:
+        changed = discharge != self.discharge
+        self.discharge = discharge
+        if stopping or status_due or changed:
             lamp = WarnLamp.ON if stopping or self.can_state >= CAN_PASSIVE else so.lamp
             self.tx[n] = sh.encode_status(self.mode, self.out, discharge, self.deadline_misses, self.overruns,
                                           lamp)
-            self.tx[n + 1] = sh.encode_dtc(so)
-            n += 2
+            n += 1
+            if stopping or status_due:  # a spontaneous ABS_Status goes alone: with ABS_Diag 3 frames at most
+                self.tx[n] = sh.encode_dtc(so)
+                n += 1
         if diag_due and not stopping:  # stopping sends the status pair every period: no room for diag
             self.tx[n] = sh.encode_diag(self.out, not safe)
             n += 1

@@ -96,21 +96,24 @@ def test_libgcc_helper_frames_are_read_from_the_disassembly() -> None:
 
 
 def test_emulated_stop_runs_the_reference_schedule(replay: tuple) -> None:
-    """Every period: one ABS_PiezoCmd; ABS_Status + ABS_StatusDtc every 10th, ABS_Diag every 20th from its
-    start delay (5 ms, never with the status pair): every frame finds one of the board's three transmit
-    mailboxes, none refused (docs/porting.md); the reported mode is the Python node's in every status
-    frame; commands within 1.5 V (3 codec steps) of the double reference with the same valve modes,
-    instructions and stack within the issue's goals."""
+    """Every period: one ABS_PiezoCmd; ABS_Status + ABS_StatusDtc every 10th, ABS_Status alone in a period
+    whose discharge request changed, ABS_Diag every 20th from its start delay (5 ms, never with the status
+    pair): every frame finds one of the board's three transmit mailboxes, none refused (docs/porting.md);
+    the reported mode and discharge request are the Python node's in every status frame; commands within
+    1.5 V (3 codec steps) of the double reference with the same valve modes, instructions and stack within
+    the issue's goals."""
     stop, periods, high_water = replay
     assert len(periods) == len(stop.cmds) > 1000
+    changed = [k for k in range(1, len(periods)) if stop.discharges[k] != stop.discharges[k - 1]]
+    assert changed and any(k % 10 for k in changed)  # a spontaneous ABS_Status is replayed
     for k, p in enumerate(periods):
         ids = [fid for fid, _ in p.sent]
-        expected = [CMD.frame_id] + ([STATUS.frame_id, DTC.frame_id] if k % 10 == 0 else []) + (
-            [DIAG.frame_id] if k % 20 == 5 else [])
+        status = [STATUS.frame_id, DTC.frame_id] if k % 10 == 0 else [STATUS.frame_id] if k in changed else []
+        expected = [CMD.frame_id] + status + ([DIAG.frame_id] if k % 20 == 5 else [])
         assert ids == expected, k
-        if k % 10 == 0:
+        if status:
             st = DB.decode_message(STATUS.frame_id, p.sent[1][1], decode_choices=False)
-            assert st["EcuMode"] == stop.modes[k], k
+            assert (st["EcuMode"], st["PzDischReq"]) == (stop.modes[k], stop.discharges[k]), k
     modes = {m for k, m in enumerate(stop.modes) if k % 10 == 0}
     assert int(Mode.ACTIVE) in modes
     worst_v = 0.0

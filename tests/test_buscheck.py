@@ -320,6 +320,46 @@ def test_half_rate_is_a_period_violation_of_that_message_only() -> None:
     assert check(synthetic_bus(cycle_override_ms={"ABS_Status": 20}), timing=False)["conforms"]
 
 
+def with_extra_frames(frames: list[can.Message], name: str, extra_s: list[float]) -> list[can.Message]:
+    """``frames`` with frames of ``name`` added at ``extra_s`` [s after the first frame], its counters
+    renumbered in time order (a sender whose E2E counter advances on every frame it sends)."""
+    fid = DB.get_message_by_name(name).frame_id
+    own = [f for f in frames if f.arbitration_id == fid]
+    t0 = frames[0].timestamp
+    added = [can.Message(timestamp=t0 + dt, arbitration_id=fid, data=own[0].data, is_extended_id=False,
+                         dlc=own[0].dlc) for dt in extra_s]
+    mine = sorted(own + added, key=lambda f: f.timestamp)
+    mine = [reprotect(f, counter=i % 15) for i, f in enumerate(mine)]
+    rest = [f for f in frames if f.arbitration_id != fid]
+    return sorted(rest + mine, key=lambda f: f.timestamp)
+
+
+def test_spontaneous_abs_status_frames_are_not_a_period_violation() -> None:
+    """ABS_Status is CyclicAndSpontan (the ECU sends it also in the period its discharge request changes):
+    frames between its cycles are counted as spontaneous and left out of the period, with --jitter too;
+    the same frames in ABS_StatusDtc (Cyclic) fail the jitter check; ABS_Status at twice its rate is a
+    violation (as many spontaneous frames as cyclic ones), at half its rate still one."""
+    assert DB.get_message_by_name("ABS_Status").send_type == "CyclicAndSpontan"
+    extra = [0.103, 0.507, 1.0095]  # 3 ms and 7 ms after a cyclic frame, 0.5 ms before one
+    frames = with_extra_frames(synthetic_bus(), "ABS_Status", extra)
+    for jitter in (False, True):
+        rep = check(frames, jitter=jitter)
+        assert rep["conforms"], violating(rep)
+        st = next(m for m in rep["messages"] if m["name"] == "ABS_Status")
+        assert st["spontaneous"] == 3 and st["skipped"] == 0
+        assert st["period"]["median_ms"] == pytest.approx(10.0, abs=1e-3)
+        assert st["period"]["p1_ms"] >= 9.0 and st["period"]["p99_ms"] <= 11.0
+        assert st["notes"] == ["3 spontaneous frame(s) between the cycles (CyclicAndSpontan), "
+                               "not in the period statistics"]
+    bad = violating(check(with_extra_frames(synthetic_bus(), "ABS_StatusDtc", extra), jitter=True))
+    assert list(bad) == ["ABS_StatusDtc"] and bad["ABS_StatusDtc"][0].startswith("period p1/p99 3.000/")
+    bad = violating(check(synthetic_bus(cycle_override_ms={"ABS_Status": 5})))
+    assert list(bad) == ["ABS_Status"] and bad["ABS_Status"] == [
+        "200 spontaneous frame(s) between the cycles (CyclicAndSpontan), not in the period statistics: "
+        "as many as cyclic frames, sent faster than its cycle"]
+    assert list(violating(check(synthetic_bus(cycle_override_ms={"ABS_Status": 20})))) == ["ABS_Status"]
+
+
 def test_dropping_every_other_frame_of_an_unprotected_message(tmp_path: Path) -> None:
     """Half the ABS_Diag frames lost (no E2E there): the period shows it, nothing else does."""
     frames = synthetic_bus()

@@ -166,6 +166,51 @@ def test_no_period_queues_more_than_three_frames_on_either_backend() -> None:
 
 
 @needs_cnode
+def test_a_changed_discharge_request_sends_abs_status_in_that_period_on_both_backends() -> None:
+    """PzDischReq changes (bus-off in a period of ABS_Diag: the safe state at once; ACTIVE again once the
+    COM timeouts have healed): ABS_Status with the new request goes out in that very period, not up to a
+    status cycle later, alone (ABS_StatusDtc keeps its cycle; with ABS_Diag 3 frames, the board's three
+    mailboxes), its E2E counter the next one; the 10 ms cycle keeps its phase. The same send lists and
+    bytes on both nodes (DBC GenMsgSendType CyclicAndSpontan)."""
+    m_status = DB.get_message_by_name("ABS_Status")
+    assert m_status.send_type == "CyclicAndSpontan"
+    benches = [EcuBench(BRAKING, EcuConfig(ecu_backend=b)) for b in ("python", "c")]
+    bus_off_k = 45  # ABS_Diag's period (5 ms phase, 20 ms cycle), between two status cycles
+    states = [0] * bus_off_k + [CAN_BUS_OFF] * 40 + [0] * 300
+    sends: list[list[tuple[str, ...]]] = [[], []]
+    status: list[list[bytes]] = [[], []]
+    discharge: list[list[int]] = [[], []]
+    for state in states:
+        for j, b in enumerate(benches):
+            b.run(1, drop=tuple(RX_MESSAGES) if state == CAN_BUS_OFF else (),
+                  before_cycle=lambda x, state=state: x.node.can_status(state, x.k * MS))
+            sends[j].append(tuple(m.name for m in b.node.tx[:b.node.n_tx]))
+            status[j].append(bytes(b.node.shell.status.buf))
+            discharge[j].append(int(b.node.discharge))
+    assert sends[0] == sends[1] and status[0] == status[1] and discharge[0] == discharge[1]
+    d = discharge[1]
+    changes = [k for k in range(1, len(d)) if d[k] != d[k - 1]]
+    assert changes[0] == bus_off_k and len(changes) == 2 and changes[1] % 10 != 0, changes
+    assert benches[1].mode == Mode.ACTIVE
+    counter = -1
+    for k, sent in enumerate(sends[1]):
+        expect = ["ABS_PiezoCmd"]
+        if k % 10 == 0:
+            expect += ["ABS_Status", "ABS_StatusDtc"]
+        elif k in changes:
+            expect.append("ABS_Status")
+        if k % 20 == 5:
+            expect.append("ABS_Diag")
+        assert list(sent) == expect, k
+        if "ABS_Status" in sent:
+            v = m_status.decode(status[1][k], decode_choices=False)
+            assert v["PzDischReq"] == d[k], k
+            assert counter < 0 or v["ABS_Status_CNT"] == (counter + 1) % 15, k
+            counter = int(v["ABS_Status_CNT"])
+    assert max(len(s) for s in sends[1]) == 3
+
+
+@needs_cnode
 def test_can_controller_state_same_frames_on_both_backends() -> None:
     """Braking, then error passive (lamp on, ABS continues), bus-off (safe state at once, PASSIVE, nothing
     received; recovery asked for every BUS_OFF_WAIT_NS), back on the bus: the same recovery requests and the

@@ -43,7 +43,7 @@ def test_bus_attributes() -> None:
 @pytest.mark.parametrize("msg", DB.messages, ids=lambda m: m.name)
 def test_message_complete(msg: cantools.database.can.Message) -> None:
     assert msg.cycle_time and msg.cycle_time > 0
-    assert msg.send_type in ("Cyclic", "CyclicIfActive")
+    assert msg.send_type in ("Cyclic", "CyclicIfActive", "CyclicAndSpontan")
     assert len(msg.senders) == 1 and msg.senders[0] in NODES
     assert msg.comment
     receivers = set().union(*(s.receivers for s in msg.signals))

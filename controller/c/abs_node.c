@@ -165,6 +165,8 @@ static int32_t node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
     uint32_t n;
     uint8_t status_due;
     uint8_t diag_due;
+    uint8_t discharge;
+    uint8_t changed;
     si->now_ns = now_ns;
     si->ready = abs_shell_refresh(sh, now_ns);
     si->deadline_misses = node->deadline_misses;
@@ -181,7 +183,9 @@ static int32_t node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
         abs_core_step(&node->cal->core, &node->state, &sh->inputs, &node->out);
     }
     node->mode = (((stopping != 0u) || (bus_off != 0u)) && (mode != ABS_MODE_FAILSAFE)) ? ABS_MODE_PASSIVE : mode;
-    node->discharge = ((stopping != 0u) || (bus_off != 0u) || (so->discharge != 0)) ? 1u : 0u;
+    discharge = ((stopping != 0u) || (bus_off != 0u) || (so->discharge != 0)) ? 1u : 0u;
+    changed = (discharge != node->discharge) ? 1u : 0u; /* node->discharge: the previous period's */
+    node->discharge = discharge;
     node->safe = safe;
     n = 0u;
     abs_shell_encode_cmd(sh, &node->safety.monitors, &node->out, safe, cfg->max_step_v, cfg->limit_v);
@@ -192,14 +196,19 @@ static int32_t node_cycle(abs_node_t *node, int64_t now_ns, uint8_t stopping)
     node->status_wait = (status_due != 0u) ? (cfg->div_status - 1u) : (node->status_wait - 1u);
     diag_due = (node->diag_wait == 0u) ? 1u : 0u;
     node->diag_wait = (diag_due != 0u) ? (cfg->div_diag - 1u) : (node->diag_wait - 1u);
-    if ((stopping != 0u) || (status_due != 0u)) {
+    /* a changed discharge request sends ABS_Status in this period too (DBC CyclicAndSpontaneous), alone:
+     * with ABS_Diag due that is 3 frames, the board's 3 mailboxes */
+    if ((stopping != 0u) || (status_due != 0u) || (changed != 0u)) {
         const int32_t lamp = ((stopping != 0u) || (node->can_state >= ABS_NODE_CAN_PASSIVE)) ? ABS_LAMP_ON : so->lamp;
         abs_shell_encode_status(sh, node->mode, &node->out, node->discharge, node->deadline_misses,
                                 node->overruns, lamp);
-        abs_shell_encode_dtc(sh, so);
         node->tx[n] = ABS_SHELL_TX_STATUS;
-        node->tx[n + 1u] = ABS_SHELL_TX_DTC;
-        n += 2u;
+        n++;
+        if ((stopping != 0u) || (status_due != 0u)) {
+            abs_shell_encode_dtc(sh, so);
+            node->tx[n] = ABS_SHELL_TX_DTC;
+            n++;
+        }
     }
     if ((diag_due != 0u) && (stopping == 0u)) { /* stopping: the pair every period, no room for diag */
         abs_shell_encode_diag(sh, &node->out, (safe == 0u) ? 1u : 0u);

@@ -10,7 +10,9 @@
  *                        supervision (abs_supervisor_step), the decision into the valid flags, the core
  *                        step (every mode after INIT), the transmit schedule: ABS_PiezoCmd every period,
  *                        ABS_Status + ABS_StatusDtc every div_status periods from k = 0 (and every
- *                        period while stopping), ABS_Diag every div_diag periods from k = div_status / 2
+ *                        period while stopping), ABS_Status alone also in a period whose discharge
+ *                        request differs from the previous period's (DBC CyclicAndSpontan; the cycle
+ *                        keeps its phase), ABS_Diag every div_diag periods from k = div_status / 2
  *                        (the DBC's GenMsgStartDelayTime; never while stopping), so no period queues
  *                        more than 3 frames (a bxCAN board's 3 transmit mailboxes) when div_diag is a
  *                        multiple of div_status >= 2; countdowns (uint32_t), no division; in INIT, PASSIVE, FAILSAFE, while stopping and
@@ -119,7 +121,7 @@ typedef struct {
     uint32_t tx[ABS_SHELL_N_TX];
     uint8_t started;       /* latched when the supervisor left INIT (clean start) */
     uint8_t safe;          /* this period's command was the safe one */
-    uint8_t discharge;     /* this period's discharge request */
+    uint8_t discharge;     /* this period's discharge request (a change sends ABS_Status at once) */
 } abs_node_t;
 
 /* Start-up (EcuNode.__init__): the calibration of no SIM_Control. Returns 0, or -1 for a config with a

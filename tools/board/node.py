@@ -217,13 +217,14 @@ class NodeBoard:
 @dataclass(slots=True)
 class RecordedStop:
     """A stop closed over the Python ECU (:mod:`sim.codec_loop`): per period the plant's frames, and the
-    reference node's ``ABS_PiezoCmd`` payload and mode."""
+    reference node's ``ABS_PiezoCmd`` payload, mode and discharge request (a change sends ``ABS_Status``)."""
 
     road: str
     speed_mps: float
     frames: list[list[tuple[int, bytes, int]]]
     cmds: list[bytes]
     modes: list[int]
+    discharges: list[int]
 
 
 def record_stop(road: str, speed_mps: float, sensing: str = "realistic", seed: int = 0) -> RecordedStop:
@@ -233,15 +234,17 @@ def record_stop(road: str, speed_mps: float, sensing: str = "realistic", seed: i
 
     frames: list[list[tuple[int, bytes, int]]] = []
     modes: list[int] = []
+    discharges: list[int] = []
     cmds: list[bytes] = []
 
     def keep(_k: int, node: object, plant_run: object) -> None:
         frames.append(plant_run.outgoing())  # type: ignore[attr-defined]  # the period's frames, still held
         modes.append(int(node.mode))  # type: ignore[attr-defined]
+        discharges.append(int(node.discharge))  # type: ignore[attr-defined]
 
     codec_loop.run(Scenario(road=road, initial_speed_mps=speed_mps, sensing=sensing, seed=seed), trace=cmds,
                    observer=keep)
-    return RecordedStop(road, speed_mps, frames, cmds, modes)
+    return RecordedStop(road, speed_mps, frames, cmds, modes, discharges)
 
 
 def replay_stop(image: BoardBuild, stop: RecordedStop) -> tuple[list[Period], int]:
