@@ -7,8 +7,8 @@ Per channel, every integrator sub-step ``h``:
 3. the change is limited to ``slew_rate_vps*h`` (current limit into the stack capacitance).
 
 With the output disabled (ECU lost: the plant's pass-through fallback) or a requested discharge (the ECU's
-``ABS_Status.PzDischReq``, its safe state: INIT, PASSIVE, FAILSAFE, bus-off, stopping; only with
-``AmplifierParams.discharge_on_request``, off by default, see there) the output stage ignores the command
+``ABS_Status.PzDischReq``, its safe state: INIT, PASSIVE, FAILSAFE, bus-off, stopping; with
+``AmplifierParams.discharge_on_request``, the default, see there) the output stage ignores the command
 and the stack bleeds to 0 V through the discharge resistor,
 ``V(t) = V0*exp(-t/discharge_tau_s)`` (default 10 ms: 1 kOhm across a 10 uF stack, 0.35 A from 350 V, well
 inside the 2 A current limit), still slew-limited: a stack is never shorted (notes-reliability 2.3).  The

@@ -163,12 +163,11 @@ class AmplifierParams:
     slew_rate_vps: float = 2.0e5  # 0.2 V/us: 2 A into a 10 uF stack
     bandwidth_hz: float = 2000.0  # first-order small-signal bandwidth (ideal-ish at ABS time scales)
     discharge_tau_s: float = 0.010  # bleed-resistor discharge when the output is disabled
-    # Act on the ECU's ABS_Status.PzDischReq (discharge through the resistor while it holds). Off by
-    # default: the ECU node sends ABS_Status every 10 ms only, so after it leaves INIT / PASSIVE the stale
-    # request would drop up to 10 ms of its commands (measured: +0.3 % stopping distance from 25 m/s, front
-    # slip RMS 0.049 -> 0.053 in tests/test_fault_cli.py's 10 m/s stop) until the node sends ABS_Status
-    # when its request changes (controller/node.py and controller/c/abs_node.c, docs/can.md section 1.1).
-    discharge_on_request: bool = False
+    # Act on the ECU's ABS_Status.PzDischReq (discharge through the resistor while it holds), as a real
+    # amplifier does. The ECU node sends ABS_Status in the period its request changes (not only every
+    # 10 ms), so after INIT / PASSIVE the stale request costs one command, not up to 10 ms of them
+    # (docs/can.md section 1.1). False: the plant as before, the request ignored.
+    discharge_on_request: bool = True
 
     @property
     def lag_tau_s(self) -> float:

@@ -1,6 +1,6 @@
 """The plant's piezo amplifier emulation acting on the ECU's discharge request (``ABS_Status.PzDischReq``,
-``AmplifierParams.discharge_on_request``; off by default until the ECU sends its status when the request
-changes, docs/can.md section 1.1).
+``AmplifierParams.discharge_on_request``, on by default: the ECU sends its status in the period the
+request changes, docs/can.md section 1.1).
 
 Plant level, through the bytes on the wire (:class:`plant_sim.runtime.PlantRun` with the ECU's frames
 encoded by the DBC codec, E2E protected): with the request held, the amplifier ignores the command and the
@@ -23,6 +23,7 @@ from plant_sim.runtime import PlantRun, Scenario
 WHEELS = ("FL", "FR", "RL", "RR")
 COMMAND_V = 300.0
 ON_REQUEST = PlantParams(amplifier=AmplifierParams(discharge_on_request=True))
+OFF = PlantParams(amplifier=AmplifierParams(discharge_on_request=False))
 
 
 class _Ecu:
@@ -112,11 +113,12 @@ def test_discharge_is_bounded_by_the_slew_limit_never_a_short() -> None:
     assert amp.voltage_v[2] == pytest.approx(0.0, abs=1e-9) and amp.voltage_v[3] == 0.0  # within one step
 
 
-def test_by_default_the_request_changes_nothing() -> None:
-    """Default parameters (``discharge_on_request`` off): the same frames, the request held for 60 ms, and
-    the stacks hold the command, ``PzAmpState`` READY (the plant as the CAN-loop figures were measured)."""
+def test_switched_off_the_request_changes_nothing() -> None:
+    """``discharge_on_request`` off: the same frames, the request held for 60 ms, and the stacks hold the
+    command, ``PzAmpState`` READY (the plant before the ECU sent its status on a change)."""
+    assert PlantParams().amplifier.discharge_on_request  # on by default
     codec = Codec.from_path()
-    run = PlantRun(Scenario(road="dry_asphalt", initial_speed_mps=20.0), codec)
+    run = PlantRun(Scenario(road="dry_asphalt", initial_speed_mps=20.0), codec, OFF)
     ecu = _Ecu(codec)
     states = []
     for _ in range(60):
@@ -166,3 +168,32 @@ def test_the_ecus_stopping_cycles_end_with_discharged_stacks() -> None:
     assert run.io.cmd.discharge and not any(run.io.cmd.modulate) and not run.ecu_timeout
     assert max(abs(v) for v in run.plant.amplifier.voltage_v) < 0.01 * peak
     assert [x for x in states[-20:] if x is not None][-1] == float(AmpState.DISCHARGING)
+
+
+@pytest.mark.parametrize("ecu_backend", ["python", "c"])
+def test_the_stale_request_after_init_costs_one_command(ecu_backend: str) -> None:
+    """A whole CAN-loop stop on the default plant (acting on the request) against each node backend: the
+    node leaves INIT at once and sends ABS_Status with the request withdrawn in that period
+    (spontaneously, between its 10 ms cycles), so the amplifier ignores exactly one command, the first
+    active one (the request is taken with the next accepted ABS_PiezoCmd), and never again before the
+    stop's end (with ABS_Status every 10 ms only: ten, up to the next status cycle)."""
+    from controller import ecu_backend as backends
+    from controller.node import EcuConfig
+    from sim import codec_loop
+
+    if ecu_backend == "c" and not backends.available():
+        pytest.skip(backends.unavailable_reason())
+    scenario = Scenario(road="dry_asphalt", sensing="realistic", initial_speed_mps=25.0, seed=1)
+    ecu = EcuConfig(ecu_backend=ecu_backend)
+    held: list[int] = []
+    left_init: list[int] = []
+
+    def observe(k: int, node: object, run: PlantRun) -> None:
+        if run.io.cmd.discharge:
+            held.append(k)
+        if not left_init and node.discharge == 0:  # type: ignore[attr-defined]
+            left_init.append(k)
+
+    res = codec_loop.run(scenario, ecu, observer=observe)
+    assert res.stopped and not res.ecu_timeout
+    assert len(left_init) == 1 and held == left_init, (left_init, held)

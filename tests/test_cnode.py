@@ -371,19 +371,31 @@ def test_float32_node_gives_the_fault_table_of_the_double_build() -> None:
     build and of docs/reliability.md's table. Measured difference: in "ECU silent" the amplifier-tracking
     DTCs of FL and RR fail one PIEZO_AmpStatus frame (10 ms) apart from the double build (the decaying
     measured voltage crosses the tracking bound in float one frame earlier / later), so the first DTCs at
-    the detection instant differ there; the detection time (the first wheel) is the same."""
+    the detection instant differ there, and with them whether the node passes through DEGRADED for that
+    frame (measured since the plant acts on the discharge request: double C1002-92 alone, then DEGRADED,
+    then PASSIVE; float C1002-92 and C1003-92 at once, PASSIVE); the detection time (the first wheel) is the
+    same, and so is the mode reached. In "WSS stuck RL"
+    the spread DTC (RL faster than every other wheel by 2 m/s + 30 % for 0.3 s) comes 4 ms later in float
+    (1057 against 1053 ms) since the plant acts on the discharge request (docs/can.md section 1.1; 998 ms on
+    both builds before): the condition starts where the fastest other wheel, modulated by ABS, crosses that
+    bound, and float's slightly different slip cycles move the crossing; every other case stays within
+    1 ms."""
     doc = _doc_detection_ms()
     assert len(doc) == len(bench_faults.CASES)
     for name, faults in bench_faults.CASES:
         f32 = bench_faults.run_case(name, faults, ecu_backend="c_f32")
         f64 = bench_faults.run_case(name, faults, ecu_backend="c")
         assert (f32["backend"], f64["backend"]) == ("c_f32", "c")
-        assert f32["modes"] == f64["modes"] and f32["mode_reached"] == f64["mode_reached"], name
+        assert f32["mode_reached"] == f64["mode_reached"], name
         assert sorted(f32["dtcs_all"]) == sorted(f64["dtcs_all"]), name
         if name != "ECU silent (plant side)":
-            assert f32["dtcs"] == f64["dtcs"], name
+            assert f32["dtcs"] == f64["dtcs"] and f32["modes"] == f64["modes"], name
+        else:  # one wheel's DTC a frame before the others: DEGRADED for that frame, or not (see above)
+            assert [m for m in f32["modes"] if m != "DEGRADED"] == [m for m in f64["modes"]
+                                                                   if m != "DEGRADED"], name
+        tolerance_ms = 4.0 if name == "WSS stuck RL" else 1.0  # measured, see above
         for ref in (f64["detection_ms"], doc[name]):
             assert (f32["detection_ms"] is None) == (ref is None), name
             if ref is not None:
-                assert abs(f32["detection_ms"] - ref) <= 1.0, (name, f32["detection_ms"], ref)
+                assert abs(f32["detection_ms"] - ref) <= tolerance_ms, (name, f32["detection_ms"], ref)
         assert not f32["crash"] and f32["max_abs_voltage_v"] <= 350.0, name
