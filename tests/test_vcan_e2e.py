@@ -225,7 +225,8 @@ def test_schedule_counts(run: Run) -> None:
 
     Plant frames (sensor set of period k when due): exact, plus one ``SIM_Control`` (STOPPED) at the end.
     ECU frames: cycle k sends ``ABS_PiezoCmd`` every period, ``ABS_Status``/``ABS_StatusDtc`` when
-    k % 10 == 0 and ``ABS_Diag`` when k % 20 == 5 (its DBC start delay) -- exact for the P in-run cycles.
+    k % 10 == 0, ``ABS_Status`` alone in a period whose discharge request changed (leaving INIT) and
+    ``ABS_Diag`` when k % 20 == 5 (its DBC start delay) -- exact for the P in-run cycles.
     Edges, measured and bounded instead of guessed: the start edge adds H >= 1 ``ABS_Status`` heartbeats
     (the ECU announces itself every 10 ms of wall time until the plant's first set; H depends on process
     start-up time);
@@ -257,8 +258,23 @@ def test_schedule_counts(run: Run) -> None:
     div_status, _ = _schedule(STATUS)
     div_diag, off_diag = _schedule(DIAG)
     assert _schedule(CMD) == (1, 0) and _schedule(DTC) == (div_status, 0)
+    # spontaneous ABS_Status (DBC CyclicAndSpontan): in an in-run period k % div_status != 0 whose
+    # discharge request changed, each with the request the previous status frame did not carry
+    spontaneous = 0
+    k = -1
+    last_disch = None
+    for f in run.frames[first_cmd:]:
+        if f.name == CMD:
+            k += 1
+        elif f.name == STATUS:
+            disch = DB.decode_message(f.frame_id, f.data)["PzDischReq"]
+            if k < P and k % div_status:
+                assert disch != last_disch, k
+                spontaneous += 1
+            last_disch = disch
+    assert spontaneous <= 4  # leaving INIT, and a PASSIVE / FAILSAFE entry or exit at most
     expected[CMD] = P + S
-    expected[STATUS] = H + _due(P, div_status) + S
+    expected[STATUS] = H + _due(P, div_status) + spontaneous + S
     expected[DTC] = _due(P, div_status) + S
     expected[DIAG] = _due(P, div_diag, off_diag)
     assert dict(counts) == expected
