@@ -7,7 +7,8 @@ Per channel, every integrator sub-step ``h``:
 3. the change is limited to ``slew_rate_vps*h`` (current limit into the stack capacitance).
 
 With the output disabled (ECU lost: the plant's pass-through fallback) or a requested discharge (the ECU's
-``ABS_Status.PzDischReq``, its safe state: INIT, PASSIVE, FAILSAFE, bus-off, stopping; with
+``ABS_Status.PzDischReq``, its safe state: INIT, PASSIVE, FAILSAFE, bus-off, stopping; or that frame
+lost for more than 3 of its cycles, ``plant_sim.io.STATUS_LOSS_CYCLES``; with
 ``AmplifierParams.discharge_on_request``, the default, see there) the output stage ignores the command
 and the stack bleeds to 0 V through the discharge resistor,
 ``V(t) = V0*exp(-t/discharge_tau_s)`` (default 10 ms: 1 kOhm across a 10 uF stack, 0.35 A from 350 V, well

@@ -33,6 +33,9 @@ _AMP_OFF: Final = float(AmpState.OFF)
 _AMP_DISCHARGING: Final = float(AmpState.DISCHARGING)
 _PEDAL_PRESSED: Final = float(PedalSwitch.PRESSED)
 _PEDAL_RELEASED: Final = float(PedalSwitch.RELEASED)
+#: ABS_Status cycles without an accepted frame after which the amplifier discharges on its own (the ECU's
+#: heartbeat lost), counted in accepted ABS_PiezoCmd frames (see PlantIO.status_timeout_cmds)
+STATUS_LOSS_CYCLES: Final = 3
 HV_RAIL_V: Final = 400.0  # PIEZO_AmpFault PzHvRailVolt: the emulated amplifier's rail
 AMP_TEMP_DEGC: Final = 40.0  # PIEZO_AmpFault PzAmpTemp
 
@@ -129,6 +132,14 @@ class PlantIO:
         self._i_mode = tuple(c.index(f"VlvMode_{w}") for w in WHEELS)
         self.status_codec = codec.message("ABS_Status")
         self._i_disch = self.status_codec.index("PzDischReq")
+        # Heartbeat loss: more than STATUS_LOSS_CYCLES ABS_Status cycles of commands (DBC cycle times:
+        # 3 x 10 ms / 1 ms = 30) without an accepted ABS_Status. Counted in accepted commands, not in
+        # periods: the ECU sends its status after the period's command, and that order is the same on every
+        # transport (in-process, lockstep, real time), while the period a frame is read in is not.
+        self.status_timeout_cmds = STATUS_LOSS_CYCLES * max(
+            1, round(self.status_codec.cycle_time_s / codec.message("ABS_PiezoCmd").cycle_time_s))
+        self.cmds_since_status = -1  # accepted ABS_PiezoCmd since the last accepted ABS_Status (-1: none yet)
+        self.status_lost = False  # heartbeat lost: discharge as if requested (docs/can.md section 1.1)
         self._sim_control = codec.message("SIM_Control")
         self.cmd = PlantCommand()
         self.cmd_counter = -1
@@ -221,7 +232,11 @@ class PlantIO:
             # The discharge request takes effect with the command: the ECU sends ABS_Status after the period's
             # ABS_PiezoCmd, so in lockstep / real time it reaches the plant after that period's step; applied
             # here, every transport (in-process, lockstep, real time) applies it in the same period.
-            self.cmd.discharge = self.discharge_requested
+            if self.cmds_since_status >= 0:
+                self.cmds_since_status += 1
+                if self.cmds_since_status > self.status_timeout_cmds:
+                    self.status_lost = True
+            self.cmd.discharge = self.discharge_requested or self.status_lost
             self.cmd_counter = c.rx_counter
             self.cmds_accepted += 1
             self.ecu_seen = True
@@ -230,4 +245,6 @@ class PlantIO:
         if frame_id == s.frame_id and status_accepted(s.unpack(data, dlc, s.values)):
             self.ecu_seen = True
             self.discharge_requested = s.values[self._i_disch] >= 0.5  # held until the next ABS_Status
+            self.cmds_since_status = 0
+            self.status_lost = False
         return False

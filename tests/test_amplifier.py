@@ -33,12 +33,16 @@ class _Ecu:
         self.cmd = codec.message("ABS_PiezoCmd")
         self.status = codec.message("ABS_Status")
 
-    def send(self, run: PlantRun, volts: float, discharge: bool) -> None:
+    def send(self, run: PlantRun, volts: float, discharge: bool | None) -> None:
+        """The period's ABS_PiezoCmd, then ABS_Status (none: ``discharge`` None)."""
         c, s = self.cmd, self.status
         for w in WHEELS:
             c.values[c.index(f"PzCmdVolt_{w}")] = volts
             c.values[c.index(f"VlvMode_{w}")] = 1.0
         c.pack_protected(c.values, c.buf)
+        if discharge is None:
+            assert run.io.on_frame(c.frame_id, bytes(c.buf), c.length)
+            return
         s.values[s.index("PzDischReq")] = 1.0 if discharge else 0.0
         s.pack_protected(s.values, s.buf)
         # the node's order: the command first, then the status (docs/can.md)
@@ -55,7 +59,8 @@ def _amp_state(run: PlantRun) -> float | None:
     return None
 
 
-def _period(run: PlantRun, ecu: _Ecu, volts: float, discharge: bool) -> tuple[list[float], float | None]:
+def _period(run: PlantRun, ecu: _Ecu, volts: float,
+            discharge: bool | None) -> tuple[list[float], float | None]:
     assert run.begin_period() > 0
     state = _amp_state(run)
     ecu.send(run, volts, discharge)
@@ -197,3 +202,37 @@ def test_the_stale_request_after_init_costs_one_command(ecu_backend: str) -> Non
     res = codec_loop.run(scenario, ecu, observer=observe)
     assert res.stopped and not res.ecu_timeout
     assert len(left_init) == 1 and held == left_init, (left_init, held)
+
+
+@pytest.mark.parametrize("params", [None, OFF], ids=["default", "off"])
+def test_the_amplifier_discharges_on_its_own_when_abs_status_stops(params: PlantParams | None) -> None:
+    """The ECU heartbeat lost: commands keep coming but no ABS_Status for more than 3 of its cycles (the
+    DBC's 10 ms / 1 ms: 30 commands) -> the amplifier discharges as if requested (DISCHARGING, the stacks
+    bleed with tau), before the plant's command timeout; a status again (no request) -> the command is
+    followed again. Switched off (``discharge_on_request`` False) the loss changes nothing."""
+    codec = Codec.from_path()
+    run = PlantRun(Scenario(road="dry_asphalt", initial_speed_mps=20.0), codec, params)
+    on = params is None
+    assert run.io.status_timeout_cmds == 3 * 10
+    ecu = _Ecu(codec)
+    for _ in range(40):
+        v, _s = _period(run, ecu, COMMAND_V, False)
+    assert v == pytest.approx([COMMAND_V] * 4, abs=1e-6)
+    held = []
+    states = []
+    for _ in range(60):  # commands only
+        v, state = _period(run, ecu, COMMAND_V, None)
+        held.append(run.io.cmd.discharge)
+        states.append(state)
+    assert held == [j > 30 for j in range(1, 61)]
+    assert not run.ecu_timeout
+    if on:
+        # discharging for 30 periods (the first sub-steps slew-limited): well below 300 V * exp(-2)
+        assert max(v) < COMMAND_V * math.exp(-2.0) and min(v) > 0.0
+        assert float(AmpState.DISCHARGING) in states[31:]
+    else:
+        assert v == pytest.approx([COMMAND_V] * 4, abs=1e-6)
+        assert float(AmpState.DISCHARGING) not in states
+    for _ in range(30):  # the heartbeat is back, no request
+        v, _s = _period(run, ecu, COMMAND_V, False)
+    assert not run.io.cmd.discharge and v == pytest.approx([COMMAND_V] * 4, abs=1.0)
