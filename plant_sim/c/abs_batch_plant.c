@@ -101,6 +101,8 @@ double abs_batch_plant_step_lanes(const abs_batch_plant_params_t *p, abs_batch_v
             off[l][i] = vl->offset_pa[i];
         }
     }
+    /* each wheel's speed before the last sub-step: the acceleration is the last sub-step's, divided once */
+    double om_last[L][W];
     double t = t_s;
     for (uint32_t k = 0u; k < p->substeps; k++) {
         /* amplifier: lag towards the clamped command, slew-limited */
@@ -194,8 +196,7 @@ double abs_batch_plant_step_lanes(const abs_batch_plant_params_t *p, abs_batch_v
                 if (om <= 0.0 && brake >= tyre) {
                     w_new = 0.0;
                 }
-                const double dw = w_new - om;
-                acc[l][i] = dw / h;
+                om_last[l][i] = om;
                 omega[l][i] = w_new;
             }
         }
@@ -216,6 +217,14 @@ double abs_batch_plant_step_lanes(const abs_batch_plant_params_t *p, abs_batch_v
             }
         }
         t = t + h;
+    }
+    if (p->substeps > 0u) {
+        for (int l = 0; l < L; l++) {
+            for (int i = 0; i < W; i++) {
+                const double dw = omega[l][i] - om_last[l][i];
+                acc[l][i] = dw / h;
+            }
+        }
     }
     for (uint32_t l = 0u; l < lanes; l++) {
         abs_batch_vehicle_t *vl = v[l];
