@@ -131,14 +131,12 @@ static real_t reference_speed(const abs_core_params_t *p, abs_core_state_t *s, c
         if ((in->wheel_speed_valid[i] != 0u) && (ABS_R(0.0) <= w) && (w <= w_max)) {
             total = total + w;
             count = count + 1u;
-            if (w > fastest) {
-                second = fastest;
-                fastest = w;
-            } else if (w > second) {
-                second = w;
-            } else {
-                /* neither fastest nor second */
-            }
+            /* the top two without a data-dependent branch (the same values as "if w > fastest: second =
+             * fastest, fastest = w; elif w > second: second = w"): the one of w and fastest that does not
+             * become fastest competes for second */
+            const real_t runner_up = (w > fastest) ? fastest : w;
+            fastest = (w > fastest) ? w : fastest;
+            second = (runner_up > second) ? runner_up : second;
             if (w < slowest) {
                 slowest = w;
             }
