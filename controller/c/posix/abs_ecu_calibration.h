@@ -51,6 +51,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 0u,
                     .rear_select_low = 0u,
                     .road = {
@@ -92,6 +97,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.01357946240f9p+0,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -144,6 +150,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 1u,
                     .rear_select_low = 0u,
                     .road = {
@@ -185,6 +196,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.01357946240f9p+0,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -239,6 +251,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 0u,
                     .rear_select_low = 0u,
                     .road = {
@@ -280,6 +297,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.3c8eb43f7028p+0,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -332,6 +350,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 1u,
                     .rear_select_low = 0u,
                     .road = {
@@ -373,6 +396,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.3c8eb43f7028p+0,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -427,6 +451,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 0u,
                     .rear_select_low = 0u,
                     .road = {
@@ -468,6 +497,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.66f212aa48a6ap+1,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -520,6 +550,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 1u,
                     .rear_select_low = 0u,
                     .road = {
@@ -561,6 +596,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.66f212aa48a6ap+1,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -617,6 +653,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 0u,
                     .rear_select_low = 0u,
                     .road = {
@@ -658,6 +699,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.01357946240f9p+0,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -710,6 +752,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 1u,
                     .rear_select_low = 0u,
                     .road = {
@@ -751,6 +798,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.01357946240f9p+0,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -805,6 +853,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 0u,
                     .rear_select_low = 0u,
                     .road = {
@@ -846,6 +899,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.3c8eb43f7028p+0,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -898,6 +952,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 1u,
                     .rear_select_low = 0u,
                     .road = {
@@ -939,6 +998,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.3c8eb43f7028p+0,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -993,6 +1053,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 0u,
                     .rear_select_low = 0u,
                     .road = {
@@ -1034,6 +1099,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.66f212aa48a6ap+1,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
@@ -1086,6 +1152,11 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                     .release_slip_margin = 0x1.999999999999ap-3,
                     .search_jump_ratio = 0x1.999999999999ap-3,
                     .search_jump_min = 0x1.999999999999ap-5,
+                    .adaptive_on_speed_mps = 0x1.4p+1,
+                    .lowspeed_max_speed_mps = 0x1.2p+2,
+                    .lowspeed_reapply_ratio = 0x1.ccccccccccccdp-1,
+                    .lowspeed_floor_ratio = 0x1.3333333333333p-2,
+                    .lowspeed_pressure_gain = 0x1.0p+2,
                     .ideal_sensing = 1u,
                     .rear_select_low = 0u,
                     .road = {
@@ -1127,6 +1198,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .search_k = 0x1.0624dd2f1a9fcp-8,
                         .search_hold_ticks = 80u,
                         .inv_road_mu_peak = 0x1.66f212aa48a6ap+1,
+                        .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
                     },
                 },
                 .safety = {
