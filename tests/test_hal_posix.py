@@ -39,4 +39,4 @@ def test_posix_hal_without_kernel_can(tmp_path: Path) -> None:
     assert res.returncode == 0 and not [ln for ln in lines if ln.startswith("FAIL")], res.stdout + res.stderr
     names = {ln.split()[1] for ln in lines}
     assert {"bus-off", "error-passive", "open-error", "open-long-name", "clock-us", "sleep-until",
-            "sigterm-ends-sleep", "stop-is-sticky", "sched-fifo", "safe-state"} <= names
+            "sigterm-ends-sleep", "stop-is-sticky", "sched-fifo", "safe-state", "reset-cause"} <= names
