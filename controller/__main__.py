@@ -28,7 +28,7 @@ from common.canbus import open_bus, open_log
 from common.outputs import CAN_LOG_SUFFIXES, atomic_write_text, output_file
 from common.realtime import request_realtime_priority
 from controller import ecu_backend
-from controller.core.params import Road
+from controller.calibration_options import ROADS, add_calibration_arguments
 from controller.runtime import (
     CalibrationRefusedError,
     EcuConfig,
@@ -38,21 +38,12 @@ from controller.runtime import (
 )
 
 PROG = "abs-ecu"
-ROADS = {r.name.lower(): r for r in Road if r is not Road.CUSTOM}
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = cli.ArgumentParser(prog=PROG, description="ABS sliding-mode ECU on CAN (python-can bus).")
     can.cli.add_bus_arguments(ap)
-    # deliberate duplicate: abs-ecu-c's wrapper (controller/ecu_c.py) offers the same three calibration
-    # options for the C program, which parses them itself; tests/test_ecu_c.py checks the parsers agree
-    ap.add_argument("--road", choices=["auto", *ROADS], default="auto",
-                    help="road calibration (default auto: from the SIM_Control frame, else dry_asphalt)")
-    ap.add_argument("--sensing", choices=("auto", "ideal", "realistic"), default="auto",
-                    help="ideal = use SIM_Truth* frames (default auto: from SIM_Control)")
-    ap.add_argument("--target", choices=("adaptive", "paper"), default="adaptive",
-                    help="slip target: adaptive (default) estimates the friction peak per wheel; paper uses "
-                         "the road calibration's target slip and refuses a custom road")
+    add_calibration_arguments(ap)
     ap.add_argument("--period", type=cli.number(1.0e-4, 0.02, unit="s"), default=1.0e-3,
                     help="control period in s (default 0.001)")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",

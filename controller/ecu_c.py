@@ -33,11 +33,9 @@ from pathlib import Path
 from common import cli
 from common.extensions import sources_hash
 from common.outputs import output_file
-from controller.core.params import Road
+from controller.calibration_options import add_calibration_arguments
 
 PROG = "abs-ecu-c"
-#: abs-ecu's road calibrations (controller/__main__.py ROADS), by name
-ROADS = tuple(r.name.lower() for r in Road if r is not Road.CUSTOM)
 ROOT = Path(__file__).resolve().parents[1]
 #: where setup.py puts the executable (next to this module, in the source tree or the installed package)
 BINARY = Path(__file__).resolve().parent / "_bin" / PROG
@@ -97,15 +95,7 @@ def build_parser() -> cli.ArgumentParser:
                     help="realtime: SCHED_FIFO priority (default 80, where permitted; else the default "
                          "scheduler, said at start-up)")
     ap.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO")
-    # deliberate duplicate: abs-ecu's calibration options (controller/__main__.py), same names, choices and
-    # defaults (tests/test_ecu_c.py compares the parsers; the C program has its own tables, compared too)
-    ap.add_argument("--road", choices=["auto", *ROADS], default="auto",
-                    help="road calibration (default auto: from the SIM_Control frame, else dry_asphalt)")
-    ap.add_argument("--sensing", choices=("auto", "ideal", "realistic"), default="auto",
-                    help="ideal = use SIM_Truth* frames (default auto: from SIM_Control)")
-    ap.add_argument("--target", choices=("adaptive", "paper"), default="adaptive",
-                    help="slip target: adaptive (default) estimates the friction peak per wheel; paper uses "
-                         "the road calibration's target slip and refuses a custom road")
+    add_calibration_arguments(ap)  # abs-ecu's, the same object; the C program's own tables are tested
     ap.add_argument("--stats", "--stats-json", type=output_file((".json",)),
                     help="also write the exit statistics as JSON here")
     ap.add_argument("--quiet", action="store_true", help="no start-up line")
