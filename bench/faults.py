@@ -60,69 +60,111 @@ CASES: list[tuple[str, tuple[FaultSpec, ...]]] = [
 ]
 
 
-def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: int = 1,
-             ecu_backend: str | None = None) -> dict[str, Any]:
-    """One case; returns the row of the table (times in ms relative to the fault start).
+class _Track:
+    """Detection, modes and safe state of one node over a run (times in ns on the node's clock)."""
 
-    ``ecu_backend``: the ECU node's backend (controller.ecu_backend; None = ``ABS_ECU_BACKEND``), in the row's
-    ``backend``; the table is the same on every backend (tests/test_fault_table.py)."""
-    st: dict[str, Any] = {"detect_ns": None, "safe_ns": None, "max_v": 0.0, "modes": [], "dtcs": [],
-                          "backend": ""}  # + "node": the run's node, for the DTCs it ever raised
-    t0_ns = round(FAULT_AT_S * 1e9)
+    def __init__(self) -> None:
+        self.detect_ns: int | None = None
+        self.safe_ns: int | None = None
+        self.max_v = 0.0
+        self.modes: list[int] = []
+        self.dtcs: list[str] = []
+        self.backend = ""
+        self.node: EcuNode | None = None
 
-    def obs(k: int, node: EcuNode, pr: PlantRun) -> None:
+    def observe(self, node: EcuNode, t0_ns: int) -> None:
         sh = node.shell
         mon = node.safety
-        st["backend"] = node.backend
-        st["node"] = node
-        st["max_v"] = max(st["max_v"], *(abs(x) for x in sh.sent_v))
-        if not st["modes"] or st["modes"][-1] != node.mode:
-            st["modes"].append(node.mode)
+        self.backend = node.backend
+        self.node = node
+        self.max_v = max(self.max_v, *(abs(x) for x in sh.sent_v))
+        if not self.modes or self.modes[-1] != node.mode:
+            self.modes.append(node.mode)
         now = (node.k - 1) * round(node.config.period_s * 1e9)
-        if st["detect_ns"] is None and now >= t0_ns:
+        if self.detect_ns is None and now >= t0_ns:
             firsts = [t for t in mon.first_failed_ns if t >= t0_ns]
             if firsts:
-                st["detect_ns"] = min(firsts)
-                st["dtcs"] = [e.text for e in mon.active()][:3]
-        if st["detect_ns"] is not None and st["safe_ns"] is None:
+                self.detect_ns = min(firsts)
+                self.dtcs = [e.text for e in mon.active()][:3]
+        if self.detect_ns is not None and self.safe_ns is None:
             safe = True
             for i in range(4):
                 affected = node.mode in (Mode.PASSIVE, Mode.FAILSAFE) or node.safety_out.wheel_failed[i]
                 if affected and (sh.sent_v[i] != 0.0 or sh.sent_mod[i] != 0):
                     safe = False
             if safe:
-                st["safe_ns"] = now
+                self.safe_ns = now
+
+    def row(self, t0_ns: int) -> dict[str, Any]:
+        """The node's columns of a table row (ms relative to the fault start)."""
+        det = None if self.detect_ns is None else (self.detect_ns - t0_ns) / 1e6
+        safe = None
+        if self.safe_ns is not None and self.detect_ns is not None:
+            safe = (self.safe_ns - self.detect_ns) / 1e6
+        return {
+            "backend": self.backend,
+            "detection_ms": det,
+            "safe_after_detection_ms": safe,
+            "dtcs": self.dtcs,
+            "dtcs_all": [] if self.node is None else [e.text for e in self.node.safety.ever_failed()],
+            "modes": [Mode(m).name for m in self.modes],
+            "mode_reached": (Mode(max(self.modes, key=lambda m: (m != Mode.INIT, m))).name if self.modes
+                             else ""),
+            "max_abs_voltage_v": self.max_v,
+        }
+
+
+def run_case(name: str, faults: tuple[FaultSpec, ...], v0: float = 25.0, seed: int = 1,
+             ecu_backend: str | None = None, shadow_backend: str | None = None) -> dict[str, Any]:
+    """One case; returns the row of the table (times in ms relative to the fault start).
+
+    ``ecu_backend``: the ECU node's backend (controller.ecu_backend; None = ``ABS_ECU_BACKEND``), in the row's
+    ``backend``; the table is the same on every backend (tests/test_fault_table.py).
+    ``shadow_backend``: also run a node of that backend open loop on exactly this run's frames
+    (:func:`sim.codec_loop.run`'s ``shadow``); its columns are the row's ``shadow`` (no distance: it brakes
+    nothing)."""
+    track = _Track()
+    shadow_track = _Track()
+    t0_ns = round(FAULT_AT_S * 1e9)
+
+    def obs(k: int, node: EcuNode, pr: PlantRun) -> None:
+        track.observe(node, t0_ns)
+        if shadow is not None:
+            shadow_track.observe(shadow, t0_ns)
 
     t = time.perf_counter()
     crashed = ""
     scenario = Scenario(road="dry_asphalt", sensing="realistic", initial_speed_mps=v0, seed=seed,
                         faults=faults)
+    shadow = None
+    if shadow_backend is not None:
+        shadow = EcuNode(EcuConfig(period_s=scenario.period_s, ecu_backend=shadow_backend))
     try:
         r = codec_loop.run(scenario, EcuConfig(period_s=scenario.period_s, ecu_backend=ecu_backend),
-                           observer=obs)
+                           observer=obs, shadow=shadow)
     except Exception as exc:  # a crash is a result, not the end of the benchmark
         crashed = f"{type(exc).__name__}: {exc}"
         r = None
-    det = None if st["detect_ns"] is None else (st["detect_ns"] - t0_ns) / 1e6
-    safe = None
-    if st["safe_ns"] is not None and st["detect_ns"] is not None:
-        safe = (st["safe_ns"] - st["detect_ns"]) / 1e6
-    return {
+    cols = track.row(t0_ns)
+    row = {
         "fault": name,
-        "backend": st["backend"],
-        "detection_ms": det,
-        "safe_after_detection_ms": safe,
-        "dtcs": st["dtcs"],
-        "dtcs_all": [] if "node" not in st else [e.text for e in st["node"].safety.ever_failed()],
-        "modes": [Mode(m).name for m in st["modes"]],
-        "mode_reached": Mode(max(st["modes"], key=lambda m: (m != Mode.INIT, m))).name if st["modes"] else "",
+        "backend": cols["backend"],
+        "detection_ms": cols["detection_ms"],
+        "safe_after_detection_ms": cols["safe_after_detection_ms"],
+        "dtcs": cols["dtcs"],
+        "dtcs_all": cols["dtcs_all"],
+        "modes": cols["modes"],
+        "mode_reached": cols["mode_reached"],
         "stop_distance_m": None if r is None else r.stop_distance_m,
         "stopped": None if r is None else r.stopped,
         "plant_ecu_timeout": None if r is None else r.ecu_timeout,
-        "max_abs_voltage_v": st["max_v"],
+        "max_abs_voltage_v": cols["max_abs_voltage_v"],
         "crash": crashed,
         "wall_s": round(time.perf_counter() - t, 2),
     }
+    if shadow is not None:
+        row["shadow"] = shadow_track.row(t0_ns)
+    return row
 
 
 def _fmt(x: float | None, spec: str = ".1f") -> str:

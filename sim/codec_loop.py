@@ -24,10 +24,15 @@ ECU_TIMEOUT_PERIODS = 50  # as PlantRuntime's default ecu_timeout_s = 50 ms at 1
 
 
 def run(scenario: Scenario, ecu: EcuConfig | None = None, trace: list[bytes] | None = None,
-        observer: Callable[[int, EcuNode, PlantRun], None] | None = None) -> PlantResult:
+        observer: Callable[[int, EcuNode, PlantRun], None] | None = None,
+        shadow: EcuNode | None = None) -> PlantResult:
     """Run ``scenario`` through the codec in one process; optional ``trace`` gets every ABS_PiezoCmd.
 
     ``observer(k, node, plant_run)`` is called after each period (fault benchmark, tests).
+    ``shadow``: a second node (e.g. another build) that gets every frame the loop's node gets, at the same
+    time, and runs its cycle whenever that node does; what it sends goes nowhere (open loop). It shows what
+    that build decides on exactly the inputs of this run, apart from the closed loop's trajectory (the
+    float32 build's fault table, tests/test_cnode.py).
     """
     # Separate codec instances: each side has its own E2E sender/receiver state, as on a real bus.
     plant_run = PlantRun(scenario, Codec.from_path())
@@ -44,6 +49,8 @@ def run(scenario: Scenario, ecu: EcuConfig | None = None, trace: list[bytes] | N
         now = node.k * period_ns
         triggered = False
         for fid, data, dlc in plant_run.outgoing():
+            if shadow is not None:
+                shadow.on_frame(fid, data, dlc, now)
             if node.on_frame(fid, data, dlc, now) == 0:
                 triggered = True
         if faulty:
@@ -52,6 +59,8 @@ def run(scenario: Scenario, ecu: EcuConfig | None = None, trace: list[bytes] | N
             triggered = True
         if triggered:
             node.cycle(now)
+            if shadow is not None:
+                shadow.cycle(now)
             sh = node.shell
             if trace is not None:
                 trace.append(bytes(sh.cmd.buf))

@@ -22,6 +22,7 @@ import shutil
 import subprocess
 from dataclasses import replace
 from pathlib import Path
+from typing import Final
 
 import pytest
 from ecu_bench import BRAKING, DB, ROLLING, EcuBench, dtc_code
@@ -428,39 +429,54 @@ def _doc_detection_ms() -> dict[str, float | None]:
     return out
 
 
+#: Cases whose detecting monitor reads the ABS-modulated trajectory at a threshold crossing (below).
+TRAJECTORY_DETECTED: Final = {"WSS stuck RL", "ECU silent (plant side)"}
+DECIDED: Final = ("detection_ms", "safe_after_detection_ms", "dtcs", "dtcs_all", "modes", "mode_reached")
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not ecu_backend.available("c_f32"), reason=ecu_backend.unavailable_reason("c_f32"))
 def test_float32_node_gives_the_fault_table_of_the_double_build() -> None:
     """Every bench.faults case on the float build of the node (core, monitors and codec in float) and on the
-    double build: the same mode sequence, the same DTCs over the run, detection within +-1 ms of the double
-    build and of docs/reliability.md's table. Measured difference: in "ECU silent" the amplifier-tracking
-    DTCs of FL and RR fail one PIEZO_AmpStatus frame (10 ms) apart from the double build (the decaying
-    measured voltage crosses the tracking bound in float one frame earlier / later), so the first DTCs at
-    the detection instant differ there, and with them whether the node passes through DEGRADED for that
-    frame (measured since the plant acts on the discharge request: double C1002-92 alone, then DEGRADED,
-    then PASSIVE; float C1002-92 and C1003-92 at once, PASSIVE); the detection time (the first wheel) is the
-    same, and so is the mode reached. In "WSS stuck RL"
-    the spread DTC (RL faster than every other wheel by 2 m/s + 30 % for 0.3 s) comes 4 ms later in float
-    (1057 against 1053 ms) since the plant acts on the discharge request (docs/can.md section 1.1; 998 ms on
-    both builds before): the condition starts where the fastest other wheel, modulated by ABS, crosses that
-    bound, and float's slightly different slip cycles move the crossing; every other case stays within
-    1 ms."""
+    double build.
+
+    Open loop, exactly: the float node, fed every frame of the double build's closed-loop run at the same
+    instants (``run_case(..., shadow_backend="c_f32")``), decides what the double build decided: the same
+    detection time, safe state time, first DTCs, DTCs over the run, mode sequence and mode reached, in every
+    case, and the detection of docs/reliability.md's table. No tolerance: float's arithmetic does not move a
+    fault decision on the same inputs.
+
+    Closed loop (the float node drives the plant): the same mode reached and DTCs over the run, no crash, no
+    command beyond 350 V, and for every case but TRAJECTORY_DETECTED the same first DTCs and mode sequence and
+    detection within +-1 ms (in "ECU silent" too: its first wheel crosses in the same frame on both builds).
+    The float closed loop is a different stop, not a rounding of the double one (measured, "WSS stuck RL"):
+    the commands differ by float rounding (3 mV in 109 V at period 2, 3e-5) amplified by the sliding-mode
+    gain, by 4.5 V at period 70 (FL), and at period 89 the plant's tone ring reports FR's next tooth edge in
+    another period (70.605 against 70.64 rad/s); from there the ABS slip cycles run at other phases (commands
+    differ by more than 50 V first at period 216) and the stuck RL sensor freezes a different reading at 0.5 s
+    (54.18 against 54.07 rad/s). The two TRAJECTORY_DETECTED monitors fire where a modulated signal crosses a
+    bound, so their instant is a property of the trajectory: the spread condition (RL faster than the other
+    wheels' fastest by 2 m/s + 30 %) starts at a release dip of RR, which comes at 1258 ms instead of 1254 ms
+    in float (detection 1057 against 1053 ms), and in "ECU silent" the decaying measured voltages of FL and RR
+    cross the tracking bound in the same or in adjacent PIEZO_AmpStatus frames (DEGRADED for one frame, or
+    straight to PASSIVE). Their decisions are compared exactly in the open loop above (docs/porting.md section
+    5)."""
     doc = _doc_detection_ms()
-    assert len(doc) == len(bench_faults.CASES)
+    assert len(doc) == len(bench_faults.CASES) and set(doc) >= TRAJECTORY_DETECTED
     for name, faults in bench_faults.CASES:
+        f64 = bench_faults.run_case(name, faults, ecu_backend="c", shadow_backend="c_f32")
+        shadow = f64["shadow"]
+        assert (shadow["backend"], f64["backend"]) == ("c_f32", "c")
+        assert {k: shadow[k] for k in DECIDED} == {k: f64[k] for k in DECIDED}, name
+        assert f64["detection_ms"] == doc[name], name
+        assert shadow["max_abs_voltage_v"] <= 350.0, name
         f32 = bench_faults.run_case(name, faults, ecu_backend="c_f32")
-        f64 = bench_faults.run_case(name, faults, ecu_backend="c")
-        assert (f32["backend"], f64["backend"]) == ("c_f32", "c")
+        assert f32["backend"] == "c_f32"
         assert f32["mode_reached"] == f64["mode_reached"], name
         assert sorted(f32["dtcs_all"]) == sorted(f64["dtcs_all"]), name
-        if name != "ECU silent (plant side)":
+        assert (f32["detection_ms"] is None) == (f64["detection_ms"] is None), name
+        if name not in TRAJECTORY_DETECTED:
             assert f32["dtcs"] == f64["dtcs"] and f32["modes"] == f64["modes"], name
-        else:  # one wheel's DTC a frame before the others: DEGRADED for that frame, or not (see above)
-            assert [m for m in f32["modes"] if m != "DEGRADED"] == [m for m in f64["modes"]
-                                                                   if m != "DEGRADED"], name
-        tolerance_ms = 4.0 if name == "WSS stuck RL" else 1.0  # measured, see above
-        for ref in (f64["detection_ms"], doc[name]):
-            assert (f32["detection_ms"] is None) == (ref is None), name
-            if ref is not None:
-                assert abs(f32["detection_ms"] - ref) <= tolerance_ms, (name, f32["detection_ms"], ref)
-        assert not f32["crash"] and f32["max_abs_voltage_v"] <= 350.0, name
+        if f64["detection_ms"] is not None and name != "WSS stuck RL":  # ECU silent: 1st wheel
+            assert abs(f32["detection_ms"] - f64["detection_ms"]) <= 1.0, (name, f32["detection_ms"])
+        assert not f32["crash"] and f32["stopped"] and f32["max_abs_voltage_v"] <= 350.0, name
