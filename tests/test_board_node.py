@@ -134,6 +134,28 @@ def test_emulated_stop_runs_the_reference_schedule(replay: tuple) -> None:
     assert 0 < high_water <= STACK_GOAL_BYTES
 
 
+def test_a_fresh_emulated_board_reads_a_power_on_reset(node_image: BoardBuild) -> None:
+    """A freshly started emulated board holds the flags of a power-on reset in its RCC_CSR
+    (``board_hal_reset_flags``): ``abs_hal_reset_cause()`` reads POWER_ON, and the read clears them (RMVF),
+    so a second read is OTHER. The flags survive the start-up (board.ld's ``.noinit``, not ``.bss``): after
+    the flags of a watchdog reset the node's first ABS_Status is FAILSAFE with WATCHDOG_RESET (C1101-47),
+    after a power-on the node starts in INIT."""
+    _need(toolchain.check_unicorn)
+    from tools.board.emulator import Board
+    from tools.board.node import NodeBoard
+
+    board = Board(node_image.elf, {n: s.address for n, s in node_image.symbols.items()})
+    assert board.call("abs_hal_reset_cause")[0] == 0  # ABS_HAL_RESET_POWER_ON
+    assert board.call("abs_hal_reset_cause")[0] == 2  # ABS_HAL_RESET_OTHER: the flags were cleared
+    for cause, mode, dtc in (("power_on", Mode.INIT, 0), ("watchdog", Mode.FAILSAFE, 0x510147)):
+        sent = NodeBoard(node_image, reset_cause=cause).period([]).sent
+        assert [fid for fid, _ in sent][:3] == [CMD.frame_id, STATUS.frame_id, DTC.frame_id], cause
+        st = DB.decode_message(STATUS.frame_id, sent[1][1], decode_choices=False)
+        assert st["EcuMode"] == int(mode), (cause, st)
+        if dtc:
+            assert DB.decode_message(DTC.frame_id, sent[2][1], decode_choices=False)["LastDtc"] == dtc, cause
+
+
 def test_the_node_files_are_in_the_misra_ci_list_and_clean() -> None:
     """The node's three files are in ``tools.board.misra.SOURCES`` (the list tests/test_board.py checks clean)
     with the generated calibration headers on the include path, and ``python -m tools.board.node --misra``

@@ -134,8 +134,9 @@ class BoardBuild:
         return sum(kept.get(str(self.objects[s]), 0) for s in self.firmware.library)
 
     def library_ram_bytes(self) -> int:
-        """``.data`` + ``.bss`` of the library in the link: its mutable globals (the core must have none)."""
-        kept = linked_bytes(self.map_file, ("data", "bss"))
+        """``.data`` + ``.bss`` (+ ``.noinit``) of the library in the link: its mutable globals (the core must
+        have none)."""
+        kept = linked_bytes(self.map_file, ("data", "bss", "noinit"))
         return sum(kept.get(str(self.objects[s]), 0) for s in self.firmware.library)
 
     def image_text_bytes(self) -> int:

@@ -20,6 +20,7 @@ the difference.
 
 from __future__ import annotations
 
+import re
 import struct
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,15 @@ RETURN_SENTINEL = FLASH_BASE + FLASH_SIZE - 2
 MAX_INSTRUCTIONS = 1_000_000  # per call: a runaway loop stops here with an error
 
 PT_LOAD = 1
+# RCC_CSR's reset flags of the integrated board's HAL (firmware/board_hal.h, BOARD_HAL_RESET_*): the variable
+# that stands for the register, and its values, read from the header (one definition).
+RESET_FLAGS_SYMBOL = "board_hal_reset_flags"
+_BOARD_HAL_H = Path(__file__).resolve().parent / "firmware" / "board_hal.h"
+RESET_FLAGS: dict[str, int] = {
+    m[1].lower(): int(m[2], 16)
+    for m in re.finditer(r"^#define BOARD_HAL_RESET_(\w+) \((0x[0-9A-Fa-f]+)u\)", _BOARD_HAL_H.read_text(),
+                         re.MULTILINE)
+}
 
 
 class EmulationError(RuntimeError):
@@ -116,6 +126,13 @@ class Board:
         else:
             uc.hook_add(unicorn.UC_HOOK_CODE, self._on_code)
         (self.initial_sp,) = struct.unpack("<I", uc.mem_read(FLASH_BASE, 4))
+        if RESET_FLAGS_SYMBOL in symbols:
+            self.set_reset_flags("power_on")  # a fresh board has just been powered: PORRSTF | BORRSTF
+
+    def set_reset_flags(self, cause: str) -> None:
+        """Set RCC_CSR's flags as a reset of ``cause`` (``power_on`` | ``watchdog``) leaves them, for the next
+        :meth:`reset` (the start-up does not clear them: board.ld's ``.noinit``)."""
+        self.write(self.symbols[RESET_FLAGS_SYMBOL], struct.pack("<I", RESET_FLAGS[cause]))
 
     # --- hooks
     def _on_block(self, uc: Any, address: int, size: int, _user: object) -> None:

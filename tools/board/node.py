@@ -244,11 +244,14 @@ class NodeBoard:
     mailboxes are emptied before each tick (the bus sent last period's frames).
     """
 
-    def __init__(self, image: BoardBuild) -> None:
+    def __init__(self, image: BoardBuild, reset_cause: str = "power_on") -> None:
+        """``reset_cause``: the reset the start-up follows (RCC_CSR's flags, :meth:`Board.set_reset_flags`):
+        ``power_on`` (a fresh board) or ``watchdog``."""
         from tools.board.emulator import Board
 
         self.image = image
         self.board = Board(image.elf, {n: s.address for n, s in image.symbols.items()})
+        self.board.set_reset_flags(reset_cause)
         self.addr = image.address
         self.now_us = 0
         self._set_time()

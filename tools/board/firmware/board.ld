@@ -40,6 +40,15 @@ SECTIONS
         . = ALIGN(4);
         _ebss = .;
     } > RAM
+    /* Not touched by the start-up (neither loaded nor cleared): what a real board keeps in peripheral
+     * registers across a reset (RCC_CSR's reset flags, board_hal.c), which the emulator sets before the reset
+     * run (tools/board/emulator.py: a fresh board has the flags of a power-on). */
+    .noinit (NOLOAD) :
+    {
+        . = ALIGN(4);
+        *(.noinit .noinit.*)
+        . = ALIGN(4);
+    } > RAM
     /* No heap: the board code allocates nothing. newlib's sbrk still needs "end" so that an image with
      * a stray malloc links and tools/board/build.py can name the offending symbol. */
     PROVIDE(end = _ebss);

@@ -26,7 +26,8 @@ abs_can_frame_t board_hal_mailbox[BOARD_HAL_MAILBOXES]; /* transmit mailboxes */
 uint32_t board_hal_mailbox_used;                      /* mailboxes holding a frame (the bus empties them) */
 uint32_t board_hal_recover_requests;
 uint32_t board_hal_watchdog_kicks;
-uint32_t board_hal_reset_flags; /* RCC_CSR's reset flags (BOARD_HAL_RESET_*), cleared when read */
+/* RCC_CSR's reset flags (BOARD_HAL_RESET_*), cleared when read; kept out of .bss (board_hal.h) */
+__attribute__((section(".noinit"))) uint32_t board_hal_reset_flags;
 float board_hal_dac_v[ABS_HAL_N_WHEELS];
 bool board_hal_modulate[ABS_HAL_N_WHEELS];
 bool board_hal_enable;

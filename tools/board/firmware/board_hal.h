@@ -20,7 +20,9 @@ extern uint32_t board_hal_mailbox_used;                         /* mailboxes hol
 extern uint32_t board_hal_recover_requests;
 extern uint32_t board_hal_watchdog_kicks;
 /* RCC_CSR's reset flags, as the emulator sets them before the reset run (read and cleared by
- * abs_hal_reset_cause; zero, as the emulator's fresh RAM has them: OTHER) */
+ * abs_hal_reset_cause). In board.ld's .noinit section, so the start-up's .bss clear leaves them as the reset
+ * did, like the register; a fresh emulated board holds BOARD_HAL_RESET_POWER_ON (a real MCU's power-on
+ * reset sets PORRSTF/BORRSTF), tools/board/emulator.py reads the two values below from this header. */
 #define BOARD_HAL_RESET_WATCHDOG (0x60000000u) /* IWDGRSTF | WWDGRSTF (bits 29, 30) */
 #define BOARD_HAL_RESET_POWER_ON (0x0A000000u) /* PORRSTF | BORRSTF (bits 27, 25) */
 extern uint32_t board_hal_reset_flags;
