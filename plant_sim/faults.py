@@ -1,7 +1,9 @@
 """Plant-side fault injection: frames on the wire, sensors, amplifier, the ECU link (seeded).
 
 Faults are listed in the scenario (``[[faults]]`` tables in the scenario TOML, or
-``Scenario(faults=(FaultSpec(...),))``); each is active for ``start_s <= t < end_s`` of plant time.
+``Scenario(faults=(FaultSpec(...),))``); each is active in the periods k with ``start_s <= k T < end_s``
+(T the period; counted in whole periods on integer ns, not on the plant's summed float clock, so a fault
+at 1.0 s starts in period 1000 at T = 1 ms).
 Every random decision comes from one :class:`random.Random` seeded with the scenario seed, so a
 faulty run is reproducible bit for bit.
 
@@ -81,8 +83,22 @@ class FaultSpec:
                  if f.name == "kind" or getattr(self, f.name) != _DEFAULTS[f.name]}
         inputs.validate(inputs.FaultModel, given, "")
 
-    def active(self, t_s: float) -> bool:
-        return self.start_s <= t_s < self.end_s
+    def periods(self, period_s: float) -> tuple[int, float]:
+        """``(first, end)``: the fault is active in the periods ``first <= k < end`` (``end`` = inf without
+        an end): the first k with ``k * period_s >= start_s``, and with ``>= end_s``, in integer ns.
+
+        Integer periods, not the plant's clock: that clock is a float summed sub-step by sub-step, 1.0 s
+        reads 0.9999999999999062 at k = 1000, so a comparison on it started a fault at 1.0 s in period
+        1001 (and one at 0.5 s in 501)."""
+        p_ns = round(period_s * 1e9)
+        first = -(-round(self.start_s * 1e9) // p_ns)  # ceil on integers
+        end = math.inf if math.isinf(self.end_s) else -(-round(self.end_s * 1e9) // p_ns)
+        return first, end
+
+    def active(self, k: int, period_s: float) -> bool:
+        """True in period ``k`` (its start ``k * period_s``) of a run at ``period_s`` (:meth:`periods`)."""
+        first, end = self.periods(period_s)
+        return first <= k < end
 
 
 #: Keys of a command-line fault spec (every FaultSpec field but ``kind``, which comes first).
@@ -285,6 +301,7 @@ class FaultInjector:
         for s in specs:
             s.validate()
         self.specs = specs
+        self._spans = [s.periods(period_s) for s in specs]  # FaultSpec.periods, once
         self.rng = random.Random(seed ^ 0x5EED)
         self.period_s = period_s
         self.codec = codec
@@ -309,15 +326,25 @@ class FaultInjector:
         return {"lost": self.frames_lost, "corrupted": self.frames_corrupted,
                 "injected": self.frames_injected}
 
+    def _period(self, t_s: float) -> int:
+        """The period index of plant time ``t_s`` (a period's start, within float drift of ``k * T``)."""
+        return round(t_s / self.period_s)
+
+    def _on(self, i: int, k: int) -> bool:
+        """Spec ``i`` active in period ``k`` (:meth:`FaultSpec.active`, with its span computed once)."""
+        first, end = self._spans[i]
+        return first <= k < end
+
     # ------------------------------------------------------------------ sensors and amplifier
     def apply_sample(self, t_s: float, wheel_speed: list[float], pressure: list[float]) -> None:
         """Sensor faults, in place on the values about to be encoded."""
+        k = self._period(t_s)
         for i, s in enumerate(self.specs):
             if s.kind not in SENSOR_KINDS:
                 continue
             vec = wheel_speed if s.signal == "wheel_speed" else pressure
             w = s.wheel
-            if not s.active(t_s):
+            if not self._on(i, k):
                 self._stuck.pop(i, None)
                 continue
             if s.kind == "sensor_dropout":
@@ -334,8 +361,9 @@ class FaultInjector:
         for w in range(4):
             self.amp_fault[w] = AmpFault.OK
             self.amp_limit_v[w] = math.inf
-        for s in self.specs:
-            if s.kind in AMP_KINDS and s.active(t_s):
+        k = self._period(t_s)
+        for i, s in enumerate(self.specs):
+            if s.kind in AMP_KINDS and self._on(i, k):
                 if s.kind == "amp_open":
                     self.amp_fault[s.wheel] = AmpFault.OPEN_LOAD
                 elif s.kind == "amp_short":
@@ -346,7 +374,8 @@ class FaultInjector:
 
     def ecu_silent(self, t_s: float) -> bool:
         """True while nothing from the ECU reaches the plant."""
-        return any(s.kind == "ecu_silent" and s.active(t_s) for s in self.specs)
+        k = self._period(t_s)
+        return any(s.kind == "ecu_silent" and self._on(i, k) for i, s in enumerate(self.specs))
 
     # ------------------------------------------------------------------ frames
     def _match(self, s: FaultSpec, frame_id: int) -> bool:
@@ -358,7 +387,7 @@ class FaultInjector:
         Time is counted in whole periods (``k = t_s / period_s``) and, for delays, integer nanoseconds, so
         a replay finds exactly the frames of period ``k - value / period_s`` and a delay is due in the period
         it ends, whatever the rounding of the plant's float clock."""
-        k = round(t_s / self.period_s)
+        k = self._period(t_s)
         now_ns = k * self._period_ns
         out: list[Frame] = []
         for f in frames:
@@ -366,8 +395,9 @@ class FaultInjector:
             fid, data, dlc = f
             keep = True
             for i, s in enumerate(self.specs):
-                if not s.active(t_s) or not self._match(s, fid):
-                    if s.kind == "frozen_counter" and not s.active(t_s):
+                on = self._on(i, k)
+                if not on or not self._match(s, fid):
+                    if s.kind == "frozen_counter" and not on:
                         self._frozen.pop(i * 4096 + fid, None)
                     continue
                 if s.kind == "frame_loss" and self.rng.random() < s.rate:
@@ -399,8 +429,8 @@ class FaultInjector:
                 self._delayed = [x for x in self._delayed if x[0] > now_ns]
                 out.extend(f for _, f in due)
                 self.frames_lost -= len(due)
-        for s in self.specs:
-            if not s.active(t_s):
+        for i, s in enumerate(self.specs):
+            if not self._on(i, k):
                 continue
             if s.kind == "replay":
                 old = k - round(s.value / self.period_s)
@@ -413,7 +443,7 @@ class FaultInjector:
             elif s.kind == "bus_flood":
                 out = self._flood(s, out)
         if self._arbiter is not None and self._arbiter.pending and not any(
-                s.kind == "bus_flood" and s.active(t_s) for s in self.specs):
+                s.kind == "bus_flood" and self._on(i, k) for i, s in enumerate(self.specs)):
             out = self._arbiter.flush() + out
         keep = max([round(s.value / self.period_s) for s in self.specs if s.kind == "replay"], default=0) + 2
         while self._history and self._history[0][0] < k - keep:

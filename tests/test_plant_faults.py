@@ -49,10 +49,37 @@ def test_a_replay_sends_the_frames_of_exactly_value_periods_ago() -> None:
     fi = FaultInjector((FaultSpec("replay", start_s=1.0, value=0.2),), 1, PERIOD_S, Codec.from_path())
     for k, t in enumerate(_clock(3000)):
         out = fi.frames(t, [_frame(k)])
-        want = [k] + ([k - 200] if t >= 1.0 else [])  # active from start_s on the plant's clock
+        want = [k] + ([k - 200] if k >= 1000 else [])  # active from period 1000 = start_s / T
         assert [int.from_bytes(f[1], "little") for f in out] == want, k
-    active = sum(1 for t in _clock(3000) if t >= 1.0)
-    assert 1999 <= active <= 2001 and fi.counts() == {"lost": 0, "corrupted": 0, "injected": active}
+    assert fi.counts() == {"lost": 0, "corrupted": 0, "injected": 2000}
+
+
+@pytest.mark.parametrize("kind", ["ecu_silent", "sensor_dropout", "amp_open", "frame_loss"])
+def test_a_fault_at_1_s_is_active_from_period_1000_on_the_plants_clock(kind: str) -> None:
+    """start_s = 1.0, end_s = 1.5 at T = 1 ms: active in periods 1000..1499 exactly, counted in whole periods
+    (FaultSpec.periods), although the plant's summed clock reads 0.9999999999999062 at k = 1000 (a float
+    comparison started it in period 1001)."""
+    spec = FaultSpec(kind, start_s=1.0, end_s=1.5)
+    assert spec.periods(PERIOD_S) == (1000, 1500)
+    assert [k for k in range(2000) if spec.active(k, PERIOD_S)] == list(range(1000, 1500))
+    clock = _clock(2000)
+    assert clock[1000] < 1.0  # the clock really is early there
+    fi = FaultInjector((spec,), 1, PERIOD_S, Codec.from_path())
+    on = []
+    for k, t in enumerate(clock):
+        ws, prs = [10.0] * 4, [1.0e6] * 4
+        fi.apply_sample(t, ws, prs)
+        fi.update_amplifier(t)
+        lost = not fi.frames(t, [_frame(k)])
+        if {"ecu_silent": fi.ecu_silent(t), "sensor_dropout": ws[0] == 0.0, "amp_open": fi.amp_fault[0] != 0,
+                "frame_loss": lost}[kind]:
+            on.append(k)
+    assert on == list(range(1000, 1500))
+
+
+def test_a_fault_window_between_period_starts_rounds_up_to_the_next_period() -> None:
+    """start 0.5004 s, end 0.7001 s at 1 ms: periods 501 (the first start at or after 0.5004 s) to 700."""
+    assert FaultSpec("ecu_silent", start_s=0.5004, end_s=0.7001).periods(PERIOD_S) == (501, 701)
 
 
 @pytest.mark.parametrize(("spec", "key"), [
