@@ -152,6 +152,21 @@ def _section(name: str, r: dict[str, Any]) -> list[str]:
             rows.append(("2-worker LocalCluster, same sweep",
                          f"{f(r['workers_2_stops_per_s'], 0)} stops/s, scaling {f(r['scaling_2'], 2)}, "
                          f"tables identical: {r['identical_across_workers']}"))
+            # scaling_2 needs both cores free; this is what it would be with a whole core per worker (what
+            # the software loses, not what other processes took): the two differ on a loaded machine
+            rows.append(("2 workers: scaling with a whole core per worker",
+                         f"{f(r['scaling_2_whole_cores'], 2)} (busy {f(r['workers_2_busy_percent'], 0)} % "
+                         f"of the time, {f(r['workers_2_stops_per_cpu_s'], 0)} stops per CPU second)"))
+        # every round (the rates above are each configuration's best), with the load average after it
+        rounds = []
+        for i, x in enumerate(r["rounds"], 1):
+            text = f"{i}: {f(x['stops_per_s'], 0)}"
+            if "workers_2_stops_per_s" in x:
+                text += f" / {f(x['workers_2_stops_per_s'], 0)}"
+            text += f" stops/s (load {f(x.get('load_average_after', x['load_average']))})"
+            rounds.append(text)
+        rows.append((f"rounds (one worker{' / 2 workers' if 'workers_2_stops_per_s' in r else ''})",
+                     "; ".join(rounds)))
         for road, s in r["per_road"].items():
             d, a, e = s["distance_m"], s["decel_mps2"], s["slip_rms_worst_wheel"]
             rows.append((f"{road}: distance p5 / p50 / p95",

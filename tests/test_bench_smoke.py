@@ -124,6 +124,18 @@ def test_monte_carlo(tmp_path: Path) -> None:
                     "per_road"))
     assert r["stops"] == 9 and r["identical_across_workers"] is True
     assert len(r["rounds"]) == 2 and r["stops_per_s"] == max(x["stops_per_s"] for x in r["rounds"])
+    # bench.all's README section shows every round and the whole-core scaling beside scaling_2
+    from bench import all as bench_all
+
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in bench_all._section("monte_carlo", r)]
+    rows = {c[0]: c[1] for c in cells[2:]}
+    x1, x2 = r["rounds"]
+    assert rows["rounds (one worker / 2 workers)"] == (
+        f"1: {x1['stops_per_s']:.0f} / {x1['workers_2_stops_per_s']:.0f} stops/s (load "
+        f"{x1['load_average_after']:.1f}); 2: {x2['stops_per_s']:.0f} / {x2['workers_2_stops_per_s']:.0f} "
+        f"stops/s (load {x2['load_average_after']:.1f})"), rows
+    assert rows["2 workers: scaling with a whole core per worker"].startswith(
+        f"{r['scaling_2_whole_cores']:.2f} (busy "), rows
     assert set(r["per_road"]) == {"dry_asphalt", "wet_asphalt", "wet_jennite"}
     for road in r["per_road"].values():
         assert {"p5", "p50", "p95"} <= set(road["distance_m"]) and road["all_stopped"]
