@@ -2,7 +2,7 @@
  * piezo_amp/_camp.c - the amplifier node's C safety logic (piezo_amp/c/amp_safety.c, double build) as a
  * CPython extension, for the parity tests against piezo_amp/safety.py (tests/test_amp_safety.py).
  *
- * AmpSafety(command_timeout_us) holds one amp_safety_params_t / _state_t / _inputs_t / _outputs_t and
+ * AmpSafety(command_timeout_us, status_timeout_cmds=30) holds one amp_safety_params_t / _state_t / _inputs_t / _outputs_t and
  * exposes the C functions one to one; snapshot() returns every state and output field in the order of
  * piezo_amp.backend.SNAPSHOT_FIELDS, so a test compares the two backends with one ==. Arguments are
  * checked (ranges of the C types) before any state changes.
@@ -103,10 +103,12 @@ static int read4_ints(PyObject *seq, long out[N], long lo, long hi, const char *
 
 static int amp_init(AmpSafetyObject *self, PyObject *args, PyObject *kwds)
 {
-    static char *kwlist[] = {"command_timeout_us", NULL};
+    static char *kwlist[] = {"command_timeout_us", "status_timeout_cmds", NULL};
     PyObject *timeout;
+    PyObject *status_timeout = NULL;
     uint32_t t;
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O", kwlist, &timeout)) {
+    uint32_t st = 30u;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O|O", kwlist, &timeout, &status_timeout)) {
         return -1;
     }
     if (as_u32(timeout, &t, "command_timeout_us") < 0) {
@@ -116,10 +118,18 @@ static int amp_init(AmpSafetyObject *self, PyObject *args, PyObject *kwds)
         PyErr_SetString(PyExc_ValueError, "command_timeout_us must be an integer in 1..2147483647 us");
         return -1;
     }
+    if (status_timeout != NULL && (!PyLong_Check(status_timeout) ||
+                                   as_u32(status_timeout, &st, "status_timeout_cmds") < 0 || st == 0u ||
+                                   st > 0xFFFFu)) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_ValueError, "status_timeout_cmds must be an integer in 1..65535");
+        return -1;
+    }
     memset(&self->state, 0, sizeof(self->state));
     memset(&self->inputs, 0, sizeof(self->inputs));
     memset(&self->outputs, 0, sizeof(self->outputs));
     self->params.command_timeout_us = t;
+    self->params.status_timeout_cmds = st;
     amp_safety_init(&self->state, 0u);
     return 0;
 }
@@ -166,6 +176,30 @@ static PyObject *amp_on_command(AmpSafetyObject *self, PyObject *args)
         amp_safety_on_command(&self->params, &self->state, (abs_e2e_status_t)status, v, m, now) ? 1 : 0);
 }
 
+static PyObject *amp_on_status(AmpSafetyObject *self, PyObject *args)
+{
+    PyObject *status_o, *req_o;
+    long status, req;
+    if (!PyArg_ParseTuple(args, "OO", &status_o, &req_o)) {
+        return NULL;
+    }
+    status = PyLong_AsLong(status_o);
+    if (status == -1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    if (status < 0 || status > 0xFF) {
+        PyErr_SetString(PyExc_ValueError, "an E2E status is one byte (dbc.e2e.E2EStatus)");
+        return NULL;
+    }
+    req = PyLong_AsLong(req_o);
+    if ((req == -1 && PyErr_Occurred()) || req < 0 || req > 1) {
+        PyErr_Clear();
+        PyErr_SetString(PyExc_ValueError, "discharge_request must be 0 or 1");
+        return NULL;
+    }
+    return PyBool_FromLong(amp_safety_on_status(&self->state, (abs_e2e_status_t)status, req != 0) ? 1 : 0);
+}
+
 static PyObject *amp_step(AmpSafetyObject *self, PyObject *args)
 {
     PyObject *now_o, *fault_o, *limit_o;
@@ -188,17 +222,20 @@ static PyObject *amp_step(AmpSafetyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* (last_command_us, timed_out, voltage_v, modulate, accepted, rejected,
- *  out.enable, out.voltage_v, out.modulate, out.amp_state, out.fault, out.timed_out) */
+/* (last_command_us, timed_out, voltage_v, modulate, accepted, rejected, discharge_requested,
+ *  cmds_since_status, status_lost, discharge,
+ *  out.enable, out.discharge, out.voltage_v, out.modulate, out.amp_state, out.fault, out.timed_out) */
 static PyObject *amp_snapshot(AmpSafetyObject *self, PyObject *Py_UNUSED(ignored))
 {
     const amp_safety_state_t *s = &self->state;
     const amp_safety_outputs_t *o = &self->outputs;
     return Py_BuildValue(
-        "(kN(dddd)(NNNN)kkN(dddd)(NNNN)i(iiii)N)", (unsigned long)s->last_command_us, PyBool_FromLong(s->timed_out),
-        s->voltage_v[0], s->voltage_v[1], s->voltage_v[2], s->voltage_v[3], PyBool_FromLong(s->modulate[0]),
-        PyBool_FromLong(s->modulate[1]), PyBool_FromLong(s->modulate[2]), PyBool_FromLong(s->modulate[3]),
-        (unsigned long)s->accepted, (unsigned long)s->rejected, PyBool_FromLong(o->enable), o->voltage_v[0],
+        "(kN(dddd)(NNNN)kkNiNNNN(dddd)(NNNN)i(iiii)N)", (unsigned long)s->last_command_us,
+        PyBool_FromLong(s->timed_out), s->voltage_v[0], s->voltage_v[1], s->voltage_v[2], s->voltage_v[3],
+        PyBool_FromLong(s->modulate[0]), PyBool_FromLong(s->modulate[1]), PyBool_FromLong(s->modulate[2]),
+        PyBool_FromLong(s->modulate[3]), (unsigned long)s->accepted, (unsigned long)s->rejected,
+        PyBool_FromLong(s->discharge_requested), (int)s->cmds_since_status, PyBool_FromLong(s->status_lost),
+        PyBool_FromLong(s->discharge), PyBool_FromLong(o->enable), PyBool_FromLong(o->discharge), o->voltage_v[0],
         o->voltage_v[1], o->voltage_v[2], o->voltage_v[3], PyBool_FromLong(o->modulate[0]),
         PyBool_FromLong(o->modulate[1]), PyBool_FromLong(o->modulate[2]), PyBool_FromLong(o->modulate[3]),
         (int)o->amp_state, (int)o->fault[0], (int)o->fault[1], (int)o->fault[2], (int)o->fault[3],
@@ -209,6 +246,8 @@ static PyMethodDef amp_methods[] = {
     {"init", (PyCFunction)amp_reset, METH_O, "amp_safety_init(state, now_us)"},
     {"on_command", (PyCFunction)amp_on_command, METH_VARARGS,
      "on_command(status, voltage_v, modulate, now_us) -> accepted (amp_safety_on_command)"},
+    {"on_status", (PyCFunction)amp_on_status, METH_VARARGS,
+     "on_status(status, discharge_request) -> accepted (amp_safety_on_status)"},
     {"step", (PyCFunction)amp_step, METH_VARARGS, "step(now_us, stage_fault, stage_limit_v) (amp_safety_step)"},
     {"snapshot", (PyCFunction)amp_snapshot, METH_NOARGS, "every state and output field (SNAPSHOT_FIELDS)"},
     {NULL, NULL, 0, NULL},

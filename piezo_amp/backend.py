@@ -34,8 +34,9 @@ C_SOURCES: Final = ("piezo_amp/_camp.c", "piezo_amp/c/amp_safety.c", "piezo_amp/
                     "dbc/c/abs_e2e.c", "dbc/c/abs_e2e.h", "common/c/abs_time.h")
 #: What :meth:`AmpSafety.snapshot` returns, in order (state fields, then outputs).
 SNAPSHOT_FIELDS: Final = ("last_command_us", "timed_out", "voltage_v", "modulate", "accepted", "rejected",
-                          "out.enable", "out.voltage_v", "out.modulate", "out.amp_state", "out.fault",
-                          "out.timed_out")
+                          "discharge_requested", "cmds_since_status", "status_lost", "discharge",
+                          "out.enable", "out.discharge", "out.voltage_v", "out.modulate", "out.amp_state",
+                          "out.fault", "out.timed_out")
 _ROOT: Final = Path(__file__).resolve().parents[1]
 
 
@@ -45,6 +46,7 @@ class AmpSafety(Protocol):
     def init(self, now_us: int) -> None: ...
     def on_command(self, status: int, voltage_v: Sequence[float], modulate: Sequence[bool | int],
                    now_us: int) -> bool: ...
+    def on_status(self, status: int, discharge_request: bool | int) -> bool: ...
     def step(self, now_us: int, stage_fault: Sequence[int], stage_limit_v: Sequence[float]) -> None: ...
     def snapshot(self) -> tuple[object, ...]: ...
 
@@ -54,8 +56,8 @@ class PyAmpSafety:
 
     __slots__ = ("inputs", "outputs", "params", "state")
 
-    def __init__(self, command_timeout_us: int) -> None:
-        self.params = safety.Params(command_timeout_us)
+    def __init__(self, command_timeout_us: int, status_timeout_cmds: int = 30) -> None:
+        self.params = safety.Params(command_timeout_us, status_timeout_cmds)
         self.state = safety.State()
         self.inputs = safety.Inputs()
         self.outputs = safety.Outputs()
@@ -75,6 +77,13 @@ class PyAmpSafety:
         return safety.on_command(self.params, self.state, status, [float(v) for v in voltage_v],
                                  [bool(m) for m in modulate], _u32(now_us))
 
+    def on_status(self, status: int, discharge_request: bool | int) -> bool:
+        if not 0 <= status <= 0xFF:
+            raise ValueError("an E2E status is one byte (dbc.e2e.E2EStatus)")
+        if discharge_request not in (0, 1):
+            raise ValueError("discharge_request must be 0 or 1")
+        return safety.on_status(self.state, status, bool(discharge_request))
+
     def step(self, now_us: int, stage_fault: Sequence[int], stage_limit_v: Sequence[float]) -> None:
         if len(stage_fault) != safety.N_CHANNELS or len(stage_limit_v) != safety.N_CHANNELS:
             raise ValueError("stage_fault and stage_limit_v must have 4 items (FL, FR, RL, RR)")
@@ -89,7 +98,9 @@ class PyAmpSafety:
     def snapshot(self) -> tuple[object, ...]:
         s, o = self.state, self.outputs
         return (s.last_command_us, s.timed_out, tuple(s.voltage_v), tuple(s.modulate), s.accepted, s.rejected,
-                o.enable, tuple(o.voltage_v), tuple(o.modulate), o.amp_state, tuple(o.fault), o.timed_out)
+                s.discharge_requested, s.cmds_since_status, s.status_lost, s.discharge,
+                o.enable, o.discharge, tuple(o.voltage_v), tuple(o.modulate), o.amp_state, tuple(o.fault),
+                o.timed_out)
 
 
 def _u32(x: int) -> int:
@@ -132,11 +143,12 @@ def resolve_backend(backend: str | None = None) -> str:
 
 
 def amp_safety(command_timeout_us: int = safety.Params().command_timeout_us,
-               backend: str | None = None) -> AmpSafety:
+               backend: str | None = None,
+               status_timeout_cmds: int = safety.Params().status_timeout_cmds) -> AmpSafety:
     """A fresh amplifier node's safety logic (clock 0 at power-up) on ``backend``."""
     if resolve_backend(backend) == "c":
-        return _CMOD.AmpSafety(command_timeout_us)  # type: ignore[union-attr]
-    return PyAmpSafety(command_timeout_us)
+        return _CMOD.AmpSafety(command_timeout_us, status_timeout_cmds)  # type: ignore[union-attr]
+    return PyAmpSafety(command_timeout_us, status_timeout_cmds)
 
 
 def limit_command(backend: str | None = None) -> Callable[[float, float, float, float, float], float]:

@@ -4,13 +4,17 @@ plant's amplifier emulation.
 
 * Behaviour, on every backend (the ``amp`` fixture): E2E acceptance, the 50 ms command timeout to the period
   and across the uint32 clock wrap, the latched fallback (PASS_THROUGH, outputs disabled, PzAmpState OFF),
-  SATURATION reported only while clipping, command limiting (NaN holds, rails, -0.0, infinities).
-* Parity: hypothesis sequences of frames (every E2E status), voltages (+-0.0, +-inf, NaN), stage faults and
+  the discharge on ABS_Status.PzDischReq and after more than 3 ABS_Status cycles (30 commands) without one
+  (0 V, discharge path on, PzAmpState DISCHARGING, with the next command, not latched), SATURATION reported
+  only while clipping, command limiting (NaN holds, rails, -0.0, infinities).
+* Parity: hypothesis sequences of frames (ABS_PiezoCmd and ABS_Status, every E2E status, heartbeat limits
+  1..65535), voltages (+-0.0, +-inf, NaN), stage faults and
   limits, the clock starting anywhere (wraps included): every state and output field compared as IEEE bits
   after every call.
 * Conformance with the plant (the behaviour the C must have, tests/test_fault_kinds.py & co. keep the plant
   itself unchanged): ``plant_sim.io.PlantIO`` accepts exactly the frames the reference accepts and
-  holds the same command; in the in-process loop (``sim.codec_loop``) with a silent ECU the reference times
+  holds the same command, and with ABS_Status frames (requests, corrupted, lost for more than 3 cycles)
+  holds the same discharge; in the in-process loop (``sim.codec_loop``) with a silent ECU the reference times
   out in the same period as the plant falls back; with an injected saturation the reported PzFault codes
   are the reference's.
 """
@@ -132,6 +136,80 @@ def test_refused_frames_neither_change_the_command_nor_refresh_the_timeout(amp_b
     assert o["timed_out"] and o["rejected"] == 59 and o["accepted"] == 1
 
 
+def _discharging(a: backend.AmpSafety, cmd_v: list[float]) -> bool:
+    """The outputs after a step: discharging (0 V, path on, DISCHARGING) or driving ``cmd_v`` (READY); the
+    valves keep their held modes and the stages stay enabled either way."""
+    o = _out(a)
+    assert o["out.enable"] and o["out.modulate"] == o["modulate"]
+    if o["out.discharge"]:
+        assert o["out.voltage_v"] == (0.0,) * 4 and o["out.amp_state"] == AmpState.DISCHARGING
+        return True
+    assert o["out.voltage_v"] == tuple(cmd_v) and o["out.amp_state"] == AmpState.READY
+    return False
+
+
+def test_a_discharge_request_takes_effect_with_the_next_command_and_is_withdrawn(amp_backend: str) -> None:
+    a = _amp(amp_backend)
+    cmd_v, modes = [100.0, -50.0, 20.0, 0.0], [1, 0, 1, 0]
+    seen = []
+    for k in range(40):
+        now = k * PERIOD_US
+        if k in (10, 20):  # ABS_Status after the period's command, as the ECU sends it
+            assert a.on_status(OK, 1 if k == 10 else 0)
+        if k == 30:
+            assert not a.on_status(int(E2EStatus.WRONG_CRC), 1)  # refused: nothing changes
+        assert a.on_command(OK, cmd_v, modes, now)
+        a.step(now, ZERO4, INF4)
+        seen.append(_discharging(a, cmd_v))
+        if k == 10:
+            assert _out(a)["discharge_requested"] and _out(a)["cmds_since_status"] == 1
+    assert seen == [False] * 10 + [True] * 10 + [False] * 20
+    assert not _out(a)["timed_out"] and not _out(a)["status_lost"]
+
+
+def test_a_lost_abs_status_discharges_after_more_than_3_cycles_until_one_comes(amp_backend: str) -> None:
+    """After an ABS_Status, 30 accepted commands (3 cycles of 10 ms) keep the command, the 31st discharges,
+    refused commands do not count; the next accepted ABS_Status restores the command with the next one."""
+    a = _amp(amp_backend)
+    cmd_v, modes = [10.0, 20.0, 30.0, 40.0], [1, 1, 1, 1]
+    for k in range(5):  # no ABS_Status yet: no heartbeat to lose
+        assert a.on_command(OK, cmd_v, modes, k * PERIOD_US)
+    assert _out(a)["cmds_since_status"] == -1 and not _out(a)["status_lost"]
+    assert a.on_status(OK, 0)
+    now = 5 * PERIOD_US
+    seen = []
+    for n in range(1, 41):
+        now += PERIOD_US
+        if n == 20:
+            assert not a.on_command(int(E2EStatus.REPEATED), cmd_v, modes, now)  # not counted
+        assert a.on_command(OK, cmd_v, modes, now)
+        a.step(now, ZERO4, INF4)
+        seen.append(_discharging(a, cmd_v))
+    assert seen == [False] * 30 + [True] * 10
+    assert _out(a)["status_lost"] and _out(a)["cmds_since_status"] == 31  # saturated one past the limit
+    assert a.on_status(OK, 0)
+    assert _discharging(a, cmd_v)  # held with the command until the next one
+    assert a.on_command(OK, cmd_v, modes, now + PERIOD_US)
+    a.step(now + PERIOD_US, ZERO4, INF4)
+    assert not _discharging(a, cmd_v) and not _out(a)["status_lost"]
+
+
+def test_the_command_timeout_overrides_a_discharge(amp_backend: str) -> None:
+    a = _amp(amp_backend)
+    a.on_status(OK, 1)
+    a.on_command(OK, [100.0] * 4, [1] * 4, 0)
+    a.step(TIMEOUT_US + 1, ZERO4, INF4)
+    o = _out(a)
+    assert not o["out.enable"] and not o["out.discharge"] and o["out.amp_state"] == AmpState.OFF
+    assert o["discharge"]  # the held command still carries it
+
+
+@pytest.mark.parametrize("status_timeout", [0, -1, 1 << 16, 2.5])
+def test_bad_status_timeout_refused(amp_backend: str, status_timeout: float) -> None:
+    with pytest.raises(ValueError, match="status_timeout_cmds"):
+        backend.amp_safety(TIMEOUT_US, amp_backend, status_timeout)  # type: ignore[arg-type]
+
+
 @pytest.mark.parametrize("status", [E2EStatus.OK, E2EStatus.OK_SOME_LOST, E2EStatus.INITIAL])
 def test_accepted_statuses(amp_backend: str, status: E2EStatus) -> None:
     a = _amp(amp_backend)
@@ -169,15 +247,19 @@ _event = st.one_of(
               st.lists(st.one_of(st.floats(0.0, 400.0), st.just(math.inf), st.just(math.nan)), min_size=4,
                        max_size=4)),
     st.tuples(st.just("gap"), st.integers(1, 120_000)),
+    st.tuples(st.just("status"), st.sampled_from([int(s) for s in E2EStatus]), st.integers(0, 1)),
 )
 
 
 @needs_c
 @given(start=st.integers(0, WRAP - 1), events=st.lists(_event, max_size=80),
-       timeout=st.sampled_from([1, 1000, TIMEOUT_US, (1 << 31) - 1]))
+       timeout=st.sampled_from([1, 1000, TIMEOUT_US, (1 << 31) - 1]),
+       status_timeout=st.sampled_from([1, 2, 5, 30, 0xFFFF]))
 @settings(max_examples=200, deadline=None)
-def test_c_equals_python_bit_for_bit(start: int, events: list[tuple], timeout: int) -> None:
-    py, c = backend.amp_safety(timeout, "python"), backend.amp_safety(timeout, "c")
+def test_c_equals_python_bit_for_bit(start: int, events: list[tuple], timeout: int,
+                                     status_timeout: int) -> None:
+    py = backend.amp_safety(timeout, "python", status_timeout)
+    c = backend.amp_safety(timeout, "c", status_timeout)
     for a in (py, c):
         a.init(start)
     assert _bits(py.snapshot()) == _bits(c.snapshot())
@@ -185,6 +267,8 @@ def test_c_equals_python_bit_for_bit(start: int, events: list[tuple], timeout: i
     for ev in events:
         if ev[0] == "cmd":
             assert py.on_command(ev[1], ev[2], ev[3], now) == c.on_command(ev[1], ev[2], ev[3], now)
+        elif ev[0] == "status":
+            assert py.on_status(ev[1], ev[2]) == c.on_status(ev[1], ev[2])
         elif ev[0] == "tick":
             now = (now + PERIOD_US) % WRAP
             py.step(now, ev[1], ev[2])
@@ -215,6 +299,9 @@ def test_bad_arguments_change_nothing(amp_backend: str,
     for faults, limits in (([0, 0, 16, 0], INF4), ([0, 0, 0], INF4), (ZERO4, [1.0] * 5)):
         with pytest.raises(ValueError):
             a.step(1000, faults, limits)
+    for status, req in ((256, 1), (-1, 0), (OK, 2), (OK, -1)):
+        with pytest.raises(ValueError):
+            a.on_status(status, req)
     assert a.snapshot() == before
 
 
@@ -256,6 +343,52 @@ def test_plant_accepts_exactly_what_the_reference_accepts() -> None:
             decisions.append(ref_ok)
     assert io.cmds_accepted == ref.accepted and io.cmds_rejected == ref.rejected
     assert True in decisions and False in decisions
+
+
+def test_plant_discharges_exactly_when_the_reference_does() -> None:
+    """ABS_Status frames (PzDischReq on and off, corrupted, and a gap of more than 3 cycles) after the
+    period's ABS_PiezoCmd into PlantIO and into the reference: after every frame the plant's
+    ``cmd.discharge`` (what its amplifier acts on) is the reference's held discharge."""
+    codec = Codec.from_path()
+    ecu_cmd, ecu_status = codec.message("ABS_PiezoCmd"), codec.message("ABS_Status")
+    io = PlantRun(Scenario(road="dry_asphalt"), Codec.from_path()).io
+    ref, params = safety.State(), safety.Params()
+    safety.init(ref, 0)
+    amp = Codec.from_path()  # the amplifier board's own decoders and E2E receivers
+    dec_cmd, dec_status = amp.message("ABS_PiezoCmd"), amp.message("ABS_Status")
+    i_req = ecu_status.index("PzDischReq")
+    volt_ix = [dec_cmd.index(f"PzCmdVolt_{w}") for w in ("FL", "FR", "RL", "RR")]
+    mode_ix = [dec_cmd.index(f"VlvMode_{w}") for w in ("FL", "FR", "RL", "RR")]
+    held = []
+    for k in range(400):
+        ecu_cmd.pack_protected(ecu_cmd.values, ecu_cmd.buf)
+        frames = [(ecu_cmd, bytearray(ecu_cmd.buf))]
+        silent = 150 <= k < 200  # 50 ms without ABS_Status: more than 3 cycles
+        if k % 10 == 0 and not silent:
+            ecu_status.values[i_req] = 1.0 if 60 <= k < 100 or 300 <= k < 330 else 0.0
+            ecu_status.pack_protected(ecu_status.values, ecu_status.buf)
+            st_frame = bytearray(ecu_status.buf)
+            if k in (100, 110):
+                st_frame[0] ^= 0xFF  # corrupted: the request to withdraw is not heard
+            frames.append((ecu_status, st_frame))
+        for m, f in frames:
+            io.on_frame(m.frame_id, bytes(f), m.length)
+            if m is ecu_cmd:
+                status = dec_cmd.unpack(bytes(f), m.length, dec_cmd.values)
+                safety.on_command(params, ref, status, [dec_cmd.values[j] for j in volt_ix],
+                                  [dec_cmd.values[j] >= 0.5 for j in mode_ix], k * PERIOD_US)
+            else:
+                status = dec_status.unpack(bytes(f), m.length, dec_status.values)
+                safety.on_status(ref, status, dec_status.values[i_req] >= 0.5)
+            assert io.cmd.discharge == ref.discharge, (k, m.name)
+            assert io.status_lost == ref.status_lost, k
+        held.append(ref.discharge)
+    on = [k for k, d in enumerate(held) if d]
+    # requested from the command after the status at 60 to the one after 130: 100 and 110 corrupted, and 120
+    # (counter 3 past the last accepted) refused by the E2E sequence check on both sides; lost from the 31st
+    # command after the status at 140 (k = 171) to the command after the one at 200
+    runs = [k for k in on if k - 1 not in on], [k for k in on if k + 1 not in on]
+    assert on == [*range(61, 131), *range(171, 201), *range(301, 331)], runs
 
 
 def _follow(faults: tuple[FaultSpec, ...]) -> tuple[list[tuple[int, bool, bool]], list[tuple[int, ...]]]:

@@ -381,10 +381,12 @@ FRAME_FMT = "<IIB8s3x"  # abs_can_frame_t on the M4F: id, timestamp_us, dlc, dat
 
 
 def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> None:
-    """The amplifier board in Unicorn, fed ABS_PiezoCmd frames (some corrupted, then none), against the
-    Python reference fed the same frames: the same output-stage set points (bits), valve modes and enable
-    every tick, the fallback at the same tick, and PIEZO_AmpStatus / PIEZO_AmpFault frames that decode to
-    the reference's state and fault codes (a saturating channel included)."""
+    """The amplifier board in Unicorn, fed ABS_PiezoCmd frames (some corrupted, then none) and ABS_Status
+    frames (a discharge request, then none for more than 3 cycles), against the Python reference fed the
+    same frames: the same output-stage set points (bits), valve modes, enable and discharge path every tick,
+    the discharge and the fallback at the same ticks, and PIEZO_AmpStatus / PIEZO_AmpFault frames that
+    decode to the reference's state (DISCHARGING included) and fault codes (a saturating channel
+    included)."""
     _need(toolchain.check_unicorn)
     import math
     import struct
@@ -398,9 +400,10 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
     board.reset()
     addr = amp_build.address
     ecu = Codec.from_path(backend="python")
-    cmd = ecu.message("ABS_PiezoCmd")
+    cmd, abs_status = ecu.message("ABS_PiezoCmd"), ecu.message("ABS_Status")
     amp_rx = Codec.from_path(backend="python")  # the reference amplifier's own decoder
-    ref_cmd = amp_rx.message("ABS_PiezoCmd")
+    ref_cmd, ref_abs_status = amp_rx.message("ABS_PiezoCmd"), amp_rx.message("ABS_Status")
+    i_req = abs_status.index("PzDischReq")
     status_rx, fault_rx = amp_rx.message("PIEZO_AmpStatus"), amp_rx.message("PIEZO_AmpFault")
     p, st, inp, out = safety.Params(), safety.State(), safety.Inputs(), safety.Outputs()
     safety.init(st, 0)
@@ -414,6 +417,7 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
     mode_ix = [cmd.index(f"VlvMode_{w}") for w in ("FL", "FR", "RL", "RR")]
     push_counts, tick_counts, fell_back_at = [], [], None
     statuses_seen = set()
+    discharging = []
     for k in range(160):
         now = k * 1000
         if k < 90:
@@ -432,6 +436,14 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
             statuses_seen.add(status)
             safety.on_command(p, st, status, [ref_cmd.values[j] for j in volt_ix],
                               [ref_cmd.values[j] >= 0.5 for j in mode_ix], now)
+        if k < 50 and k % 10 == 5:  # ABS_Status after the command, requesting the discharge at 25..35
+            abs_status.values[i_req] = 1.0 if 25 <= k <= 35 else 0.0
+            abs_status.pack_protected(abs_status.values, abs_status.buf)
+            board.write(addr("board_amp_rx_frame"), struct.pack(FRAME_FMT, abs_status.frame_id, now,
+                                                                abs_status.length, bytes(abs_status.buf)))
+            board.call("board_can_rx_isr")
+            status = ref_abs_status.unpack(bytes(abs_status.buf), abs_status.length, ref_abs_status.values)
+            safety.on_status(st, status, ref_abs_status.values[i_req] >= 0.5)
         board.write(addr("board_amp_time_us"), struct.pack("<I", now))
         _, n = board.call("board_tick_isr")
         tick_counts.append(n)
@@ -445,6 +457,8 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
         assert got_dac == dac, k
         assert list(board.read(addr("board_amp_modulate"), 4)) == [int(m) for m in out.modulate], k
         assert board.read(addr("board_amp_enable"), 1)[0] == int(out.enable), k
+        assert board.read(addr("board_amp_discharge"), 1)[0] == int(out.discharge), k
+        discharging.append(out.discharge)
         if not out.enable and fell_back_at is None:
             fell_back_at = k
         n_tx = board.read(addr("board_amp_tx_count"), 1)[0]
@@ -461,6 +475,12 @@ def test_emulated_amp_node_behaves_like_the_reference(amp_build: BoardBuild) -> 
             assert codes == out.fault
     assert {0x00, 0x02} <= statuses_seen  # good and corrupted frames both reached the board
     assert fell_back_at == 89 + 51  # last command at tick 89, silence beyond 50 ms
+    # requested from the first accepted command after the status at 25 (tick 27: the one at 26 is corrupted)
+    # to the one at 45 (withdrawn by the status at 45); from the 31st accepted command after that status (tick
+    # 79: the commands at 48, 59 and 70 are corrupted) the heartbeat is lost: discharging until the fallback
+    on = [k for k, d in enumerate(discharging) if d]
+    assert on == [*range(27, 46), *range(79, 140)], ([k for k in on if k - 1 not in on],
+                                                     [k for k in on if k + 1 not in on])
     assert max(tick_counts) <= AMP_TICK_LIMIT and max(push_counts) < 100
     assert not math.isnan(sum(dac))
 

@@ -33,6 +33,10 @@ void amp_safety_init(amp_safety_state_t *state, uint32_t now_us)
     }
     state->accepted = 0u;
     state->rejected = 0u;
+    state->discharge_requested = false;
+    state->cmds_since_status = AMP_SAFETY_NO_STATUS;
+    state->status_lost = false;
+    state->discharge = false;
 }
 
 bool amp_safety_on_command(const amp_safety_params_t *params, amp_safety_state_t *state,
@@ -40,7 +44,6 @@ bool amp_safety_on_command(const amp_safety_params_t *params, amp_safety_state_t
                            const bool modulate[AMP_SAFETY_N_CHANNELS], uint32_t now_us)
 {
     bool accepted = false;
-    (void)params; /* the acceptance rule has no parameter today; the signature matches the reference */
     if (abs_e2e_accepted(status) == 0) {
         state->rejected = state->rejected + 1u;
     } else {
@@ -51,6 +54,28 @@ bool amp_safety_on_command(const amp_safety_params_t *params, amp_safety_state_t
         }
         state->last_command_us = now_us;
         state->accepted = state->accepted + 1u;
+        if (state->cmds_since_status != AMP_SAFETY_NO_STATUS) { /* one more command without an ABS_Status */
+            const int32_t limit = (int32_t)params->status_timeout_cmds;
+            if (state->cmds_since_status <= limit) {
+                state->cmds_since_status = state->cmds_since_status + 1;
+            }
+            if (state->cmds_since_status > limit) {
+                state->status_lost = true;
+            }
+        }
+        state->discharge = state->discharge_requested || state->status_lost;
+        accepted = true;
+    }
+    return accepted;
+}
+
+bool amp_safety_on_status(amp_safety_state_t *state, abs_e2e_status_t status, bool discharge_request)
+{
+    bool accepted = false;
+    if (abs_e2e_accepted(status) != 0) {
+        state->discharge_requested = discharge_request;
+        state->cmds_since_status = 0;
+        state->status_lost = false;
         accepted = true;
     }
     return accepted;
@@ -61,17 +86,28 @@ void amp_safety_step(const amp_safety_params_t *params, amp_safety_state_t *stat
 {
     uint32_t i;
     bool enable;
+    bool discharge;
+    bool drive;
     if ((!state->timed_out) &&
         abs_time_expired(inputs->now_us, state->last_command_us, params->command_timeout_us)) {
         state->timed_out = true;
     }
     enable = !state->timed_out;
+    discharge = enable && state->discharge;
+    drive = enable && (!discharge);
     outputs->enable = enable;
+    outputs->discharge = discharge;
     outputs->timed_out = state->timed_out;
-    outputs->amp_state = enable ? (uint8_t)AMP_STATE_READY : (uint8_t)AMP_STATE_OFF;
+    if (!enable) {
+        outputs->amp_state = (uint8_t)AMP_STATE_OFF;
+    } else if (discharge) {
+        outputs->amp_state = (uint8_t)AMP_STATE_DISCHARGING;
+    } else {
+        outputs->amp_state = (uint8_t)AMP_STATE_READY;
+    }
     for (i = 0u; i < AMP_SAFETY_N_CHANNELS; i++) {
         const amp_real_t v = state->voltage_v[i];
-        outputs->voltage_v[i] = enable ? v : (amp_real_t)0;
+        outputs->voltage_v[i] = drive ? v : (amp_real_t)0;
         outputs->modulate[i] = state->modulate[i] && enable;
         outputs->fault[i] = fault_code(inputs->stage_fault[i], v, inputs->stage_limit_v[i]);
     }

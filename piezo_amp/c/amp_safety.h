@@ -11,7 +11,15 @@
  *   - amp_safety_step(): once per 1 ms tick, after the frames of the tick: more than command_timeout_us
  *     since the last accepted command (or since amp_safety_init(), the power-up) latches the fallback:
  *     every valve PASS_THROUGH, output stages disabled (stacks bleed to 0 V), PzAmpState OFF.
+ *     While the held command carries a discharge (below): stages on, 0 V set point, the discharge path
+ *     on (outputs.discharge), valves as held, PzAmpState DISCHARGING.
  *     PzFault_* = the stage's own detection, SATURATION only while the held command exceeds the limit.
+ *   - amp_safety_on_status(): per received ABS_Status, after abs_e2e_p11_check(): accepted iff the status
+ *     is accepted; then PzDischReq is held until the next one and the heartbeat count restarts. Every
+ *     accepted command counts one; more than status_timeout_cmds of them without an accepted ABS_Status
+ *     (none counted before the first) is a lost heartbeat: discharge as if requested until one is
+ *     accepted. An accepted command holds (request || lost heartbeat) as its discharge: the request takes
+ *     effect with the next command, as in the plant's emulation (plant_sim/io.py). Not latched.
  *   - amp_safety_limit_command(): on every update of an output stage: NaN holds the present output, then
  *     the command is clamped to the rails and to a saturating stage's limit (same comparisons, in the same
  *     order, as the reference's min(max(...)), so the results are the same bits).
@@ -50,11 +58,17 @@ typedef double amp_real_t;
 /* PIEZO_AmpStatus.PzAmpState and PIEZO_AmpFault.PzFault_* codes (dbc/abs_piezo.dbc value tables) */
 #define AMP_STATE_OFF (0u)
 #define AMP_STATE_READY (2u)
+#define AMP_STATE_DISCHARGING (3u)
 #define AMP_FAULT_OK (0u)
 #define AMP_FAULT_SATURATION (5u)
 
+#define AMP_SAFETY_NO_STATUS (-1) /* cmds_since_status before the first accepted ABS_Status */
+
 typedef struct {
     uint32_t command_timeout_us; /* longest silence of accepted commands, 1 .. 2^31 - 1 (50,000 = 50 ms) */
+    uint32_t status_timeout_cmds; /* accepted commands without an accepted ABS_Status beyond which the
+                                   * heartbeat is lost, 1 .. 65535 (30 = 3 ABS_Status cycles of 10 ms at
+                                   * one command per 1 ms) */
 } amp_safety_params_t;
 
 typedef struct {
@@ -64,6 +78,11 @@ typedef struct {
     bool modulate[AMP_SAFETY_N_CHANNELS];           /* held valve modes (true: MODULATE) */
     uint32_t accepted;                              /* commands accepted (wraps) */
     uint32_t rejected;                              /* commands refused by the E2E check (wraps) */
+    bool discharge_requested;                       /* the latest accepted ABS_Status.PzDischReq */
+    int32_t cmds_since_status;                      /* accepted commands since it (saturates at
+                                                     * status_timeout_cmds + 1; AMP_SAFETY_NO_STATUS) */
+    bool status_lost;                               /* heartbeat lost: discharge as if requested */
+    bool discharge;                                 /* the discharge held with the command */
 } amp_safety_state_t;
 
 typedef struct {
@@ -74,6 +93,7 @@ typedef struct {
 
 typedef struct {
     bool enable;                                    /* output stages enabled (false: discharging) */
+    bool discharge;                                 /* stages on, command ignored, discharge path on */
     amp_real_t voltage_v[AMP_SAFETY_N_CHANNELS];    /* stage commands, V (0 when disabled) */
     bool modulate[AMP_SAFETY_N_CHANNELS];           /* valve modes (all PASS_THROUGH when disabled) */
     uint8_t amp_state;                              /* PzAmpState */
@@ -90,6 +110,10 @@ void amp_safety_init(amp_safety_state_t *state, uint32_t now_us);
 bool amp_safety_on_command(const amp_safety_params_t *params, amp_safety_state_t *state,
                            abs_e2e_status_t status, const amp_real_t voltage_v[AMP_SAFETY_N_CHANNELS],
                            const bool modulate[AMP_SAFETY_N_CHANNELS], uint32_t now_us);
+
+/* One received ABS_Status: status from abs_e2e_p11_check(), its PzDischReq. Returns true when accepted.
+ * Context: as amp_safety_on_command(). */
+bool amp_safety_on_status(amp_safety_state_t *state, abs_e2e_status_t status, bool discharge_request);
 
 /* One 1 ms tick, after this tick's commands: timeout, stage outputs, status and fault codes. */
 void amp_safety_step(const amp_safety_params_t *params, amp_safety_state_t *state,

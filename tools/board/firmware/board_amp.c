@@ -5,9 +5,10 @@
  *   CAN RX ISR  board_can_rx_isr(): the frame the controller received (board_amp_rx_frame) into the
  *               SPSC ring (common/c/abs_rx_ring.h; this ISR is its only producer)
  *   1 kHz tick  board_tick_isr(): drain the ring; per ABS_PiezoCmd: E2E check (dbc/c/abs_e2e.c),
- *               decode (dbc/c/abs_codec.c), amp_safety_on_command(); then amp_safety_step() (command
- *               timeout, outputs, status), the output stages through amp_safety_limit_command(), and
- *               every 10 ms PIEZO_AmpStatus + PIEZO_AmpFault packed and protected for transmission.
+ *               decode (dbc/c/abs_codec.c), amp_safety_on_command(); per ABS_Status: E2E check, decode,
+ *               amp_safety_on_status() (PzDischReq, the heartbeat); then amp_safety_step() (command
+ *               timeout, discharge, outputs, status), the output stages through amp_safety_limit_command(),
+ *               and every 10 ms PIEZO_AmpStatus + PIEZO_AmpFault packed and protected for transmission.
  *
  * The registers of a real board (timer, DAC, valve drivers, ADC, stage fault flags, CAN mailboxes) are
  * plain globals here; the emulator (tests/test_board.py) writes and reads them. Everything is statically
@@ -30,7 +31,8 @@
 #define BOARD_AMP_HV_RAIL_V (400.0f)        /* PzHvRailVolt */
 #define BOARD_AMP_TEMP_DEGC (40.0f)         /* PzAmpTemp */
 
-static const amp_safety_params_t board_amp_params = {.command_timeout_us = 50000u};
+static const amp_safety_params_t board_amp_params = {.command_timeout_us = 50000u,
+                                                       .status_timeout_cmds = 30u};
 
 /* --- "registers" */
 volatile uint32_t board_amp_time_us;                /* free-running 1 MHz timer */
@@ -38,6 +40,7 @@ abs_can_frame_t board_amp_rx_frame;                 /* the CAN controller's rece
 float board_amp_dac_v[BOARD_AMP_N];                 /* output stage set points */
 bool board_amp_modulate[BOARD_AMP_N];               /* valve drivers: true = MODULATE */
 bool board_amp_enable;                              /* output stages enabled (false: bleed) */
+bool board_amp_discharge;                           /* discharge path on (stages ignore the set point) */
 float board_amp_measured_v[BOARD_AMP_N];            /* ADC of the stack voltages */
 uint8_t board_amp_stage_fault[BOARD_AMP_N];         /* stage fault flags as PzFault codes */
 float board_amp_stage_limit_v[BOARD_AMP_N];         /* present output limit of each stage */
@@ -47,6 +50,7 @@ uint8_t board_amp_tx_count;                         /* frames queued by the last
 /* --- application state */
 abs_rx_ring_t board_amp_rx;
 abs_e2e_rx_t board_amp_cmd_rx;
+abs_e2e_rx_t board_amp_status_rx;
 amp_safety_state_t board_amp_state;
 amp_safety_inputs_t board_amp_inputs;
 amp_safety_outputs_t board_amp_outputs;
@@ -66,6 +70,8 @@ void board_main(void)
     uint32_t i;
     abs_rx_ring_init(&board_amp_rx);
     abs_e2e_rx_init(&board_amp_cmd_rx, abs_piezo_abs_piezocmd.e2e_data_id, abs_piezo_abs_piezocmd.length,
+                    ABS_E2E_DEFAULT_MAX_DELTA_COUNTER);
+    abs_e2e_rx_init(&board_amp_status_rx, abs_piezo_abs_status.e2e_data_id, abs_piezo_abs_status.length,
                     ABS_E2E_DEFAULT_MAX_DELTA_COUNTER);
     amp_safety_init(&board_amp_state, board_amp_time_us);
     for (i = 0u; i < BOARD_AMP_N; i++) {
@@ -95,6 +101,18 @@ static void on_piezo_cmd(const abs_can_frame_t *frame, uint32_t now_us)
         }
     }
     (void)amp_safety_on_command(&board_amp_params, &board_amp_state, status, volt, modulate, now_us);
+}
+
+static void on_abs_status(const abs_can_frame_t *frame)
+{
+    abs_codec_real_t v[ABS_PIEZO_ABS_STATUS_N_SIGNALS];
+    bool request = false; /* a refused frame changes nothing */
+    const abs_e2e_status_t status = abs_e2e_p11_check(&board_amp_status_rx, frame->data, (size_t)frame->dlc);
+    if (abs_e2e_accepted(status) != 0) {
+        abs_codec_unpack(&abs_piezo_abs_status, frame->data, v);
+        request = v[ABS_PIEZO_ABS_STATUS_PZDISCHREQ] >= 0.5f;
+    }
+    (void)amp_safety_on_status(&board_amp_state, status, request);
 }
 
 static void queue_status(void)
@@ -134,6 +152,10 @@ void board_tick_isr(void)
     while (abs_rx_ring_pop(&board_amp_rx, &frame)) {
         if (frame.id == abs_piezo_abs_piezocmd.frame_id) {
             on_piezo_cmd(&frame, now_us);
+        } else if (frame.id == abs_piezo_abs_status.frame_id) {
+            on_abs_status(&frame);
+        } else {
+            /* not for the amplifier */
         }
     }
     board_amp_inputs.now_us = now_us;
@@ -149,6 +171,7 @@ void board_tick_isr(void)
         board_amp_modulate[i] = board_amp_outputs.modulate[i];
     }
     board_amp_enable = board_amp_outputs.enable;
+    board_amp_discharge = board_amp_outputs.discharge;
     if ((board_amp_ticks % BOARD_AMP_STATUS_PERIOD_TICKS) == 0u) {
         queue_status();
     }
@@ -159,6 +182,7 @@ void board_safe_state(void)
 {
     uint32_t i;
     board_amp_enable = false;
+    board_amp_discharge = false;
     for (i = 0u; i < BOARD_AMP_N; i++) {
         board_amp_modulate[i] = false;
         board_amp_dac_v[i] = 0.0f;

@@ -33,7 +33,8 @@ bool board_hal_modulate[ABS_HAL_N_WHEELS];
 bool board_hal_enable;
 
 /* --- the amplifier side's state */
-static const amp_safety_params_t board_hal_amp_params = {.command_timeout_us = 50000u};
+static const amp_safety_params_t board_hal_amp_params = {.command_timeout_us = 50000u,
+                                                           .status_timeout_cmds = 30u};
 amp_safety_state_t board_hal_amp_state;
 amp_safety_inputs_t board_hal_amp_inputs;
 amp_safety_outputs_t board_hal_amp_outputs;
