@@ -450,17 +450,20 @@ def test_float32_node_gives_the_fault_table_of_the_double_build() -> None:
     command beyond 350 V, and for every case but TRAJECTORY_DETECTED the same first DTCs and mode sequence and
     detection within +-1 ms (in "ECU silent" too: its first wheel crosses in the same frame on both builds).
     The float closed loop is a different stop, not a rounding of the double one (measured, "WSS stuck RL"):
-    the commands differ by float rounding (3 mV in 109 V at period 2, 3e-5) amplified by the sliding-mode
-    gain, by 4.5 V at period 70 (FL), and at period 89 the plant's tone ring reports FR's next tooth edge in
-    another period (70.605 against 70.64 rad/s); from there the ABS slip cycles run at other phases (commands
-    differ by more than 50 V first at period 216) and the stuck RL sensor freezes a different reading at 0.5 s
-    (54.18 against 54.07 rad/s). The two TRAJECTORY_DETECTED monitors fire where a modulated signal crosses a
-    bound, so their instant is a property of the trajectory: the spread condition (RL faster than the other
-    wheels' fastest by 2 m/s + 30 %) starts at a release dip of RR, which comes at 1258 ms instead of 1254 ms
-    in float (detection 1057 against 1053 ms), and in "ECU silent" the decaying measured voltages of FL and RR
-    cross the tracking bound in the same or in adjacent PIEZO_AmpStatus frames (DEGRADED for one frame, or
-    straight to PASSIVE). Their decisions are compared exactly in the open loop above (docs/porting.md section
-    5)."""
+    the commands differ by float rounding from period 2 (3 mV in 109 V); the float decode of a brake pressure
+    is up to 1 Pa off (the float step at 138 bar is 1 Pa), and the valve-error estimate, which integrates
+    pressure differences, is 100 Pa apart by period 66 (commands 13 mV apart); in period 70 the plant's FL
+    pressure, moved by those millivolts, reads one 0.1 bar CAN step apart (138.5 against 138.4 bar), the
+    valve-error estimate jumps by 7.4 kPa and FL's command by 4.5 V; in period 89 the plant's tone ring
+    reports FR's next tooth edge in another period (70.605 against 70.64 rad/s); from there the ABS slip
+    cycles run at other phases (commands differ by more than 50 V first at period 216) and the stuck RL sensor
+    freezes a different reading at 0.5 s (54.18 against 54.07 rad/s). The two TRAJECTORY_DETECTED monitors
+    fire where a modulated signal crosses a bound, so their instant is a property of the trajectory: the
+    spread condition (RL faster than the other wheels' fastest by 2 m/s + 30 %) starts at a release dip of RR,
+    which comes at 1258 ms instead of 1254 ms in float (detection 1057 against 1053 ms), and in "ECU silent"
+    the decaying measured voltages of FL and RR cross the tracking bound in the same or in adjacent
+    PIEZO_AmpStatus frames (DEGRADED for one frame, or straight to PASSIVE). Their decisions are compared
+    exactly in the open loop above (docs/porting.md section 5)."""
     doc = _doc_detection_ms()
     assert len(doc) == len(bench_faults.CASES) and set(doc) >= TRAJECTORY_DETECTED
     for name, faults in bench_faults.CASES:
