@@ -87,9 +87,10 @@ class FaultSpec:
         """``(first, end)``: the fault is active in the periods ``first <= k < end`` (``end`` = inf without
         an end): the first k with ``k * period_s >= start_s``, and with ``>= end_s``, in integer ns.
 
-        Integer periods, not the plant's clock: that clock is a float summed sub-step by sub-step, 1.0 s
-        reads 0.9999999999999062 at k = 1000, so a comparison on it started a fault at 1.0 s in period
-        1001 (and one at 0.5 s in 501)."""
+        Integer periods, not the plant's clock: that clock is a float summed sub-step by sub-step and
+        reads 0.9999999999999453 at k = 1000 (dry asphalt, 25 m/s, T = 1 ms), so a comparison on it
+        started a fault at 1.0 s in period 1001 (at k = 500 it reads 0.5000000000000003: a fault at 0.5 s
+        did start in period 500)."""
         p_ns = round(period_s * 1e9)
         first = -(-round(self.start_s * 1e9) // p_ns)  # ceil on integers
         end = math.inf if math.isinf(self.end_s) else -(-round(self.end_s * 1e9) // p_ns)

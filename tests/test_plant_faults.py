@@ -57,8 +57,8 @@ def test_a_replay_sends_the_frames_of_exactly_value_periods_ago() -> None:
 @pytest.mark.parametrize("kind", ["ecu_silent", "sensor_dropout", "amp_open", "frame_loss"])
 def test_a_fault_at_1_s_is_active_from_period_1000_on_the_plants_clock(kind: str) -> None:
     """start_s = 1.0, end_s = 1.5 at T = 1 ms: active in periods 1000..1499 exactly, counted in whole periods
-    (FaultSpec.periods), although the plant's summed clock reads 0.9999999999999062 at k = 1000 (a float
-    comparison started it in period 1001)."""
+    (FaultSpec.periods), although the plant's summed clock (here: two 0.5 ms sub-steps a period) reads
+    0.9999999999999062 at k = 1000 (a float comparison started it in period 1001)."""
     spec = FaultSpec(kind, start_s=1.0, end_s=1.5)
     assert spec.periods(PERIOD_S) == (1000, 1500)
     assert [k for k in range(2000) if spec.active(k, PERIOD_S)] == list(range(1000, 1500))
