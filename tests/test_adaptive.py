@@ -220,6 +220,46 @@ def test_lowspeed_reapply_goes_to_a_share_of_the_lock_pressure_and_ramps() -> No
     assert s.apply_pressure_pa[0] == 0.0
 
 
+def test_lowspeed_entry_enters_the_pressure_mode_when_the_first_apply_reaches_the_target() -> None:
+    """controller.core.step.lock_release, first apply of a stop below lowspeed_max_speed_mps: under target the
+    sliding-mode apply goes on; the first period the slip estimate reaches its target the measured pressure
+    becomes the lock pressure and the command the pressure loop towards lowspeed_entry_ratio x it (then the
+    ramp), whatever the sliding-mode voltage (+350 V here, which drove dry-asphalt wheels on to 145 bar and a
+    lock); only once per stop, not after the wheel was active above the low-speed range, and step() forgets
+    it when the wheel leaves ABS."""
+    from controller.core.step import lock_release, pressure_voltage, step
+    from controller.core.types import Inputs, Outputs, State
+
+    p = replace(ControllerParams(), target_mode="adaptive")
+    p_mc, delta, tgt = 160e5, 1e5, 0.12
+    slow, fast = p.lowspeed_max_speed_mps - 1.0, p.lowspeed_max_speed_mps + 1.0
+
+    def loop_v(cmd_pa: float, pb: float) -> float:
+        return pressure_voltage(p, pb + p.lowspeed_pressure_gain * (cmd_pa - pb), p_mc, delta)
+
+    s = State()
+    assert lock_release(p, s, 0, 0.05, tgt, 9.0, 100e5, p_mc, delta, 350.0, slow) == 350.0  # under target
+    assert s.apply_pressure_pa[0] == 0.0 and s.lowspeed_entered[0] == 0
+    entry_v = lock_release(p, s, 0, tgt, tgt, 9.0, 130e5, p_mc, delta, 350.0, slow)
+    assert entry_v == pytest.approx(loop_v(p.lowspeed_entry_ratio * 130e5, 130e5), rel=1e-12)
+    assert entry_v < pressure_voltage(p, 130e5, p_mc, delta)  # lowered towards the entry pressure, not raised
+    assert s.lock_pressure_pa[0] == 130e5 and s.lowspeed_entered[0] == 1
+    assert s.apply_pressure_pa[0] == pytest.approx(p.lowspeed_entry_ratio * 130e5)
+    lock_release(p, s, 0, 0.05, tgt, 9.0, 125e5, p_mc, delta, 350.0, slow)  # then the ramp, as after release
+    ramped = (p.lowspeed_entry_ratio + p.period_s * p.lowspeed_ramp_per_s) * 130e5
+    assert s.apply_pressure_pa[0] == pytest.approx(ramped, rel=1e-12)
+    # a wheel active above the low-speed range first: no entry in this stop (its level was found at speed)
+    s = State()
+    assert lock_release(p, s, 0, 0.05, tgt, 9.0, 100e5, p_mc, delta, 350.0, fast) == 350.0
+    assert lock_release(p, s, 0, tgt, tgt, 9.0, 130e5, p_mc, delta, 350.0, slow) == 350.0
+    assert s.apply_pressure_pa[0] == 0.0
+    # step(): a wheel out of ABS (not armed) starts the next stop without the entry taken
+    s, inp, out = State(), Inputs(), Outputs()
+    s.lowspeed_entered[0] = 1
+    step(p, s, inp, out)
+    assert s.lowspeed_entered[0] == 0
+
+
 def test_lowspeed_under_target_holds_at_least_the_measured_pressure() -> None:
     """Below lowspeed_max_speed_mps and before any release, a slip estimate under target never lowers the
     pressure (the sliding-mode voltage is raised to the hold voltage); at or above target, or above the
@@ -271,7 +311,7 @@ NOT_MET = pytest.mark.xfail(strict=True, reason=LOW_SPEED_NOT_MET)
     ("dry_asphalt", 6.0, "realistic"), ("wet_jennite", 5.0, "realistic"), ("snow", 4.0, "realistic"),
     ("wet_jennite", 3.0, "ideal"), ("wet_jennite", 3.0, "realistic"), ("snow", 3.0, "realistic"),
     ("wet_jennite", 3.5, "realistic"), ("dry_asphalt", 3.0, "ideal"),
-    pytest.param("dry_asphalt", 4.0, "realistic", marks=NOT_MET),
+    ("dry_asphalt", 4.0, "realistic"), ("dry_asphalt", 3.5, "realistic"),  # since the low-speed entry
     pytest.param("wet_asphalt", 3.5, "realistic", marks=NOT_MET),
     pytest.param("dry_asphalt", 3.0, "realistic", marks=NOT_MET),
 ])

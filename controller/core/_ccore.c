@@ -83,7 +83,7 @@ static const field_t PARAM_FIELDS[] = {
     P(search_track_ratio, K_REAL), P(search_mu_min, K_REAL), P(search_min_speed_mps, K_REAL),
     P(release_slip_margin, K_REAL), P(search_jump_ratio, K_REAL), P(search_jump_min, K_REAL),
     P(adaptive_on_speed_mps, K_REAL), P(lowspeed_max_speed_mps, K_REAL), P(lowspeed_reapply_ratio, K_REAL),
-    P(lowspeed_floor_ratio, K_REAL), P(lowspeed_pressure_gain, K_REAL), P(ideal_sensing, K_U8), P(rear_select_low, K_U8),
+    P(lowspeed_floor_ratio, K_REAL), P(lowspeed_pressure_gain, K_REAL), P(lowspeed_entry_ratio, K_REAL), P(ideal_sensing, K_U8), P(rear_select_low, K_U8),
     P(road.target_slip, K_REAL), P(road.c1, K_REAL), P(road.c2, K_REAL), P(road.c3, K_REAL),
     P(plant.wheel_radius_m, K_REAL), P(plant.g_mps2, K_REAL), P(plant.l_front_m, K_REAL),
     P(plant.l_rear_m, K_REAL), P(plant.h_cg_m, K_REAL), P(plant.brake_gain_nm_per_pa, K_REAL),
@@ -124,7 +124,7 @@ static const field_t STATE_FIELDS[] = {
     F(abs_core_state_t, modulated_prev, K_U8, W), F(abs_core_state_t, wss_prev_radps, K_REAL, W),
     F(abs_core_state_t, wss_falling, K_U8, W), F(abs_core_state_t, release_hold, K_U8, W),
     F(abs_core_state_t, lock_pressure_pa, K_REAL, W), F(abs_core_state_t, apply_pressure_pa, K_REAL, W),
-    F(abs_core_state_t, releasing, K_U8, W),
+    F(abs_core_state_t, releasing, K_U8, W), F(abs_core_state_t, lowspeed_entered, K_U8, W),
 };
 
 static const field_t OUTPUT_FIELDS[] = {
@@ -348,10 +348,10 @@ static PyGetSetDef state_getset[] = {
     GS(STATE_FIELDS, 18), GS(STATE_FIELDS, 19), GS(STATE_FIELDS, 20), GS(STATE_FIELDS, 21),
     GS(STATE_FIELDS, 22), GS(STATE_FIELDS, 23), GS(STATE_FIELDS, 24), GS(STATE_FIELDS, 25),
     GS(STATE_FIELDS, 26), GS(STATE_FIELDS, 27), GS(STATE_FIELDS, 28), GS(STATE_FIELDS, 29),
-    GS(STATE_FIELDS, 30), GS(STATE_FIELDS, 31),
+    GS(STATE_FIELDS, 30), GS(STATE_FIELDS, 31), GS(STATE_FIELDS, 32),
     {NULL, NULL, NULL, NULL, NULL},
 };
-_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 32, "state_getset lists every field");
+_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 33, "state_getset lists every field");
 
 static PyGetSetDef outputs_getset[] = {
     GS(OUTPUT_FIELDS, 0), GS(OUTPUT_FIELDS, 1), GS(OUTPUT_FIELDS, 2), GS(OUTPUT_FIELDS, 3),

@@ -56,6 +56,7 @@ PARAM_FIELDS: Final = (
     "search_drop_ratio", "search_drop_min", "search_track_ratio", "search_mu_min", "search_min_speed_mps",
     "release_slip_margin", "search_jump_ratio", "search_jump_min", "adaptive_on_speed_mps",
     "lowspeed_max_speed_mps", "lowspeed_reapply_ratio", "lowspeed_floor_ratio", "lowspeed_pressure_gain",
+    "lowspeed_entry_ratio",
     "ideal_sensing", "rear_select_low",
     "road.target_slip", "road.c1", "road.c2", "road.c3",
     "plant.wheel_radius_m", "plant.g_mps2", "plant.l_front_m", "plant.l_rear_m", "plant.h_cg_m",

@@ -229,6 +229,11 @@ class ControllerParams:
     lowspeed_ramp_per_s: float = 0.5
     lowspeed_floor_ratio: float = 0.3
     lowspeed_pressure_gain: float = 4.0  # pressure loop: eq. 12 steady state at P + gain*(P_cmd - P)
+    # ... and the first apply of a stop armed below lowspeed_max_speed_mps enters that pressure mode when the
+    # slip estimate first reaches its target: P_cmd = lowspeed_entry_ratio x the measured pressure (then the
+    # ramp), instead of the sliding-mode law's +350 V on to 145 bar and a lock seen a tooth interval late
+    # (share of the measured pressure, dimensionless; docs/model.md section 7, "low-speed entry")
+    lowspeed_entry_ratio: float = 0.95
     # rear-axle select-low (step.py): both rear wheels get the lower of their two commands while both are
     # under ABS (split-mu: the high-mu rear wheel brakes like the low-mu one; less yaw moment, more distance)
     rear_select_low: bool = False
@@ -260,7 +265,7 @@ class ControllerParams:
         if not 0.0 < self.search_min_slip <= self.search_initial_slip <= self.search_max_slip < 1.0:
             raise ValueError("need 0 < search_min_slip <= search_initial_slip <= search_max_slip < 1")
         for name in ("search_rate_per_s", "mu_filter_s", "search_hold_s", "search_drop_min",
-                     "release_slip_margin", "search_jump_ratio", "search_jump_min"):
+                     "release_slip_margin", "search_jump_ratio", "search_jump_min", "lowspeed_entry_ratio"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive")
         if self.abs_off_speed_mps >= min(self.abs_on_speed_mps, self.adaptive_on_speed_mps):

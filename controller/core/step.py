@@ -161,17 +161,27 @@ def lock_release(
     when the release began (``s.lock_pressure_pa``, the pressure that locked the wheel) and rises by
     ``lowspeed_ramp_per_s`` x that pressure per second until the next release; outside it, a slip estimate
     under target holds at least the measured pressure (no release on the slip-rate term alone).
+
+    Entry (``s.lowspeed_entered``): in a stop whose wheel has been active only below the low-speed range and
+    not released yet, the first period the slip estimate reaches its target enters the same pressure mode
+    without a lock: the measured pressure becomes the lock pressure and the command
+    ``lowspeed_entry_ratio`` x it, ramping as after a release.  The estimate lags the wheel by a tooth
+    interval, so by then the pressure is at about the lock pressure; the +350 V apply of the sliding-mode law
+    went on to 145 bar and locked the wheel (dry asphalt, 3.5 m/s).
     """
     falling = 1 if w_radps < s.wss_prev_radps[i] else 0
     target = smc_v
     over = slip > target_slip + p.release_slip_margin
     low = speed_mps < p.lowspeed_max_speed_mps
+    if not low:
+        s.lowspeed_entered[i] = 1  # active above the low-speed range: no entry in this stop
     if s.apply_pressure_pa[i] > 0.0 and (over or not low):
         s.apply_pressure_pa[i] = 0.0  # a new incipient lock (or above the low-speed range): release as usual
     if over:
         if s.releasing[i] == 0:
             s.lock_pressure_pa[i] = pressure_pa  # the release begins: the pressure that locked the wheel
         s.releasing[i] = 1
+        s.lowspeed_entered[i] = 1
         if falling != 0:
             s.release_hold[i] = 0
         elif s.wss_falling[i] != 0:
@@ -183,6 +193,11 @@ def lock_release(
         if low:
             if s.releasing[i] != 0:  # the release is over: re-apply by pressure
                 s.apply_pressure_pa[i] = p.lowspeed_reapply_ratio * s.lock_pressure_pa[i]
+            elif s.lowspeed_entered[i] == 0 and slip >= target_slip:
+                # the first apply reaches the target: enter the pressure mode at about the lock pressure
+                s.lowspeed_entered[i] = 1
+                s.lock_pressure_pa[i] = pressure_pa
+                s.apply_pressure_pa[i] = p.lowspeed_entry_ratio * pressure_pa
             elif s.apply_pressure_pa[i] > 0.0:
                 rise = p.derived.lowspeed_ramp_k * s.lock_pressure_pa[i]
                 s.apply_pressure_pa[i] = s.apply_pressure_pa[i] + rise
@@ -272,6 +287,7 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
             s.release_hold[i] = 0
             s.releasing[i] = 0
             s.apply_pressure_pa[i] = 0.0
+            s.lowspeed_entered[i] = 0
         s.wss_prev_radps[i] = inp.wheel_speed_radps[i]
         if select_low:
             if i == 2:

@@ -93,6 +93,7 @@ class State:
         "handed_back",
         "initialised",
         "lock_pressure_pa",
+        "lowspeed_entered",
         "master_prev_pa",
         "modulated_prev",
         "mu_filt",
@@ -155,6 +156,8 @@ class State:
         self.releasing = _flags()  # a lock release was under way in the last period
         self.lock_pressure_pa = _zeros()  # measured pressure when the last release began (Pa)
         self.apply_pressure_pa = _zeros()  # the re-apply's pressure command (Pa; 0: not re-applying)
+        # this stop's first apply is over: released, entered the pressure mode, or active above its range
+        self.lowspeed_entered = _flags()
 
 
 class Outputs:

@@ -555,7 +555,9 @@ static real_t lowspeed_reapply(const abs_core_params_t *p, const abs_core_state_
  * is back under the threshold or the reading falls again.  Below lowspeed_max_speed_mps the release ends in
  * the pressure mode of lowspeed_reapply (re-apply at lowspeed_reapply_ratio x the pressure measured when the
  * release began, rising by derived.lowspeed_ramp_k x it per period); outside it a slip estimate under target
- * holds at least the measured pressure. */
+ * holds at least the measured pressure.  In a stop active only below that speed and not released yet, the first
+ * period the slip estimate reaches its target enters the same pressure mode (lock pressure = the measured
+ * pressure, command lowspeed_entry_ratio x it; s->lowspeed_entered). */
 static real_t lock_release(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip,
                            real_t target_slip, real_t w_radps, real_t pressure_pa, real_t master_pa,
                            real_t delta_pa, real_t smc_v, real_t speed_mps)
@@ -564,6 +566,9 @@ static real_t lock_release(const abs_core_params_t *p, abs_core_state_t *s, uint
     const uint8_t over = (slip > (target_slip + p->release_slip_margin)) ? 1u : 0u;
     const uint8_t low = (speed_mps < p->lowspeed_max_speed_mps) ? 1u : 0u;
     real_t target = smc_v;
+    if (low == 0u) {
+        s->lowspeed_entered[i] = 1u; /* active above the low-speed range: no entry in this stop */
+    }
     if ((s->apply_pressure_pa[i] > ABS_R(0.0)) && ((over != 0u) || (low == 0u))) {
         s->apply_pressure_pa[i] = ABS_R(0.0); /* a new incipient lock (or above the low-speed range) */
     }
@@ -572,6 +577,7 @@ static real_t lock_release(const abs_core_params_t *p, abs_core_state_t *s, uint
             s->lock_pressure_pa[i] = pressure_pa; /* the release begins: the pressure that locked the wheel */
         }
         s->releasing[i] = 1u;
+        s->lowspeed_entered[i] = 1u;
         if (falling != 0u) {
             s->release_hold[i] = 0u;
         } else if (s->wss_falling[i] != 0u) {
@@ -587,6 +593,11 @@ static real_t lock_release(const abs_core_params_t *p, abs_core_state_t *s, uint
         if (low != 0u) {
             if (s->releasing[i] != 0u) { /* the release is over: re-apply by pressure */
                 s->apply_pressure_pa[i] = p->lowspeed_reapply_ratio * s->lock_pressure_pa[i];
+            } else if ((s->lowspeed_entered[i] == 0u) && (slip >= target_slip)) {
+                /* the first apply reaches the target: enter the pressure mode at about the lock pressure */
+                s->lowspeed_entered[i] = 1u;
+                s->lock_pressure_pa[i] = pressure_pa;
+                s->apply_pressure_pa[i] = p->lowspeed_entry_ratio * pressure_pa;
             } else if (s->apply_pressure_pa[i] > ABS_R(0.0)) {
                 const real_t rise = p->derived.lowspeed_ramp_k * s->lock_pressure_pa[i];
                 s->apply_pressure_pa[i] = s->apply_pressure_pa[i] + rise;
@@ -648,6 +659,7 @@ void abs_core_init(abs_core_state_t *s)
         s->lock_pressure_pa[i] = ABS_R(0.0);
         s->apply_pressure_pa[i] = ABS_R(0.0);
         s->releasing[i] = 0u;
+        s->lowspeed_entered[i] = 0u;
     }
 }
 
@@ -743,6 +755,7 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
             s->release_hold[i] = 0u;
             s->releasing[i] = 0u;
             s->apply_pressure_pa[i] = ABS_R(0.0);
+            s->lowspeed_entered[i] = 0u;
         }
         s->wss_prev_radps[i] = w;
         if (p->rear_select_low != 0u) {

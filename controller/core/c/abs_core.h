@@ -155,6 +155,7 @@ typedef struct {
     real_t lowspeed_reapply_ratio; /* re-apply at this share of the lock pressure after a release */
     real_t lowspeed_floor_ratio;   /* the sliding-mode voltage never below this share of the lock pressure */
     real_t lowspeed_pressure_gain; /* pressure loop: eq. 12 steady state at P + gain*(P_cmd - P) */
+    real_t lowspeed_entry_ratio;   /* first apply at target slip: pressure mode at this share of the pressure */
     uint8_t ideal_sensing;
     uint8_t rear_select_low; /* both rear wheels get the lower of their two commands (controller/core/step.py) */
     abs_core_road_t road;
@@ -213,6 +214,7 @@ typedef struct {
     uint8_t wss_falling[ABS_CORE_N_WHEELS];  /* that reading had fallen: no edge, the sensor's pitch/age bound */
     uint8_t release_hold[ABS_CORE_N_WHEELS]; /* an edge came after the fall: pressure held (lock_release) */
     uint8_t releasing[ABS_CORE_N_WHEELS];    /* a lock release was under way in the last period */
+    uint8_t lowspeed_entered[ABS_CORE_N_WHEELS]; /* this stop's first apply is over (lock_release) */
 } abs_core_state_t;
 
 /* What the core produces each period (controller.core.types.Outputs). */
