@@ -260,20 +260,14 @@ def test_adaptive_mode_arms_below_the_paper_arming_speed() -> None:
         ControllerParams(adaptive_on_speed_mps=0.9)
 
 
-LOW_SPEED_NOT_MET = ("issue 14's low-speed goal not met with realistic sensing on high mu (docs/model.md "
-                     "section 7): the tone-ring slip lags the wheel by a tooth interval (11 ms at 3.5 m/s), "
-                     "every lock is seen late and released deep")
-NOT_MET = pytest.mark.xfail(strict=True, reason=LOW_SPEED_NOT_MET)
-
-
 @pytest.mark.parametrize(("road", "v0", "sensing"), [
     ("dry_asphalt", 3.5, "ideal"), ("dry_asphalt", 5.0, "ideal"), ("wet_jennite", 4.0, "ideal"),
     ("dry_asphalt", 6.0, "realistic"), ("wet_jennite", 5.0, "realistic"), ("snow", 4.0, "realistic"),
     ("wet_jennite", 3.0, "ideal"), ("wet_jennite", 3.0, "realistic"), ("snow", 3.0, "realistic"),
     ("wet_jennite", 3.5, "realistic"), ("dry_asphalt", 3.0, "ideal"),
-    pytest.param("dry_asphalt", 4.0, "realistic", marks=NOT_MET),
-    pytest.param("wet_asphalt", 3.5, "realistic", marks=NOT_MET),
-    pytest.param("dry_asphalt", 3.0, "realistic", marks=NOT_MET),
+    # high mu with realistic sensing: met since the slip there is that of the wheel speed of now
+    # (estimator.tone_ring_now; before, 1.01-1.15 x locked: every lock seen a tooth interval late)
+    ("dry_asphalt", 4.0, "realistic"), ("wet_asphalt", 3.5, "realistic"), ("dry_asphalt", 3.0, "realistic"),
 ])
 def test_a_low_speed_start_is_not_longer_than_locked_wheels_nor_locks_beyond_0_1_s(road: str, v0: float,
                                                                                    sensing: str) -> None:

@@ -375,11 +375,12 @@ _PERIOD = st.fixed_dictionaries({
     "accel_valid": _FLAG, "master_valid": _FLAG, "pedal_pressed": _FLAG, "truth_valid": _FLAG,
 })
 _PARAMS = st.builds(
-    lambda road, ideal, valve, timeout, select_low: replace(
+    lambda road, ideal, valve, timeout, select_low, mode: replace(
         ControllerParams().for_road(road), ideal_sensing=ideal, valve_error_filter_s=valve,
-        underbrake_timeout_s=timeout, rear_select_low=select_low),
+        underbrake_timeout_s=timeout, rear_select_low=select_low, target_mode=mode),
     st.sampled_from([Road.DRY_ASPHALT, Road.WET_ASPHALT, Road.WET_JENNITE]), st.booleans(),
-    st.sampled_from([0.0, 0.03]), st.sampled_from([0.0, 0.003, 0.25]), st.booleans())
+    st.sampled_from([0.0, 0.03]), st.sampled_from([0.0, 0.003, 0.25]), st.booleans(),
+    st.sampled_from(["paper", "adaptive"]))  # adaptive: the peak search, lock release, tone_ring_now
 SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 

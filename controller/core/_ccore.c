@@ -95,6 +95,9 @@ static const field_t PARAM_FIELDS[] = {
     P(derived.inv_inertia, K_REAL), P(derived.age_angle_rad, K_REAL), P(derived.underbrake_timeout_ticks, K_U32),
     P(derived.adaptive, K_U8), P(derived.mu_k, K_REAL), P(derived.search_k, K_REAL),
     P(derived.search_hold_ticks, K_U32), P(derived.inv_road_mu_peak, K_REAL), P(derived.lowspeed_ramp_k, K_REAL),
+    P(derived.pitch_rad, K_REAL), P(derived.now_max_radps, K_REAL), P(derived.now_max_ticks, K_U32),
+    P(derived.now_bound_tol_s, K_REAL), P(derived.now_res_radps, K_REAL), P(derived.now_torque_k, K_REAL),
+    P(derived.now_on, K_U8),
 };
 
 static const field_t INPUT_FIELDS[] = {
@@ -124,7 +127,10 @@ static const field_t STATE_FIELDS[] = {
     F(abs_core_state_t, modulated_prev, K_U8, W), F(abs_core_state_t, wss_prev_radps, K_REAL, W),
     F(abs_core_state_t, wss_falling, K_U8, W), F(abs_core_state_t, release_hold, K_U8, W),
     F(abs_core_state_t, lock_pressure_pa, K_REAL, W), F(abs_core_state_t, apply_pressure_pa, K_REAL, W),
-    F(abs_core_state_t, releasing, K_U8, W),
+    F(abs_core_state_t, releasing, K_U8, W), F(abs_core_state_t, wss_now_radps, K_REAL, W),
+    F(abs_core_state_t, wss_angle_rad, K_REAL, W), F(abs_core_state_t, wss_edge_offset_s, K_REAL, W),
+    F(abs_core_state_t, wss_torque_nm, K_REAL, W), F(abs_core_state_t, wss_edge_ticks, K_U32, W),
+    F(abs_core_state_t, wss_edge_state, K_U8, W),
 };
 
 static const field_t OUTPUT_FIELDS[] = {
@@ -137,7 +143,7 @@ static const field_t OUTPUT_FIELDS[] = {
 };
 
 #define N_OF(a) ((Py_ssize_t)(sizeof(a) / sizeof((a)[0])))
-#define MAX_ARRAYS 28
+#define MAX_ARRAYS 40
 
 _Static_assert(sizeof(uint32_t) == 4, "ticks are exposed with format I");
 _Static_assert(sizeof(unsigned int) == 4, "format I is a 4-byte unsigned int here");
@@ -348,10 +354,11 @@ static PyGetSetDef state_getset[] = {
     GS(STATE_FIELDS, 18), GS(STATE_FIELDS, 19), GS(STATE_FIELDS, 20), GS(STATE_FIELDS, 21),
     GS(STATE_FIELDS, 22), GS(STATE_FIELDS, 23), GS(STATE_FIELDS, 24), GS(STATE_FIELDS, 25),
     GS(STATE_FIELDS, 26), GS(STATE_FIELDS, 27), GS(STATE_FIELDS, 28), GS(STATE_FIELDS, 29),
-    GS(STATE_FIELDS, 30), GS(STATE_FIELDS, 31),
+    GS(STATE_FIELDS, 30), GS(STATE_FIELDS, 31), GS(STATE_FIELDS, 32), GS(STATE_FIELDS, 33),
+    GS(STATE_FIELDS, 34), GS(STATE_FIELDS, 35), GS(STATE_FIELDS, 36), GS(STATE_FIELDS, 37),
     {NULL, NULL, NULL, NULL, NULL},
 };
-_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 32, "state_getset lists every field");
+_Static_assert(sizeof(STATE_FIELDS) / sizeof(STATE_FIELDS[0]) == 38, "state_getset lists every field");
 
 static PyGetSetDef outputs_getset[] = {
     GS(OUTPUT_FIELDS, 0), GS(OUTPUT_FIELDS, 1), GS(OUTPUT_FIELDS, 2), GS(OUTPUT_FIELDS, 3),

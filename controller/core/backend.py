@@ -65,11 +65,13 @@ PARAM_FIELDS: Final = (
     "derived.valve_k", "derived.ref_k", "derived.obs_l1", "derived.obs_l2_i", "derived.inv_inertia",
     "derived.age_angle_rad", "derived.underbrake_timeout_ticks", "derived.adaptive", "derived.mu_k",
     "derived.search_k", "derived.search_hold_ticks", "derived.inv_road_mu_peak", "derived.lowspeed_ramp_k",
+    "derived.pitch_rad", "derived.now_max_radps", "derived.now_max_ticks", "derived.now_bound_tol_s",
+    "derived.now_res_radps", "derived.now_torque_k", "derived.now_on",
 )
 #: Fields that are integers in C (uint8_t / uint32_t); all others are real_t.
 INT_FIELDS: Final = frozenset({"ideal_sensing", "rear_select_low", "derived.underbrake_timeout_ticks",
                                "derived.adaptive",
-                               "derived.search_hold_ticks"})
+                               "derived.search_hold_ticks", "derived.now_max_ticks", "derived.now_on"})
 
 #: Environment variable that selects the default backend: ``auto`` (C if built), ``c`` or ``python``.
 BACKEND_ENV: Final = "ABS_CORE_BACKEND"

@@ -17,6 +17,9 @@ an accelerometer.  Here (sample time T = ``ControllerParams.period_s``):
   reacts at once to a measured pressure change and is far less noisy than differencing quantised
   tone-ring speeds.
 * Slip (eq. 18) and slip rate ``((1 - lambda)*a_x - R_w*omega_dot)/V_ref``.
+* Adaptive mode with realistic sensing, below ``lowspeed_max_speed_mps``: both from a model of the wheel speed
+  now (:func:`tone_ring_now`), which runs eq. 19 and takes from the tone-ring reading only what it carries (an
+  interval mean at an edge, an upper bound between edges), instead of the reading, a tooth interval old.
 
 In ideal sensing (the paper's assumption) the harness's true vehicle speed and slip rate are used.
 """
@@ -121,10 +124,19 @@ def slip_and_rate(
         omega = inp.wheel_speed_radps[i]
         if age_shift != 0.0 and omega > 1.0:
             omega = omega + age_shift / omega
+        fn = fn_front_n if i < 2 else fn_rear_n
+        now = 0
+        if d.now_on != 0:
+            # the wheel speed of now, from a model of the tone-ring reading; used at walking speed, where the
+            # reading's age (a tooth interval, 13 ms at 3 m/s) hides a lock and a spin-up
+            w_now = tone_ring_now(p, s, i, inp.wheel_speed_radps[i], inp.brake_pressure_pa[i], fn, speed_mps,
+                                  v)
+            if speed_mps < p.lowspeed_max_speed_mps and s.wss_edge_state[i] < 3:
+                omega = w_now
+                now = 1
         lam = (speed_mps - r * omega) * inv_v
         if speed_mps <= 0.0:
             lam = 0.0
-        fn = fn_front_n if i < 2 else fn_rear_n
         model_torque = r * nominal_mu(p, s, i, lam) * fn
         w_meas = inp.wheel_speed_radps[i]
         pb = inp.brake_pressure_pa[i]
@@ -150,6 +162,9 @@ def slip_and_rate(
             s.force_omega_hat_radps[i] = s.force_omega_hat_radps[i] + t * (accel + d.obs_l1 * err)
             s.force_torque_hat_nm[i] = s.force_torque_hat_nm[i] + t * d.obs_l2_i * err
         wdot = (model_torque + s.torque_hat_nm[i] - brake) * d.inv_inertia
+        if now != 0:
+            # the slip rate of the same model: the observer's residual is fitted to the reading of a tooth ago
+            wdot = (model_torque - brake) * d.inv_inertia
         # friction estimate: tyre force over the normal load (eq. 15)
         out.mu_estimate[i] = s.force_torque_hat_nm[i] / (r * fn)
         out.slip[i] = lam
@@ -291,3 +306,154 @@ def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float, s
     if s.search_hold_ticks[i] >= d.search_hold_ticks and s.mu_max[i] > p.search_mu_min:
         s.nominal_mu_scale[i] = s.mu_max[i] * d.inv_road_mu_peak
     return target
+
+
+def tone_ring_now(
+    p: ControllerParams, s: State, i: int, reading_radps: float, pressure_pa: float, fn_n: float,
+    speed_mps: float, v_model_mps: float
+) -> float:
+    """Wheel ``i``'s speed now (rad/s) from a model of what its tone-ring sensor reports.
+
+    The reading (plant_sim/sensors.py) is the mean speed over the last tooth interval, reported in the period
+    of the edge that closes it and held until the next edge; while no edge arrives it is the falling bound
+    ``pitch/(t - t_edge)`` once that is lower.  So it is a tooth interval old (13 ms at 3 m/s): a lock is seen
+    late, and after a release the reading says "locked" until the second edge.  This estimate runs eq. 19
+    forward every period (measured brake torque ``K_B P_B``, nominal tyre torque at the estimate's own slip,
+    linearly implicit: the tyre term is stiff at walking speed) and is corrected by the reading only as the
+    reading informs:
+
+    * at an edge the interval is ``pitch/reading`` long and ended ``age - pitch/reading`` before now
+      (``age``: time since the previous edge); the model's trajectory is shifted so that its angle over that
+      interval is one pitch, i.e. its mean equals the reading;
+    * without an edge the wheel turned less than one pitch since the last edge: a model angle beyond it is
+      shifted back down (an upper bound, never a lower one), and a share ``now_bound_gain`` of that shift per
+      period goes into a tyre-torque correction ``s.wss_torque_nm`` (the tyre past the nominal curve's peak:
+      the wheel locks where the model still rolls), which the next edge clears.
+
+    Which report closed a tooth interval is inferred from the reading alone (nothing else is on the wire), as
+    :func:`controller.core.step.lock_release` infers the first edge after a lock: a rise is an edge; a fall is
+    an edge with a lower mean or the bound.  The bound's value gives the edge time exactly
+    (``t - pitch/reading``), and from then on the chain of edge times stays exact (the sensor's interval is
+    the difference of its own time stamps), so a fall that matches it within ``now_bound_tol_s`` (and the
+    reading's resolution ``wss_resolution_radps``) is the bound;
+    before, a fall is decided one period later (a bound falls again or an edge follows; an edge is held), and
+    a hold where the bound would have shown means that the last fall was an edge.
+    Above ``pitch/(2T)`` (then a report may close more than one interval), on implausible inputs and until the
+    first change of the reading, the estimate is the reading.
+    """
+    n = p.plant
+    d = p.derived
+    t = p.period_s
+    r = n.wheel_radius_m
+    pitch = d.pitch_rad
+    prev = s.wss_prev_radps[i]
+    if (s.initialised == 0 or not 0.0 <= reading_radps < d.now_max_radps
+            or not 0.0 <= pressure_pa <= p.max_pressure_pa):
+        # no model: the reading, and no edge seen yet
+        s.wss_now_radps[i] = reading_radps if 0.0 <= reading_radps < d.w_max_radps else 0.0
+        s.wss_angle_rad[i] = 0.0
+        s.wss_edge_ticks[i] = 0
+        s.wss_edge_offset_s[i] = 0.0
+        s.wss_edge_state[i] = 3
+        s.wss_torque_nm[i] = 0.0
+        return s.wss_now_radps[i]
+    # predict: eq. 19 over one period, the tyre torque at the estimate's own slip (linearly implicit Euler)
+    w = s.wss_now_radps[i]
+    inv_v = 1.0 / v_model_mps
+    lam = (speed_mps - r * w) * inv_v
+    torque = r * nominal_mu(p, s, i, lam) * fn_n + s.wss_torque_nm[i] - n.brake_gain_nm_per_pa * pressure_pa
+    stiff = r * r * fn_n * nominal_dmu_dslip(p, s, i, lam) * inv_v * d.inv_inertia
+    if stiff < 0.0:
+        stiff = 0.0
+    w_new = w + t * torque * d.inv_inertia / (1.0 + t * stiff)
+    if w_new < 0.0:  # a friction brake does not drive the wheel backwards
+        w_new = 0.0
+    ang = s.wss_angle_rad[i] + 0.5 * (w + w_new) * t
+    ticks = s.wss_edge_ticks[i] + 1
+    if ticks > d.now_max_ticks:
+        ticks = d.now_max_ticks
+    offset = s.wss_edge_offset_s[i]
+    age = ticks * t + offset  # time since the last edge (s)
+    res = s.wss_torque_nm[i]
+    # 0: edge time unknown, 1: the same and a fall pending, 2: edge time known, 3: no edge seen yet, 4: the
+    # same and a fall pending
+    mode = s.wss_edge_state[i]
+    edge = 0  # 1: an edge in this period, 2: the pending fall of the last period was an edge
+    anchor = 0
+    if mode == 1 or mode == 4:
+        mode = 0 if mode == 1 else 3
+        if reading_radps == prev and prev > 0.0:
+            edge = 2  # held after the fall: it was an edge
+        elif prev > 0.0 and mode == 0:
+            age = pitch / prev + t  # fell again (or rose): it was the bound, whose value gives the edge time
+            anchor = 1
+            mode = 2
+    if edge == 0 and reading_radps != prev and reading_radps > 0.0:
+        if reading_radps > prev:
+            edge = 1
+        elif mode == 2:
+            diff = reading_radps - pitch / age
+            if diff < 0.0:
+                diff = -diff
+            # the bound of the known edge time, within the reading's resolution (twice: the edge time came
+            # from a reading too) and the timer's
+            if diff <= d.now_res_radps + reading_radps * d.now_bound_tol_s / age:
+                age = pitch / reading_radps  # the bound: no edge
+                anchor = 1
+            else:
+                edge = 1
+        else:
+            mode = mode + 1  # a fall, the edge time unknown: decided next period
+    elif (mode == 2 and reading_radps == prev
+          and pitch < (prev - d.now_res_radps) * (age - d.now_bound_tol_s)):
+        # held, where the sensor would have shown its lower bound: the fall of the last period, taken for the
+        # bound, was an edge that fell within now_bound_tol_s of the report
+        edge = 2
+    if anchor != 0:
+        if age > d.now_max_ticks * t:  # a reading far below the sensor's minimum: the count's bound
+            age = d.now_max_ticks * t
+        ticks = int(age / t)
+        offset = age - ticks * t
+    if edge != 0:
+        interval = pitch / reading_radps
+        offset = age - interval  # the edge fell this long before now
+        low = 0.0 if edge == 1 else t  # a fall decided late: the edge fell in the period before the last
+        slack = d.now_bound_tol_s + interval * d.now_res_radps / reading_radps
+        if mode == 2 and not low - slack <= offset <= low + t + slack:
+            mode = 0  # inconsistent with the known edge time: forget it
+        if offset < low:
+            offset = low
+        elif offset > low + t:
+            offset = low + t
+        if mode == 3:
+            # the first edge: the model's angle since the edge before is unknown, so start at the reading
+            w_new = reading_radps
+            mode = 0
+        else:
+            # the model's angle over the interval just closed against one pitch: its mean against the reading
+            w_new = w_new + (pitch - (ang - w_new * offset)) / interval
+            if w_new < 0.0:
+                w_new = 0.0
+        res = 0.0
+        ang = w_new * offset
+        ticks = 0
+        if offset >= t:
+            ticks = 1
+            offset = offset - t
+    elif mode < 3 and ang > pitch:
+        # no edge yet: the wheel turned less than one pitch since the last one
+        shift = (ang - pitch) / age
+        w_new = w_new - shift
+        if w_new < 0.0:
+            w_new = 0.0
+        ang = pitch
+        res = res - d.now_torque_k * shift
+        if res < -r * fn_n:
+            res = -r * fn_n
+    s.wss_torque_nm[i] = res
+    s.wss_now_radps[i] = w_new
+    s.wss_angle_rad[i] = ang
+    s.wss_edge_ticks[i] = ticks
+    s.wss_edge_offset_s[i] = offset
+    s.wss_edge_state[i] = mode
+    return w_new

@@ -113,6 +113,13 @@ class Derived:
     search_hold_ticks: int  # periods after a reversal before the next one may happen
     inv_road_mu_peak: float  # 1/road.mu(road.target_slip): scales the nominal curve to the estimated peak
     lowspeed_ramp_k: float  # T*lowspeed_ramp_per_s: the re-apply's rise per period, share of lock pressure
+    pitch_rad: float  # tone-ring tooth pitch 2*pi/teeth (0: no teeth; estimator.tone_ring_now)
+    now_max_radps: float  # the model of now runs below this reading: pitch/(2T), at most one edge per report
+    now_max_ticks: int  # the time since the last edge is counted up to 1 s (the sensor reads 0 long before)
+    now_bound_tol_s: float  # a fall is the bound pitch/(t - t_edge) within this of the known edge time (s)
+    now_res_radps: float  # wss_resolution_radps: the bound test's allowance for two rounded readings
+    now_torque_k: float  # now_bound_gain*I/T: torque correction per rad/s of excess over the bound (N m s)
+    now_on: int  # 1: slip from the tone-ring model of now below lowspeed_max_speed_mps (adaptive, realistic)
 
     @classmethod
     def of(cls, p: ControllerParams) -> Derived:
@@ -156,6 +163,14 @@ class Derived:
             search_hold_ticks=max(1, round(p.search_hold_s / p.period_s)),
             inv_road_mu_peak=1.0 / p.road.mu(p.road.target_slip),
             lowspeed_ramp_k=p.period_s * p.lowspeed_ramp_per_s,
+            pitch_rad=2.0 * math.pi / p.wss_teeth if p.wss_teeth > 0 else 0.0,
+            now_max_radps=math.pi / p.wss_teeth / p.period_s if p.wss_teeth > 0 else 0.0,
+            now_max_ticks=max(1, round(1.0 / p.period_s)),
+            now_bound_tol_s=2.0e-6,
+            now_res_radps=p.wss_resolution_radps,
+            now_torque_k=p.now_bound_gain * n.wheel_inertia_kgm2 / p.period_s,
+            now_on=1 if (p.now_estimate and p.target_mode == "adaptive" and p.wss_teeth > 0
+                         and not p.ideal_sensing) else 0,
         )
 
 
@@ -229,6 +244,16 @@ class ControllerParams:
     lowspeed_ramp_per_s: float = 0.5
     lowspeed_floor_ratio: float = 0.3
     lowspeed_pressure_gain: float = 4.0  # pressure loop: eq. 12 steady state at P + gain*(P_cmd - P)
+    # adaptive mode, realistic sensing, below lowspeed_max_speed_mps: the slip is that of a model of the wheel
+    # speed now (eq. 19 run on the measured pressure, corrected by the tone-ring reading as the sensor forms
+    # it: a mean over the last tooth interval at an edge, an upper bound between edges), not of the reading,
+    # which is a tooth interval old (estimator.tone_ring_now; docs/model.md section 7)
+    now_estimate: bool = True
+    # share of the model's excess over the tone-ring bound (per period) taken into its tyre-torque correction
+    now_bound_gain: float = 0.2
+    # quantum of a wheel-speed reading: the bus signal WhlSpd_* has 0.005 rad/s steps (dbc/abs_piezo.dbc);
+    # tone_ring_now tells the sensor's bound from an edge by pitch/reading, which a quantum moves
+    wss_resolution_radps: float = 0.005
     # rear-axle select-low (step.py): both rear wheels get the lower of their two commands while both are
     # under ABS (split-mu: the high-mu rear wheel brakes like the low-mu one; less yaw moment, more distance)
     rear_select_low: bool = False

@@ -113,8 +113,14 @@ class State:
         "underbrake_ticks",
         "valve_error_pa",
         "voltage_v",
+        "wss_angle_rad",
+        "wss_edge_offset_s",
+        "wss_edge_state",
+        "wss_edge_ticks",
         "wss_falling",
+        "wss_now_radps",
         "wss_prev_radps",
+        "wss_torque_nm",
     )
 
     def __init__(self) -> None:
@@ -155,6 +161,14 @@ class State:
         self.releasing = _flags()  # a lock release was under way in the last period
         self.lock_pressure_pa = _zeros()  # measured pressure when the last release began (Pa)
         self.apply_pressure_pa = _zeros()  # the re-apply's pressure command (Pa; 0: not re-applying)
+        # wheel speed of now from a model of the tone-ring reading (estimator.tone_ring_now)
+        self.wss_now_radps = _zeros()  # the estimate of the wheel speed now (rad/s)
+        self.wss_angle_rad = _zeros()  # the estimate's angle turned since the last inferred edge (rad)
+        self.wss_edge_ticks = _ticks()  # whole periods since the period whose report showed the last edge
+        self.wss_edge_offset_s = _zeros()  # how long before that report the edge fell (s, in [0, T))
+        self.wss_torque_nm = _zeros()  # the model's tyre-torque correction (N m)
+        # 0 / 1: edge time unknown (1: a fall pending), 2: known, 3 / 4: no edge seen yet (4: a fall pending)
+        self.wss_edge_state = _flags()
 
 
 class Outputs:

@@ -2,7 +2,7 @@
  * abs_core.c - the controller core step, a line-by-line port of the Python package controller.core (see abs_core.h).
  *
  * Read it beside the Python: each static function carries the name of the Python function it ports
- * (params.py: RoadCalibration.mu / dmu_dslip; estimator.py: reference_speed, slip_and_rate,
+ * (params.py: RoadCalibration.mu / dmu_dslip; estimator.py: reference_speed, tone_ring_now, slip_and_rate,
  * valve_model_error; smc.py: control_gain, drift_term, surface, boundary_layer, smc_voltage; step.py:
  * activation, hand_back, underbrake_watchdog, lock_release, output_invariant, step), and every expression keeps the
  * Python's operand order and parenthesisation: with -ffp-contract=off the double build then rounds
@@ -184,6 +184,171 @@ static real_t reference_speed(const abs_core_params_t *p, abs_core_state_t *s, c
     return v;
 }
 
+/* Wheel i's speed now (rad/s) from a model of what its tone-ring sensor reports (estimator.py, tone_ring_now):
+ * eq. 19 run forward on the measured brake pressure and the nominal tyre torque at the estimate's own slip
+ * (linearly implicit), shifted at each inferred edge so that its mean over the closed interval equals the
+ * reading, and pulled down while it claims more than one pitch since the last edge (the sensor's upper bound),
+ * a share of that pull going into a tyre-torque correction that the next edge clears. */
+static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t reading_radps,
+                            real_t pressure_pa, real_t fn_n, real_t speed_mps, real_t v_model_mps)
+{
+    const abs_core_plant_t *n = &p->plant;
+    const abs_core_derived_t *d = &p->derived;
+    const real_t t = p->period_s;
+    const real_t r = n->wheel_radius_m;
+    const real_t pitch = d->pitch_rad;
+    const real_t prev = s->wss_prev_radps[i];
+    real_t result;
+    if ((s->initialised == 0u) || !((ABS_R(0.0) <= reading_radps) && (reading_radps < d->now_max_radps)) ||
+        !((ABS_R(0.0) <= pressure_pa) && (pressure_pa <= p->max_pressure_pa))) {
+        /* no model: the reading, and no edge seen yet */
+        s->wss_now_radps[i] =
+            ((ABS_R(0.0) <= reading_radps) && (reading_radps < d->w_max_radps)) ? reading_radps : ABS_R(0.0);
+        s->wss_angle_rad[i] = ABS_R(0.0);
+        s->wss_edge_ticks[i] = 0u;
+        s->wss_edge_offset_s[i] = ABS_R(0.0);
+        s->wss_edge_state[i] = 3u;
+        s->wss_torque_nm[i] = ABS_R(0.0);
+        result = s->wss_now_radps[i];
+    } else {
+        road_exp_t memo;
+        const real_t w = s->wss_now_radps[i];
+        const real_t inv_v = ABS_R(1.0) / v_model_mps;
+        const real_t lam = (speed_mps - (r * w)) * inv_v;
+        real_t torque;
+        real_t stiff;
+        real_t w_new;
+        real_t ang;
+        uint32_t ticks;
+        real_t offset;
+        real_t age;
+        real_t res;
+        uint8_t mode;
+        uint8_t edge = 0u; /* 1: an edge in this period, 2: the pending fall of the last period was an edge */
+        uint8_t anchor = 0u;
+        memo.arg = (real_t)NAN;
+        memo.value = ABS_R(0.0);
+        /* predict: eq. 19 over one period, the tyre torque at the estimate's own slip (linearly implicit Euler) */
+        torque = (((r * nominal_mu(p, s, i, lam, &memo)) * fn_n) + s->wss_torque_nm[i]) -
+                 (n->brake_gain_nm_per_pa * pressure_pa);
+        stiff = ((((r * r) * fn_n) * nominal_dmu_dslip(p, s, i, lam, &memo)) * inv_v) * d->inv_inertia;
+        if (stiff < ABS_R(0.0)) {
+            stiff = ABS_R(0.0);
+        }
+        w_new = w + (((t * torque) * d->inv_inertia) / (ABS_R(1.0) + (t * stiff)));
+        if (w_new < ABS_R(0.0)) { /* a friction brake does not drive the wheel backwards */
+            w_new = ABS_R(0.0);
+        }
+        ang = s->wss_angle_rad[i] + ((ABS_R(0.5) * (w + w_new)) * t);
+        ticks = s->wss_edge_ticks[i] + 1u;
+        if (ticks > d->now_max_ticks) {
+            ticks = d->now_max_ticks;
+        }
+        offset = s->wss_edge_offset_s[i];
+        age = ((real_t)ticks * t) + offset; /* time since the last edge (s) */
+        res = s->wss_torque_nm[i];
+        mode = s->wss_edge_state[i];
+        if ((mode == 1u) || (mode == 4u)) {
+            mode = (mode == 1u) ? 0u : 3u;
+            if ((reading_radps == prev) && (prev > ABS_R(0.0))) {
+                edge = 2u; /* held after the fall: it was an edge */
+            } else if ((prev > ABS_R(0.0)) && (mode == 0u)) {
+                age = (pitch / prev) + t; /* fell again (or rose): the bound, whose value gives the edge time */
+                anchor = 1u;
+                mode = 2u;
+            } else {
+                /* no reading, or no edge seen yet: nothing learnt */
+            }
+        }
+        if ((edge == 0u) && (reading_radps != prev) && (reading_radps > ABS_R(0.0))) {
+            if (reading_radps > prev) {
+                edge = 1u;
+            } else if (mode == 2u) {
+                real_t diff = reading_radps - (pitch / age);
+                if (diff < ABS_R(0.0)) {
+                    diff = -diff;
+                }
+                /* the bound of the known edge time, within twice the reading's resolution and the timer's */
+                if (diff <= (d->now_res_radps + ((reading_radps * d->now_bound_tol_s) / age))) {
+                    age = pitch / reading_radps; /* the bound: no edge */
+                    anchor = 1u;
+                } else {
+                    edge = 1u;
+                }
+            } else {
+                mode = (uint8_t)(mode + 1u); /* a fall, the edge time unknown: decided next period */
+            }
+        } else if ((mode == 2u) && (reading_radps == prev) &&
+                   (pitch < ((prev - d->now_res_radps) * (age - d->now_bound_tol_s)))) {
+            edge = 2u; /* held where the bound would show: the last fall, taken for the bound, was an edge */
+        } else {
+            /* held, no news */
+        }
+        if (anchor != 0u) {
+            if (age > ((real_t)d->now_max_ticks * t)) { /* a reading far below the sensor's minimum */
+                age = (real_t)d->now_max_ticks * t;
+            }
+            ticks = (uint32_t)(age / t);
+            offset = age - ((real_t)ticks * t);
+        }
+        if (edge != 0u) {
+            const real_t interval = pitch / reading_radps;
+            const real_t low = (edge == 1u) ? ABS_R(0.0) : t; /* a fall decided late: the period before */
+            const real_t slack = d->now_bound_tol_s + ((interval * d->now_res_radps) / reading_radps);
+            offset = age - interval; /* the edge fell this long before now */
+            if ((mode == 2u) && !(((low - slack) <= offset) && (offset <= ((low + t) + slack)))) {
+                mode = 0u; /* inconsistent with the known edge time: forget it */
+            }
+            if (offset < low) {
+                offset = low;
+            } else if (offset > (low + t)) {
+                offset = low + t;
+            } else {
+                /* within the period of the edge */
+            }
+            if (mode == 3u) {
+                w_new = reading_radps; /* the first edge: start at the reading */
+                mode = 0u;
+            } else {
+                /* the model's angle over the interval just closed against one pitch */
+                w_new = w_new + ((pitch - (ang - (w_new * offset))) / interval);
+                if (w_new < ABS_R(0.0)) {
+                    w_new = ABS_R(0.0);
+                }
+            }
+            res = ABS_R(0.0);
+            ang = w_new * offset;
+            ticks = 0u;
+            if (offset >= t) {
+                ticks = 1u;
+                offset = offset - t;
+            }
+        } else if ((mode < 3u) && (ang > pitch)) {
+            /* no edge yet: the wheel turned less than one pitch since the last one */
+            const real_t shift = (ang - pitch) / age;
+            w_new = w_new - shift;
+            if (w_new < ABS_R(0.0)) {
+                w_new = ABS_R(0.0);
+            }
+            ang = pitch;
+            res = res - (d->now_torque_k * shift);
+            if (res < ((-r) * fn_n)) {
+                res = (-r) * fn_n;
+            }
+        } else {
+            /* nothing to correct */
+        }
+        s->wss_torque_nm[i] = res;
+        s->wss_now_radps[i] = w_new;
+        s->wss_angle_rad[i] = ang;
+        s->wss_edge_ticks[i] = ticks;
+        s->wss_edge_offset_s[i] = offset;
+        s->wss_edge_state[i] = mode;
+        result = w_new;
+    }
+    return result;
+}
+
 /* Fill out->slip and out->slip_rate_per_s for all wheels (one disturbance-observer step each, eq. 19);
  * memo[i]: wheel i's curve exponential (road_exp_t). */
 static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const abs_core_inputs_t *in,
@@ -211,14 +376,24 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
         real_t brake;
         uint8_t plausible;
         real_t wdot;
+        uint8_t now = 0u;
         if ((age_shift != ABS_R(0.0)) && (omega > ABS_R(1.0))) {
             omega = omega + (age_shift / omega);
+        }
+        fn = (i < FRONT_WHEELS) ? fn_front : fn_rear;
+        if (d->now_on != 0u) {
+            /* the wheel speed of now, from a model of the tone-ring reading; used at walking speed */
+            const real_t w_now =
+                tone_ring_now(p, s, i, in->wheel_speed_radps[i], in->brake_pressure_pa[i], fn, speed_mps, v);
+            if ((speed_mps < p->lowspeed_max_speed_mps) && (s->wss_edge_state[i] < 3u)) {
+                omega = w_now;
+                now = 1u;
+            }
         }
         lam = (speed_mps - (r * omega)) * inv_v;
         if (speed_mps <= ABS_R(0.0)) {
             lam = ABS_R(0.0);
         }
-        fn = (i < FRONT_WHEELS) ? fn_front : fn_rear;
         model_torque = (r * nominal_mu(p, s, i, lam, &memo[i])) * fn;
         w_meas = in->wheel_speed_radps[i];
         pb = in->brake_pressure_pa[i];
@@ -246,6 +421,9 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
             s->force_torque_hat_nm[i] = s->force_torque_hat_nm[i] + ((t * d->obs_l2_i) * err);
         }
         wdot = ((model_torque + s->torque_hat_nm[i]) - brake) * d->inv_inertia;
+        if (now != 0u) { /* the slip rate of the same model (the observer is fitted to the old reading) */
+            wdot = (model_torque - brake) * d->inv_inertia;
+        }
         out->mu_estimate[i] = s->force_torque_hat_nm[i] / (r * fn);
         out->slip[i] = lam;
         if (use_truth != 0u) {
@@ -648,6 +826,12 @@ void abs_core_init(abs_core_state_t *s)
         s->lock_pressure_pa[i] = ABS_R(0.0);
         s->apply_pressure_pa[i] = ABS_R(0.0);
         s->releasing[i] = 0u;
+        s->wss_now_radps[i] = ABS_R(0.0);
+        s->wss_angle_rad[i] = ABS_R(0.0);
+        s->wss_edge_offset_s[i] = ABS_R(0.0);
+        s->wss_torque_nm[i] = ABS_R(0.0);
+        s->wss_edge_ticks[i] = 0u;
+        s->wss_edge_state[i] = 0u;
     }
 }
 

@@ -114,6 +114,13 @@ typedef struct {
     uint32_t search_hold_ticks; /* periods after a start or reversal without maximum or reversal */
     real_t inv_road_mu_peak;   /* 1/mu(road.target_slip) of the calibrated curve */
     real_t lowspeed_ramp_k;    /* T*lowspeed_ramp_per_s: low-speed re-apply rise per period (share of lock) */
+    real_t pitch_rad;          /* tone-ring tooth pitch 2*pi/teeth (tone_ring_now) */
+    real_t now_max_radps;      /* the model of now runs below this reading: pitch/(2T) */
+    uint32_t now_max_ticks;    /* time since the last edge counted up to this many periods (1 s) */
+    real_t now_bound_tol_s;    /* a fall is the bound pitch/(t - t_edge) within this of the known edge time */
+    real_t now_res_radps;      /* wss_resolution_radps: the bound test's allowance for two rounded readings */
+    real_t now_torque_k;       /* now_bound_gain*I/T: torque correction per rad/s of excess over the bound */
+    uint8_t now_on;            /* 1: slip from the tone-ring model of now below lowspeed_max_speed_mps */
 } abs_core_derived_t;
 
 /*
@@ -202,6 +209,11 @@ typedef struct {
     real_t wss_prev_radps[ABS_CORE_N_WHEELS]; /* last period's wheel-speed reading (lock_release) */
     real_t lock_pressure_pa[ABS_CORE_N_WHEELS];  /* measured pressure when the last release began (lock_release) */
     real_t apply_pressure_pa[ABS_CORE_N_WHEELS]; /* low-speed re-apply's pressure command, 0: not re-applying */
+    real_t wss_now_radps[ABS_CORE_N_WHEELS];     /* tone_ring_now: the wheel speed of now */
+    real_t wss_angle_rad[ABS_CORE_N_WHEELS];     /* its angle turned since the last inferred edge */
+    real_t wss_edge_offset_s[ABS_CORE_N_WHEELS]; /* how long before its report the last edge fell, [0, T) */
+    real_t wss_torque_nm[ABS_CORE_N_WHEELS];     /* the model's tyre-torque correction (cleared at an edge) */
+    uint32_t wss_edge_ticks[ABS_CORE_N_WHEELS];  /* whole periods since the report of the last edge (bounded) */
     uint32_t search_hold_ticks[ABS_CORE_N_WHEELS]; /* periods since the last start or reversal (bounded) */
     uint32_t underbrake_ticks[ABS_CORE_N_WHEELS]; /* bounded by derived.underbrake_timeout_ticks */
     uint8_t initialised;
@@ -213,6 +225,8 @@ typedef struct {
     uint8_t wss_falling[ABS_CORE_N_WHEELS];  /* that reading had fallen: no edge, the sensor's pitch/age bound */
     uint8_t release_hold[ABS_CORE_N_WHEELS]; /* an edge came after the fall: pressure held (lock_release) */
     uint8_t releasing[ABS_CORE_N_WHEELS];    /* a lock release was under way in the last period */
+    uint8_t wss_edge_state[ABS_CORE_N_WHEELS]; /* 0/1: edge time unknown (1: a fall pending), 2: known,
+                                                * 3/4: no edge seen yet (4: a fall pending) */
 } abs_core_state_t;
 
 /* What the core produces each period (controller.core.types.Outputs). */

@@ -90,6 +90,13 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
         .search_hold_ticks = 80u,
         .inv_road_mu_peak = 0x1.01357ap+0f,
         .lowspeed_ramp_k = 0x1.0624dep-11f,
+        .pitch_rad = 0x1.0c1524p-3f,
+        .now_max_radps = 0x1.05cca4p+6f,
+        .now_max_ticks = 1000u,
+        .now_bound_tol_s = 0x1.0c6f7ap-19f,
+        .now_res_radps = 0x1.47ae14p-8f,
+        .now_torque_k = 0x1.4p+7f,
+        .now_on = 0u,
     },
 };
 #else
@@ -169,6 +176,13 @@ static const abs_core_params_t ABS_CORE_PARAMS = {
         .search_hold_ticks = 80u,
         .inv_road_mu_peak = 0x1.01357946240f9p+0,
         .lowspeed_ramp_k = 0x1.0624dd2f1a9fcp-11,
+        .pitch_rad = 0x1.0c152382d7365p-3,
+        .now_max_radps = 0x1.05cca4adc62b1p+6,
+        .now_max_ticks = 1000u,
+        .now_bound_tol_s = 0x1.0c6f7a0b5ed8dp-19,
+        .now_res_radps = 0x1.47ae147ae147bp-8,
+        .now_torque_k = 0x1.4000000000001p+7,
+        .now_on = 0u,
     },
 };
 #endif
