@@ -85,8 +85,12 @@ class EcuConfig:
 
     def calibration(self, road: Road, ideal: bool) -> ControllerParams:
         """The calibration of a calibrated ``road`` and sensing (the entries of the C node's table)."""
+        # now_estimate off: the core's wheel speed of now (estimator.tone_ring_now) needs a fresh tone-ring
+        # report every period, and WSS_WhlSpd* come every 2 ms on the bus (dbc GenMsgCycleTime): a bound
+        # falling every other period reads as edges. abs-launch lockstep from 3.5 m/s, off / on: dry 0.76 /
+        # 0.73 m, wet 0.94 / 0.88 m, but wet jennite 2.17 / 2.34 m, snow 4.45 / 4.74 m (docs/model.md sec. 7)
         p = replace(ControllerParams(period_s=self.period_s).for_road(road), ideal_sensing=ideal,
-                    target_mode=self.target_mode)
+                    target_mode=self.target_mode, now_estimate=False)
         p.validate()
         return p
 

@@ -104,7 +104,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .now_bound_tol_s = 0x1.0c6f7a0b5ed8dp-19,
                         .now_res_radps = 0x1.47ae147ae147bp-8,
                         .now_torque_k = 0x1.4000000000001p+7,
-                        .now_on = 1u,
+                        .now_on = 0u,
                     },
                 },
                 .safety = {
@@ -318,7 +318,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .now_bound_tol_s = 0x1.0c6f7a0b5ed8dp-19,
                         .now_res_radps = 0x1.47ae147ae147bp-8,
                         .now_torque_k = 0x1.4000000000001p+7,
-                        .now_on = 1u,
+                        .now_on = 0u,
                     },
                 },
                 .safety = {
@@ -532,7 +532,7 @@ static const abs_node_calibration_t ABS_ECU_CALIBRATION[2][3][2] = {
                         .now_bound_tol_s = 0x1.0c6f7a0b5ed8dp-19,
                         .now_res_radps = 0x1.47ae147ae147bp-8,
                         .now_torque_k = 0x1.4000000000001p+7,
-                        .now_on = 1u,
+                        .now_on = 0u,
                     },
                 },
                 .safety = {
