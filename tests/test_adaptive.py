@@ -98,6 +98,84 @@ def test_search_turns_up_when_the_road_gets_grippier(first: str) -> None:
     assert r.stop_distance_m <= 1.05 * oracle.stop_distance_m
 
 
+def _searching_wheel(p: ControllerParams, target: float, direction: float, hold_ticks: int, mu: float):
+    """A State whose wheel 0 is under ABS with the search at ``target``, moving ``direction``, ``hold_ticks``
+    into its hold, the filtered friction estimate (and its best value) at ``mu``."""
+    from controller.core.types import State
+
+    s = State()
+    s.abs_active[0] = 1
+    s.target_slip[0] = target
+    s.search_dir[0] = direction
+    s.search_hold_ticks[0] = hold_ticks
+    s.mu_filt[0] = s.mu_max[0] = s.mu_ref[0] = mu
+    s.peak_slip[0] = target
+    s.nominal_slip_scale[0] = p.road.target_slip / target
+    s.nominal_mu_scale[0] = 1.0
+    return s
+
+
+def test_moving_the_nominal_curve_leaves_the_observers_tyre_torque_where_it_is() -> None:
+    """estimator.peak_search, the end of the start's hold on dry asphalt: the nominal curve's level goes from
+    the calibrated 1.0 to the lagging friction estimate (0.45); the wheel observer's tyre torque at the
+    wheel's slip, R*mu_nom(lambda)*F_N + tau_hat, is what it was (the residual takes the difference). Before,
+    the residual was held: a 47 % step of the torque estimate, a false slip rate of 20-40 1/s, and the front
+    wheels released at slip 0.09 under their target (dry asphalt 10 m/s, realistic sensing: 1.08-1.12 x the
+    oracle)."""
+    from controller.core import estimator
+
+    p = replace(ControllerParams(), target_mode="adaptive")
+    s = _searching_wheel(p, 0.12, 1.0, p.derived.search_hold_ticks - 1, 0.45)
+    slip, fn, r = 0.1, 5200.0, p.plant.wheel_radius_m
+    s.torque_hat_nm[0] = 37.0
+    before = r * estimator.nominal_mu(p, s, 0, slip) * fn + s.torque_hat_nm[0]
+    estimator.peak_search(p, s, 0, slip, 0.45, 9.0, fn)
+    assert s.nominal_mu_scale[0] == pytest.approx(0.45 / p.road.mu(p.road.target_slip))  # the curve moved
+    after = r * estimator.nominal_mu(p, s, 0, slip) * fn + s.torque_hat_nm[0]
+    assert after == pytest.approx(before, rel=1e-12)
+    assert abs(s.torque_hat_nm[0] - 37.0) > 0.4 * r * fn * 0.45  # by the step the held residual made
+    # an implausible slip (a wheel-speed fault) moves nothing into the residual
+    s = _searching_wheel(p, 0.12, 1.0, p.derived.search_hold_ticks - 1, 0.45)
+    estimator.peak_search(p, s, 0, float("nan"), 0.45, 9.0, fn)
+    assert s.torque_hat_nm[0] == 0.0
+
+
+def test_a_grippier_road_met_in_the_hold_after_a_reversal_restarts_the_search() -> None:
+    """estimator.peak_search going down, 20 ms into the hold after a reversal at mu 0.33 (wet jennite -> dry
+    asphalt: the change itself reverses the search, the estimate dips while the wheel spins up): the filtered
+    estimate at 0.45, more than search_jump_ratio above the level at the reversal, turns the search up from
+    search_initial_slip, as at the start of a stop. Before, the reference followed the estimate through the
+    hold, the rise went unseen and the front wheels braked dry asphalt at a target of 0.03-0.05 for 0.25 s
+    (wet jennite -> dry asphalt at 20 m: 1.036 x the oracle; 1.066 with the bumpless curve and the old test,
+    1.046 before both)."""
+    from controller.core import estimator
+
+    p = replace(ControllerParams(), target_mode="adaptive")
+    s = _searching_wheel(p, 0.045, -1.0, 20, 0.45)
+    s.mu_ref[0] = 0.33
+    target = estimator.peak_search(p, s, 0, 0.04, 0.45, 20.0, 5200.0)
+    assert s.search_dir[0] == 1.0
+    assert s.peak_slip[0] == p.search_initial_slip
+    assert target == pytest.approx(p.search_initial_slip * (1.0 + p.derived.search_k))
+    # a rise within the curves' own (below 12 % past the peak) keeps the search going down
+    s = _searching_wheel(p, 0.045, -1.0, 20, 0.36)
+    s.mu_ref[0] = 0.33
+    assert estimator.peak_search(p, s, 0, 0.04, 0.36, 20.0, 5200.0) < 0.045
+    assert s.search_dir[0] == -1.0
+
+
+@pytest.mark.parametrize(("road", "v0", "seed"),
+                         [("dry_asphalt", 10.0, 0), ("dry_asphalt,wet_jennite@8", 25.0, 0)])
+def test_adaptive_stop_is_within_5_percent_of_the_oracle(road: str, v0: float, seed: int) -> None:
+    """Issue 14's goal on two stops it missed before the bumpless nominal curve (estimator.peak_search):
+    dry asphalt 10 m/s realistic s0 (1.082 x the oracle, now 1.030) and dry asphalt -> wet jennite at 8 m
+    (1.070, now 1.024)."""
+    road_cfg = parse_road(road)
+    r = run(RunConfig(road_cfg, v0, sensing="realistic", seed=seed, target_mode="adaptive", record=False))
+    oracle = run(RunConfig(road_cfg, v0, sensing="realistic", seed=seed, oracle=True, record=False))
+    assert r.stop_distance_m <= 1.05 * oracle.stop_distance_m
+
+
 @pytest.mark.parametrize(("road", "v0"), [("snow", 20.0), ("wet_asphalt,wet_jennite@8", 25.0)])
 def test_lock_release_keeps_wheels_out_of_lock_at_walking_speed(road: str, v0: float) -> None:
     """Realistic sensing: no wheel stands still for more than the issue's 0.1 s above the hand-back speed

@@ -164,12 +164,18 @@ def nominal_mu(p: ControllerParams, s: State, i: int, slip: float) -> float:
     that curve's shape moved to the estimated peak, ``k_mu*mu_cal(slip*k_slip)`` with ``k_slip =
     lambda_cal/lambda_d`` and ``k_mu = mu_max/mu_cal(lambda_cal)`` (kept in ``s.nominal_*_scale`` by
     :func:`peak_search`; ``k_slip = 0``: not under ABS, the calibrated curve)."""
-    if p.derived.adaptive == 0 or s.nominal_slip_scale[i] == 0.0:
+    return scaled_mu(p, s.nominal_slip_scale[i], s.nominal_mu_scale[i], slip)
+
+
+def scaled_mu(p: ControllerParams, slip_scale: float, mu_scale: float, slip: float) -> float:
+    """The calibrated curve moved by ``slip_scale`` (k_slip; 0: not moved) and ``mu_scale`` (k_mu), at
+    ``slip``."""
+    if p.derived.adaptive == 0 or slip_scale == 0.0:
         return p.road.mu(slip)
-    x = slip * s.nominal_slip_scale[i]
+    x = slip * slip_scale
     if x > 1.0:  # beyond the calibrated curve's locked end (k_slip = 4 on jennite): flat, not extrapolated
         x = 1.0
-    return s.nominal_mu_scale[i] * p.road.mu(x)
+    return mu_scale * p.road.mu(x)
 
 
 def nominal_dmu_dslip(p: ControllerParams, s: State, i: int, slip: float) -> float:
@@ -212,7 +218,9 @@ def valve_model_error(p: ControllerParams, s: State, i: int, pressure_pa: float)
     return s.valve_error_pa[i]
 
 
-def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float, speed_mps: float) -> float:
+def peak_search(
+    p: ControllerParams, s: State, i: int, slip: float, mu: float, speed_mps: float, normal_load_n: float
+) -> float:
     """Slip target lambda_d of wheel ``i`` in adaptive mode: a search for the peak of the mu-slip curve.
 
     Sliding-mode-style optimum search (Drakunov et al. 1995), driven by the friction estimate ``mu`` (the
@@ -224,8 +232,51 @@ def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float, s
     target (``|lambda - lambda_d| <= search_track_ratio*lambda_d + 0.01``); a wheel that was not under ABS
     in the previous period restarts at ``search_initial_slip`` going up. ``s.peak_slip[i]`` keeps the target
     at which the best ``mu`` was seen: the estimate of the peak's slip. Relative steps keep the search's
-    resolution proportional to the peak (0.017 on ice, 0.2 on dry asphalt).
+    resolution proportional to the peak (0.017 on ice, 0.2 on dry asphalt). Going down, a rise of ``mu``
+    ``search_jump_ratio`` (at least ``search_jump_min``) above its level at the last reversal (or at the end
+    of the start's hold) means a grippier road: the search restarts upwards, from ``search_initial_slip`` if
+    the target is below it.
+
+    The search also moves the nominal curve of the wheel observer and of f (:func:`nominal_mu`); where it
+    moves the curve's level, the observer's residual torque takes the difference at the wheel's slip
+    (``normal_load_n``: its normal load, N), so the observer's tyre torque, and with it the slip-rate
+    estimate, does not jump (:func:`_carry_curve_change`).
     """
+    k_slip = s.nominal_slip_scale[i]
+    k_mu = s.nominal_mu_scale[i]
+    target = _search(p, s, i, slip, mu, speed_mps)
+    # where the level moves (its steps: the end of a hold, a new best estimate); the peak's slip alone moves
+    # by the search's steps, and carrying those too dithered the snow peak estimate (test_adaptive: front-left
+    # median 1.162 x the peak against 1.134). Only the search's own curves: not its first of a stop, which
+    # replaces the calibrated one at a slip near 0, where both vanish, nor the calibrated curve's return
+    if s.nominal_mu_scale[i] != k_mu and k_slip != 0.0 and s.nominal_slip_scale[i] != 0.0:
+        _carry_curve_change(p, s, i, slip, normal_load_n, k_slip, k_mu)
+    return target
+
+
+def _carry_curve_change(
+    p: ControllerParams, s: State, i: int, slip: float, normal_load_n: float, k_slip: float, k_mu: float
+) -> None:
+    """Bumpless change of wheel ``i``'s nominal curve from ``(k_slip, k_mu)`` to the one in ``s``.
+
+    The wheel observer estimates the tyre torque as ``R*mu_nom(lambda)*F_N + tau_hat``; a step of the nominal
+    curve with ``tau_hat`` held is a step of that estimate that the tyre did not make: a false wheel
+    acceleration, a slip-rate error of 20-40 1/s (dry asphalt, 10 m/s: the level set from the lagging friction
+    estimate at the end of the hold halved the nominal torque, the sliding-mode law read the slip as rising
+    fast and released a wheel at slip 0.09 under its target 0.12, which then crept back for 200 ms). The
+    residual takes the difference at the present slip, so only the curve's slope (how the torque moves with
+    the slip from now on) changes.  Not for an implausible slip (NaN, a wheel-speed fault): the residual
+    would keep it for good.
+    """
+    if not -1.0 <= slip <= 1.0:
+        return
+    before = scaled_mu(p, k_slip, k_mu, slip)
+    after = scaled_mu(p, s.nominal_slip_scale[i], s.nominal_mu_scale[i], slip)
+    s.torque_hat_nm[i] = s.torque_hat_nm[i] + p.plant.wheel_radius_m * (before - after) * normal_load_n
+
+
+def _search(p: ControllerParams, s: State, i: int, slip: float, mu: float, speed_mps: float) -> float:
+    """The search of :func:`peak_search` (target, peak estimate and nominal curve in ``s``)."""
     d = p.derived
     if s.abs_active[i] == 0 or s.target_slip[i] == 0.0:
         s.target_slip[i] = p.search_initial_slip
@@ -257,23 +308,33 @@ def peak_search(p: ControllerParams, s: State, i: int, slip: float, mu: float, s
             jump = p.search_jump_ratio * s.mu_ref[i]
             if jump < p.search_jump_min:
                 jump = p.search_jump_min
-            if s.search_hold_ticks[i] < d.search_hold_ticks:
-                # right after a start or a reversal the estimate still shows the old slip: no maximum yet
-                s.mu_max[i] = mf
-                s.mu_ref[i] = mf
-                s.peak_slip[i] = target
-            elif s.search_dir[i] < 0.0 and mf > s.mu_ref[i] + jump:
-                # going down, friction rose far more than the curve's own rise beyond its peak: the road got
-                # grippier (a surface change); the new peak lies higher, so search up from here
+            if s.search_dir[i] < 0.0 and mf > s.mu_ref[i] + jump:
+                # going down, friction rose far more than the curve's own rise beyond its peak: the road
+                # got grippier (a surface change). What the search learnt is void: it restarts as at the
+                # start of a stop, from search_initial_slip (between the surfaces' peaks) if below it, going
+                # up. Also during the hold after a reversal, against the level at the reversal: the change
+                # itself reverses the search (the estimate dips while the wheel spins up on the grippier
+                # road), and with the reference taken during that hold the rise went into it unseen
                 s.search_dir[i] = 1.0
                 s.mu_max[i] = mf
                 s.search_hold_ticks[i] = 0
+                if target < p.search_initial_slip:
+                    target = p.search_initial_slip
+                    s.peak_slip[i] = target
+            elif s.search_hold_ticks[i] < d.search_hold_ticks:
+                # right after a start or a reversal the estimate still shows the old slip: no maximum yet
+                # (and, going up, the reference of the jump test is the level at the end of the hold)
+                s.mu_max[i] = mf
+                if s.search_dir[i] > 0.0:
+                    s.mu_ref[i] = mf
+                s.peak_slip[i] = target
             elif mf > s.mu_max[i]:
                 s.mu_max[i] = mf
                 s.peak_slip[i] = target
             elif mf < s.mu_max[i] - drop:
                 s.search_dir[i] = -s.search_dir[i]
                 s.mu_max[i] = mf
+                s.mu_ref[i] = mf
                 s.search_hold_ticks[i] = 0
             target = target + d.search_k * s.search_dir[i] * target
             if target > p.search_max_slip:

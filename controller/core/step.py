@@ -244,7 +244,8 @@ def step(p: ControllerParams, s: State, inp: Inputs, out: Outputs) -> None:
         # the slip target: the road's (paper mode) or the peak search's, from last period's activity
         tgt = p.road.target_slip
         if d.adaptive != 0:
-            tgt = estimator.peak_search(p, s, i, lam, out.mu_estimate[i], speed)
+            fn_wheel = fn_front if i < 2 else fn_rear
+            tgt = estimator.peak_search(p, s, i, lam, out.mu_estimate[i], speed, fn_wheel)
         out.target_slip[i] = tgt
         out.peak_slip_estimate[i] = s.peak_slip[i]
         hand_back(p, s, i, lam, tgt)

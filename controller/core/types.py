@@ -142,7 +142,7 @@ class State:
         self.search_dir = _zeros()  # +1: target moving up the mu-slip curve, -1: down
         self.mu_filt = _zeros()  # low-passed friction estimate
         self.mu_max = _zeros()  # highest mu_filt since the last reversal
-        self.mu_ref = _zeros()  # mu_filt at the end of the last hold: the level a road change is seen against
+        self.mu_ref = _zeros()  # mu_filt at the last reversal (start: end of its hold): road-change reference
         self.peak_slip = _zeros()  # slip at which mu_max was seen: the peak-slip estimate
         self.search_hold_ticks = _ticks()  # periods since the last reversal
         self.nominal_slip_scale = _zeros()  # nominal curve moved to the estimate (estimator.nominal_mu)

@@ -76,20 +76,27 @@ static real_t road_dmu_dslip(const abs_core_road_t *road, real_t slip, road_exp_
 /* ------------------------------------------------------------------------------------------------ */
 
 /* Nominal friction of wheel i: the calibrated curve, or (adaptive) its shape moved to the estimated peak. */
-static real_t nominal_mu(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip,
-                         road_exp_t *memo)
+/* The calibrated curve moved by slip_scale (k_slip, 0: not moved) and mu_scale (k_mu), at slip. */
+static real_t scaled_mu(const abs_core_params_t *p, real_t slip_scale, real_t mu_scale, real_t slip,
+                        road_exp_t *memo)
 {
     real_t mu;
-    if ((p->derived.adaptive == 0u) || (s->nominal_slip_scale[i] == ABS_R(0.0))) {
+    if ((p->derived.adaptive == 0u) || (slip_scale == ABS_R(0.0))) {
         mu = road_mu(&p->road, slip, memo);
     } else {
-        real_t x = slip * s->nominal_slip_scale[i];
+        real_t x = slip * slip_scale;
         if (x > ABS_R(1.0)) { /* beyond the calibrated curve's locked end: flat, not extrapolated */
             x = ABS_R(1.0);
         }
-        mu = s->nominal_mu_scale[i] * road_mu(&p->road, x, memo);
+        mu = mu_scale * road_mu(&p->road, x, memo);
     }
     return mu;
+}
+
+static real_t nominal_mu(const abs_core_params_t *p, const abs_core_state_t *s, uint32_t i, real_t slip,
+                         road_exp_t *memo)
+{
+    return scaled_mu(p, s->nominal_slip_scale[i], s->nominal_mu_scale[i], slip, memo);
 }
 
 /* Slope of nominal_mu at slip (the tyre term of f, eq. 25). */
@@ -257,8 +264,8 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
 }
 
 /* Adaptive slip target of wheel i: optimum search for the peak of the mu-slip curve (estimator.py). */
-static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip, real_t mu,
-                          real_t speed_mps)
+static real_t search(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip, real_t mu,
+                     real_t speed_mps)
 {
     const abs_core_derived_t *d = &p->derived;
     real_t target;
@@ -296,21 +303,30 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
                 if (jump < p->search_jump_min) {
                     jump = p->search_jump_min;
                 }
-                if (s->search_hold_ticks[i] < d->search_hold_ticks) {
-                    s->mu_max[i] = mf;
-                    s->mu_ref[i] = mf;
-                    s->peak_slip[i] = target;
-                } else if ((s->search_dir[i] < ABS_R(0.0)) && (mf > (s->mu_ref[i] + jump))) {
-                    /* going down, friction rose beyond the curve's own rise past its peak: grippier road */
+                if ((s->search_dir[i] < ABS_R(0.0)) && (mf > (s->mu_ref[i] + jump))) {
+                    /* going down, friction rose beyond the curve's own rise past its peak: grippier road; the
+                     * search restarts as at a stop's start (also during the hold: mu_ref is the level at the
+                     * reversal, which the change itself may have caused) */
                     s->search_dir[i] = ABS_R(1.0);
                     s->mu_max[i] = mf;
                     s->search_hold_ticks[i] = 0u;
+                    if (target < p->search_initial_slip) {
+                        target = p->search_initial_slip;
+                        s->peak_slip[i] = target;
+                    }
+                } else if (s->search_hold_ticks[i] < d->search_hold_ticks) {
+                    s->mu_max[i] = mf;
+                    if (s->search_dir[i] > ABS_R(0.0)) { /* going up: the jump reference is the hold's end */
+                        s->mu_ref[i] = mf;
+                    }
+                    s->peak_slip[i] = target;
                 } else if (mf > s->mu_max[i]) {
                     s->mu_max[i] = mf;
                     s->peak_slip[i] = target;
                 } else if (mf < (s->mu_max[i] - drop)) {
                     s->search_dir[i] = -s->search_dir[i];
                     s->mu_max[i] = mf;
+                    s->mu_ref[i] = mf;
                     s->search_hold_ticks[i] = 0u;
                 } else {
                     /* keep going */
@@ -334,6 +350,42 @@ static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint3
         if ((s->search_hold_ticks[i] >= d->search_hold_ticks) && (s->mu_max[i] > p->search_mu_min)) {
             s->nominal_mu_scale[i] = s->mu_max[i] * d->inv_road_mu_peak;
         }
+    }
+    return target;
+}
+
+/* Bumpless change of wheel i's nominal curve from (k_slip, k_mu) to the one in s: the observer's residual
+ * torque takes the difference at the present slip, so its tyre torque (and the slip-rate estimate) does not
+ * jump; not for an implausible slip (NaN, a wheel-speed fault), which the residual would keep for good. */
+static void carry_curve_change(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip,
+                               real_t normal_load_n, real_t k_slip, real_t k_mu)
+{
+    if ((ABS_R(-1.0) <= slip) && (slip <= ABS_R(1.0))) {
+        road_exp_t memo;
+        real_t before;
+        real_t after;
+        memo.arg = (real_t)NAN;
+        memo.value = ABS_R(0.0);
+        before = scaled_mu(p, k_slip, k_mu, slip, &memo);
+        after = scaled_mu(p, s->nominal_slip_scale[i], s->nominal_mu_scale[i], slip, &memo);
+        s->torque_hat_nm[i] =
+            s->torque_hat_nm[i] + ((p->plant.wheel_radius_m * (before - after)) * normal_load_n);
+    }
+}
+
+/* Slip target of wheel i in adaptive mode (estimator.peak_search): the search, and a bumpless move of the
+ * nominal curve's level it sets. */
+static real_t peak_search(const abs_core_params_t *p, abs_core_state_t *s, uint32_t i, real_t slip, real_t mu,
+                          real_t speed_mps, real_t normal_load_n)
+{
+    const real_t k_slip = s->nominal_slip_scale[i];
+    const real_t k_mu = s->nominal_mu_scale[i];
+    const real_t target = search(p, s, i, slip, mu, speed_mps);
+    /* where the level moves (not the peak's slip alone: carrying those steps dithered the snow peak estimate);
+     * only the search's own curves: not its first of a stop (it replaces the calibrated one at a slip near 0,
+     * where both vanish), nor the calibrated curve's return when ABS ends */
+    if ((s->nominal_mu_scale[i] != k_mu) && (k_slip != ABS_R(0.0)) && (s->nominal_slip_scale[i] != ABS_R(0.0))) {
+        carry_curve_change(p, s, i, slip, normal_load_n, k_slip, k_mu);
     }
     return target;
 }
@@ -714,7 +766,8 @@ void abs_core_step(const abs_core_params_t *p, abs_core_state_t *s, const abs_co
         uint8_t active;
         /* the slip target: the road's (paper mode) or the peak search's, from last period's activity */
         if (d->adaptive != 0u) {
-            tgt = peak_search(p, s, i, lam, out->mu_estimate[i], speed);
+            tgt = peak_search(p, s, i, lam, out->mu_estimate[i], speed,
+                              (i < FRONT_WHEELS) ? fn_front : fn_rear);
         }
         out->target_slip[i] = tgt;
         out->peak_slip_estimate[i] = s->peak_slip[i];

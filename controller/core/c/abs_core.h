@@ -195,7 +195,7 @@ typedef struct {
     real_t search_dir[ABS_CORE_N_WHEELS];   /* +1 up the mu-slip curve, -1 down */
     real_t mu_filt[ABS_CORE_N_WHEELS];      /* low-passed friction estimate */
     real_t mu_max[ABS_CORE_N_WHEELS];       /* best mu_filt since the last reversal */
-    real_t mu_ref[ABS_CORE_N_WHEELS];       /* mu_filt at the end of the last hold (road-change reference) */
+    real_t mu_ref[ABS_CORE_N_WHEELS];       /* mu_filt at the last reversal (road-change reference) */
     real_t peak_slip[ABS_CORE_N_WHEELS];    /* target at mu_max: the peak-slip estimate */
     real_t nominal_slip_scale[ABS_CORE_N_WHEELS]; /* nominal curve moved to the estimate (0: calibrated) */
     real_t nominal_mu_scale[ABS_CORE_N_WHEELS];
