@@ -1,6 +1,7 @@
 """An ABS that is not told the road: the adaptive slip target against the oracle and locked wheels.
 
     python -m bench.adaptive [--json PATH] [--figure PATH] [--workers N] [--quick] [--only TEXT]
+                             [--calibration initial|fixed]
 
 Every case is one stop run three times with the offline loop (sim.offline): the adaptive controller
 (``target_mode = "adaptive"``, the peak search of controller.core.estimator.peak_search), the oracle (the
@@ -27,6 +28,12 @@ every pair in both directions, 8 m and 20 m into a 25 m/s stop (realistic, seed 
 wet | snow from 20 m/s (ideal, realistic seed 0); starts from 3, 3.5, 4, 5 and 6 m/s on dry asphalt, wet
 asphalt, wet jennite and snow (ideal; realistic seeds 0, 1, 2). ``--quick`` (bench.all): a subset of the
 list, about a minute on two cores.
+
+The adaptive controller estimates the target slip; the nominal tyre curve its observer and model start from
+is, by default (``--calibration initial``), that of the stop's first surface, as RunConfig gives it (its
+shape, and its level until the search's first hold ends, 80 ms): that much of the road is still told.
+``--calibration fixed`` gives the ECU one calibration for every road (dry asphalt's), so nothing of the road
+is told (docs/model.md section 7 has both results).
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ from __future__ import annotations
 import argparse
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +78,20 @@ class Case:
     sensing: str
     seed: int = 0
     group: str = "uniform"  # uniform | change | split | low speed (the figure's grouping)
+    calibration: str = "initial"  # the ECU's nominal curve: CALIBRATIONS
+
+
+#: the ECU's calibration in adaptive mode (the target slip is estimated either way): "initial", the nominal
+#: tyre curve of the stop's first surface (RunConfig's default: its shape, and its level until the search's
+#: first hold ends); "fixed", one calibration for every road (dry asphalt's, ControllerParams' default, which
+#: abs-ecu also takes for a surface it has no calibration for): nothing of the road is told
+CALIBRATIONS = ("initial", "fixed")
+
+
+def _adaptive_config(surface: Any, v0_mps: float, calibration: str, **kw: Any) -> RunConfig:
+    if calibration == "fixed":
+        return RunConfig(surface, v0_mps, ecu=replace(ControllerParams(), target_mode="adaptive"), **kw)
+    return RunConfig(surface, v0_mps, target_mode="adaptive", **kw)
 
 
 def _sensings(seeds: tuple[int, ...] = SEEDS) -> list[tuple[str, int]]:
@@ -139,7 +160,7 @@ def run_case(c: Case, locked_m: float | None = None) -> dict[str, Any]:
     """One case's row (``CASE_FIELDS``) plus ``_trace`` (FL's peak-slip estimate and truth, for the figure)
     and ``_group``; ``locked_m``: the locked-wheel distance when already known."""
     road = parse_road(c.road)
-    adaptive = run(RunConfig(road, c.v0_mps, sensing=c.sensing, seed=c.seed, target_mode="adaptive"))
+    adaptive = run(_adaptive_config(road, c.v0_mps, c.calibration, sensing=c.sensing, seed=c.seed))
     oracle = run(RunConfig(road, c.v0_mps, sensing=c.sensing, seed=c.seed, oracle=True, record=False))
     s = adaptive.series
     row: dict[str, Any] = {
@@ -206,20 +227,20 @@ def select_low_case(key: tuple[str, str]) -> dict[str, Any]:
     return out
 
 
-def paper_table_adaptive(workers: int) -> list[dict[str, Any]]:
-    keys = sorted(DISTANCES)
+def paper_table_adaptive(workers: int, calibration: str = "initial") -> list[dict[str, Any]]:
+    keys = [(road, v0, calibration) for road, v0 in sorted(DISTANCES)]
     with ProcessPoolExecutor(workers) as ex:
         rows = list(ex.map(_table_case, keys))
     return rows
 
 
-def _table_case(key: tuple[str, float]) -> dict[str, Any]:
-    road, v0 = key
+def _table_case(key: tuple[str, float, str]) -> dict[str, Any]:
+    road, v0, calibration = key
     surface = parse_road(road)
-    ctl = run(RunConfig(surface, v0, target_mode="adaptive", record=False))
+    ctl = run(_adaptive_config(surface, v0, calibration, record=False))
     unc = run(RunConfig(surface, v0, controller=False, record=False))
     red = 100.0 * (1.0 - ctl.stop_distance_m / unc.stop_distance_m)
-    paper = DISTANCES[key][2]
+    paper = DISTANCES[(road, v0)][2]
     return {"road": road, "v0_mps": v0, "reduction_percent": red, "paper_percent": paper,
             "difference_points": red - paper}
 
@@ -282,6 +303,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="processes (default 2)")
     ap.add_argument("--quick", action="store_true", help="the subset bench.all runs (about a minute)")
     ap.add_argument("--only", help="run only the cases whose name contains this text (no Table 2)")
+    ap.add_argument("--calibration", choices=CALIBRATIONS, default="initial",
+                    help="the ECU's nominal tyre curve: the first surface's (default) or one fixed "
+                         "calibration (dry asphalt's) for every road")
     return ap
 
 
@@ -293,7 +317,8 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     workers = int(args.workers)
-    todo = [c for c in cases(args.quick) if args.only is None or args.only in c.name]
+    todo = [replace(c, calibration=args.calibration) for c in cases(args.quick)
+            if args.only is None or args.only in c.name]
     if not todo:
         raise cli.UsageError(f"no case name contains {args.only!r}")
     from tqdm import tqdm
@@ -305,7 +330,7 @@ def _main(argv: list[str] | None) -> int:
         locked = dict(zip(keys, done, strict=True))
         rows = list(tqdm(ex.map(_run_case, [(c, locked[(c.road, c.v0_mps)]) for c in todo]), total=len(todo),
                          desc="bench.adaptive", unit="case", file=sys.stderr))
-    table = paper_table_adaptive(workers) if args.only is None else []
+    table = paper_table_adaptive(workers, args.calibration) if args.only is None else []
     low = []
     if args.only is None:
         with ProcessPoolExecutor(workers) as ex:
@@ -328,7 +353,7 @@ def _main(argv: list[str] | None) -> int:
     print(f"figure: {fig}")
     cases_out = [{k: r[k] for k in CASE_FIELDS} for r in rows]
     write_json(args.json, {"cases": cases_out, "paper_reductions_adaptive": table, "goals": goal_list,
-                           "rear_select_low": low, "machine": machine()})
+                           "rear_select_low": low, "calibration": args.calibration, "machine": machine()})
     return 0
 
 

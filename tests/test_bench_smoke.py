@@ -176,3 +176,23 @@ def test_adaptive(tmp_path: Path) -> None:
                          "locked_distance_m", "longest_lock_s", "peak_yaw_moment_nm"}  # the issue's fields
     assert case["surfaces"] == "dry_asphalt" and case["oracle_distance_m"] > 0.0
     assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_adaptive_fixed_calibration_tells_the_ecu_nothing_of_the_road(tmp_path: Path) -> None:
+    """bench.adaptive --calibration fixed: every case's ECU starts from dry asphalt's nominal curve, whatever
+    the road (the default gives it the first surface's curve); the JSON says which was run."""
+    from bench import adaptive
+    from controller.core.params import ControllerParams
+    from plant_sim.road import parse_road
+
+    snow = parse_road("snow")
+    fixed = adaptive._adaptive_config(snow, 5.0, "fixed").controller_params()
+    initial = adaptive._adaptive_config(snow, 5.0, "initial").controller_params()
+    assert fixed.target_mode == initial.target_mode == "adaptive"
+    assert fixed.road == ControllerParams().road != initial.road
+    assert initial.road.target_slip == pytest.approx(0.06, abs=0.02)  # snow's own peak: the road told
+    out = tmp_path / "adaptive.json"
+    assert adaptive.main(["--json", str(out), "--figure", str(tmp_path / "a.png"), "--workers", "1",
+                          "--only", "low speed snow 4 m/s realistic s0", "--calibration", "fixed"]) == 0
+    r = _load(out, ("cases", "calibration"))
+    assert r["calibration"] == "fixed" and len(r["cases"]) == 1
