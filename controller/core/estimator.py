@@ -29,6 +29,13 @@ from __future__ import annotations
 from controller.core.params import ControllerParams
 from controller.core.types import Inputs, Outputs, State
 
+# State.wss_edge_state (tone_ring_now): what the model knows of the tone ring's last edge
+WSS_EDGE_UNKNOWN = 0  # an edge seen, its time unknown
+WSS_EDGE_UNKNOWN_FALL = 1  # the same, and a fall of the reading pending (edge or bound: decided next period)
+WSS_EDGE_KNOWN = 2  # the last edge's time known (from the bound's value)
+WSS_EDGE_NONE = 3  # no edge seen yet (the model is not used)
+WSS_EDGE_NONE_FALL = 4  # the same, and a fall pending
+
 
 def reference_speed(p: ControllerParams, s: State, inp: Inputs, ax_mps2: float) -> float:
     """Update and return the vehicle reference speed V_ref in m/s (``ax_mps2``: checked a_x)."""
@@ -131,7 +138,7 @@ def slip_and_rate(
             # reading's age (a tooth interval, 13 ms at 3 m/s) hides a lock and a spin-up
             w_now = tone_ring_now(p, s, i, inp.wheel_speed_radps[i], inp.brake_pressure_pa[i], fn, speed_mps,
                                   v)
-            if speed_mps < p.lowspeed_max_speed_mps and s.wss_edge_state[i] < 3:
+            if speed_mps < p.lowspeed_max_speed_mps and s.wss_edge_state[i] < WSS_EDGE_NONE:
                 omega = w_now
                 now = 1
         lam = (speed_mps - r * omega) * inv_v
@@ -415,7 +422,7 @@ def tone_ring_now(
         s.wss_angle_rad[i] = 0.0
         s.wss_edge_ticks[i] = 0
         s.wss_edge_offset_s[i] = 0.0
-        s.wss_edge_state[i] = 3
+        s.wss_edge_state[i] = WSS_EDGE_NONE
         s.wss_torque_nm[i] = 0.0
         return s.wss_now_radps[i]
     # predict: eq. 19 over one period, the tyre torque at the estimate's own slip (linearly implicit Euler)
@@ -436,23 +443,21 @@ def tone_ring_now(
     offset = s.wss_edge_offset_s[i]
     age = ticks * t + offset  # time since the last edge (s)
     res = s.wss_torque_nm[i]
-    # 0: edge time unknown, 1: the same and a fall pending, 2: edge time known, 3: no edge seen yet, 4: the
-    # same and a fall pending
-    mode = s.wss_edge_state[i]
+    st = s.wss_edge_state[i]  # WSS_EDGE_*
     edge = 0  # 1: an edge in this period, 2: the pending fall of the last period was an edge
     anchor = 0
-    if mode == 1 or mode == 4:
-        mode = 0 if mode == 1 else 3
+    if st == WSS_EDGE_UNKNOWN_FALL or st == WSS_EDGE_NONE_FALL:  # noqa: SIM109 (`in` builds a tuple per step)
+        st = WSS_EDGE_UNKNOWN if st == WSS_EDGE_UNKNOWN_FALL else WSS_EDGE_NONE
         if reading_radps == prev and prev > 0.0:
             edge = 2  # held after the fall: it was an edge
-        elif prev > 0.0 and mode == 0:
+        elif prev > 0.0 and st == WSS_EDGE_UNKNOWN:
             age = pitch / prev + t  # fell again (or rose): it was the bound, whose value gives the edge time
             anchor = 1
-            mode = 2
+            st = WSS_EDGE_KNOWN
     if edge == 0 and reading_radps != prev and reading_radps > 0.0:
         if reading_radps > prev:
             edge = 1
-        elif mode == 2:
+        elif st == WSS_EDGE_KNOWN:
             diff = reading_radps - pitch / age
             if diff < 0.0:
                 diff = -diff
@@ -464,8 +469,8 @@ def tone_ring_now(
             else:
                 edge = 1
         else:
-            mode = mode + 1  # a fall, the edge time unknown: decided next period
-    elif (mode == 2 and reading_radps == prev
+            st = st + 1  # a fall, the edge time unknown: decided next period (UNKNOWN / NONE -> *_FALL)
+    elif (st == WSS_EDGE_KNOWN and reading_radps == prev
           and pitch < (prev - d.now_res_radps) * (age - d.now_bound_tol_s)):
         # held, where the sensor would have shown its lower bound: the fall of the last period, taken for the
         # bound, was an edge that fell within now_bound_tol_s of the report
@@ -480,16 +485,16 @@ def tone_ring_now(
         offset = age - interval  # the edge fell this long before now
         low = 0.0 if edge == 1 else t  # a fall decided late: the edge fell in the period before the last
         slack = d.now_bound_tol_s + interval * d.now_res_radps / reading_radps
-        if mode == 2 and not low - slack <= offset <= low + t + slack:
-            mode = 0  # inconsistent with the known edge time: forget it
+        if st == WSS_EDGE_KNOWN and not low - slack <= offset <= low + t + slack:
+            st = WSS_EDGE_UNKNOWN  # inconsistent with the known edge time: forget it
         if offset < low:
             offset = low
         elif offset > low + t:
             offset = low + t
-        if mode == 3:
+        if st == WSS_EDGE_NONE:
             # the first edge: the model's angle since the edge before is unknown, so start at the reading
             w_new = reading_radps
-            mode = 0
+            st = WSS_EDGE_UNKNOWN
         else:
             # the model's angle over the interval just closed against one pitch: its mean against the reading
             w_new = w_new + (pitch - (ang - w_new * offset)) / interval
@@ -501,7 +506,7 @@ def tone_ring_now(
         if offset >= t:
             ticks = 1
             offset = offset - t
-    elif mode < 3 and ang > pitch:
+    elif st < WSS_EDGE_NONE and ang > pitch:
         # no edge yet: the wheel turned less than one pitch since the last one
         shift = (ang - pitch) / age
         w_new = w_new - shift
@@ -516,5 +521,5 @@ def tone_ring_now(
     s.wss_angle_rad[i] = ang
     s.wss_edge_ticks[i] = ticks
     s.wss_edge_offset_s[i] = offset
-    s.wss_edge_state[i] = mode
+    s.wss_edge_state[i] = st
     return w_new

@@ -28,6 +28,12 @@
 
 #define WHEELS ABS_CORE_N_WHEELS
 #define FRONT_WHEELS (2u)
+/* abs_core_state_t.wss_edge_state (tone_ring_now), estimator.WSS_EDGE_*: what the model knows of the last edge */
+#define WSS_EDGE_UNKNOWN (0u)      /* an edge seen, its time unknown */
+#define WSS_EDGE_UNKNOWN_FALL (1u) /* the same, and a fall of the reading pending (edge or bound) */
+#define WSS_EDGE_KNOWN (2u)        /* the last edge's time known (from the bound's value) */
+#define WSS_EDGE_NONE (3u)         /* no edge seen yet (the model is not used) */
+#define WSS_EDGE_NONE_FALL (4u)    /* the same, and a fall pending */
 
 /* ------------------------------------------------------------------------------------------------ */
 /* params.py: RoadCalibration                                                                         */
@@ -214,7 +220,7 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
         s->wss_angle_rad[i] = ABS_R(0.0);
         s->wss_edge_ticks[i] = 0u;
         s->wss_edge_offset_s[i] = ABS_R(0.0);
-        s->wss_edge_state[i] = 3u;
+        s->wss_edge_state[i] = WSS_EDGE_NONE;
         s->wss_torque_nm[i] = ABS_R(0.0);
         result = s->wss_now_radps[i];
     } else {
@@ -230,7 +236,7 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
         real_t offset;
         real_t age;
         real_t res;
-        uint8_t mode;
+        uint8_t st;
         uint8_t edge = 0u; /* 1: an edge in this period, 2: the pending fall of the last period was an edge */
         uint8_t anchor = 0u;
         memo.arg = (real_t)NAN;
@@ -254,15 +260,15 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
         offset = s->wss_edge_offset_s[i];
         age = ((real_t)ticks * t) + offset; /* time since the last edge (s) */
         res = s->wss_torque_nm[i];
-        mode = s->wss_edge_state[i];
-        if ((mode == 1u) || (mode == 4u)) {
-            mode = (mode == 1u) ? 0u : 3u;
+        st = s->wss_edge_state[i];
+        if ((st == WSS_EDGE_UNKNOWN_FALL) || (st == WSS_EDGE_NONE_FALL)) {
+            st = (st == WSS_EDGE_UNKNOWN_FALL) ? WSS_EDGE_UNKNOWN : WSS_EDGE_NONE;
             if ((reading_radps == prev) && (prev > ABS_R(0.0))) {
                 edge = 2u; /* held after the fall: it was an edge */
-            } else if ((prev > ABS_R(0.0)) && (mode == 0u)) {
+            } else if ((prev > ABS_R(0.0)) && (st == WSS_EDGE_UNKNOWN)) {
                 age = (pitch / prev) + t; /* fell again (or rose): the bound, whose value gives the edge time */
                 anchor = 1u;
-                mode = 2u;
+                st = WSS_EDGE_KNOWN;
             } else {
                 /* no reading, or no edge seen yet: nothing learnt */
             }
@@ -270,7 +276,7 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
         if ((edge == 0u) && (reading_radps != prev) && (reading_radps > ABS_R(0.0))) {
             if (reading_radps > prev) {
                 edge = 1u;
-            } else if (mode == 2u) {
+            } else if (st == WSS_EDGE_KNOWN) {
                 real_t diff = reading_radps - (pitch / age);
                 if (diff < ABS_R(0.0)) {
                     diff = -diff;
@@ -283,9 +289,9 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
                     edge = 1u;
                 }
             } else {
-                mode = (uint8_t)(mode + 1u); /* a fall, the edge time unknown: decided next period */
+                st = (uint8_t)(st + 1u); /* a fall, the edge time unknown: decided next period (-> *_FALL) */
             }
-        } else if ((mode == 2u) && (reading_radps == prev) &&
+        } else if ((st == WSS_EDGE_KNOWN) && (reading_radps == prev) &&
                    (pitch < ((prev - d->now_res_radps) * (age - d->now_bound_tol_s)))) {
             edge = 2u; /* held where the bound would show: the last fall, taken for the bound, was an edge */
         } else {
@@ -303,8 +309,8 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
             const real_t low = (edge == 1u) ? ABS_R(0.0) : t; /* a fall decided late: the period before */
             const real_t slack = d->now_bound_tol_s + ((interval * d->now_res_radps) / reading_radps);
             offset = age - interval; /* the edge fell this long before now */
-            if ((mode == 2u) && !(((low - slack) <= offset) && (offset <= ((low + t) + slack)))) {
-                mode = 0u; /* inconsistent with the known edge time: forget it */
+            if ((st == WSS_EDGE_KNOWN) && !(((low - slack) <= offset) && (offset <= ((low + t) + slack)))) {
+                st = WSS_EDGE_UNKNOWN; /* inconsistent with the known edge time: forget it */
             }
             if (offset < low) {
                 offset = low;
@@ -313,9 +319,9 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
             } else {
                 /* within the period of the edge */
             }
-            if (mode == 3u) {
+            if (st == WSS_EDGE_NONE) {
                 w_new = reading_radps; /* the first edge: start at the reading */
-                mode = 0u;
+                st = WSS_EDGE_UNKNOWN;
             } else {
                 /* the model's angle over the interval just closed against one pitch */
                 w_new = w_new + ((pitch - (ang - (w_new * offset))) / interval);
@@ -330,7 +336,7 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
                 ticks = 1u;
                 offset = offset - t;
             }
-        } else if ((mode < 3u) && (ang > pitch)) {
+        } else if ((st < WSS_EDGE_NONE) && (ang > pitch)) {
             /* no edge yet: the wheel turned less than one pitch since the last one */
             const real_t shift = (ang - pitch) / age;
             w_new = w_new - shift;
@@ -350,7 +356,7 @@ static real_t tone_ring_now(const abs_core_params_t *p, abs_core_state_t *s, uin
         s->wss_angle_rad[i] = ang;
         s->wss_edge_ticks[i] = ticks;
         s->wss_edge_offset_s[i] = offset;
-        s->wss_edge_state[i] = mode;
+        s->wss_edge_state[i] = st;
         result = w_new;
     }
     return result;
@@ -392,7 +398,7 @@ static void slip_and_rate(const abs_core_params_t *p, abs_core_state_t *s, const
             /* the wheel speed of now, from a model of the tone-ring reading; used at walking speed */
             const real_t w_now =
                 tone_ring_now(p, s, i, in->wheel_speed_radps[i], in->brake_pressure_pa[i], fn, speed_mps, v);
-            if ((speed_mps < p->lowspeed_max_speed_mps) && (s->wss_edge_state[i] < 3u)) {
+            if ((speed_mps < p->lowspeed_max_speed_mps) && (s->wss_edge_state[i] < WSS_EDGE_NONE)) {
                 omega = w_now;
                 now = 1u;
             }
@@ -895,7 +901,7 @@ void abs_core_init(abs_core_state_t *s)
         s->wss_edge_offset_s[i] = ABS_R(0.0);
         s->wss_torque_nm[i] = ABS_R(0.0);
         s->wss_edge_ticks[i] = 0u;
-        s->wss_edge_state[i] = 0u;
+        s->wss_edge_state[i] = WSS_EDGE_UNKNOWN;
     }
 }
 
