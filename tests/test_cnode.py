@@ -460,7 +460,8 @@ def test_float32_node_gives_the_fault_table_of_the_double_build() -> None:
     freezes a different reading at 0.5 s (54.18 against 54.07 rad/s). The two TRAJECTORY_DETECTED monitors
     fire where a modulated signal crosses a bound, so their instant is a property of the trajectory: the
     spread condition (RL faster than the other wheels' fastest by 2 m/s + 30 %) starts at a release dip of RR,
-    which comes at 1258 ms instead of 1254 ms in float (detection 1057 against 1053 ms), and in "ECU silent"
+    which comes at 1258 ms instead of 1254 ms in float (detection 1057 against 1053 ms, measured before the
+    core changes of 2026-12-24; the double build now detects it at 1031 ms), and in "ECU silent"
     the decaying measured voltages of FL and RR cross the tracking bound in the same or in adjacent
     PIEZO_AmpStatus frames (DEGRADED for one frame, or straight to PASSIVE). Their decisions are compared
     exactly in the open loop above (docs/porting.md section 5)."""

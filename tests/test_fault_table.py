@@ -28,9 +28,11 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "WSS stuck RL": ("DEGRADED", r"C0045-64"),
     "WSS jump +40 rad/s FR": ("DEGRADED", r"C0040-0F"),
     "WSS noise burst 15 rad/s RR 0.2 s": ("DEGRADED", r"C0050-0F"),
-    # a reading at 0 bar through the ABS's valve changes is a frozen reading: PRS_STUCK (C013x-26) finds it
-    # before PRS_PLAUSIBILITY's residual does (C013x-64, 282 ms before PRS_STUCK existed)
-    "pressure dropout FL": ("DEGRADED", r"C0131-26"),
+    # a reading at 0 bar through the ABS's valve changes: PRS_PLAUSIBILITY's residual (C013x-64) finds it at
+    # 100 ms since the low-speed entry, the wheel speed of now and the bumpless nominal curve changed the
+    # adaptive stop's pressures (before them PRS_STUCK, C013x-26, at 162 ms; the residual at 282 ms before
+    # PRS_STUCK existed)
+    "pressure dropout FL": ("DEGRADED", r"C0131-64"),
     # inside PRS_PLAUSIBILITY's residual bound the whole stop: only PRS_STUCK finds it (docs/reliability.md)
     "pressure stuck FR": ("DEGRADED", r"C0132-26"),
     "amplifier open FL": ("DEGRADED", r"C1001-13"),
